@@ -176,9 +176,26 @@ _THERMAL_KEYS = {
     "duration": "simulated shaking time, s",
     "ambient_temperature": "room temperature, K",
     "time_step": "heat-model time step, s",
+    "element_size": "container FEM element size, m",
 }
 _ACOUSTIC_KEYS = {
     "band_edges": "band edges, Hz, strictly increasing",
+    "method": "analytic (incoherent sum, no field solve) | field (k-Wave windows calibrate the analytic sum)",
+    "f_max": "highest frequency resolved by the source records, Hz",
+    "segment": "length of the spectral segments the source records are cut into, s",
+    "grid_spacing": "k-Wave grid spacing, m",
+    "pml_size": "k-Wave absorbing layer, cells",
+    "field_window": "length of each k-Wave window, s",
+    "field_windows": "number of k-Wave windows, spread over one drive period",
+    "wall_patch": "edge of the wall patches the particle-wall forces are summed over, m",
+    "wall_loss_factor": "loss factor of the container wall's bending vibration",
+}
+ACOUSTIC_METHODS = ("analytic", "field")
+# Acoustic fidelity presets: PROVISIONAL until bench/fidelity.py measures them.
+ACOUSTIC_PRESETS: dict[str, dict] = {
+    "fast": {"method": "analytic", "field_windows": 1, "grid_spacing": 2.0e-3},
+    "standard": {"method": "analytic", "field_windows": 2, "grid_spacing": 2.0e-3},
+    "reference": {"method": "analytic", "field_windows": 4, "grid_spacing": 2.0e-3},
 }
 
 # Either/or pairs: an override of one drops the other from the base case.
@@ -263,11 +280,21 @@ class ThermalSettings:
     duration: float             # s
     ambient_temperature: float  # K
     time_step: float            # s
+    element_size: float = 2.0e-3  # m, container FEM mesh
 
 
 @dataclass(frozen=True)
 class AcousticSettings:
     band_edges: tuple[float, ...]   # Hz
+    method: str = "analytic"
+    f_max: float = 150e3            # Hz
+    segment: float = 1e-3           # s
+    grid_spacing: float = 2e-3      # m
+    pml_size: int = 8
+    field_window: float = 0.5e-3    # s
+    field_windows: int = 2
+    wall_patch: float = 5e-3        # m
+    wall_loss_factor: float = 0.03
 
 
 @dataclass(frozen=True)
@@ -839,6 +866,19 @@ class _Resolver:
         if t_step > t_duration:
             raise CaseError(ttab.key("time_step"), t_step, f"must be ≤ thermal.duration = {t_duration:g} s")
         band_edges = self._band_edges(atab)
+        apreset = ACOUSTIC_PRESETS[fidelity]
+        acoustic = AcousticSettings(
+            band_edges=band_edges,
+            method=atab.choice("method", ACOUSTIC_METHODS, apreset["method"]),
+            f_max=atab.number("f_max", 150e3, gt=band_edges[-1], le=1e6),
+            segment=atab.number("segment", 1e-3, ge=1e-4, le=0.1),
+            grid_spacing=atab.number("grid_spacing", apreset["grid_spacing"], ge=2.5e-4, le=1e-2),
+            pml_size=atab.integer("pml_size", 8, ge=4, le=32),
+            field_window=atab.number("field_window", 0.5e-3, ge=5e-5, le=0.1),
+            field_windows=atab.integer("field_windows", apreset["field_windows"], ge=1, le=64),
+            wall_patch=atab.number("wall_patch", 5e-3, ge=1e-3, le=0.1),
+            wall_loss_factor=atab.number("wall_loss_factor", 0.03, gt=0, le=1),
+        )
 
         # ---------------------------------------------------------------- derivations --
         pm = materials[pmat]
@@ -1007,8 +1047,9 @@ class _Resolver:
             materials=materials,
             interactions=interactions,
             dem=dem,
-            thermal=ThermalSettings(duration=t_duration, ambient_temperature=t_ambient, time_step=t_step),
-            acoustic=AcousticSettings(band_edges=band_edges),
+            thermal=ThermalSettings(duration=t_duration, ambient_temperature=t_ambient, time_step=t_step,
+                                    element_size=ttab.number("element_size", 2.0e-3, ge=2.5e-4, le=2.0e-2)),
+            acoustic=acoustic,
             warnings=tuple(self.warnings),
             base_dir=self.base_dir,
             raw=self.data,

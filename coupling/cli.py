@@ -2,6 +2,8 @@
 
 Exit status (CASES.md): 0 success, 2 bad case file (one line ``error: <key> = <value>: <allowed>``
 on stderr, never a traceback), 3 run stopped for instability (``unstable: <diagnosis>``).
+``graindamp sweep SWEEP`` (coupling.sweep) exits 1 when some point is unstable or failed.
+``graindamp report DIR`` (coupling.report) exits 2 when DIR is neither a run nor a sweep directory.
 """
 
 from __future__ import annotations
@@ -39,6 +41,16 @@ def _build_parser() -> argparse.ArgumentParser:
     p_run = sub.add_parser("run", help="run a case and write DIR/<case.name>/")
     common(p_run)
     p_run.add_argument("--out", default="out", metavar="DIR", help="output directory (default: out)")
+    p_sweep = sub.add_parser("sweep", help="run the points of a sweep file on dask and write DIR/<sweep name>/sweep.nc")
+    p_sweep.add_argument("sweep", metavar="SWEEP", help="sweep file (TOML): base case, [set], [axes]")
+    p_sweep.add_argument("--out", default="out", metavar="DIR", help="output directory (default: out)")
+    p_sweep.add_argument("--workers", type=int, default=2, metavar="N",
+                         help="worker processes of the local cluster (default: 2)")
+    p_sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                         help="run on an existing dask scheduler instead (its workers must see DIR), "
+                              "e.g. tcp://host:8786")
+    p_report = sub.add_parser("report", help="figures and a markdown/HTML summary from existing outputs")
+    p_report.add_argument("directory", metavar="DIR", help="a run directory (DIR/<case.name>) or a sweep directory")
     return parser
 
 
@@ -156,6 +168,50 @@ def _cmd_run(args) -> int:
     return EXIT_OK
 
 
+# ------------------------------------------------------------------------------------------
+# sweep
+# ------------------------------------------------------------------------------------------
+
+
+def _cmd_sweep(args) -> int:
+    from coupling.sweep import load_sweep, run_sweep
+
+    sweep = load_sweep(args.sweep)
+    try:
+        result = run_sweep(sweep, args.out, workers=args.workers, scheduler=args.scheduler)
+    except OSError as exc:  # no scheduler at that address, or DIR not writable
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    width = max(len("point"), *(len(r["name"]) for r in result.records))
+    print(f"{'point':<{width}}  {'status':<8}  {'run':<7}  {'wall time':>9}  message")
+    for r in result.records:
+        message = " ".join(r["message"].split())
+        message = message if len(message) <= 100 else message[:99] + "…"
+        print(f"{r['name']:<{width}}  {r['status']:<8}  {'ran' if r['ran'] else 'kept':<7}  "
+              f"{_duration(r['wall_time']):>9}  {message}".rstrip())
+    n_ok = sum(r["status"] == "ok" for r in result.records)
+    print(f"{n_ok} of {len(result.records)} points ok; combined dataset {result.directory / 'sweep.nc'}")
+    return EXIT_OK if result.all_ok else EXIT_FAILURE
+
+
+# ------------------------------------------------------------------------------------------
+# report
+# ------------------------------------------------------------------------------------------
+
+
+def _cmd_report(args) -> int:
+    from coupling.report import NotAReportDirectory, make_report
+
+    try:
+        written = make_report(args.directory)
+    except NotAReportDirectory as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_CASE
+    summary = next((p for p in written if p.name == "summary.html"), None)
+    print(f"report: {len(written)} files in {written[0].parent}" + (f"; open {summary}" if summary else ""))
+    return EXIT_OK
+
+
 def main(argv=None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
@@ -164,6 +220,10 @@ def main(argv=None) -> int:
             return _cmd_check(args)
         if args.command == "run":
             return _cmd_run(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
+        if args.command == "report":
+            return _cmd_report(args)
         parser.error(f"unknown command {args.command!r}")
     except CaseError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -20,6 +20,7 @@ from dem.errors import InstabilityError
 from dem.model import Container, Drive, Elastic, Friction, build_model
 from dem.packing import read_packing, settled_bed
 
+from coupling.frames import FrameRecorder
 from coupling.profiles import ProfileRecorder
 
 MECHANISMS = ["normal_damping", "tangential_damping", "sliding", "rolling"]
@@ -208,9 +209,16 @@ def energy_dataset(series: xr.Dataset, attrs: dict) -> xr.Dataset:
     return ds
 
 
-def run_dem(case, progress=None) -> dict:
+def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoint: Path | None = None,
+            checkpoint_every: float = 60.0) -> dict:
     """Settle (or load) the bed, drive it, record the analysis window.
 
+    ``on_forces`` (e.g. coupling.sound.SoundRecorder) gets the contact forces every
+    ``force_every`` steps of the analysis window.
+    ``checkpoint``: a file the run's state is written to at the end of a drive period once
+    ``checkpoint_every`` seconds of wall time have passed since the last one (0: every period).
+    If it holds the state of this same case, the run continues from there and ends with the
+    outputs an uninterrupted run gives (the DEM restores bit for bit).
     Returns the Simulation, the dem.nc Dataset, timing per stage and the settle report. On an
     instability the partial series is attached to the raised InstabilityError as ``.series``.
     """
@@ -218,48 +226,121 @@ def run_dem(case, progress=None) -> dict:
 
     plan = step_plan(case)
     model, positions = build(case, plan["time_step"])
-    times = {}
-    t0 = _time.perf_counter()
-    if positions is None:
-        positions, settle_report = settled_bed(
-            model, case.seed, cache_dir=cache_dir(), tolerance=case.dem.settle_tolerance,
-            max_time=case.dem.settle_time,
-            progress=None if progress is None else (lambda ph, t, r: progress("settle", ph, t, r)))
-    else:
-        settle_report = {"packing": str(case.particles.packing)}
-    times["settle"] = _time.perf_counter() - t0
-
-    t0 = _time.perf_counter()
-    sim = Simulation(model, positions)
-    times["build"] = _time.perf_counter() - t0
-    spp, every = plan["steps_per_period"], plan["record_every"]
-    rec = SeriesRecorder()
     d = case.drive
-    t0 = _time.perf_counter()
-    try:
-        for k in range(d.transient_periods):
-            sim.run(spp - 1)
-            sim.step(record=True)
-            sim.sample()  # instability check once per period
-            if progress is not None:
-                progress("transient", k + 1, d.transient_periods, sim.time)
-        times["transient"] = _time.perf_counter() - t0
+    spp, every = plan["steps_per_period"], plan["record_every"]
+    saved = load_checkpoint(checkpoint, case)
+    if saved is not None:
+        sim = Simulation(model, saved["sim"]["arrays"]["x"])
+        sim.restore(saved["sim"])
+        times, settle_report, recorders = saved["times"], saved["settle"], saved["recorders"]
+        phase, done = saved["phase"], saved["done"]
+        on_forces = saved["on_forces"] if saved["on_forces"] is not None else on_forces
+    else:
+        times = {}
         t0 = _time.perf_counter()
-        prof = ProfileRecorder(mass=model.mass, radius=model.radius, inertia=model.inertia,
-                               height=case.container.inner_height, diameter=case.particles.diameter,
-                               frequency=d.frequency, t_start=sim.time,
-                               samples_per_period=plan["samples_per_period"], phases=case.dem.ke_phases)
-        window = WindowRecorder(d.analysis_periods * plan["samples_per_period"] + 1)
-        both = lambda s: (rec(s), prof(s), window(s))
-        for k in range(d.analysis_periods):
-            sim.run(spp, record_every=every, on_sample=both)
+        if positions is None:
+            positions, settle_report = settled_bed(
+                model, case.seed, cache_dir=cache_dir(), tolerance=case.dem.settle_tolerance,
+                max_time=case.dem.settle_time,
+                progress=None if progress is None else (lambda ph, t, r: progress("settle", ph, t, r)))
+        else:
+            settle_report = {"packing": str(case.particles.packing)}
+        times["settle"] = _time.perf_counter() - t0
+        t0 = _time.perf_counter()
+        sim = Simulation(model, positions)
+        times["build"] = _time.perf_counter() - t0
+        recorders, phase, done = {"series": SeriesRecorder()}, "transient", 0
+    last_save = _time.perf_counter()
+
+    def save(phase, done):
+        nonlocal last_save
+        if checkpoint is None or _time.perf_counter() - last_save < checkpoint_every:
+            return
+        write_checkpoint(checkpoint, case, {"sim": sim.state(), "times": times, "settle": settle_report,
+                                            "recorders": recorders, "phase": phase, "done": done,
+                                            "on_forces": on_forces})
+        last_save = _time.perf_counter()
+
+    cpu = times.setdefault("cpu", {})  # process time per stage: what a shared machine's load does not inflate
+    cpu_mark = [_time.process_time()]
+
+    def clock(stage, t_start):
+        times[stage] = times.get(stage, 0.0) + _time.perf_counter() - t_start
+        now = _time.process_time()
+        cpu[stage] = cpu.get(stage, 0.0) + now - cpu_mark[0]
+        cpu_mark[0] = now
+
+    try:
+        t0 = _time.perf_counter()
+        cpu_mark[0] = _time.process_time()
+        if phase == "transient":
+            for k in range(done, d.transient_periods):
+                sim.run(spp - 1)
+                sim.step(record=True)
+                sim.sample()  # instability check once per period
+                if progress is not None:
+                    progress("transient", k + 1, d.transient_periods, sim.time)
+                clock("transient", t0)
+                save("transient", k + 1)
+                t0 = _time.perf_counter()
+                cpu_mark[0] = _time.process_time()
+            times.setdefault("transient", 0.0)
+            c = case.container
+            recorders.update(
+                profiles=ProfileRecorder(mass=model.mass, radius=model.radius, inertia=model.inertia,
+                                         height=c.inner_height, diameter=case.particles.diameter,
+                                         frequency=d.frequency, t_start=sim.time,
+                                         samples_per_period=plan["samples_per_period"], phases=case.dem.ke_phases),
+                window=WindowRecorder(d.analysis_periods * plan["samples_per_period"] + 1),
+                frames=FrameRecorder(frequency=d.frequency, t_start=sim.time, mass=model.mass, radius=model.radius,
+                                     container={"inner_radius": c.inner_radius, "inner_height": c.inner_height,
+                                                "wall_thickness": c.wall_thickness, "lid": c.lid}))
+            phase, done = "analysis", 0
+        rec = recorders["series"]
+        both = lambda s: (rec(s), recorders["profiles"](s), recorders["window"](s), recorders["frames"](s))
+        for k in range(done, d.analysis_periods):
+            sim.run(spp, record_every=every, on_sample=both, force_every=force_every, on_forces=on_forces)
             if progress is not None:
                 progress("analysis", k + 1, d.analysis_periods, sim.time)
+            if k + 1 < d.analysis_periods:
+                clock("analysis", t0)
+                save("analysis", k + 1)
+                t0 = _time.perf_counter()
+                cpu_mark[0] = _time.process_time()
         sim.step(record=True)  # closes the window on a whole number of periods
         both(sim.sample())
-        times["analysis"] = _time.perf_counter() - t0
+        clock("analysis", t0)
     except InstabilityError as err:
-        err.series = rec
+        err.series = recorders["series"]
         raise
-    return {"sim": sim, "model": model, "recorder": rec, "profiles": prof, "window": window, "times": times,
-            "plan": plan, "settle": settle_report}
+    return {"sim": sim, "model": model, "recorder": recorders["series"], "profiles": recorders["profiles"],
+            "window": recorders["window"], "frames": recorders["frames"], "on_forces": on_forces,
+            "times": times, "plan": plan, "settle": settle_report, "resumed": saved is not None}
+
+
+def _case_key(case) -> str:
+    import json
+    return json.dumps(case.to_dict(), sort_keys=True, default=str)
+
+
+def load_checkpoint(path: Path | None, case):
+    """The saved state in ``path`` if it belongs to this very case (else None)."""
+    import pickle
+    if path is None or not Path(path).exists():
+        return None
+    try:
+        with open(path, "rb") as fh:
+            saved = pickle.load(fh)
+    except Exception:  # a checkpoint from another version of the code: start afresh
+        return None
+    return saved if saved.get("case") == _case_key(case) else None
+
+
+def write_checkpoint(path: Path, case, state: dict):
+    """Atomically: a killed write never leaves a checkpoint that looks complete."""
+    import pickle
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        pickle.dump({"case": _case_key(case), **state}, fh, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(tmp, path)

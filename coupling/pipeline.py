@@ -6,7 +6,7 @@ Only the physics a case lists runs. This stage of the project runs the DEM and w
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import json
 import platform
 from pathlib import Path
@@ -22,6 +22,7 @@ from thermal.instruments import save_ir_png
 from coupling.outputs import write_dataset, write_json
 from coupling.states import classify, state_metrics
 from coupling.vibration import response_variables
+from coupling.vtu import has_container_field, write_container_vtu, write_particles_vtu
 
 
 @dataclass
@@ -32,6 +33,9 @@ class Result:
     dem: xr.Dataset
     energy: xr.Dataset
     manifest: dict
+    # in-memory stage products (the DEM Simulation and recorders), for notebooks and studies
+    # that re-run a later stage with other settings; empty for load_result
+    stages: dict = field(default_factory=dict, repr=False)
 
 
 def _versions() -> dict:
@@ -85,8 +89,14 @@ class _Progress:
             b.close()
 
 
-def run_case(case, out_dir="out", *, progress: bool | None = None) -> Result:
-    """Run a case (a Case, a path to a TOML file, or a dict) and write its outputs."""
+def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool = True,
+             checkpoint_every: float = 60.0) -> Result:
+    """Run a case (a Case, a path to a TOML file, or a dict) and write its outputs.
+
+    The DEM stage saves a checkpoint (DIR/<name>/checkpoint.pkl) every ``checkpoint_every``
+    seconds of wall time; with ``resume`` a run of the same resolved case continues from it
+    and ends with the outputs of an uninterrupted run. It is removed once the run is done.
+    """
     from dem.errors import InstabilityError
 
     case = _as_case(case)
@@ -98,9 +108,21 @@ def run_case(case, out_dir="out", *, progress: bool | None = None) -> Result:
                 "physics": list(case.physics), "status": "running"}
     attrs = {"case": case.name, "seed": case.seed, "fidelity": case.fidelity}
     try:
-        dem = run_dem(case, progress=prog)
+        sound = None
+        if "acoustic" in case.physics:
+            from coupling.dem_run import step_plan
+            from coupling.sound import SoundRecorder
+            sound = SoundRecorder(case, step_plan(case)["time_step"])
+        ckpt = out / "checkpoint.pkl"
+        if not resume:
+            ckpt.unlink(missing_ok=True)
+        dem = run_dem(case, progress=prog, on_forces=sound,
+                      force_every=sound.plan["every"] if sound is not None else 0,
+                      checkpoint=ckpt, checkpoint_every=checkpoint_every)
+        sound = dem["on_forces"]
     except InstabilityError as err:
         prog.close()
+        (out / "checkpoint.pkl").unlink(missing_ok=True)  # resuming would only diverge again
         rec = getattr(err, "series", None)
         if rec is not None and rec.rows:
             write_dataset(rec.dataset({**attrs, "status": "unstable"}), out / "dem.nc")
@@ -123,38 +145,63 @@ def run_case(case, out_dir="out", *, progress: bool | None = None) -> Result:
         metrics = state_metrics(series, energy, case)
         energy.attrs["vibration_state"] = classify(metrics)
         energy.attrs.update({f"state_{k}": v for k, v in metrics.items() if k not in ("frequency", "gamma")})
-    heat_times = {}
+    heat_times, cpu_stage = {}, {}
+    if sound is not None:
+        t0, c0 = _time.perf_counter(), _time.process_time()
+        acoustic = _sound_stage(case, dem, sound, energy, attrs)
+        write_dataset(acoustic, out / "acoustic.nc")
+        energy = energy.assign(acoustic_energy=(("band", "path"), acoustic.band_energy.values, {
+            "units": "J", "long_name": "sound radiated to the room over the analysis window, by band and path",
+            "method": acoustic.attrs["method"]})).assign_coords(band=acoustic.band.values, path=acoustic.path.values)
+        heat_times["acoustic"] = _time.perf_counter() - t0
+        cpu_stage["acoustic"] = _time.process_time() - c0
     if "thermal" in case.physics:
-        t0 = _time.perf_counter()
+        t0, c0 = _time.perf_counter(), _time.process_time()
         heat = _heat_stage(case, dem, energy, prog)
         write_dataset(heat.thermal, out / "thermal.nc")
+        if has_container_field(heat.thermal):
+            write_container_vtu(heat.thermal, out / "container.vtu")
         save_ir_png(heat.ir_image, out / "ir_outer_surface.png",
                     f"{case.name}: outer surface after {case.thermal.duration:g} s")
         energy = xr.merge([energy, heat.energy_dataset()], combine_attrs="override")
         energy.attrs.update({f"heat_{k}": v for k, v in heat.attrs.items()
                              if isinstance(v, (int, float, str)) and not isinstance(v, bool)})
         heat_times["heat"] = _time.perf_counter() - t0
+        cpu_stage["heat"] = _time.process_time() - c0
+    if case.drive.frequency > 0:
+        from coupling.share import input_energy_paper, with_share
+        energy = with_share(energy, case, input_energy_paper(series, float(dem["model"].mass.sum()),
+                                                             case.drive.frequency))
     t0 = _time.perf_counter()
     write_dataset(series, out / "dem.nc")
     write_dataset(energy, out / "energy.nc")
     ke_profile_figure(series, out / "ke_profile.png",
                       f"{case.name}: {case.drive.frequency:g} Hz, Γ = {case.drive.gamma:.3g}")
+    frames = dem["frames"].dataset()
+    write_dataset(frames, out / "frames.nc")
+    if frames.sizes["frame"]:
+        write_particles_vtu(frames, out / "particles.vtu",
+                            thermal=heat.thermal if "thermal" in case.physics else None)
     times = dict(dem["times"], **heat_times, write=_time.perf_counter() - t0)
+    cpu_times = dict(times.pop("cpu", {}), **cpu_stage)
     times["total"] = _time.perf_counter() - wall0
     sim = dem["sim"]
     manifest.update(
         status="ok",
         wall_time=times,
+        cpu_time=cpu_times,
         fidelity_knobs={**dem["plan"], "stiffness_scale": case.dem.stiffness_scale,
                         "skin": case.dem.skin_length,
                         "restitution_mapping": case.dem.restitution_mapping},
         settle=dem["settle"],
+        resumed_from_checkpoint=dem["resumed"],
         dem={"particles": sim.n, "steps": sim.step_count, "neighbour_rebuilds": sim.rebuilds,
              "device": str(sim.device), "threads": sim.threads},
         closure_relative=float(energy.closure_relative),
     )
     write_json(manifest, out / "manifest.json")
-    return Result(out, series, energy, manifest)
+    ckpt.unlink(missing_ok=True)
+    return Result(out, series, energy, manifest, stages={"dem": dem, "sound": sound})
 
 
 def _heat_stage(case, dem, energy, progress):
@@ -167,7 +214,20 @@ def _heat_stage(case, dem, energy, progress):
                         radius=dem["model"].radius, particle_power=particle_power,
                         wall_power=wall_power, input_power=float(energy.input_power),
                         stiffness_scale=case.dem.stiffness_scale)
-    return run_heat(case, window, progress=progress)
+    return run_heat(case, window, progress=progress, element_size=case.thermal.element_size)
+
+
+def _sound_stage(case, dem, sound, energy, attrs):
+    """Analysis-window source records -> band energies by path (coupling.sound)."""
+    from coupling.sound import acoustic_dataset
+
+    sound.flush()
+    window = float(energy.attrs["window_end"] - energy.attrs["window_start"])
+    calibration = None
+    if case.acoustic.method == "field":
+        from coupling.sound_field import field_windows
+        calibration = field_windows(case, dem, sound)
+    return acoustic_dataset(case, sound, window, attrs, field=calibration)
 
 
 def load_result(directory) -> Result:

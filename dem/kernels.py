@@ -241,7 +241,7 @@ def step_kernels(heat: bool = False):
             if p_on[p] != 0:
                 p_on[p] = 0
                 hist[p] = wp.vec4d()
-            if record != 0:
+            if (record & 1) != 0:
                 p_energy[p] = ZERO
             return
         p_on[p] = 1
@@ -264,7 +264,7 @@ def step_kernels(heat: bool = False):
         td = c.f_td
         p_f[p] = vec16d(c.f_ne, c.f_nd, law.mu_r * (c.f_ne + c.f_nd), c.slip, c.exchange,
                         n[0], n[1], n[2], ft[0], ft[1], ft[2], td[0], td[1], td[2], ai, aj)
-        if record != 0:
+        if (record & 1) != 0:
             p_energy[p] = contact_energy(delta, r_eff, law, c.spring)
         if wp.static(heat):
             # this step's dissipation at the contact, frame-independent and >= 0 but for the
@@ -290,7 +290,8 @@ def step_kernels(heat: bool = False):
                         ledger: wp.array(dtype=ledger_vec), ledger_sync: wp.array(dtype=ledger_vec),
                         x_sync: wp.array(dtype=wp.vec3d), v_sync: wp.array(dtype=wp.vec3d),
                         w_sync: wp.array(dtype=wp.vec3d), f_wall: wp.array2d(dtype=wp.vec3d),
-                        e_wall: wp.array(dtype=wp.float64), p_heat: wp.array(dtype=wp.float64),
+                        e_wall: wp.array(dtype=wp.float64), f_contact: wp.array(dtype=wp.vec3d),
+                        p_heat: wp.array(dtype=wp.float64),
                         heat_share_pp: wp.float64, heat_share_pw: wp.float64,
                         heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64)):
         i = wp.tid() + offset
@@ -457,7 +458,7 @@ def step_kernels(heat: bool = False):
                     q_w += law.mu_r * (c.f_ne + c.f_nd) * ri * wp.length(wp_[i]) * dt
                     q_p += heat_share_pw * q_w
                     heat_wall[i, wall] = heat_wall[i, wall] + (ONE - heat_share_pw) * q_w
-                if record != 0:
+                if (record & 1) != 0:
                     e_w += contact_energy(delta, r_eff, law, c.spring)
             elif (mask & (1 << wall)) != 0:
                 whist[i, wall] = wp.vec4d()
@@ -502,6 +503,8 @@ def step_kernels(heat: bool = False):
         book = ledger[i] + book
         if record != 0:
             x_sync[i] = xi
+            f_contact[i] = force
+        if (record & 1) != 0:
             v_sync[i] = vi
             w_sync[i] = om
             e_wall[i] = e_w

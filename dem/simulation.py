@@ -63,6 +63,7 @@ class Simulation:
         self.w_sync = wp.zeros(n, dtype=wp.vec3d, device=dev)
         self.f_wall = wp.zeros((n, 3), dtype=wp.vec3d, device=dev)
         self.e_wall = wp.zeros(n, dtype=wp.float64, device=dev)
+        self.f_contact = wp.zeros(n, dtype=wp.vec3d, device=dev)
         self.rebuild_flag = wp.zeros(1, dtype=wp.int32, device=dev)
         self.heat = bool(model.heat)
         self.pair_kernel, self.particle_kernel = K.step_kernels(self.heat)
@@ -90,6 +91,30 @@ class Simulation:
         self._sample = None
         if n:
             self.rebuild()
+
+    # ------------------------------------------------------------ checkpoints
+    _STATE_SCALARS = ("step_count", "t0", "first", "rebuilds", "npairs", "cap", "_synced_step")
+
+    def state(self) -> dict:
+        """Everything the next steps depend on, as NumPy copies: ``restore`` continues bit for bit."""
+        out = {k: getattr(self, k) for k in self._STATE_SCALARS}
+        # the per-pair force records are rewritten for every contact before they are read
+        out["arrays"] = {k: a.numpy().copy() for k, a in vars(self).items()
+                         if isinstance(a, wp.array) and k != "p_f"}
+        return out
+
+    def restore(self, state: dict):
+        """Continue from ``state()`` of a Simulation of the same model."""
+        arrays = state["arrays"]
+        if arrays["x"].shape[0] != self.n:
+            raise ValueError(f"checkpoint holds {arrays['x'].shape[0]} particles, the model {self.n}")
+        for k in self._STATE_SCALARS:
+            setattr(self, k, state[k])
+        for k, a in arrays.items():
+            setattr(self, k, wp.array(a, dtype=getattr(self, k).dtype, device=self.device))
+        self.p_f = wp.zeros(self.cap, dtype=K.vec16d, device=self.device)
+        self._cmds = None   # the packed launches point at the old arrays
+        self._sample = None
 
     # ------------------------------------------------------------------ time
     @property
@@ -221,7 +246,7 @@ class Simulation:
             self.j_start, self.j_pairs, self.p_f, self.p_on,
             self.walls, self.pw_law, self.whist, self.wmask, m.gravity, dt, self.first, 0, self.x_build,
             0.5 * m.skin, (self.check_every - 1) * dt, self.rebuild_flag, self.ledger,
-            self.ledger_sync, self.x_sync, self.v_sync, self.w_sync, self.f_wall, self.e_wall,
+            self.ledger_sync, self.x_sync, self.v_sync, self.w_sync, self.f_wall, self.e_wall, self.f_contact,
             self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall]
         self._cmds = (self._ranges(self.pair_kernel, self.npairs, pair_inputs),
                       self._ranges(self.particle_kernel, self.n, particle_inputs))
@@ -242,15 +267,21 @@ class Simulation:
         elif cmds:
             cmds[0].launch()
 
-    def step(self, record: bool = False):
-        """Advance one time step; with ``record`` the synchronised state is kept for ``sample``."""
+    def step(self, record: bool = False, on_forces=None):
+        """Advance one time step; with ``record`` the synchronised state is kept for ``sample``.
+
+        ``on_forces(forces)`` is called with this step's contact forces (see ``_forces``): the
+        kernels then write forces and positions only (record flag bit 2), not the energies and
+        the synchronised velocities of a full sample (bit 1), so sampling forces at an
+        acoustic rate costs little.
+        """
         m, dt = self.model, self.dt
         t = self.time
         d = m.drive
         self.walls.z_bottom = d.position(t)
         self.walls.v_wall = d.velocity(t)
         self.walls.v_half = (d.position(t) - d.position(t - dt)) / dt
-        rec = int(record)
+        rec = int(record) | (2 if on_forces is not None else 0)
         pair_cmds, particle_cmds = self._commands()
         for c in pair_cmds:
             c.set_param_by_name("record", rec)
@@ -263,6 +294,8 @@ class Simulation:
         if record:
             self._synced_step = self.step_count
             self._sample = None
+        if on_forces is not None:
+            on_forces(self._forces(t))
         self.first = 0
         self.step_count += 1
         if self.n and self.step_count % self.check_every == 0 and self.rebuild_flag.numpy()[0]:
@@ -270,13 +303,32 @@ class Simulation:
                 self._sample = self._take_sample()
             self.rebuild()
 
-    def run(self, n_steps: int, record_every: int = 0, on_sample=None):
-        """Advance n_steps, calling on_sample(sample) every record_every steps (0: never)."""
+    def run(self, n_steps: int, record_every: int = 0, on_sample=None, force_every: int = 0, on_forces=None):
+        """Advance n_steps, calling on_sample(sample) every record_every steps (0: never) and
+        on_forces(forces) every force_every steps (0: never)."""
         for s in range(n_steps):
             rec = record_every > 0 and (self.step_count % record_every == 0)
-            self.step(rec)
+            frc = on_forces if force_every > 0 and self.step_count % force_every == 0 else None
+            self.step(rec, frc)
             if rec and on_sample is not None:
                 on_sample(self.sample())
+
+    def _forces(self, t: float) -> dict:
+        """Contact forces at the force evaluation of time t, in the internal (cell-sorted) order.
+
+        The arrays are views of buffers the next step overwrites: use them at once. Order does
+        not matter to what they feed (sums per grid cell or wall patch).
+        """
+        return {
+            "time": t,
+            "container_z": self.model.drive.position(t),
+            "x": self.x_sync.numpy(),                 # (N, 3) lab frame, m
+            "force": self.f_contact.numpy(),          # (N, 3) total contact force on each particle, N
+            "wall_force": self.f_wall.numpy(),        # (N, 3 walls, 3) force of each wall on each particle, N
+            "radius": self.radius.numpy(),
+            "mass": self.mass.numpy(),
+            "ids": self.ids.numpy(),                  # original index of each row
+        }
 
     def quench(self):
         """Set all velocities and spins to zero (packing preparation only: not physical)."""

@@ -1,0 +1,399 @@
+"""``graindamp report DIR``: figures and a summary page from the outputs already on disk.
+
+Nothing is recomputed: the report reads what ``run`` (or ``sweep``) wrote and draws it,
+so it can be re-made after the plotting changes, on another machine, or for an old run.
+It writes into ``DIR/report/``: the figures, ``summary.md`` and ``summary.html`` (the same
+content; the HTML embeds the figures by relative path, so the folder can be moved).
+
+A run directory holds energy.nc (and dem.nc, manifest.json, possibly thermal.nc,
+acoustic.nc, frames.nc). Each figure is drawn when its input exists and is skipped
+otherwise; the summary lists what was skipped and why, so that a missing figure is never
+silent. A sweep directory holds sweep.nc: the swept parameters as dimensions, the
+energy.nc variables and a string ``vibration_state`` per point.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+import re
+
+import numpy as np
+import xarray as xr
+
+from coupling import report_figures as rf
+from coupling.outputs import _atomic
+
+REPORT_DIR = "report"
+
+
+class NotAReportDirectory(ValueError):
+    """The directory holds neither a run's energy.nc nor a sweep's sweep.nc."""
+
+
+def _open(path: Path):
+    return xr.load_dataset(path) if path.exists() else None
+
+
+def _num(x, unit: str = "", digits: int = 4) -> str:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if not math.isfinite(v):
+        return "n/a"
+    return f"{v:.{digits}g}" + (f" {unit}" if unit and unit != "1" else "")
+
+
+def _pct(x) -> str:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    return f"{100.0 * v:.2f} %" if math.isfinite(v) else "n/a"
+
+
+def _inline(text: str) -> str:
+    """The two bits of Markdown the summary uses (**bold**, `code`) as HTML."""
+    t = html.escape(text)
+    t = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", t)
+    return re.sub(r"`(.+?)`", r"<code>\1</code>", t)
+
+
+class _Page:
+    """Blocks of a summary, rendered to Markdown and to HTML from the same content."""
+
+    def __init__(self):
+        self.blocks = []
+
+    def h(self, level: int, text: str):
+        self.blocks.append(("h", level, text))
+
+    def p(self, text: str):
+        self.blocks.append(("p", text))
+
+    def items(self, items):
+        items = list(items)
+        if items:
+            self.blocks.append(("ul", items))
+
+    def table(self, header, rows):
+        self.blocks.append(("table", [str(h) for h in header], [[str(c) for c in r] for r in rows]))
+
+    def image(self, name: str, caption: str):
+        self.blocks.append(("img", name, caption))
+
+    def markdown(self) -> str:
+        out = []
+        for b in self.blocks:
+            if b[0] == "h":
+                out.append("#" * b[1] + " " + b[2])
+            elif b[0] == "p":
+                out.append(b[1])
+            elif b[0] == "ul":
+                out.append("\n".join(f"- {i}" for i in b[1]))
+            elif b[0] == "table":
+                esc = lambda c: c.replace("|", "\\|")
+                out.append("\n".join(["| " + " | ".join(esc(c) for c in b[1]) + " |",
+                                      "|" + "---|" * len(b[1])]
+                                     + ["| " + " | ".join(esc(c) for c in r) + " |" for r in b[2]]))
+            elif b[0] == "img":
+                out.append(f"![{b[2]}]({b[1]})\n\n*{b[2]}*")
+        return "\n\n".join(out) + "\n"
+
+    def html(self, title: str) -> str:
+        e = html.escape
+        out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+               f"<title>{e(title)}</title>",
+               "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}"
+               "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
+               "text-align:left}th{background:#eee}img{max-width:100%}figure{margin:1.5em 0}"
+               "figcaption{font-style:italic;color:#444}</style></head><body>"]
+        for b in self.blocks:
+            if b[0] == "h":
+                out.append(f"<h{b[1]}>{e(b[2])}</h{b[1]}>")
+            elif b[0] == "p":
+                out.append(f"<p>{_inline(b[1])}</p>")
+            elif b[0] == "ul":
+                out.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in b[1]) + "</ul>")
+            elif b[0] == "table":
+                out.append("<table><tr>" + "".join(f"<th>{e(c)}</th>" for c in b[1]) + "</tr>"
+                           + "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in b[2])
+                           + "</table>")
+            elif b[0] == "img":
+                out.append(f'<figure><img src="{e(b[1])}" alt="{e(b[2])}"><figcaption>{e(b[2])}'
+                           "</figcaption></figure>")
+        out.append("</body></html>")
+        return "\n".join(out) + "\n"
+
+
+def _write_text(text: str, path: Path) -> Path:
+    def w(tmp):
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+    _atomic(path, w)
+    return path
+
+
+def _finish(page: _Page, out: Path, title: str, written: list[Path]) -> list[Path]:
+    written.append(_write_text(page.markdown(), out / "summary.md"))
+    written.append(_write_text(page.html(title), out / "summary.html"))
+    return written
+
+
+def make_report(directory) -> list[Path]:
+    """Figures and summary.md / summary.html for a run or a sweep directory; returns the
+    files written (all under DIR/report/). Raises NotAReportDirectory otherwise."""
+    d = Path(directory)
+    if not d.is_dir():
+        raise NotAReportDirectory(f"{d}: no such directory")
+    if (d / "sweep.nc").exists():
+        return _sweep_report(d)
+    if (d / "energy.nc").exists():
+        return _run_report(d)
+    if (d / "manifest.json").exists():
+        status = json.loads((d / "manifest.json").read_text()).get("status", "unknown")
+        raise NotAReportDirectory(f"{d}: the run did not finish (manifest status {status!r}): no energy.nc to report")
+    raise NotAReportDirectory(f"{d}: not a run directory (no energy.nc) nor a sweep directory (no sweep.nc)")
+
+
+# ------------------------------------------------------------------------ one run
+
+def _case_rows(case: dict, manifest: dict, energy: xr.Dataset) -> list[list[str]]:
+    p, c, dr = case.get("particles", {}), case.get("container", {}), case.get("drive", {})
+    n = manifest.get("dem", {}).get("particles", p.get("count"))
+    rows = [["physics", ", ".join(case.get("physics", manifest.get("physics", [])))],
+            ["fidelity", str(case.get("fidelity", energy.attrs.get("fidelity", "")))],
+            ["seed", str(manifest.get("seed", energy.attrs.get("seed", "")))]]
+    if p:
+        rows.append(["particles", f"N = {n} × {p.get('material', '')}, d = {_num(p.get('diameter', float('nan')) * 1e3, 'mm')}, "
+                                  f"total mass {_num(p.get('total_mass', float('nan')), 'kg')}"])
+    if c:
+        rows.append(["container", f"{c.get('material', '')}, inner Φ {_num(c.get('inner_diameter', float('nan')) * 1e3, 'mm')} × "
+                                  f"{_num(c.get('inner_height', float('nan')) * 1e3, 'mm')}, wall "
+                                  f"{_num(c.get('wall_thickness', float('nan')) * 1e3, 'mm')}, "
+                                  f"{'lid' if c.get('lid', True) else 'open top'}"])
+    if dr:
+        rows.append(["drive", f"f = {_num(dr.get('frequency'), 'Hz')}, Γ = {_num(dr.get('gamma'))}, "
+                              f"A = {_num(dr.get('amplitude'), 'm')}; {dr.get('transient_periods')} transient + "
+                              f"{dr.get('analysis_periods')} analysis periods"])
+    return rows
+
+
+def _energy_rows(e: xr.Dataset) -> list[list[str]]:
+    w_in = float(e.input_work)
+    rows = [["input work W_in", _num(w_in, "J"), "over the analysis window"],
+            ["input power", _num(e.input_power, "W"), "ledger, W_in / window"]]
+    for name, unit, note in (("input_power_eq15", "W", "paper eq. 15"), ("loss_factor", "1", "paper eq. 19"),
+                             ("dynamic_mass", "kg", "paper eq. 18")):
+        if name in e:
+            rows.append([name.replace("_", " "), _num(e[name], unit), note])
+    diss = e.dissipation
+    rows.append(["dissipation, total", _num(float(diss.sum()), "J"), f"{_pct(float(diss.sum()) / w_in) if w_in else 'n/a'} of W_in"])
+    for c in diss.contact.values:
+        v = float(diss.sel(contact=c).sum())
+        rows.append([f"dissipation, {rf.CONTACT_LABELS.get(str(c), str(c))}", _num(v, "J"),
+                     f"{_pct(v / w_in) if w_in else 'n/a'} of W_in"])
+    for m in diss.mechanism.values:
+        v = float(diss.sel(mechanism=m).sum())
+        rows.append([f"dissipation, {str(m).replace('_', ' ')}", _num(v, "J"),
+                     f"{_pct(v / w_in) if w_in else 'n/a'} of W_in"])
+    rows.append(["stored energy change", _num(e.stored_energy_change, "J"), "kinetic + potential + elastic"])
+    rows.append(["closure residual", _num(e.closure_residual, "J"),
+                 f"{_num(e.closure_relative) if 'closure_relative' in e else 'n/a'} of W_in"])
+    heat = (("heat_generated", "J", "heat put into the heat model"), ("heat_stored", "J", ""),
+            ("heat_convected", "J", ""), ("heat_radiated", "J", ""),
+            ("heat_stored_paper", "J", "Q_H as the paper measures it"),
+            ("alpha_h_paper", "1", "thermal share, paper eq. 36"),
+            ("alpha_h_budget", "1", "thermal share, whole heat budget"))
+    for name, unit, note in heat:
+        if name in e:
+            rows.append([name.replace("_", " "), _num(e[name], unit), note])
+    if "acoustic_energy" in e:
+        a = e.acoustic_energy
+        if "path" in a.dims:
+            for p in a.path.values:
+                rows.append([f"sound energy, {p} path", _num(float(a.sel(path=p).sum()), "J"), "all bands"])
+        else:
+            rows.append(["sound energy", _num(float(a.sum()), "J"), "all bands"])
+    return rows
+
+
+def _state_text(e: xr.Dataset) -> str:
+    state = e.attrs.get("vibration_state")
+    if state is None:
+        return "vibration state: not classified (no drive, or an analysis window too short)"
+    metrics = {k[len("state_"):]: v for k, v in e.attrs.items() if k.startswith("state_")}
+    shown = ", ".join(f"{k.replace('_', ' ')} {_num(v, digits=3)}" for k, v in metrics.items())
+    return f"vibration state: **{state}**" + (f" ({shown})" if shown else "")
+
+
+def _run_report(d: Path) -> list[Path]:
+    out = d / REPORT_DIR
+    out.mkdir(parents=True, exist_ok=True)
+    energy = xr.load_dataset(d / "energy.nc")
+    manifest = json.loads((d / "manifest.json").read_text()) if (d / "manifest.json").exists() else {}
+    case = manifest.get("case", {})
+    name = case.get("name", energy.attrs.get("case", d.name))
+    dr = case.get("drive", {})
+    head = name + (f": {dr['frequency']:g} Hz, Γ = {dr['gamma']:.3g}" if "frequency" in dr and "gamma" in dr else "")
+    dem = _open(d / "dem.nc")
+    thermal = _open(d / "thermal.nc")
+    acoustic = _open(d / "acoustic.nc")
+    frames = _open(d / "frames.nc")
+    written: list[Path] = []
+    figures: list[tuple[str, str]] = []
+    skipped: list[str] = []
+
+    def fig(path: Path, caption: str):
+        written.append(path)
+        figures.append((path.name, caption))
+
+    if dem is not None and "ke_profile_translational" in dem:
+        from coupling.figures import ke_profile_figure
+        fig(ke_profile_figure(dem, out / "ke_profile.png", head),
+            "kinetic energy per particle against height at the recorded phases (paper Fig. 2)")
+    else:
+        skipped.append("kinetic energy against height: " + ("no dem.nc" if dem is None else
+                                                            "dem.nc has no ke_profile_* variables"))
+    fig(rf.ledger_figure(energy, out / "ledger.png", head),
+        "where the input work of the analysis window went: dissipation by mechanism and contact, "
+        "stored energy and the closure residual")
+    if "share" in energy and {"view", "form"} <= set(energy.share.dims):
+        fig(rf.share_figure(energy.share, out / "shares.png", head),
+            "shares of the input energy, paper view and ledger view side by side (paper Fig. 5d)")
+    else:
+        skipped.append("share bars (paper Fig. 5d): energy.nc has no `share` variable with dims (view, form)")
+    if acoustic is None:
+        skipped.append("sound spectra: no acoustic.nc (the case's physics has no \"acoustic\", or its stage did not run)")
+    elif "spectrum" in acoustic or "band_energy" in acoustic:
+        fig(rf.spectra_figure(acoustic, out / "sound_spectra.png", head),
+            "radiated sound by path (particles, wall): energy spectra and band energies")
+        if "spectrum" not in acoustic:
+            skipped.append("sound spectrum lines: acoustic.nc has no `spectrum` (band energies drawn)")
+        if "band_energy" not in acoustic:
+            skipped.append("sound band bars: acoustic.nc has no `band_energy` (spectra drawn)")
+    else:
+        skipped.append("sound spectra: acoustic.nc has neither `spectrum` nor `band_energy`")
+    if thermal is None:
+        skipped.append("temperatures and IR maps: no thermal.nc (the case's physics has no \"thermal\")")
+    else:
+        from thermal.instruments import save_ir_png
+        fig(rf.temperature_figure(thermal, out / "temperature.png", head),
+            "temperatures over the heat run: particles, the two virtual probes, container, interior air")
+        if "ir_outer_side" in thermal:
+            fig(save_ir_png(thermal.ir_outer_side, out / "ir_outer_surface.png",
+                            f"{name}: outer side wall at the end"),
+                "virtual IR camera: the container's outer side wall, unrolled, at the end of the heat run")
+        else:
+            skipped.append("outer-wall IR map: thermal.nc has no `ir_outer_side`")
+        if "ir_bed_top" in thermal:
+            fig(save_ir_png(thermal.ir_bed_top, out / "ir_bed_top.png", f"{name}: bed top, lid open"),
+                "virtual IR camera with the lid open: the top of the bed at the end (the paper's view)")
+    if frames is None:
+        skipped.append("camera: no frames.nc (a run from before the frame recorder)")
+    elif frames.sizes.get("frame", 0) == 0:
+        skipped.append("camera: frames.nc holds no frames")
+    else:
+        from coupling.camera import camera_gif, camera_strip, frame_rate
+        rate = frame_rate(frames)
+        fig(camera_gif(frames, out / "camera.gif", title=head),
+            f"virtual side-view high-speed camera over one drive period ({frames.sizes['frame']} frames, "
+            f"{rate:.0f} frames/s); colour: translational kinetic energy, log scale")
+        fig(camera_strip(frames, out / "camera_strip.png", title=head),
+            "camera frames across one drive period")
+
+    page = _Page()
+    page.h(1, f"graindamp report: {name}")
+    page.p(_state_text(energy))
+    page.h(2, "Case")
+    page.table(["", ""], _case_rows(case, manifest, energy))
+    page.h(2, "Key numbers")
+    page.table(["quantity", "value", "note"], _energy_rows(energy))
+    if "share" in energy and {"view", "form"} <= set(energy.share.dims):
+        s = energy.share
+        page.h(3, "Energy distribution (share of the input energy)")
+        page.table(["view"] + [str(f) for f in s.form.values],
+                   [[str(v)] + [_pct(s.sel(view=v, form=f)) for f in s.form.values] for v in s.view.values])
+        page.items(f"{k[len('definition_'):].replace('_', ' ', 1)}: {v}" for k, v in s.attrs.items()
+                   if k.startswith("definition_"))
+    vtu = [f for f in ("particles.vtu", "container.vtu") if (d / f).exists()]
+    if vtu:
+        page.p("ParaView snapshots in the run directory: " + ", ".join(vtu)
+               + " (container frame, metres; particles: Point Gaussian scaled by `radius`).")
+    page.h(2, "Figures")
+    for fname, caption in figures:
+        page.image(fname, caption)
+    if skipped:
+        page.h(2, "Not drawn")
+        page.items(skipped)
+    return _finish(page, out, f"graindamp report: {name}", written)
+
+
+# ------------------------------------------------------------------------ a sweep
+
+def _sweep_report(d: Path) -> list[Path]:
+    out = d / REPORT_DIR
+    out.mkdir(parents=True, exist_ok=True)
+    sweep = xr.load_dataset(d / "sweep.nc")
+    dims = rf.swept_dims(sweep)
+    name = sweep.attrs.get("sweep", sweep.attrs.get("name", d.name))
+    written: list[Path] = []
+    figures: list[tuple[str, str]] = []
+    skipped: list[str] = []
+    if "vibration_state" in sweep and dims:
+        p = rf.state_map_figure(sweep, out / "state_map.png", f"{name}: vibration states")
+        written.append(p)
+        figures.append((p.name, "vibration state of every sweep point (regime map over the swept parameters)"))
+    else:
+        skipped.append("state map: sweep.nc has no `vibration_state`" if "vibration_state" not in sweep
+                       else "state map: sweep.nc has no swept dimensions")
+    if "share" in sweep and {"view", "form"} <= set(sweep.share.dims):
+        p = rf.sweep_share_figure(sweep, out / "shares.png", f"{name}: energy distribution")
+        written.append(p)
+        figures.append((p.name, "shares of the input energy at every sweep point, paper and ledger views "
+                                "(paper Fig. 6/7)"))
+    else:
+        skipped.append("share bars (paper Fig. 6/7): sweep.nc has no `share` variable with dims (view, form)")
+
+    page = _Page()
+    page.h(1, f"graindamp sweep report: {name}")
+    page.p("swept: " + ", ".join(f"{dim} ({sweep.sizes[dim]} values: "
+                                 + ", ".join(str(v) for v in sweep[dim].values) + ")" for dim in dims))
+    cols = [("vibration state", "vibration_state", None), ("input power", "input_power", "W"),
+            ("loss factor", "loss_factor", "1"), ("closure", "closure_relative", "1")]
+    cols = [c for c in cols if c[1] in sweep]
+    share_cols = []
+    if "share" in sweep and {"view", "form"} <= set(sweep.share.dims):
+        share_cols = [(str(v), str(f)) for v in sweep.share.view.values for f in sweep.share.form.values]
+    header = list(dims) + [c[0] + (f" ({c[2]})" if c[2] and c[2] != "1" else "") for c in cols] \
+        + [f"{f} share, {v} view" for v, f in share_cols]
+    rows = []
+    for idx in np.ndindex(*[sweep.sizes[dim] for dim in dims]):
+        sel = dict(zip(dims, idx))
+        row = [f"{sweep[dim].values[i]:g}" if np.issubdtype(sweep[dim].dtype, np.number)
+               else str(sweep[dim].values[i]) for dim, i in sel.items()]
+        for _, var, unit in cols:
+            v = sweep[var].isel(sel).values
+            if var == "vibration_state" and not str(v):
+                status = str(sweep["status"].isel(sel).values) if "status" in sweep else ""
+                row.append("no result" + (f" ({status})" if status else ""))
+            else:
+                row.append(str(v) if unit is None else _num(v))
+        for v, f in share_cols:
+            row.append(_pct(sweep.share.isel(sel).sel(view=v, form=f)))
+        rows.append(row)
+    page.h(2, "Points")
+    page.table(header, rows)
+    if "vibration_state" in sweep:
+        labels, counts = np.unique(np.asarray(sweep.vibration_state.values).astype(str), return_counts=True)
+        page.p("states: " + ", ".join(f"{lab or 'no result'} × {c}" for lab, c in zip(labels, counts)))
+    page.h(2, "Figures")
+    for fname, caption in figures:
+        page.image(fname, caption)
+    if skipped:
+        page.h(2, "Not drawn")
+        page.items(skipped)
+    return _finish(page, out, f"graindamp sweep report: {name}", written)

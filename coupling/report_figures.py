@@ -1,0 +1,362 @@
+"""Figures of ``graindamp report`` (coupling.report): each takes Datasets, writes one PNG
+atomically and returns its path. Energies in J, powers in W, shares as fractions of the
+input energy shown in per cent, temperatures in °C on the axes (K in the files)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+from matplotlib.colors import ListedColormap  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+
+from coupling.figures import _save  # noqa: E402
+
+FORM_COLOURS = {"collision": "tab:blue", "acoustic": "tab:orange", "thermal": "tab:red", "other": "tab:gray"}
+CONTACT_LABELS = {"particle_particle": "particle–particle", "particle_wall": "particle–wall"}
+STATES = ["solid-like", "micro-vibration", "intermediate", "strong", "gas-like"]
+STATE_COLOURS = ["#4c72b0", "#64b5cd", "#55a868", "#dd8452", "#c44e52"]
+MISSING_COLOUR = "#d9d9d9"
+
+
+def _label(s: str) -> str:
+    return str(s).replace("_", " ")
+
+
+def _stack(ax, x: float, parts, width: float = 0.6, legend: bool = True):
+    """One stacked bar at x: positive parts upwards from 0, negative parts downwards, so a
+    negative term (energy released, a share over 100 %) is visible instead of hiding
+    inside the stack. ``parts``: (label, value, colour)."""
+    up = down = 0.0
+    for label, value, colour in parts:
+        if not np.isfinite(value) or value == 0.0:
+            continue
+        base = up if value > 0 else down
+        ax.bar(x, value, width, bottom=base, color=colour, edgecolor="white", linewidth=0.5,
+               label=label if legend else None)
+        if value > 0:
+            up += value
+        else:
+            down += value
+    return up, down
+
+
+def ledger_figure(energy: xr.Dataset, path, title: str = "") -> Path:
+    """Dissipation by mechanism and contact, and the balance of the analysis window."""
+    path = Path(path)
+    diss = energy.dissipation
+    w_in = float(energy.input_work)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10.0, 4.4), gridspec_kw={"width_ratios": [2.2, 1.0]})
+    mech = [str(m) for m in diss.mechanism.values]
+    contacts = [str(c) for c in diss.contact.values]
+    x = np.arange(len(mech))
+    w = 0.8 / max(len(contacts), 1)
+    for j, c in enumerate(contacts):
+        vals = diss.sel(contact=c).values
+        bars = ax1.bar(x + (j - (len(contacts) - 1) / 2) * w, vals, w, label=CONTACT_LABELS.get(c, _label(c)))
+        for b, v in zip(bars, vals):
+            if w_in > 0 and np.isfinite(v):
+                ax1.annotate(f"{100 * v / w_in:.1f} %", (b.get_x() + b.get_width() / 2, max(v, 0.0)),
+                             ha="center", va="bottom", fontsize=7, xytext=(0, 2), textcoords="offset points")
+    ax1.set_xticks(x, [_label(m) for m in mech])
+    ax1.set_ylabel("energy dissipated over the window (J)")
+    ax1.set_title("dissipation by mechanism (labels: % of the input work)", fontsize=9)
+    ax1.legend(fontsize=8)
+    ax1.grid(True, axis="y", alpha=0.3)
+
+    parts = [(f"dissipation, {CONTACT_LABELS.get(c, _label(c))}", float(diss.sel(contact=c).sum()), col)
+             for c, col in zip(contacts, ["tab:blue", "tab:orange"])]
+    parts.append(("stored energy change", float(energy.stored_energy_change), "tab:purple"))
+    if "spring_stiffness_exchange" in energy:
+        parts.append(("tangential spring exchange", float(energy.spring_stiffness_exchange.sum()), "tab:olive"))
+    parts.append(("closure residual", float(energy.closure_residual), "black"))
+    ax2.bar(0, w_in, 0.6, color="tab:green", label="input work")
+    _stack(ax2, 1, parts)
+    ax2.axhline(0.0, color="black", lw=0.6)
+    ax2.set_xticks([0, 1], ["in", "out"])
+    ax2.set_ylabel("J")
+    rel = float(energy.closure_relative) if "closure_relative" in energy else float("nan")
+    ax2.set_title(f"balance: residual {float(energy.closure_residual):.3g} J ({rel:.2g} of input)", fontsize=9)
+    ax2.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12))
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    _save(fig, path)
+    return path
+
+
+def _forms(share: xr.DataArray):
+    return [str(f) for f in share.form.values]
+
+
+def thermal_is_nested(values: dict) -> bool:
+    """Whether a view's thermal share is part of its collision share rather than beside it.
+
+    The ledger view's collision, acoustic and other close to 1 on their own and its thermal
+    share is the part of collision still stored as heat (coupling/share.py); the paper's
+    four forms sum to 1 (α_o = 1 − the rest). Read from the numbers, not from the view name,
+    so that a view defined either way is drawn truthfully."""
+    rest = [values.get(f, np.nan) for f in ("collision", "acoustic", "other")]
+    finite = [v for v in rest if np.isfinite(v)]
+    t = values.get("thermal", np.nan)
+    return bool(finite) and np.isfinite(t) and abs(sum(finite) - 1.0) < 1e-6 and abs(t) > 1e-12
+
+
+def _share_bar(ax, x: float, values: dict, forms, width: float, legend: bool, labels: bool = False):
+    """One view's shares (fractions) as a stacked bar in per cent."""
+    nested = thermal_is_nested(values)
+    parts = [(_label(f), 100.0 * values[f], FORM_COLOURS.get(f, f"C{k}")) for k, f in enumerate(forms)
+             if not (nested and f == "thermal")]
+    _stack(ax, x, parts, width=width, legend=legend)
+    if nested:
+        t = 100.0 * values["thermal"]
+        ax.bar(x, t, width * 0.5, bottom=0.0, facecolor="none", edgecolor=FORM_COLOURS["thermal"], hatch="///",
+               linewidth=1.0, label="thermal (part of collision)" if legend else None)
+    if labels:
+        up = 0.0
+        for lab, val, _ in parts:
+            if np.isfinite(val) and val > 0:
+                if val >= 4.0:
+                    ax.text(x + 0.32 * width if nested and lab == "collision" else x, up + val / 2, f"{val:.1f}",
+                            ha="center", va="center", fontsize=7, color="white")
+                up += val
+    return nested
+
+
+def share_figure(share: xr.DataArray, path, title: str = "") -> Path:
+    """Stacked shares of the input energy, one bar per view (paper, ledger): paper Fig. 5d."""
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(4.8, 4.4))
+    views = [str(v) for v in share.view.values]
+    forms = _forms(share)
+    for i, v in enumerate(views):
+        values = {f: float(share.sel(view=v, form=f)) for f in forms}
+        _share_bar(ax, i, values, forms, 0.6, legend=True, labels=True)
+    ax.axhline(0.0, color="black", lw=0.6)
+    ax.axhline(100.0, color="black", lw=0.6, ls=":")
+    ax.set_xticks(range(len(views)), [f"{v} view" for v in views])
+    ax.set_ylabel("share of the input energy (%)")
+    ax.set_title(title or "energy distribution", fontsize=9)
+    _dedup_legend(ax)
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    _save(fig, path)
+    return path
+
+
+def _dedup_legend(ax):
+    handles, labels = ax.get_legend_handles_labels()
+    seen = {}
+    for h, lab in zip(handles, labels):
+        seen.setdefault(lab, h)
+    ax.legend(list(seen.values()), list(seen), fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+
+
+def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
+    """Radiated sound energy spectra by path, and band energies by path."""
+    path = Path(path)
+    has_spec = "spectrum" in acoustic
+    has_band = "band_energy" in acoustic
+    n = int(has_spec) + int(has_band)
+    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.2), squeeze=False)
+    axes = list(axes.ravel())
+    if has_spec:
+        ax = axes.pop(0)
+        s = acoustic.spectrum
+        f = s.frequency.values
+        for p in s.path.values:
+            y = s.sel(path=p).values
+            ok = (f > 0) & np.isfinite(y) & (y > 0)
+            ax.loglog(f[ok], y[ok], lw=1.0, label=_label(p))
+        for edge in (20.0e3, 50.0e3):
+            if f.size and f.min() < edge < f.max():
+                ax.axvline(edge, color="0.5", lw=0.6, ls=":")
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel(f"energy spectral density ({s.attrs.get('units', 'J/Hz')})")
+        ax.set_title("sound by path", fontsize=9)
+        ax.legend(fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    if has_band:
+        ax = axes.pop(0)
+        b = acoustic.band_energy
+        bands = [str(x) for x in b.band.values]
+        paths = [str(p) for p in b.path.values]
+        x = np.arange(len(bands))
+        w = 0.8 / max(len(paths), 1)
+        for j, p in enumerate(paths):
+            vals = b.sel(path=p).values
+            ax.bar(x + (j - (len(paths) - 1) / 2) * w, np.where(vals > 0, vals, np.nan), w, label=_label(p))
+        ax.set_xticks(x, bands, fontsize=7, rotation=20)
+        if np.any(b.values > 0):
+            ax.set_yscale("log")
+        ax.set_ylabel(f"radiated energy ({b.attrs.get('units', 'J')})")
+        ax.set_title("sound energy by band", fontsize=9)
+        ax.legend(fontsize=8)
+        ax.grid(True, axis="y", alpha=0.3)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    _save(fig, path)
+    return path
+
+
+def temperature_figure(thermal: xr.Dataset, path, title: str = "") -> Path:
+    """Temperatures over the heat run: particles (mean, range), probes, container, air."""
+    path = Path(path)
+    t = thermal.time.values
+    scale, unit = (60.0, "min") if t.size and t.max() > 600 else (1.0, "s")
+    tt = t / scale
+    c = lambda name: thermal[name].values - 273.15
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    if "particle_temperature_mean" in thermal:
+        ax.plot(tt, c("particle_temperature_mean"), color="black", lw=1.5, label="particles, mean")
+        if "particle_temperature_min" in thermal and "particle_temperature_max" in thermal:
+            ax.fill_between(tt, c("particle_temperature_min"), c("particle_temperature_max"), color="0.8",
+                            label="particles, min–max")
+    if "probe_temperature" in thermal:
+        for p in thermal.probe.values:
+            ax.plot(tt, thermal.probe_temperature.sel(probe=p).values - 273.15, lw=1.0, ls="--",
+                    label=f"probe {p}")
+    for name, label in (("container_temperature_mean", "container, mean"),
+                        ("ir_surface_temperature_mean", "outer side wall (IR field), mean"),
+                        ("air_temperature", "interior air")):
+        if name in thermal:
+            ax.plot(tt, c(name), lw=1.0, label=label)
+    ax.set_xlabel(f"time of shaking ({unit})")
+    ax.set_ylabel("temperature (°C)")
+    ax.set_title(title or "temperatures", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    _save(fig, path)
+    return path
+
+
+# ------------------------------------------------------------------------ sweeps
+
+def swept_dims(sweep: xr.Dataset) -> list[str]:
+    """The sweep's parameter dimensions: those of vibration_state, else of input_work."""
+    for name in ("vibration_state", "input_work"):
+        if name in sweep:
+            return list(sweep[name].dims)
+    return [d for d in sweep.dims if d not in ("view", "form", "mechanism", "contact", "band", "path")]
+
+
+def _find(dims, word):
+    return next((d for d in dims if word in d.lower()), None)
+
+
+def map_axes(sweep: xr.Dataset):
+    """(x dim, y dim or None) of the state map: frequency and gamma when swept."""
+    dims = swept_dims(sweep)
+    fx = _find(dims, "frequency")
+    gy = _find(dims, "gamma")
+    x = fx or (dims[0] if dims else None)
+    y = gy if gy and gy != x else next((d for d in dims if d != x), None)
+    return x, y
+
+
+def _coord_label(dim: str, value) -> str:
+    short = {"frequency": "f", "gamma": "Γ"}
+    name = next((v for k, v in short.items() if k in dim.lower()), _label(dim.split("_")[-1]))
+    unit = " Hz" if "frequency" in dim.lower() else ""
+    try:
+        return f"{name} = {float(value):g}{unit}"
+    except (TypeError, ValueError):
+        return f"{name} = {value}"
+
+
+def state_codes(states: xr.DataArray) -> xr.DataArray:
+    """Index into STATES of each label; -1 where the point has no (known) state."""
+    lab = np.asarray(states.values).astype(str)
+    codes = np.full(lab.shape, -1, dtype=int)
+    for k, s in enumerate(STATES):
+        codes[lab == s] = k
+    return states.copy(data=codes)
+
+
+def state_map_figure(sweep: xr.Dataset, path, title: str = "") -> Path:
+    """The vibration state of every sweep point on the (f, Γ) grid (paper §8 regime map)."""
+    path = Path(path)
+    xd, yd = map_axes(sweep)
+    st = sweep.vibration_state
+    other = [d for d in st.dims if d not in (xd, yd)]
+    if other:
+        # a third swept parameter: the map shows its first value (the title says which)
+        st = st.isel({d: 0 for d in other})
+    st = st.transpose(*[d for d in (yd, xd) if d is not None])
+    codes = state_codes(st).values
+    labels = np.asarray(st.values).astype(str)
+    if yd is None:
+        codes, labels = codes[None, :], labels[None, :]
+    ny, nx = codes.shape
+    cmap = ListedColormap([MISSING_COLOUR] + STATE_COLOURS)
+    fig, ax = plt.subplots(figsize=(1.3 * nx + 2.4, 0.9 * ny + 1.8))
+    ax.pcolormesh(np.arange(nx + 1) - 0.5, np.arange(ny + 1) - 0.5, codes + 1, cmap=cmap, vmin=0,
+                  vmax=len(STATES), edgecolors="white", linewidth=1.5)
+    for j in range(ny):
+        for i in range(nx):
+            text = labels[j, i] if codes[j, i] >= 0 else (labels[j, i] or "no result")
+            ax.text(i, j, text.replace("-", "-\n", 1) if len(text) > 10 else text, ha="center",
+                    va="center", fontsize=7)
+    xv = sweep[xd].values
+    ax.set_xticks(range(nx), [f"{v:g}" if np.issubdtype(np.asarray(xv).dtype, np.number) else str(v) for v in xv])
+    ax.set_xlabel(_label(xd) + (" (Hz)" if "frequency" in xd.lower() else ""))
+    if yd is not None:
+        yv = sweep[yd].values
+        ax.set_yticks(range(ny), [f"{v:g}" if np.issubdtype(np.asarray(yv).dtype, np.number) else str(v) for v in yv])
+        ax.set_ylabel(_label(yd))
+    else:
+        ax.set_yticks([])
+    sub = ", ".join(_coord_label(d, sweep[d].values[0]) for d in other)
+    ax.set_title((title or "vibration states") + (f" ({sub})" if sub else ""), fontsize=9)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in STATE_COLOURS]
+    ax.legend(handles, STATES, fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    _save(fig, path)
+    return path
+
+
+def sweep_share_figure(sweep: xr.Dataset, path, title: str = "") -> Path:
+    """Stacked shares per sweep point, one panel per view (paper Fig. 6/7)."""
+    path = Path(path)
+    share = sweep.share
+    dims = [d for d in share.dims if d not in ("view", "form")]
+    flat = share.stack(point=dims) if dims else share.expand_dims(point=[0])
+    n = flat.sizes["point"]
+    views = [str(v) for v in share.view.values]
+    forms = _forms(share)
+    fig, axes = plt.subplots(len(views), 1, figsize=(max(5.0, 0.55 * n + 2.5), 3.2 * len(views)),
+                             squeeze=False, sharex=True)
+    # ticks name the inner swept parameters; the outer one labels each group of bars
+    tick_dims = dims[1:] if len(dims) > 1 else dims
+    ticks = ["\n".join(_coord_label(d, flat.isel(point=k)[d].values) for d in tick_dims) for k in range(n)]
+    inner = int(np.prod([share.sizes[d] for d in dims[1:]])) if len(dims) > 1 else n
+    for ax, v in zip(axes[:, 0], views):
+        for k in range(n):
+            pt = flat.isel(point=k).sel(view=v)
+            values = {f: float(pt.sel(form=f)) for f in forms}
+            if not any(np.isfinite(x) for x in values.values()):
+                ax.text(k, 2.0, "no result", rotation=90, ha="center", va="bottom", fontsize=7)
+            _share_bar(ax, k, values, forms, 0.7, legend=True)
+        if len(dims) > 1:
+            for b in range(inner, n, inner):
+                ax.axvline(b - 0.5, color="black", lw=0.6)
+            if ax is axes[0, 0]:
+                for g, b in enumerate(range(0, n, inner)):
+                    ax.text(b + (inner - 1) / 2, 1.01, _coord_label(dims[0], share[dims[0]].values[g]),
+                            transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=8)
+        ax.axhline(0.0, color="black", lw=0.6)
+        ax.axhline(100.0, color="black", lw=0.6, ls=":")
+        ax.set_ylabel(f"{v} view: share (%)")
+        ax.grid(True, axis="y", alpha=0.3)
+        _dedup_legend(ax)
+    axes[-1, 0].set_xticks(range(n), ticks, fontsize=7)
+    fig.suptitle(title or "energy distribution across the sweep", fontsize=10, y=1.0 if len(dims) > 1 else None)
+    fig.tight_layout()
+    _save(fig, path)
+    return path

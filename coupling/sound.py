@@ -1,0 +1,256 @@
+"""From DEM contact forces to radiated sound: sources, the analytic sum, band energies by path.
+
+Two paths (PHYSICS §6):
+
+* **particles**: each ball's rigid-body acceleration A = F_contact/m makes it a dipole of
+  strength 2πρ₀a³A; its energy spectrum is R_rad(ω)|A(ω)|²/ω² (acoustic.sources, eq. 4).
+  Balls are summed incoherently, each ball's own collisions coherently. This is what the
+  balls radiate into the interior air; it reaches the room through the wall's mass-law
+  transmission loss (closed lid) or through the opening (open lid).
+* **wall**: the normal forces of the balls on the wall, summed over patches of
+  ``acoustic.wall_patch`` (forces within a patch add coherently, patches incoherently),
+  drive the wall as a thin plate (acoustic.fastpath: drive-point radiation plus the
+  reverberant bending field of each wall, bottom, side and lid, with its area and loss factor).
+
+The DEM is sampled every ``k`` steps during the analysis window; the records are cut into
+segments of ``acoustic.segment`` and Fourier transformed segment by segment, so memory stays
+(segment samples × N × 3) whatever the window length.
+
+Softened contacts (dem.stiffness_scale s ≠ 1) last s^(-2/5) times the Hertz time. The
+records are therefore compressed in time by c = s^(2/5) with their amplitude divided by c,
+which restores each pulse's Hertz duration and keeps its impulse: an isolated impact then
+has the spectrum of the real one. What the compression also shifts (the slow, drive-rate
+part of the forces, by 1/c) is an error of the softening, measured in docs/fidelity.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.fft
+
+from acoustic.fastpath import Plate, plate_radiated_energy_spectrum, transmitted_energy_spectrum
+from acoustic.sources import AIR, sphere_radiation_resistance, band_energies
+
+PATHS = ["particles", "wall"]
+WALLS = ["bottom", "side", "lid"]
+# diffuse-field absorption of the PMMA walls seen from inside (an open lid lets out the
+# share A_open / (A_open + alpha S_walls) of the interior sound)
+WALL_ABSORPTION = 0.02
+CFL = 0.3  # k-Wave Courant number used by the field windows
+
+
+def band_labels(edges) -> list[str]:
+    e = [f"{x:g}" for x in edges]
+    return [f"<{e[0]} Hz"] + [f"{a}-{b} Hz" for a, b in zip(e[:-1], e[1:])] + [f">{e[-1]} Hz"]
+
+
+def sample_plan(case, dem_time_step: float) -> dict:
+    """DEM steps between acoustic samples and the (real-time) sample interval.
+
+    The sample interval resolves acoustic.f_max and, for the field method, also satisfies the
+    k-Wave CFL bound, so field windows can step the solver once per sample.
+    """
+    a = case.acoustic
+    c = case.dem.stiffness_scale ** 0.4
+    target = 0.5 / a.f_max
+    if a.method == "field":
+        target = min(target, CFL * a.grid_spacing / AIR.c)
+    every = max(1, int(math.floor(target / (dem_time_step * c) + 1e-9)))
+    dt = every * dem_time_step * c
+    return {"every": every, "dt": dt, "compression": c, "f_nyquist": 0.5 / dt,
+            "segment_samples": max(8, int(round(a.segment / dt)))}
+
+
+class WallPatches:
+    """Patch index of each particle-wall contact: squares on bottom and lid, arc x height on the side."""
+
+    def __init__(self, inner_radius: float, inner_height: float, patch: float, lid: bool):
+        self.R, self.H, self.p, self.lid = inner_radius, inner_height, patch, lid
+        self.nb = max(1, math.ceil(2 * inner_radius / patch))
+        self.ns = max(1, math.ceil(2 * math.pi * inner_radius / patch))
+        self.nz = max(1, math.ceil(inner_height / patch))
+        self.offsets = [0, self.nb * self.nb, self.nb * self.nb + self.ns * self.nz]
+        self.count = self.offsets[2] + (self.nb * self.nb if lid else 0)
+        self.wall_of = np.zeros(self.count, dtype=int)
+        self.wall_of[self.offsets[1]:self.offsets[2]] = 1
+        self.wall_of[self.offsets[2]:] = 2
+
+    def normal_forces(self, x, z_container, wall_force):
+        """Normal force of each particle on each wall (N, 3) and the patch it presses on (N, 3)."""
+        rel_z = x[:, 2] - z_container
+        r = np.hypot(x[:, 0], x[:, 1])
+        safe = np.where(r > 0, r, 1.0)
+        fn = np.stack([wall_force[:, 0, 2],
+                       -(wall_force[:, 1, 0] * x[:, 0] + wall_force[:, 1, 1] * x[:, 1]) / safe,
+                       -wall_force[:, 2, 2]], axis=1)
+        clip = lambda v, n: np.clip(v, 0, n - 1)
+        ix = clip(np.floor((x[:, 0] + self.R) / self.p).astype(int), self.nb)
+        iy = clip(np.floor((x[:, 1] + self.R) / self.p).astype(int), self.nb)
+        theta = np.mod(np.arctan2(x[:, 1], x[:, 0]), 2 * math.pi)
+        js = clip(np.floor(theta * self.R / self.p).astype(int), self.ns)
+        jz = clip(np.floor(rel_z / self.p).astype(int), self.nz)
+        flat = ix * self.nb + iy
+        patch = np.stack([flat, self.offsets[1] + js * self.nz + jz,
+                          self.offsets[2] + flat if self.lid else np.zeros_like(flat)], axis=1)
+        if not self.lid:
+            fn[:, 2] = 0.0
+        return fn, patch
+
+    def plates(self, material, thickness: float, loss_factor: float) -> list[Plate]:
+        """Each wall as a plate of its own area (side: the unrolled cylinder)."""
+        side = math.sqrt(math.pi) * self.R  # square of the disc's area
+        kw = dict(E=material.youngs_modulus, nu=material.poisson_ratio, rho=material.density,
+                  h=thickness, eta=loss_factor)
+        return [Plate(lx=side, ly=side, **kw), Plate(lx=2 * math.pi * self.R, ly=self.H, **kw),
+                Plate(lx=side, ly=side, **kw)]
+
+
+class SoundRecorder:
+    """``on_forces`` callback of the DEM: accumulates the energy spectra of both paths.
+
+    ``spectrum`` are one-sided energy densities dE/df (J/Hz) summed over the segments seen so
+    far, on the frequency grid ``freq`` (Hz); ``duration`` the DEM time they cover (s).
+    """
+
+    def __init__(self, case, dem_time_step: float):
+        self.plan = sample_plan(case, dem_time_step)
+        self.dem_dt = dem_time_step
+        c = case.container
+        self.patches = WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, c.lid)
+        self.plates = self.patches.plates(case.wall_material, c.wall_thickness, case.acoustic.wall_loss_factor)
+        ns = self.plan["segment_samples"]
+        self.accel = None  # (segment samples, N, 3), allocated at the first sample
+        self.patch_force = np.zeros((ns, self.patches.count))
+        self.k = 0
+        self.freq = np.fft.rfftfreq(ns, self.plan["dt"])
+        self.spectrum = {"particles": np.zeros_like(self.freq), "wall": np.zeros_like(self.freq),
+                         "wall_by_wall": np.zeros((3, self.freq.size))}
+        self.duration = 0.0
+        self.segments = 0
+        self.radius = None
+
+    def __call__(self, f):
+        c = self.plan["compression"]
+        ids = f["ids"]
+        if self.radius is None:
+            self.radius = np.empty(ids.size)
+            self.radius[ids] = f["radius"]
+            self.accel = np.zeros((self.patch_force.shape[0], ids.size, 3), dtype=np.float32)
+        self.accel[self.k, ids] = f["force"] / (f["mass"][:, None] * c)
+        wf = f["wall_force"]
+        touching = np.flatnonzero(wf.reshape(len(wf), -1).any(axis=1))  # few: the bed's boundary
+        fn, patch = self.patches.normal_forces(f["x"][touching], f["container_z"], wf[touching])
+        self.patch_force[self.k] = np.bincount(patch.ravel(), weights=fn.ravel() / c,
+                                               minlength=self.patches.count)
+        self.k += 1
+        if self.k == self.accel.shape[0]:
+            self.flush()
+
+    def flush(self):
+        """Transform the samples held (zero-padded to a full segment) and add their spectra."""
+        if self.k == 0 or self.accel is None:
+            return
+        dt = self.plan["dt"]
+        self.accel[self.k:] = 0.0
+        self.patch_force[self.k:] = 0.0
+        w = 2 * math.pi * self.freq
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_w2 = np.where(w > 0, 1.0 / w**2, 0.0)
+        # orthogonal dipoles radiate independently: |A|^2 summed over the components
+        a2 = (np.abs(scipy.fft.rfft(self.accel, axis=0, workers=-1)) ** 2).sum(axis=2) * (dt * dt)
+        radii, group = np.unique(self.radius, return_inverse=True)
+        for g, a in enumerate(radii):
+            r_rad = sphere_radiation_resistance(w, a, AIR)
+            self.spectrum["particles"] += 2.0 * r_rad * inv_w2 * a2[:, group == g].sum(axis=1)
+        f2 = np.abs(np.fft.rfft(self.patch_force, axis=0)) ** 2 * dt * dt
+        for wall in range(3):
+            f2w = f2[:, self.patches.wall_of == wall].sum(axis=1)
+            if f2w.any():
+                total, _, _ = plate_radiated_energy_spectrum(self.freq, np.sqrt(f2w), self.plates[wall], AIR)
+                self.spectrum["wall_by_wall"][wall] += total
+        self.spectrum["wall"] = self.spectrum["wall_by_wall"].sum(axis=0)
+        self.duration += self.k * self.plan["every"] * self.dem_dt
+        self.segments += 1
+        self.k = 0
+
+
+def outside_particles_spectrum(case, freq, interior):
+    """The balls' interior sound that reaches the room: mass law through the closed cup, or
+    the opening's share of a diffuse interior field without a lid."""
+    c = case.container
+    if c.lid:
+        wm = case.wall_material
+        plate = Plate(E=wm.youngs_modulus, nu=wm.poisson_ratio, rho=wm.density, h=c.wall_thickness,
+                      eta=case.acoustic.wall_loss_factor)
+        return transmitted_energy_spectrum(freq, interior, plate, AIR), "mass-law transmission through the closed wall"
+    a_open = math.pi * c.inner_radius**2
+    s_walls = a_open + 2 * math.pi * c.inner_radius * c.inner_height
+    share = a_open / (a_open + WALL_ABSORPTION * s_walls)
+    return interior * share, f"open lid: share {share:.3f} of the diffuse interior field leaves through the opening"
+
+
+def _level(x, ref):
+    with np.errstate(divide="ignore"):
+        return 10 * np.log10(np.maximum(np.asarray(x, dtype=float), 0.0) / ref)
+
+
+def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field=None):
+    """acoustic.nc: spectra, band energies and powers per path, L_W, microphone levels.
+
+    ``window``: the analysis window the recorder covered (s). ``field``: optional dict of
+    per-band field/analytic ratios per path from the k-Wave windows (coupling.sound_field).
+    """
+    import xarray as xr
+    from acoustic.power import P_REF_W
+
+    edges = list(case.acoustic.band_edges)
+    labels = band_labels(edges)
+    freq = rec.freq
+    scale = window / rec.duration if rec.duration > 0 else 0.0
+    interior = rec.spectrum["particles"] * scale
+    outside_p, how = outside_particles_spectrum(case, np.maximum(freq, 1.0), interior)
+    wall = rec.spectrum["wall"] * scale
+    spectrum = np.stack([outside_p, wall])
+    energy = band_energies(freq, spectrum, edges)  # (path, band)
+    method = ["analytic"] * len(labels)
+    if field is not None:
+        energy = energy * field["ratio"]          # (path, band), 1 where the grid cannot resolve
+        method = field["band_method"]
+    power = energy / window
+    total_power = power.sum(axis=0)
+    c = case.container
+    # conformal surface 10 mm outside the container: L_p = L_W - 10 lg(S / 1 m^2) (ISO 3744 relation)
+    ro, ho = c.inner_radius + c.wall_thickness + 0.01, c.inner_height + 2 * c.wall_thickness + 0.02
+    s_near = 2 * math.pi * ro * ho + 2 * math.pi * ro**2
+    lw = _level(power.sum(axis=0), P_REF_W)
+    var = lambda dims, data, units, name, **kw: (dims, data, {"units": units, "long_name": name, **kw})
+    ds = xr.Dataset(
+        {
+            "spectrum": var(("path", "frequency"), spectrum / window, "J Hz-1 s-1",
+                            "radiated energy spectral density per second outside the container"),
+            "spectrum_interior": var(("frequency",), interior / window, "J Hz-1 s-1",
+                                     "energy the balls radiate into the interior air, per second"),
+            "band_energy": var(("band", "path"), energy.T, "J", "radiated energy over the analysis window"),
+            "band_power": var(("band", "path"), power.T, "W", "mean radiated power"),
+            "sound_power_level": var(("path",), _level(power.sum(axis=1), P_REF_W), "dB re 1 pW",
+                                     "L_W = 10 lg(W / 1 pW), paper eq. 25"),
+            "sound_power_level_band": var(("band",), lw, "dB re 1 pW", "L_W per band, both paths"),
+            "level_1m": var(("band",), lw - 10 * np.log10(4 * math.pi), "dB re 20 uPa",
+                            "mean sound pressure level on the 1 m sphere of ISO 3744, free field "
+                            "(L_p = L_W - 10 lg(4 pi r^2 / 1 m^2); the analytic path has no directivity)"),
+            "level_near_10mm": var(("band",), lw - 10 * np.log10(s_near), "dB re 20 uPa",
+                                   "level on a surface 10 mm outside the container (the paper's near-field "
+                                   "microphone): L_W - 10 lg(S / 1 m^2)"),
+            "band_method": var(("band",), np.array(method, dtype=object), "1",
+                               "analytic sum, or analytic sum calibrated by k-Wave windows"),
+        },
+        coords={"frequency": ("frequency", freq, {"units": "Hz"}), "band": labels, "path": PATHS},
+        attrs={**attrs, "band_edges": np.array(edges), "particles_to_outside": how,
+               "sample_interval": rec.plan["dt"], "dem_steps_per_sample": rec.plan["every"],
+               "time_compression": rec.plan["compression"], "f_nyquist": rec.plan["f_nyquist"],
+               "segments": rec.segments, "window": window,
+               "method": "field" if field is not None else "analytic"},
+    )
+    return ds

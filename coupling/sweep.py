@@ -1,0 +1,455 @@
+"""``graindamp sweep``: many cases from one base case, on dask.distributed, one combined Dataset.
+
+A sweep file (TOML) names a base case and the axes whose Cartesian product is the sweep::
+
+    base = "state_e_gas_like.toml"      # relative to the sweep file
+    name = "fig6"                       # optional; default: the sweep file's stem
+    [set]                               # optional: overrides applied to every point
+    "case.fidelity" = "fast"
+    [axes]
+    "drive.frequency" = [20, 50, 100]
+    "drive.gamma" = [0.8, 1.2, 2.5, 6]
+
+Keys in ``[set]`` and ``[axes]`` are dotted keys with the meaning of ``--set`` (either/or
+pairs included: an axis over ``drive.amplitude`` drops the base case's ``drive.gamma``);
+unquoted dotted keys (nested tables) work too. :func:`load_sweep` validates the file and
+resolves every point's case before anything runs, so a bad value anywhere is one
+:class:`~coupling.errors.CaseError` (exit 2), never a failed point hours into a sweep.
+
+Outputs, in ``DIR/<sweep name>/``:
+
+- ``points/<point name>/``: what ``graindamp run`` writes for that point. The point name is
+  ``<base case name>__<label><value>__...`` with one label per axis: the key's last segment
+  (``state_e_gas_like__frequency20__gamma0.8``), or the whole key when two axes share a
+  last segment; names over 100 characters are cut and end in a hash of the full name.
+- ``sweep.nc``: the combined Dataset. Each axis is a dimension named after its key with
+  non-alphanumerics replaced by ``_`` (``drive_frequency``, attribute ``key`` = the dotted
+  key). Every variable of the points' ``energy.nc`` is stacked over those dimensions (keeping
+  its own, e.g. ``dissipation[mechanism, contact]``), NaN where a point is not ok. String
+  variables ``status`` (ok | unstable | failed), ``message`` (the diagnosis or error, "" when
+  ok) and ``vibration_state`` ("" when not ok); ``wall_time`` (s, the manifest's total).
+
+Re-running a sweep runs only the points that are not done. A point is done when its
+``manifest.json`` says ``status = "ok"`` and records the same resolved case as the point
+resolves to now; the case's ``source`` path is left out of that comparison so that a moved
+or copied sweep directory is not recomputed.
+
+Each point is one dask task (:func:`run_point`) that calls :func:`~coupling.pipeline.run_case`
+in the worker and returns a small status record; a failing point never stops the others. By
+default the tasks run on a ``LocalCluster`` of single-threaded worker processes; with
+``scheduler`` they go to an existing cluster, whose workers must have graindamp installed
+and see the same file system. A fresh worker loads the Warp kernels that earlier runs
+compiled into ~/.cache/warp, and the settled beds of ~/.cache/graindamp, instead of
+rebuilding them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import re
+import shutil
+import sys
+import time as _time
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from coupling.case import Case, _is_safe_name, apply_overrides, resolve_case
+from coupling.errors import MISSING, CaseError, CaseFileError, format_key, format_value
+
+__all__ = ["Axis", "Point", "Sweep", "SweepResult", "load_sweep", "run_sweep", "run_point", "combine"]
+
+_TOP_KEYS = ("base", "name", "set", "axes")
+_MAX_NAME = 100
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.\-]+")
+
+
+@dataclass(frozen=True)
+class Axis:
+    key: str                    # dotted key as --set spells it, e.g. "drive.frequency"
+    path: tuple[str, ...]
+    dim: str                    # dimension name in sweep.nc, e.g. "drive_frequency"
+    values: tuple               # as given in the sweep file
+
+
+@dataclass(frozen=True)
+class Point:
+    name: str
+    values: tuple               # one value per axis
+    index: tuple[int, ...]      # position on the grid
+    case: Case
+
+
+@dataclass(frozen=True)
+class Sweep:
+    name: str
+    source: Path
+    base: Path
+    settings: tuple[str, ...]   # the [set] table as --set texts
+    axes: tuple[Axis, ...]
+    points: tuple[Point, ...]   # C order over the axes
+
+    def directory(self, out_dir) -> Path:
+        return Path(out_dir) / self.name
+
+    def points_dir(self, out_dir) -> Path:
+        return self.directory(out_dir) / "points"
+
+
+@dataclass
+class SweepResult:
+    directory: Path
+    dataset: object             # xarray.Dataset, as written to sweep.nc
+    records: list[dict]         # one per point, in point order (see run_point)
+
+    @property
+    def all_ok(self) -> bool:
+        return all(r["status"] == "ok" for r in self.records)
+
+
+# --------------------------------------------------------------------------------------
+# Loading and validation
+# --------------------------------------------------------------------------------------
+
+
+def _read_toml(path: Path, key=None) -> dict:
+    def bad(problem):
+        return CaseError(key, str(path), problem) if key else CaseFileError(path, problem)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise bad("no such file") from None
+    except IsADirectoryError:
+        raise bad("is a directory, not a TOML file") from None
+    except UnicodeDecodeError:
+        raise bad("is not UTF-8 text") from None
+    except (OSError, ValueError) as exc:
+        raise bad(f"cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise bad(f"invalid TOML: {exc}") from None
+
+
+def _dotted_path(text: str, where: str) -> tuple[str, ...]:
+    try:
+        doc = tomllib.loads(f"{text} = 0") if text.strip() else None
+    except tomllib.TOMLDecodeError:
+        doc = None
+    path = []
+    while isinstance(doc, dict) and len(doc) == 1:
+        (k, doc), = doc.items()
+        path.append(k)
+    if doc != 0 or not path:
+        raise CaseError(where, text, "a key here must be a dotted key such as drive.frequency")
+    return tuple(path)
+
+
+def _leaves(table: Mapping, where: str) -> list[tuple[tuple[str, ...], str, object]]:
+    """(path, shown key, value) for every leaf; top-level keys may be dotted texts
+    ("drive.frequency"), keys of nested tables are single segments."""
+    out = []
+
+    def walk(node, prefix):
+        for k, v in node.items():
+            path = prefix + (k,) if prefix else _dotted_path(k, where)
+            if isinstance(v, Mapping):
+                walk(v, path)
+            else:
+                out.append((path, format_key(path), v))
+    walk(table, ())
+    return out
+
+
+def _toml_value(value, key) -> str:
+    """A TOML literal that parses back to ``value`` (for apply_overrides' --set texts)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ("nan" if value != value else ("inf" if value > 0 else "-inf"))
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # JSON string escapes are valid TOML
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v, key) for v in value) + "]"
+    raise CaseError(key, value, "must be a number, string, boolean or list")
+
+
+def _value_kind(v) -> str | None:
+    if isinstance(v, bool):
+        return "boolean"
+    if isinstance(v, (int, float)):
+        return "number"
+    if isinstance(v, str):
+        return "string"
+    return None
+
+
+def _check_axis(key, values) -> None:
+    if not isinstance(values, list):
+        raise CaseError(key, values, "an axis must be a list of values, e.g. [20, 50, 100]")
+    if not values:
+        raise CaseError(key, values, "an axis must list at least one value")
+    kinds = {_value_kind(v) for v in values}
+    if None in kinds:
+        raise CaseError(key, values, "axis values must be numbers, strings or booleans")
+    if len(kinds) > 1:
+        raise CaseError(key, values, "axis values must all be of one kind (numbers, strings or booleans)")
+    for i, v in enumerate(values):
+        if isinstance(v, float) and math.isnan(v):
+            raise CaseError(key, values, f"item {i} is nan")
+        if v in values[:i]:
+            raise CaseError(key, values, f"item {i} = {format_value(v)} repeats an earlier value")
+
+
+def _value_label(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v).replace("+", "")
+    return _UNSAFE.sub("-", str(v))
+
+
+def _point_name(base: str, labels: list[str], values: tuple) -> str:
+    name = "__".join([base] + [f"{lab}{_value_label(v)}" for lab, v in zip(labels, values)])
+    if len(name) > _MAX_NAME:
+        digest = hashlib.sha1(name.encode()).hexdigest()[:12]
+        name = f"{name[:_MAX_NAME - 14]}__{digest}"
+    return name
+
+
+def _dim_name(path) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", "_".join(path)).strip("_")
+
+
+def load_sweep(path) -> Sweep:
+    """Read and validate a sweep file and resolve every point's case (no compute)."""
+    path = Path(path)
+    data = _read_toml(path)
+    for k, v in data.items():
+        if k not in _TOP_KEYS:
+            raise CaseError((k,), v, "unknown key in a sweep file; allowed keys: " + ", ".join(_TOP_KEYS))
+    base_text = data.get("base")
+    if not isinstance(base_text, str) or not base_text:
+        raise CaseError("base", data.get("base", MISSING),
+                        "required: the base case file, a path relative to the sweep file")
+    base = path.parent / base_text
+    if not base.is_file():
+        raise CaseError("base", base_text, f"no such case file ({base})")
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not _is_safe_name(name):
+        raise CaseError("name", name, "must be a string of letters, digits, _ - . (at most 100 characters)")
+
+    settings_table = data.get("set", {})
+    if not isinstance(settings_table, Mapping):
+        raise CaseError("set", settings_table, 'must be a table of dotted overrides, e.g. "case.fidelity" = "fast"')
+    set_leaves = _leaves(settings_table, "set")
+    settings = tuple(f"{shown}={_toml_value(v, ('set', shown))}" for _, shown, v in set_leaves)
+
+    axes_table = data.get("axes")
+    if not isinstance(axes_table, Mapping) or not axes_table:
+        raise CaseError("axes", data.get("axes", MISSING),
+                        'required: a table of dotted keys -> lists, e.g. "drive.frequency" = [20, 50]')
+    axis_leaves = _leaves(axes_table, "axes")
+    set_paths = {p for p, _, _ in set_leaves}
+    axes, seen = [], set()
+    for p, shown, values in axis_leaves:
+        key = ("axes", shown)
+        _check_axis(key, values)
+        if p == ("case", "name"):
+            raise CaseError(key, values, "the sweep names its points; set case.name in the base case or [set]")
+        if p in set_paths:
+            raise CaseError(key, values, f"{shown} is also in [set]; give it in one place")
+        if p in seen:
+            raise CaseError(key, values, "the same key appears twice in [axes]")
+        seen.add(p)
+        axes.append(Axis(shown, p, _dim_name(p), tuple(values)))
+    dims = [a.dim for a in axes]
+    for a in axes:
+        if dims.count(a.dim) > 1:
+            raise CaseError(("axes", a.key), list(a.values), f"its dimension name {a.dim!r} clashes with another axis")
+
+    raw = _read_toml(base, "base")
+    case_table = apply_overrides(raw, settings).get("case")
+    base_name = case_table.get("name") if isinstance(case_table, Mapping) else None
+    if not isinstance(base_name, str):
+        base_name = base.stem  # as the case loader names it; a bad case table is reported below
+    last = [a.path[-1] for a in axes]
+    labels = [_UNSAFE.sub("-", a.path[-1] if last.count(a.path[-1]) == 1 else a.dim) for a in axes]
+
+    points, names = [], {}
+    for index in itertools.product(*(range(len(a.values)) for a in axes)):
+        values = tuple(a.values[i] for a, i in zip(axes, index))
+        pname = _point_name(base_name, labels, values)
+        if pname in names:
+            raise CaseError("axes", [list(names[pname]), list(values)],
+                            f"these points get the same name {pname!r}; use values that differ in letters, digits, _ - .")
+        names[pname] = values
+        overrides = list(settings) + [f"{a.key}={_toml_value(v, ('axes', a.key))}" for a, v in zip(axes, values)]
+        overrides.append(f"case.name={json.dumps(pname)}")
+        try:
+            case = resolve_case(raw, base.parent, overrides, source=base)
+        except CaseError as exc:
+            raise CaseError(exc.key, exc.value, f"{exc.allowed} (sweep point {pname})") from None
+        points.append(Point(pname, values, index, case))
+    return Sweep(name, path, base, settings, tuple(axes), tuple(points))
+
+
+# --------------------------------------------------------------------------------------
+# Running
+# --------------------------------------------------------------------------------------
+
+
+def _record(name, status, message="", wall_time=math.nan, ran=True) -> dict:
+    return {"name": name, "status": status, "message": message, "wall_time": wall_time, "ran": ran}
+
+
+def run_point(case: Case, points_dir: str) -> dict:
+    """One sweep point, in a dask worker: run the case, return a status record
+    ``{name, status: ok|unstable|failed, message, wall_time, ran}``. A failing run is a
+    record, not an exception."""
+    from dem.errors import InstabilityError
+
+    # a point re-runs because it is not done: files of its earlier run (e.g. a thermal.nc
+    # from other physics) must not survive next to the new ones
+    shutil.rmtree(Path(points_dir) / case.name, ignore_errors=True)
+    t0 = _time.perf_counter()
+    try:
+        from coupling.pipeline import run_case
+        result = run_case(case, points_dir, progress=False)
+    except InstabilityError as exc:
+        return _record(case.name, "unstable", str(exc), _time.perf_counter() - t0)
+    except Exception as exc:  # a failing point must not stop the sweep
+        return _record(case.name, "failed", f"{type(exc).__name__}: {exc}", _time.perf_counter() - t0)
+    return _record(case.name, "ok", "", float(result.manifest["wall_time"]["total"]))
+
+
+def _comparable(case_dict) -> object:
+    if not isinstance(case_dict, dict):
+        return None
+    plain = json.loads(json.dumps(case_dict, default=str))  # as manifest.json stores it
+    plain.pop("source", None)
+    return plain
+
+
+def _done_record(point: Point, directory: Path) -> dict | None:
+    try:
+        manifest = json.loads((directory / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if (not isinstance(manifest, dict) or manifest.get("status") != "ok"
+            or not (directory / "energy.nc").is_file()
+            or _comparable(manifest.get("case")) != _comparable(point.case.to_dict())):
+        return None
+    wall = (manifest.get("wall_time") or {}).get("total", math.nan)
+    return _record(point.name, "ok", "", float(wall), ran=False)
+
+
+def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, progress) -> dict[str, dict]:
+    from dask.distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    if scheduler:
+        try:
+            client, cluster = Client(scheduler), None
+        except ValueError as exc:
+            raise CaseError("--scheduler", scheduler, f"not a scheduler address such as tcp://host:8786 ({exc})") from None
+        except OSError as exc:
+            raise OSError(f"cannot reach the dask scheduler at {scheduler}: {exc}") from None
+    else:
+        # dashboard off: several sweeps (and engineers) share this machine's ports
+        cluster = LocalCluster(n_workers=min(workers, len(points)), threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        where = str(Path(points_dir).resolve())  # workers elsewhere have another working directory
+        futures = {client.submit(run_point, p.case, where, pure=False): p.name for p in points}
+        records = {}
+        bar = tqdm(as_completed(futures), total=len(futures), desc="sweep", unit="point",
+                   file=sys.stderr, disable=None if progress is None else not progress)
+        for fut in bar:
+            name = futures[fut]
+            try:
+                records[name] = fut.result()
+            except Exception as exc:  # the worker itself died (e.g. KilledWorker)
+                records[name] = _record(name, "failed", f"{type(exc).__name__}: {exc}")
+        return records
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_sweep(sweep, out_dir="out", *, workers: int = 2, scheduler: str | None = None,
+              progress: bool | None = None) -> SweepResult:
+    """Run the points of a sweep (a :class:`Sweep` or a sweep file) that are not done yet
+    and write ``DIR/<sweep name>/sweep.nc``. ``progress=None``: a bar when stderr is a terminal."""
+    from coupling.outputs import write_dataset
+
+    if not isinstance(sweep, Sweep):
+        sweep = load_sweep(sweep)
+    if workers < 1:
+        raise CaseError("--workers", workers, "must be an integer ≥ 1")
+    points_dir = sweep.points_dir(out_dir)
+    records = {p.name: r for p in sweep.points if (r := _done_record(p, points_dir / p.name))}
+    todo = [p for p in sweep.points if p.name not in records]
+    if todo:
+        records.update(_execute(todo, points_dir, workers, scheduler, progress))
+    ordered = [records[p.name] for p in sweep.points]
+    ds = combine(sweep, out_dir, ordered)
+    write_dataset(ds, sweep.directory(out_dir) / "sweep.nc")
+    return SweepResult(sweep.directory(out_dir), ds, ordered)
+
+
+# --------------------------------------------------------------------------------------
+# The combined Dataset
+# --------------------------------------------------------------------------------------
+
+
+def combine(sweep: Sweep, out_dir, records: list[dict]):
+    """The sweep's Dataset from the points' energy.nc files and their status records."""
+    import xarray as xr
+
+    grid = {a.dim: np.asarray(a.values) for a in sweep.axes}
+    shape = tuple(len(v) for v in grid.values())
+    status = np.full(shape, "", dtype=object)
+    message = np.full(shape, "", dtype=object)
+    state = np.full(shape, "", dtype=object)
+    wall = np.full(shape, np.nan)
+    pieces = []
+    for point, rec in zip(sweep.points, records):
+        status[point.index], message[point.index], wall[point.index] = rec["status"], rec["message"], rec["wall_time"]
+        if rec["status"] != "ok":
+            continue
+        energy = xr.load_dataset(sweep.points_dir(out_dir) / point.name / "energy.nc")
+        state[point.index] = str(energy.attrs.get("vibration_state", ""))
+        energy.attrs = {}
+        # dims without labels (e.g. period) get integer labels, so that points with more or
+        # fewer entries (a sweep over drive.analysis_periods) align and pad with NaN
+        energy = energy.assign_coords({d: np.arange(n) for d, n in energy.sizes.items() if d not in energy.coords})
+        pieces.append(energy.expand_dims({a.dim: grid[a.dim][[i]] for a, i in zip(sweep.axes, point.index)}))
+    ds = (xr.merge(pieces, join="outer", compat="no_conflicts", combine_attrs="drop_conflicts")
+          if pieces else xr.Dataset())
+    ds = ds.reindex(grid) if pieces else ds.assign_coords(grid)
+    dims = list(grid)
+    # numpy unicode arrays (not object arrays): NetCDF4 stores them as strings, and
+    # xr.load_dataset gives the same values back, "" included (tests/coupling/test_sweep.py)
+    ds = ds.assign(
+        status=(dims, status.astype(str), {"long_name": "point status: ok | unstable | failed"}),
+        message=(dims, message.astype(str), {"long_name": "instability diagnosis or error of a point that is not ok"}),
+        vibration_state=(dims, state.astype(str), {"long_name": "vibration state (energy.nc attribute); '' when not ok"}),
+        wall_time=(dims, wall, {"units": "s", "long_name": "wall time of the point's run (manifest wall_time.total)"}),
+    )
+    for a in sweep.axes:
+        ds[a.dim].attrs.update(key=a.key, long_name=f"swept case key {a.key}")
+    ds = ds.transpose(*dims, ...)
+    ds.attrs = {"sweep": sweep.name, "base": str(sweep.base), "set": "; ".join(sweep.settings),
+                "points_dir": str(sweep.points_dir(out_dir))}
+    return ds

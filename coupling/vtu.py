@@ -1,0 +1,190 @@
+"""ParaView snapshots (``*.vtu``, via meshio) of the bed and of the container.
+
+Both files share the container frame: axis at x = y = 0, inner face of the bottom at z = 0,
+metres, so they overlay in ParaView without a transform.
+
+* ``particles.vtu`` (:func:`write_particles_vtu`): one VTK vertex cell per particle at a
+  frame of frames.nc (the pipeline writes the last one), point data ``radius`` (m),
+  ``velocity`` (m/s, lab frame), ``speed`` (m/s), ``kinetic_energy`` (J, translational, lab
+  frame) and, when the heat stage ran, ``temperature`` (K). Show them with ParaView's
+  "Point Gaussian" representation scaled by ``radius`` (or a Glyph filter, sphere, scale by
+  ``radius`` times 2). The temperature is the heat run's final particle temperature, hours
+  of shaking after the DEM window: it is painted on the frame's positions, which the heat
+  stage takes as representative of the bed (it averages positions over the window).
+* ``container.vtu`` (:func:`write_container_vtu`): the cup's final temperature field
+  (K). thermal.nc stores the axisymmetric finite-element solution as values at the
+  biquadratic (Q2) nodes with their (r, z); the mesh was a tensor grid minus the cavity,
+  so the Q2 nodes themselves form a tensor grid, with the cavity's interior nodes missing.
+  That grid is rebuilt from (r, z) alone (a cell is solid when all four corners are
+  nodes: every cavity cell has a corner strictly inside the cavity, since the cavity is at
+  least one element across) and revolved about the axis into hexahedra, and into wedges
+  for the cells on the axis. Point values are the nodal temperatures, so ParaView's
+  trilinear interpolation between them is a linear reading of the Q2 field on a grid of
+  half the element size. The model is axisymmetric: the field does not depend on the
+  angle (the ring average of the contacts' heat, thermal/container.py).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import meshio
+import numpy as np
+import xarray as xr
+
+from coupling.outputs import _atomic
+
+SECTORS = 48
+
+
+def _write(mesh: meshio.Mesh, path) -> Path:
+    path = Path(path)
+    _atomic(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
+    return path
+
+
+def particles_mesh(positions, radius, *, velocity=None, kinetic_energy=None, speed=None,
+                   temperature=None) -> meshio.Mesh:
+    """Particles as vertex cells with their per-particle data as point data (SI units)."""
+    x = np.asarray(positions, dtype=np.float64)
+    n = x.shape[0]
+    data = {"radius": np.broadcast_to(np.asarray(radius, np.float64), (n,)).copy()}
+    for name, val in (("velocity", velocity), ("speed", speed), ("kinetic_energy", kinetic_energy),
+                      ("temperature", temperature)):
+        if val is not None:
+            arr = np.asarray(val, dtype=np.float64)
+            if arr.shape[0] != n:
+                raise ValueError(f"particles_mesh: {name} has {arr.shape[0]} rows for {n} particles")
+            data[name] = arr
+    return meshio.Mesh(x, [("vertex", np.arange(n, dtype=np.int64)[:, None])], point_data=data)
+
+
+def particle_temperature(thermal: xr.Dataset | None, n: int):
+    """Per-particle final temperature (K) from thermal.nc, or None if it holds none for n particles."""
+    if thermal is None or "particle_temperature_final" not in thermal:
+        return None
+    t = thermal["particle_temperature_final"].values
+    return t if t.shape == (n,) else None
+
+
+def write_particles_vtu(frames: xr.Dataset, path, *, frame: int = -1,
+                        thermal: xr.Dataset | None = None) -> Path:
+    """particles.vtu from one frame of frames.nc (default the last)."""
+    f = frames.isel(frame=frame)
+    n = frames.sizes["particle"]
+    mesh = particles_mesh(f.position.values, frames.radius.values, velocity=f.velocity.values,
+                          speed=f.speed.values, kinetic_energy=f.kinetic_energy.values,
+                          temperature=particle_temperature(thermal, n))
+    return _write(mesh, path)
+
+
+def _grid_index(values: np.ndarray, tol: float):
+    """Grid lines of scattered coordinates (merged within tol) and each value's line index."""
+    order = np.argsort(values, kind="stable")
+    v = values[order]
+    new_line = np.r_[True, np.diff(v) > tol]
+    line_of_sorted = np.cumsum(new_line) - 1
+    idx = np.empty(values.size, np.int64)
+    idx[order] = line_of_sorted
+    lines = v[new_line]
+    return lines, idx
+
+
+def rz_cells(r, z) -> np.ndarray:
+    """Solid quadrilaterals (M, 4) of node indices, counter-clockwise in (r, z), of the
+    tensor grid that the nodes (r, z) lie on (module docstring)."""
+    r = np.asarray(r, float)
+    z = np.asarray(z, float)
+    tol = 1e-9 * max(float(np.ptp(r)), float(np.ptp(z)), 1e-300)
+    r_lines, ir = _grid_index(r, tol)
+    z_lines, iz = _grid_index(z, tol)
+    node = np.full((r_lines.size, z_lines.size), -1, np.int64)
+    node[ir, iz] = np.arange(r.size)
+    a, b = node[:-1, :-1], node[1:, :-1]
+    c, d = node[1:, 1:], node[:-1, 1:]
+    solid = (a >= 0) & (b >= 0) & (c >= 0) & (d >= 0)
+    return np.stack([a[solid], b[solid], c[solid], d[solid]], axis=1)
+
+
+def revolve(r, z, quads: np.ndarray, sectors: int = SECTORS):
+    """Revolve an r-z quad mesh about the z axis.
+
+    Returns (points (P, 3), cells [(type, conn)], node_of_point (P,)): hexahedra, and wedges
+    for quads with an edge on the axis (their two axis nodes are one point each, not a
+    ring). Orientation follows VTK: a hexahedron's first face has its right-hand normal
+    towards the second; a wedge's first triangle has it away from the second."""
+    r = np.asarray(r, float)
+    z = np.asarray(z, float)
+    s = int(sectors)
+    if s < 3:
+        raise ValueError(f"sectors = {sectors}: must be >= 3")
+    tol = 1e-9 * max(float(np.ptp(r)), float(np.ptp(z)), 1e-300)
+    on_axis = r <= tol
+    n_axis = int(on_axis.sum())
+    axis_id = np.full(r.size, -1, np.int64)
+    axis_id[on_axis] = np.arange(n_axis)
+    ring_id = np.full(r.size, -1, np.int64)
+    ring_id[~on_axis] = np.arange(int((~on_axis).sum()))
+    theta = 2.0 * math.pi * np.arange(s) / s
+
+    # point id of node i at sector k: one shared point on the axis, a ring of s elsewhere
+    def pid(i, k):
+        return np.where(on_axis[i], axis_id[i], n_axis + ring_id[i] * s + k % s)
+
+    ax_nodes = np.flatnonzero(on_axis)
+    rg_nodes = np.flatnonzero(~on_axis)
+    pts_axis = np.column_stack([np.zeros(n_axis), np.zeros(n_axis), z[ax_nodes]])
+    rr = np.repeat(r[rg_nodes], s)
+    th = np.tile(theta, rg_nodes.size)
+    pts_ring = np.column_stack([rr * np.cos(th), rr * np.sin(th), np.repeat(z[rg_nodes], s)])
+    points = np.vstack([pts_axis, pts_ring])
+    node_of_point = np.concatenate([ax_nodes, np.repeat(rg_nodes, s)])
+
+    q = np.asarray(quads, np.int64)
+    # quads come counter-clockwise in (r, z): a=(r0,z0), b=(r1,z0), c=(r1,z1), d=(r0,z1)
+    a, b, c, d = q.T
+    axis_quad = on_axis[a] & on_axis[d]
+    k = np.arange(s)
+    hq = q[~axis_quad]
+    ha, hb, hc, hd = (hq[:, j][:, None] for j in range(4))
+    # a -> d -> c -> b runs clockwise in (r, z), so its normal is +theta, towards sector k+1
+    hexes = np.stack([pid(ha, k), pid(hd, k), pid(hc, k), pid(hb, k),
+                      pid(ha, k + 1), pid(hd, k + 1), pid(hc, k + 1), pid(hb, k + 1)],
+                     axis=-1).reshape(-1, 8)
+    wq = q[axis_quad]
+    wa, wb, wc, wd = (wq[:, j][:, None] for j in range(4))
+    zeros = np.zeros_like(k)
+    # bottom triangle (z0) axis -> b(k+1) -> b(k) turns clockwise seen from +z: normal -z, away
+    # from the top triangle (z1 > z0)
+    wedges = np.stack([pid(wa, zeros), pid(wb, k + 1), pid(wb, k),
+                       pid(wd, zeros), pid(wc, k + 1), pid(wc, k)], axis=-1).reshape(-1, 6)
+    cells = []
+    if hexes.size:
+        cells.append(("hexahedron", hexes))
+    if wedges.size:
+        cells.append(("wedge", wedges))
+    return points, cells, node_of_point
+
+
+def container_mesh(thermal: xr.Dataset, sectors: int = SECTORS) -> meshio.Mesh:
+    """The cup's final temperature field from thermal.nc as a revolved volume mesh."""
+    r = thermal["r"].values
+    z = thermal["z"].values
+    temp = thermal["container_temperature_final"].values
+    points, cells, node = revolve(r, z, rz_cells(r, z), sectors)
+    t_inf = thermal.attrs.get("ambient_temperature")
+    point_data = {"temperature": temp[node]}
+    if t_inf is not None:
+        point_data["temperature_rise"] = temp[node] - float(t_inf)
+    return meshio.Mesh(points, cells, point_data=point_data)
+
+
+def has_container_field(thermal: xr.Dataset | None) -> bool:
+    return (thermal is not None and "container_temperature_final" in thermal
+            and "r" in thermal.coords and "z" in thermal.coords)
+
+
+def write_container_vtu(thermal: xr.Dataset, path, sectors: int = SECTORS) -> Path:
+    """container.vtu: the final container temperature (K) and its rise over ambient (K)."""
+    return _write(container_mesh(thermal, sectors), path)

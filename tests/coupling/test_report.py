@@ -1,0 +1,360 @@
+"""Frames, the virtual camera, VTU snapshots and ``graindamp report``, on a tiny run."""
+
+import math
+import shutil
+import subprocess
+import sys
+
+import meshio
+import numpy as np
+import pytest
+import xarray as xr
+from PIL import Image
+
+from coupling.camera import SideView, camera_strip, energy_norm
+from coupling.case import resolve_case
+from coupling.cli import main
+from coupling.frames import FrameRecorder
+from coupling.pipeline import run_case
+from coupling.report import make_report
+from coupling.report_figures import STATES, state_codes, thermal_is_nested
+
+R, H, T_WALL = 7.0e-3, 12.0e-3, 3.0e-3
+
+
+def tiny_case(name="tiny"):
+    return {
+        "case": {"name": name, "seed": 3, "physics": ["dem", "thermal"], "fidelity": "fast"},
+        "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": 60},
+        "container": {"material": "pmma", "inner_diameter": 2 * R, "inner_height": H,
+                      "wall_thickness": T_WALL, "lid": True},
+        "drive": {"frequency": 100.0, "gamma": 3.0, "transient_periods": 1, "analysis_periods": 2},
+        "dem": {"settle_time": 0.1, "time_step_fraction": 0.2},
+        "thermal": {"duration": 600.0, "time_step": 10.0},
+    }
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    case = resolve_case(tiny_case())
+    result = run_case(case, tmp_path_factory.mktemp("run"), progress=False)
+    return case, result
+
+
+@pytest.fixture(scope="module")
+def report(run):
+    return make_report(run[1].directory)
+
+
+# ------------------------------------------------------------------------ frames
+
+def test_frame_recorder_keeps_one_period_at_a_steady_rate():
+    n = 3
+    mass = np.array([1.0, 2.0, 3.0])
+    rec = FrameRecorder(5, 100.0, 0.01, mass=mass, radius=1e-3)
+    # 10 samples per period over 1.5 periods, the first before the window
+    for k in range(-1, 16):
+        t = 0.01 + k * 1e-3
+        zc = 1e-4 * math.sin(2 * math.pi * 100 * t)
+        x = np.column_stack([np.zeros(n), np.zeros(n), 1e-3 * np.arange(1, n + 1) + zc])
+        v = np.tile([0.0, 0.0, 0.1 * (k + 2)], (n, 1))
+        rec({"time": t, "container_z": zc, "x": x, "v": v})
+    ds = rec.dataset()
+    # stride round(10 / 5) = 2: frames at 0, 2, 4, 6, 8 ms of the period, not at 10 ms
+    np.testing.assert_allclose(ds.time.values, 0.01 + np.arange(0, 10, 2) * 1e-3, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ds.phase.values, [0.0, 0.2, 0.4, 0.6, 0.8], atol=1e-9)
+    # container frame: the lab height less the container displacement
+    np.testing.assert_allclose(ds.position.values[:, :, 2], np.tile(1e-3 * np.arange(1, n + 1), (5, 1)), rtol=1e-6)
+    speed = 0.1 * (np.arange(0, 10, 2) + 2)
+    np.testing.assert_allclose(ds.kinetic_energy.values, 0.5 * mass[None, :] * speed[:, None] ** 2, rtol=1e-6)
+    assert ds.kinetic_energy.attrs["units"] == "J" and ds.position.attrs["units"] == "m"
+
+
+def test_frames_nc_spans_one_period_in_the_container_frame(run):
+    case, result = run
+    d = result.directory
+    f = xr.load_dataset(d / "frames.nc")
+    dem = xr.load_dataset(d / "dem.nc")
+    spp = result.manifest["fidelity_knobs"]["samples_per_period"]
+    stride = max(1, round(spp / 40))
+    assert f.sizes["frame"] == math.ceil(spp / stride)
+    assert f.sizes["particle"] == case.particles.count
+    period = 1.0 / case.drive.frequency
+    t = f.time.values
+    assert t[0] == pytest.approx(float(result.energy.window_start), abs=1e-12)
+    assert t[-1] < t[0] + period - 1e-12
+    np.testing.assert_allclose(np.diff(t), stride * period / spp, rtol=1e-9)
+    for v in f.data_vars:
+        assert "units" in f[v].attrs, v
+    x = f.position.values.astype(float)
+    rad = f.radius.values
+    r = np.hypot(x[..., 0], x[..., 1])
+    # soft contacts overlap the walls by a small fraction of a radius
+    slack = 0.05 * rad.max()
+    assert np.all(r + rad <= R + slack)
+    assert np.all(x[..., 2] - rad >= -slack)
+    assert np.all(x[..., 2] + rad <= H + slack)
+    # the same state as dem.nc at the same instants: lab kinetic energy, and potential energy
+    # m g z with z = container-frame height + container displacement
+    at = dem.sel(time=t, method="nearest")
+    np.testing.assert_allclose(at.time.values, t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(f.kinetic_energy.sum("particle").values, at.kinetic_energy_translational.values,
+                               rtol=1e-5)
+    m, g = f.mass.values, case.dem.gravity
+    z_lab = x[..., 2] + f.container_z.values[:, None]
+    np.testing.assert_allclose((m * g * z_lab).sum(axis=1), at.potential_energy.values, rtol=1e-5)
+    k = int(np.argmax(np.abs(f.container_z.values)))
+    wrong = float((m * g * x[k, :, 2]).sum())
+    assert abs(wrong - float(at.potential_energy[k])) > 100 * 1e-5 * abs(float(at.potential_energy[k]))
+
+
+# ------------------------------------------------------------------------ camera
+
+def _synthetic_frames(ys, kes, radius=2.0e-3):
+    """One frame of particles at x = 0, z = 5 mm (container frame) with depths ys."""
+    n = len(ys)
+    rec = FrameRecorder(1, 100.0, 0.0, mass=np.ones(n), radius=radius,
+                        container={"inner_radius": R, "inner_height": H, "wall_thickness": T_WALL, "lid": True})
+    x = np.column_stack([np.zeros(n), ys, np.full(n, 5.0e-3)])
+    v = np.column_stack([np.sqrt(2.0 * np.asarray(kes)), np.zeros(n), np.zeros(n)])
+    rec({"time": 0.0, "container_z": 0.0, "x": x, "v": v})
+    return rec.dataset()
+
+
+def _pixel(view, x_mm, z_mm):
+    view.fig.canvas.draw()
+    img = np.asarray(view.fig.canvas.buffer_rgba())
+    px, py = view.ax.transData.transform((x_mm, z_mm))
+    return img[img.shape[0] - 1 - int(round(py)), int(round(px)), :3].astype(int)
+
+
+@pytest.mark.parametrize("near", [0, 1])
+def test_camera_draws_true_radii_nearest_in_front(near):
+    kes = [1e-6, 1e-3]
+    ys = [-1e-3, 1e-3] if near == 0 else [1e-3, -1e-3]   # the camera looks along +y
+    ds = _synthetic_frames(ys, kes)
+    view = SideView(ds, lab_frame=False, colorbar=False, label=False, dpi=100)
+    try:
+        view.draw(0)
+        expect = (np.array(view.cmap(view.norm(kes[near]))[:3]) * 255).astype(int)
+        other = (np.array(view.cmap(view.norm(kes[1 - near]))[:3]) * 255).astype(int)
+        assert np.abs(expect - other).max() > 60            # the two colours are distinguishable
+        # centre, and just inside the 2 mm radius: the nearer particle's colour
+        for z_mm in (5.0, 5.0 + 1.8, 5.0 - 1.8):
+            assert np.abs(_pixel(view, 0.0, z_mm) - expect).max() <= 6, z_mm
+        # just outside the radius: background
+        assert _pixel(view, 0.0, 5.0 + 2.3).min() >= 250
+    finally:
+        import matplotlib.pyplot as plt
+        plt.close(view.fig)
+
+
+def test_energy_norm_is_logarithmic_and_ignores_particles_at_rest():
+    ke = np.r_[np.zeros(10), np.logspace(-9, -5, 200)]
+    n = energy_norm(ke)
+    assert n.vmax == pytest.approx(1e-5)
+    assert 1e-9 <= n.vmin < 1e-8
+    assert energy_norm(np.zeros(5)).vmin > 0          # a bed at rest still renders
+
+
+def test_camera_gif_has_every_frame_and_shows_the_bed(run, report):
+    d = run[1].directory
+    frames = xr.load_dataset(d / "frames.nc")
+    gif = d / "report" / "camera.gif"
+    assert gif in report
+    with Image.open(gif) as im:
+        assert im.n_frames == frames.sizes["frame"]
+        images = []
+        for k in (0, im.n_frames // 2):
+            im.seek(k)
+            images.append(np.asarray(im.convert("RGB")).astype(int))
+    for a in images:
+        coloured = np.ptp(a, axis=2) > 40      # saturated pixels: the discs, not the grey/black lines
+        assert coloured.mean() > 0.01
+        assert len(np.unique(a.reshape(-1, 3), axis=0)) > 20
+    assert np.abs(images[0] - images[1]).sum(axis=2).astype(bool).mean() > 0.001   # the bed moves
+
+
+def test_camera_strip_png(run, tmp_path):
+    frames = xr.load_dataset(run[1].directory / "frames.nc")
+    p = camera_strip(frames, tmp_path / "strip.png", count=8)
+    with Image.open(p) as im:
+        a = np.asarray(im.convert("RGB")).astype(int)
+    assert (np.ptp(a, axis=2) > 40).mean() > 0.01
+
+
+# ------------------------------------------------------------------------ VTU
+
+def test_particles_vtu_round_trip(run):
+    case, result = run
+    d = result.directory
+    m = meshio.read(d / "particles.vtu")
+    f = xr.load_dataset(d / "frames.nc").isel(frame=-1)
+    th = xr.load_dataset(d / "thermal.nc")
+    n = case.particles.count
+    assert m.points.shape == (n, 3)
+    assert [c.type for c in m.cells] == ["vertex"] and m.cells[0].data.shape == (n, 1)
+    np.testing.assert_array_equal(m.point_data["radius"], np.full(n, case.particles.radius))
+    np.testing.assert_allclose(m.points, f.position.values, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(m.point_data["kinetic_energy"], f.kinetic_energy.values, rtol=1e-7)
+    assert m.point_data["velocity"].shape == (n, 3)
+    np.testing.assert_array_equal(m.point_data["temperature"], th.particle_temperature_final.values)
+
+
+def _signed(p, a, b, c, d):
+    return np.einsum("ij,ij->i", p[b] - p[a], np.cross(p[c] - p[a], p[d] - p[a])) / 6.0
+
+
+def test_container_vtu_is_the_revolved_cup(run):
+    from thermal.container import ContainerGeometry, container_mesh
+    case, result = run
+    d = result.directory
+    th = xr.load_dataset(d / "thermal.nc")
+    m = meshio.read(d / "container.vtu")
+    cells = {c.type: c.data for c in m.cells}
+    p = m.points
+    sectors = 48
+    elements = container_mesh(ContainerGeometry(R, H, T_WALL, lid=True)).t.shape[1]
+    # every Q2 element is 2 x 2 cells of the node grid, each revolved into `sectors` cells
+    assert sum(len(c) for c in cells.values()) == 4 * elements * sectors
+    hexes, wedges = cells["hexahedron"], cells["wedge"]
+    # VTK orientation: positive volumes, computed from one corner of each cell
+    assert np.all(_signed(p, *hexes[:, [0, 1, 3, 4]].T) > 0)
+    assert np.all(_signed(p, *wedges[:, [0, 2, 1, 3]].T) > 0)
+    vol = sum(np.abs(_signed(p, *hexes[:, t].T)).sum() for t in
+              [(0, 1, 3, 4), (1, 2, 3, 6), (1, 4, 5, 6), (3, 4, 6, 7), (1, 3, 4, 6)])
+    vol += sum(np.abs(_signed(p, *wedges[:, t].T)).sum() for t in [(0, 1, 2, 5), (0, 1, 5, 4), (0, 4, 5, 3)])
+    exact = math.pi * ((R + T_WALL) ** 2 * (H + 2 * T_WALL) - R**2 * H)
+    polygon = sectors / (2 * math.pi) * math.sin(2 * math.pi / sectors)     # inscribed polygon
+    assert vol == pytest.approx(exact * polygon, rel=1e-9)
+    # every node's final temperature is there, at its (r, z)
+    temp = m.point_data["temperature"]
+    final = th.container_temperature_final.values
+    assert set(np.unique(temp)) == set(np.unique(final))
+    hottest = int(np.argmax(final))
+    at = np.isclose(np.hypot(p[:, 0], p[:, 1]), float(th.r[hottest]), atol=1e-12) \
+        & np.isclose(p[:, 2], float(th.z[hottest]), atol=1e-12)
+    assert at.any() and np.all(temp[at] == final[hottest])
+
+
+# ------------------------------------------------------------------------ report
+
+RUN_FILES = {"ke_profile.png", "ledger.png", "temperature.png", "ir_outer_surface.png", "ir_bed_top.png",
+             "camera.gif", "camera_strip.png", "summary.md", "summary.html"}
+
+
+def test_report_writes_figures_and_says_what_it_skipped(run, report):
+    case, result = run
+    out = result.directory / "report"
+    has_share = "share" in result.energy
+    assert {p.name for p in report} == RUN_FILES | ({"shares.png"} if has_share else set())
+    assert all(p.parent == out and p.stat().st_size > 0 for p in report)
+    md = (out / "summary.md").read_text()
+    html = (out / "summary.html").read_text()
+    state = result.energy.attrs["vibration_state"]
+    assert f"vibration state: **{state}**" in md and f"<strong>{state}</strong>" in html
+    assert f"{float(result.energy.input_work):.4g} J" in md
+    assert "N = 60 × steel_304" in md
+    for name in RUN_FILES - {"summary.md", "summary.html"}:
+        assert f"({name})" in md and f'src="{name}"' in html, name
+    # no acoustic stage in this run: named, not silently missing
+    assert "sound spectra: no acoustic.nc" in md
+    assert ("| paper |" in md) == has_share
+
+
+def test_report_skips_an_absent_share(run, tmp_path):
+    src = run[1].directory
+    d = tmp_path / "old_run"
+    d.mkdir()
+    for f in ("manifest.json", "dem.nc"):
+        shutil.copy(src / f, d)
+    xr.load_dataset(src / "energy.nc").drop_vars(["share"], errors="ignore").to_netcdf(d / "energy.nc")
+    written = {p.name for p in make_report(d)}
+    assert written == {"ke_profile.png", "ledger.png", "summary.md", "summary.html"}
+    md = (d / "report" / "summary.md").read_text()
+    assert "share bars (paper Fig. 5d): energy.nc has no `share`" in md
+    assert "no thermal.nc" in md and "no frames.nc" in md
+
+
+def test_report_draws_shares_and_sound_when_present(run, tmp_path):
+    src = run[1].directory
+    d = tmp_path / "with_sound"
+    d.mkdir()
+    shutil.copy(src / "manifest.json", d)
+    e = xr.load_dataset(src / "energy.nc")
+    share = np.array([[0.40, 0.01, 0.35, 0.24], [0.70, 0.02, 0.50, 0.28]])
+    e["share"] = (("view", "form"), share, {"units": "1", "definition_ledger_thermal": "part of collision"})
+    e = e.assign_coords(view=["paper", "ledger"], form=["collision", "acoustic", "thermal", "other"])
+    e.to_netcdf(d / "energy.nc")
+    f = np.linspace(10.0, 80e3, 400)
+    xr.Dataset(
+        {"spectrum": (("path", "frequency"), np.stack([1e-9 / (1 + f / 5e4), 1e-10 * np.exp(-f / 2e4)]),
+                      {"units": "J Hz-1"}),
+         "band_energy": (("band", "path"), np.array([[1e-7, 2e-6], [3e-6, 1e-6]]), {"units": "J"})},
+        coords={"path": ["particles", "wall"], "frequency": f, "band": ["20 Hz-20 kHz", "20-50 kHz"]},
+    ).to_netcdf(d / "acoustic.nc")
+    written = {p.name for p in make_report(d)}
+    assert {"ledger.png", "shares.png", "sound_spectra.png", "summary.md", "summary.html"} <= written
+    assert not written & {"temperature.png", "camera.gif", "ke_profile.png"}
+    md = (d / "report" / "summary.md").read_text()
+    assert "| ledger | 70.00 % | 2.00 % | 50.00 % | 28.00 % |" in md
+    assert "no thermal.nc" in md and "no frames.nc" in md and "no dem.nc" in md
+    # the ledger's thermal share is inside collision (c + a + o = 1), the paper's beside it
+    assert thermal_is_nested(dict(zip(["collision", "acoustic", "thermal", "other"], share[1])))
+    assert not thermal_is_nested(dict(zip(["collision", "acoustic", "thermal", "other"], share[0])))
+
+
+def _sweep(directory):
+    f = np.array([20.0, 50.0, 100.0])
+    g = np.array([0.8, 1.2, 2.5, 6.0])
+    states = np.array([["solid-like", "micro-vibration", "intermediate", "strong"],
+                       ["solid-like", "micro-vibration", "strong", "gas-like"],
+                       ["solid-like", "", "intermediate", "gas-like"]])
+    status = np.where(states == "", "unstable", "ok")
+    share = np.random.default_rng(0).uniform(0.0, 0.5, (3, 4, 2, 4))
+    share[1, 2, 0] = [0.6, 0.01, 0.3, 0.39]
+    share[states == ""] = np.nan
+    ds = xr.Dataset(
+        {"vibration_state": (("drive_frequency", "drive_gamma"), states),
+         "status": (("drive_frequency", "drive_gamma"), status),
+         "input_power": (("drive_frequency", "drive_gamma"), np.where(states == "", np.nan, 0.1),
+                         {"units": "W"}),
+         "share": (("drive_frequency", "drive_gamma", "view", "form"), share, {"units": "1"})},
+        coords={"drive_frequency": f, "drive_gamma": g, "view": ["paper", "ledger"],
+                "form": ["collision", "acoustic", "thermal", "other"]},
+        attrs={"sweep": "fig6"})
+    directory.mkdir(parents=True, exist_ok=True)
+    ds.to_netcdf(directory / "sweep.nc")
+    return ds
+
+
+def test_sweep_report_gives_the_state_map(tmp_path):
+    ds = _sweep(tmp_path / "fig6")
+    written = {p.name: p for p in make_report(tmp_path / "fig6")}
+    assert set(written) == {"state_map.png", "shares.png", "summary.md", "summary.html"}
+    codes = state_codes(ds.vibration_state)
+    assert int(codes.sel(drive_frequency=50.0, drive_gamma=2.5)) == STATES.index("strong")
+    assert int(codes.sel(drive_frequency=100.0, drive_gamma=1.2)) == -1
+    with Image.open(written["state_map.png"]) as im:
+        a = np.asarray(im.convert("RGB")).astype(int)
+    # each of the five state colours and the no-result grey fill part of the map
+    from coupling.report_figures import MISSING_COLOUR, STATE_COLOURS
+    for hexc in STATE_COLOURS + [MISSING_COLOUR]:
+        rgb = np.array([int(hexc[i:i + 2], 16) for i in (1, 3, 5)])
+        assert (np.abs(a - rgb).max(axis=2) <= 3).mean() > 0.003, hexc
+    md = written["summary.md"].read_text()
+    assert "| 50 | 2.5 | strong | 0.1 | 60.00 % | 1.00 % | 30.00 % | 39.00 % |" in md
+    assert "| 100 | 1.2 | no result (unstable) |" in md
+
+
+def test_cli_report(tmp_path, capsys):
+    _sweep(tmp_path / "s")
+    assert main(["report", str(tmp_path / "s")]) == 0
+    assert "summary.html" in capsys.readouterr().out
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = subprocess.run([sys.executable, "-m", "coupling.cli", "report", str(empty)], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "not a run directory" in lines[0]

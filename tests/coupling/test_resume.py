@@ -1,0 +1,67 @@
+"""A run killed part-way resumes from its checkpoint and ends with an uninterrupted run's outputs."""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_pipeline import small_case  # noqa: E402
+
+from coupling.case import resolve_case
+from coupling.pipeline import run_case
+from dem.simulation import Simulation
+
+
+def case():
+    c = small_case("resume")
+    c["case"]["physics"] = ["dem", "acoustic"]
+    c["drive"]["analysis_periods"] = 3
+    return resolve_case(c)
+
+
+def test_killed_run_resumes_to_identical_outputs(tmp_path, monkeypatch):
+    whole = run_case(case(), tmp_path / "whole", progress=False, checkpoint_every=0.0)
+
+    real_run = Simulation.run
+    calls = {"analysis": 0}
+
+    def dying_run(self, n_steps, record_every=0, **kw):
+        if record_every:
+            calls["analysis"] += 1
+            if calls["analysis"] == 3:
+                raise KeyboardInterrupt("killed in the third analysis period")
+        return real_run(self, n_steps, record_every, **kw)
+
+    monkeypatch.setattr(Simulation, "run", dying_run)
+    with pytest.raises(KeyboardInterrupt):
+        run_case(case(), tmp_path / "cut", progress=False, checkpoint_every=0.0)
+    out = tmp_path / "cut" / "resume"
+    assert (out / "checkpoint.pkl").exists() and not (out / "energy.nc").exists()
+    monkeypatch.setattr(Simulation, "run", real_run)
+
+    resumed = run_case(case(), tmp_path / "cut", progress=False, checkpoint_every=0.0)
+    assert resumed.manifest["resumed_from_checkpoint"] and not whole.manifest["resumed_from_checkpoint"]
+    assert not (out / "checkpoint.pkl").exists()
+    for name in ("dem.nc", "energy.nc", "acoustic.nc", "frames.nc"):
+        a = xr.load_dataset(whole.directory / name)
+        b = xr.load_dataset(out / name)
+        assert set(a.data_vars) == set(b.data_vars), name
+        for v in a.data_vars:
+            if a[v].dtype.kind in "fc":
+                np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=f"{name}:{v}")
+            else:
+                assert (a[v].values == b[v].values).all(), f"{name}:{v}"
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["dem"]["steps"] == whole.manifest["dem"]["steps"]
+
+
+def test_a_checkpoint_of_another_case_is_not_used(tmp_path):
+    from coupling.dem_run import load_checkpoint, write_checkpoint
+    write_checkpoint(tmp_path / "c.pkl", case(), {"phase": "analysis"})
+    assert load_checkpoint(tmp_path / "c.pkl", case())["phase"] == "analysis"
+    other = case().with_overrides(["drive.gamma=2.5"])
+    assert load_checkpoint(tmp_path / "c.pkl", other) is None

@@ -1,0 +1,137 @@
+"""Sound sources from the DEM (coupling.sound) against independently computed answers."""
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from acoustic.fastpath import force_history_spectrum, plate_radiated_energy_spectrum
+from acoustic.sources import band_energies, collision_energy_spectrum, hertz_force_pulse, hertz_impact
+from coupling.case import resolve_case
+from coupling.dem_run import build
+from coupling.sound import SoundRecorder
+from dem.simulation import Simulation
+
+EDGES = (20.0, 20e3, 50e3)
+
+
+def impact_case(scale=1.0, lid=False):
+    return resolve_case({
+        "case": {"name": "impact", "seed": 1, "physics": ["dem", "acoustic"], "fidelity": "fast"},
+        "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": 1},
+        "container": {"material": "pmma", "inner_diameter": 20.0e-3, "inner_height": 10.0e-3,
+                      "wall_thickness": 5.0e-3, "lid": lid},
+        "drive": {"frequency": 100.0, "amplitude": 1e-12, "transient_periods": 0, "analysis_periods": 1},
+        "interactions": {"pmma/steel_304": {"restitution": 0.99, "sliding_friction": 0.3,
+                                            "rolling_friction": 0.0}},
+        "dem": {"gravity": 0.0, "stiffness_scale": scale},
+        "acoustic": {"f_max": 1.0e6, "segment": 2.0e-4},
+    })
+
+
+def record_impact(scale, v=1.0):
+    """One ball hitting the bottom wall head-on at v, recorded by a SoundRecorder."""
+    case = impact_case(scale)
+    pm, wm = case.particle_material, case.wall_material
+    hz = hertz_impact(v, 1e-3, pm.density, pm.youngs_modulus * scale, pm.poisson_ratio,
+                      radius2=np.inf, rho2=np.inf, E2=wm.youngs_modulus * scale, nu2=wm.poisson_ratio)
+    dt = hz.t_c / 400
+    model, _ = build(case, dt)
+    sim = Simulation(model, np.array([[0.0, 0.0, 1e-3 + 20 * v * dt]]), velocities=np.array([[0.0, 0.0, -v]]))
+    rec = SoundRecorder(case, dt)
+    sim.run(int(1.5 * hz.t_c / dt) + 40, force_every=rec.plan["every"], on_forces=rec)
+    rec.flush()
+    return case, rec
+
+
+@pytest.fixture(scope="module")
+def stiff():
+    return record_impact(1.0)
+
+
+def reference(case):
+    """Elastic Hertz pulse of the same impact, sampled finely and transformed independently."""
+    pm, wm = case.particle_material, case.wall_material
+    hz = hertz_impact(1.0, 1e-3, pm.density, pm.youngs_modulus, pm.poisson_ratio,
+                      radius2=np.inf, rho2=np.inf, E2=wm.youngs_modulus, nu2=wm.poisson_ratio)
+    dt = hz.t_c / 2000
+    t = np.arange(0, 3 * hz.t_c, dt)
+    freq, F = force_history_spectrum(hertz_force_pulse(t, hz), dt, nfft=1 << 18)
+    keep = freq <= 1.0e6
+    return hz, freq[keep], F[keep]
+
+
+def test_particle_path_is_the_accelerating_sphere_of_a_hertz_impact(stiff):
+    case, rec = stiff
+    hz, freq, F = reference(case)
+    mass = case.particle_material.density * 4 / 3 * math.pi * 1e-9
+    ref = band_energies(freq, collision_energy_spectrum(freq, F, mass, 1e-3, n_balls=1), EDGES)
+    got = band_energies(rec.freq, rec.spectrum["particles"], EDGES)
+    # e = 0.99 instead of an elastic impact: impulse 0.5 % low, energy 1 % low; above 50 kHz
+    # (2.5 % of this ball-PMMA impact's energy, on the steep tail of its spectrum) the dashpot's
+    # skew of the pulse shape shows more: 4 % measured
+    err = got[1:] / ref[1:] - 1
+    assert (np.abs(err) <= [0.03, 0.03, 0.06]).all(), err
+    assert got[1:].sum() > 0
+
+
+def test_wall_path_is_the_plate_driven_by_the_impact_force(stiff):
+    case, rec = stiff
+    hz, freq, F = reference(case)
+    plate = rec.plates[0]
+    ref = band_energies(freq, plate_radiated_energy_spectrum(freq, F, plate)[0], EDGES)
+    got = band_energies(rec.freq, rec.spectrum["wall_by_wall"][0], EDGES)
+    # the plate weights |F|^2 nearly flat, so the bands around the pulse's first spectral null
+    # (1.5 / t_c = 55 kHz here), which the damped pulse's skew fills, differ most: measured
+    # -1.9 %, +4.7 %, -3.8 %
+    err = got[1:] / ref[1:] - 1
+    assert (np.abs(err) <= [0.03, 0.06, 0.06]).all(), err
+    assert rec.spectrum["wall_by_wall"][1:].sum() == 0  # side and lid never touched
+
+
+def test_softened_contacts_are_compressed_back_to_the_hertz_duration(stiff):
+    _, rec1 = stiff
+    _, rec_soft = record_impact(0.01)
+    assert rec_soft.plan["compression"] == pytest.approx(0.01 ** 0.4)
+    e1 = band_energies(rec1.freq, rec1.spectrum["particles"], EDGES)
+    es = band_energies(rec_soft.freq, rec_soft.spectrum["particles"], EDGES)
+    np.testing.assert_allclose(es[1:], e1[1:], rtol=0.02)
+    w1 = band_energies(rec1.freq, rec1.spectrum["wall"], EDGES)
+    ws = band_energies(rec_soft.freq, rec_soft.spectrum["wall"], EDGES)
+    np.testing.assert_allclose(ws[1:], w1[1:], rtol=0.02)
+
+
+def test_patches_sum_coherently_inside_and_incoherently_across():
+    from coupling.sound import WallPatches
+    wp_ = WallPatches(10e-3, 10e-3, 5e-3, lid=True)
+    x = np.array([[1e-3, 1e-3, 1e-3], [1.5e-3, 1.2e-3, 1e-3], [-8e-3, -1e-3, 1e-3]])
+    wf = np.zeros((3, 3, 3))
+    wf[:, 0, 2] = [1.0, 2.0, 4.0]
+    fn, patch = wp_.normal_forces(x, 0.0, wf)
+    assert patch[0, 0] == patch[1, 0] != patch[2, 0]
+    np.testing.assert_allclose(fn[:, 0], [1.0, 2.0, 4.0])
+    assert wp_.wall_of[patch[0, 1]] == 1 and wp_.wall_of[patch[0, 2]] == 2
+
+
+def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
+    import sys
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).parent))
+    from test_pipeline import small_case
+    from coupling.pipeline import run_case
+    c = small_case("sound")
+    c["case"]["physics"] = ["dem", "acoustic"]
+    r = run_case(resolve_case(c), tmp_path, progress=False)
+    a = xr.load_dataset(r.directory / "acoustic.nc")
+    e = xr.load_dataset(r.directory / "energy.nc")
+    assert e.acoustic_energy.dims == ("band", "path") and e.acoustic_energy.attrs["units"] == "J"
+    np.testing.assert_allclose(e.acoustic_energy.values, a.band_energy.values)
+    assert (a.band_energy.values >= 0).all() and float(a.band_energy.sum()) > 0
+    # the ledger view's exclusive forms add up to the input work
+    led = e.share.sel(view="ledger")
+    assert float(led.sel(form="collision") + led.sel(form="acoustic") + led.sel(form="other")) == pytest.approx(1.0)
+    assert np.isnan(float(led.sel(form="thermal")))  # no heat stage in this case
+    assert float(e.share.sel(view="paper", form="collision")) == pytest.approx(float(e.loss_factor))
+    for v in a.data_vars:
+        if a[v].dtype.kind == "f":
+            assert np.isfinite(a[v].values).all(), v
