@@ -11,7 +11,8 @@ Three pieces, all closed-form and vectorised over collisions:
    Petersson, *Structure-borne Sound*, 3rd ed., §4.3 / Table 4.7).  Radiated energy
    per side = (near-field of the drive point) + (reverberant bending field):
 
-   * drive-point term, per side, below and above coincidence: the net volume
+   * drive-point term, per side, below coincidence (above it the free bending wave's
+     radiation is the reverberant term; adding both counted it twice): the net volume
      velocity of the plate's response is Q = F/(−iωm''), a baffled monopole, so
      ``W = ρ₀ |F|²/(4π c m''²)`` for amplitude |F| (Cremer–Heckl: ρ₀F²_rms/(2πc m''²));
    * reverberant field: input power ``P = ½|F|² Re Y``; in a patch of area S with
@@ -164,6 +165,10 @@ def plate_radiated_energy_spectrum(freq, force_spectrum, plate: Plate, medium: A
     with np.errstate(divide="ignore", invalid="ignore"):
         v2 = np.where(w > 0, 0.5 * F2 * plate_mobility(plate) / (w * plate.eta * plate.m2 * S), 0.0)
     rev = 4.0 * medium.rho * medium.c * S * plate_radiation_efficiency(f, plate, medium) * v2
+    # above coincidence the free bending wave radiates all the drive point puts in: the exact
+    # infinite-plate energy equals the reverberant term alone there (to 0.5 % for eta <= 0.1,
+    # acoustic/plate.py), so the drive-point term counts only below f_c
+    drive = np.where(f < coincidence_frequency(plate, medium), drive, 0.0)
     return sides * (drive + rev), sides * drive, sides * rev
 
 

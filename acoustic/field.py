@@ -50,6 +50,8 @@ __all__ = [
     "PointForce",
     "monopole_pair",
     "SurfaceRecord",
+    "SurfaceRecorder",
+    "make_simulation",
     "FieldResult",
     "run_field",
     "compensate_source_kappa",
@@ -57,6 +59,16 @@ __all__ = [
     "monopole_energy_spectrum",
     "force_energy_spectrum",
 ]
+
+
+#: Largest Courant number c·dt/dx a grid may have. The k-space scheme is exact in time for
+#: the homogeneous interior at any step, but with the PML it is not: measured with a 20 kHz
+#: burst on a 32³ grid at ppw 3 (bench/stability.py, docs/stability.md) the radiated energy
+#: is within 2 % of the analytic one from cfl 0.3 to 1.0 and the box is quiet once the burst
+#: has left (1e-4 of the peak at 1.0), but from 1.05 the PML stops absorbing (0.94 of the
+#: energy at 1.05, 0.5 at 1.1, negative from 1.15: k-Wave's k-space operator sinc(c|k|dt/2)
+#: of the grid's corner wavenumbers reaches zero at cfl = 2/√3 = 1.155).
+CFL_MAX = 1.0
 
 
 @dataclass(frozen=True)
@@ -71,6 +83,19 @@ class FieldGrid:
     pml_alpha: float = 2.0  #: Np per cell
     margin: int = 3  #: cells between the PML and the recording surface
     medium: Air = AIR
+
+    def __post_init__(self):
+        cfl = self.cfl
+        # 1e-9: grid_for(cfl=CFL_MAX) must not be refused for the rounding of dt = cfl dx / c
+        if not (cfl > 0.0 and cfl <= CFL_MAX * (1.0 + 1e-9)):
+            raise ValueError(f"acoustic time step dt = {self.dt:.4g} s gives cfl = c dt/dx = {cfl:.4g} "
+                             f"(dx = {self.dx:.4g} m, c = {self.medium.c:g} m/s): cfl must be in (0, {CFL_MAX:g}]; "
+                             "above it the k-Wave PML stops absorbing and the field is wrong (docs/stability.md)")
+
+    @property
+    def cfl(self) -> float:
+        """Courant number c·dt/dx."""
+        return self.medium.c * self.dt / self.dx
 
     @property
     def center(self) -> int:
@@ -95,6 +120,8 @@ def grid_for(f_top: float, n: int = 48, ppw: float = 3.0, cfl: float = 0.3, dura
     """Grid with ``ppw`` points per wavelength at ``f_top`` (Hz) and ``dt = cfl·dx/c``."""
     if f_top <= 0 or ppw < 2:
         raise ValueError(f"f_top = {f_top}, ppw = {ppw}: need f_top > 0 and ppw >= 2 (Nyquist)")
+    if not cfl > 0:
+        raise ValueError(f"cfl = {cfl}: must be in (0, {CFL_MAX:g}] (dt = cfl dx / c)")
     dx = medium.c / (f_top * ppw)
     dt = cfl * dx / medium.c
     if nt is None:
@@ -215,9 +242,12 @@ def compensate_source_kappa(sig, dt, floor=0.5):
     """Pre-filter a source signal by 1/cos(ω dt/2) (floored at ``floor``).
 
     k-Wave's additive sources are filtered in k-space by ``source_kappa =
-    cos(c|k|dt/2)``; on the radiating shell |k| = ω/c this multiplies the radiated
-    energy by cos²(ω dt/2) (measured to 1e-12 in the periodic-box test; 1.4 % at
-    30 kHz, 10 % at f_top for ppw = 3, cfl = 0.3).  This undoes it.
+    cos(c|k|dt/2)``. That filter is what makes a leapfrog point source radiate the
+    analytic energy: without it the discrete resonance radiates 1/cos²(ω dt/2) too much
+    (acoustic/stream.py measures both: 0.999 of the analytic energy with the filter, 1.031
+    for a 40 kHz pulse without). Pre-filtering by this function undoes k-Wave's filter and
+    so brings that error back; it is kept for the periodic-box test, whose leapfrog energy
+    ½ρ₀u² + p p'/(2ρ₀c²) reads cos²(ω dt/2) times the physical energy.
     """
     sig = np.asarray(sig, dtype=float)
     n = sig.shape[-1]
@@ -227,14 +257,14 @@ def compensate_source_kappa(sig, dt, floor=0.5):
     return np.fft.irfft(S, nfft, axis=-1)[..., :n]
 
 
-def run_field(grid: FieldGrid, sources: Sequence, *, record_surface: bool = True, dtype=np.float32,
-              on_step: Callable | None = None, fft_workers: int | None = None,
-              compensate: bool = True) -> FieldResult:
-    """Run k-Wave for ``grid.nt`` steps with the given point sources; record the surface.
+def make_simulation(grid: FieldGrid, source=None, *, dtype=np.float32, fft_workers: int | None = None,
+                    record_center: bool = True):
+    """k-Wave ``Simulation`` on ``grid`` (homogeneous air, PML inside), set up, not stepped.
 
-    ``on_step(sim, n)`` is called after each step (e.g. to accumulate energies).
-    ``compensate``: pre-filter source signals by :func:`compensate_source_kappa`, so the
-    radiated field is that of the given Q(t) / F(t) (otherwise it is cos(ωdt/2) smaller).
+    ``source``: a k-Wave source namespace (None: no sources; the caller may replace the
+    solver's source operators after setup).  The solver insists on a sensor; it is one
+    cell at the centre, recording every step when ``record_center`` (the old behaviour
+    of :func:`run_field`) or only the last one, so that its buffer does not grow with nt.
     """
     kw = import_kwave()
     g, med = grid, grid.medium
@@ -242,7 +272,69 @@ def run_field(grid: FieldGrid, sources: Sequence, *, record_surface: bool = True
     kgrid = kw.kWaveGrid(list(N), [g.dx] * 3)
     kgrid.setTime(g.nt, g.dt)
     medium = SimpleNamespace(sound_speed=med.c, density=med.rho)
+    sensor = SimpleNamespace(mask=np.zeros(N, dtype=bool), record=("p",))
+    sensor.mask[g.center, g.center, g.center] = True
+    if not record_center:
+        sensor.record_start_index = g.nt  # 1-based: only the last step
+    sim = kw.Simulation(kgrid, medium, source if source is not None else SimpleNamespace(), sensor, device="cpu",
+                        pml_size=(g.pml_size,) * 3, pml_alpha=(g.pml_alpha if g.pml_size else 0.0,) * 3, quiet=True,
+                        dtype=dtype, fft_workers=fft_workers)
+    sim.setup()
+    return sim
 
+
+class SurfaceRecorder:
+    """Records p and the outward normal velocity on the six faces of the closed surface.
+
+    After step n (0-based) ``sim.p`` is p((n+1)dt) on the cell centres and ``sim.u[a]``
+    is u_a((n+½)dt) at x + dx_a/2; u_a is shifted half a cell to the face with the
+    band-limited weights of k-Wave's unstagger operator (the time shift is applied in
+    :meth:`FieldResult.cross_spectrum`).  Memory: 12 arrays of (nt, m, m), m the face
+    width in cells, preallocated at construction.
+    """
+
+    def __init__(self, grid: FieldGrid, nt: int, dtype=np.float32):
+        g = grid
+        self.lo, self.hi = g.surface_lo, g.surface_hi
+        m = self.hi - self.lo + 1
+        self.sl = slice(self.lo, self.hi + 1)
+        faces = [(a, side) for a in range(3) for side in (-1, 1)]
+        self.weights = {(a, side): _half_cell_weights(g.n, g.dx, self.lo if side < 0 else self.hi).astype(dtype)
+                        for a, side in faces}
+        tw = _trap_weights(m)
+        self.surface = SurfaceRecord(p=[np.zeros((nt, m, m), dtype=dtype) for _ in faces],
+                                     un=[np.zeros((nt, m, m), dtype=dtype) for _ in faces],
+                                     dS=np.outer(tw, tw) * g.dx**2, faces=faces)
+
+    def record(self, sim, n: int) -> None:
+        surf, sl = self.surface, self.sl
+        for f_i, (a, side) in enumerate(surf.faces):
+            i0 = self.lo if side < 0 else self.hi
+            w = self.weights[(a, side)]
+            if a == 0:
+                surf.p[f_i][n] = sim.p[i0, sl, sl]
+                surf.un[f_i][n] = side * np.tensordot(w, sim.u[0][:, sl, sl], axes=(0, 0))
+            elif a == 1:
+                surf.p[f_i][n] = sim.p[sl, i0, sl]
+                surf.un[f_i][n] = side * np.tensordot(w, sim.u[1][sl, :, sl], axes=(0, 1))
+            else:
+                surf.p[f_i][n] = sim.p[sl, sl, i0]
+                surf.un[f_i][n] = side * np.tensordot(sim.u[2][sl, sl, :], w, axes=(2, 0))
+
+
+def run_field(grid: FieldGrid, sources: Sequence, *, record_surface: bool = True, dtype=np.float32,
+              on_step: Callable | None = None, fft_workers: int | None = None,
+              compensate: bool = False) -> FieldResult:
+    """Run k-Wave for ``grid.nt`` steps with the given point sources; record the surface.
+
+    ``on_step(sim, n)`` is called after each step (e.g. to accumulate energies).
+    ``compensate``: pre-filter source signals by :func:`compensate_source_kappa`. Off (the
+    default), k-Wave's source filter makes the radiated energy that of the given Q(t) / F(t)
+    (0.999 measured); on, it is 1/cos²(ωdt/2) larger, which only the leapfrog energy of the
+    periodic-box test wants.
+    """
+    g, med = grid, grid.medium
+    N = (g.n,) * 3
     src = SimpleNamespace()
     mono = [s for s in sources if isinstance(s, PointMonopole)]
     forces = [s for s in sources if isinstance(s, PointForce)]
@@ -281,42 +373,15 @@ def run_field(grid: FieldGrid, sources: Sequence, *, record_surface: bool = True
                 setattr(src, name, arr)
         src.u_mode = "additive"
 
-    sensor = SimpleNamespace(mask=np.zeros(N, dtype=bool), record=("p",))
-    sensor.mask[g.center, g.center, g.center] = True
-    sim = kw.Simulation(kgrid, medium, src, sensor, device="cpu", pml_size=(g.pml_size,) * 3,
-                        pml_alpha=(g.pml_alpha if g.pml_size else 0.0,) * 3, quiet=True, dtype=dtype,
-                        fft_workers=fft_workers)
-    sim.setup()
-
-    surf = None
-    if record_surface:
-        lo, hi = g.surface_lo, g.surface_hi
-        m = hi - lo + 1
-        sl = slice(lo, hi + 1)
-        faces = [(a, side) for a in range(3) for side in (-1, 1)]
-        weights = {(a, side): _half_cell_weights(g.n, g.dx, lo if side < 0 else hi) for a, side in faces}
-        p_rec = [np.zeros((g.nt, m, m), dtype=dtype) for _ in faces]
-        u_rec = [np.zeros((g.nt, m, m), dtype=dtype) for _ in faces]
-        tw = _trap_weights(m)
-        surf = SurfaceRecord(p=p_rec, un=u_rec, dS=np.outer(tw, tw) * g.dx**2, faces=faces)
-
+    sim = make_simulation(g, src, dtype=dtype, fft_workers=fft_workers)
+    recorder = SurfaceRecorder(g, g.nt, dtype) if record_surface else None
     for n in range(g.nt):
         sim.step()
-        if surf is not None:
-            for f_i, (a, side) in enumerate(surf.faces):
-                i0 = lo if side < 0 else hi
-                w = weights[(a, side)].astype(dtype)
-                if a == 0:
-                    surf.p[f_i][n] = sim.p[i0, sl, sl]
-                    surf.un[f_i][n] = side * np.tensordot(w, sim.u[0][:, sl, sl], axes=(0, 0))
-                elif a == 1:
-                    surf.p[f_i][n] = sim.p[sl, i0, sl]
-                    surf.un[f_i][n] = side * np.tensordot(w, sim.u[1][sl, :, sl], axes=(0, 1))
-                else:
-                    surf.p[f_i][n] = sim.p[sl, sl, i0]
-                    surf.un[f_i][n] = side * np.tensordot(sim.u[2][sl, sl, :], w, axes=(2, 0))
+        if recorder is not None:
+            recorder.record(sim, n)
         if on_step is not None:
             on_step(sim, n)
+    surf = recorder.surface if recorder is not None else None
     return FieldResult(grid=g, surface=surf, extra={"sim": sim})
 
 

@@ -15,7 +15,10 @@ Choices written down here (where CASES.md / PHYSICS.md are silent):
 - ``particles.total_mass`` is converted to N = round(M / (ρ π d³/6)); the resolved
   ``particles.total_mass`` is then the mass of the N particles actually placed.
 - Giving both ``dem.time_step`` and ``dem.time_step_fraction`` explicitly is an error; with
-  ``dem.time_step`` the resolved fraction is dt / t_R and must not exceed 2.
+  ``dem.time_step`` the resolved fraction is dt / t_R. It must not exceed
+  :data:`MAX_TIME_STEP_FRACTION` (1), and when a 1 m/s particle–particle impact lasts fewer
+  steps than :func:`min_steps_per_contact` of its restitution the case carries a warning
+  (docs/stability.md measures both).
 - The Rayleigh time uses the particle material (softened by ``dem.stiffness_scale``) and the
   smallest particle radius (the given diameter, or the smallest radius in a packing file).
 - A packing file's particles must lie inside the container within 1 % of their radius
@@ -64,6 +67,9 @@ __all__ = [
     "parse_override",
     "read_packing",
     "rayleigh_time",
+    "min_steps_per_contact",
+    "hertz_contact_time",
+    "MAX_TIME_STEP_FRACTION",
     "FIDELITY_PRESETS",
     "ASSUMED_PARTICLE_STEPS_PER_S",
 ]
@@ -96,7 +102,27 @@ DEFAULT_WALL_THICKNESS = 5.0e-3     # m (paper does not give it; PHYSICS.md §1)
 RANDOM_CLOSE_PACKING_LIMIT = 0.60   # max solid fraction of the container a bed may fill
 RECORD_SAMPLES_PER_PERIOD = 50      # default dem.record_rate = 50 f
 MIN_STEPS_PER_DRIVE_PERIOD = 20     # a drive period must span at least this many DEM steps
-MAX_TIME_STEP_FRACTION = 2.0
+# DEM time-step bounds in Rayleigh times t_R of the (softened) particle, set from the
+# measurements of bench/stability.py (docs/stability.md), where the numbers are.
+# Hard: above 1 t_R the explicit Hertz-dashpot update has lost the collision law (at 1.2 t_R a
+# 1 m/s impact of contacts softened 100x rebounds 7.5 % off at e = 0.92 and 34 % off at 3 m/s,
+# and at e = 0.3 it rebounds faster than it came: energy is created), vibrated beds diverge,
+# and the beds that survive close their ledgers only to 1e-2 .. 5e-1. It is 1 and not lower so
+# that the paper's 1e-6 s (0.94 t_R for 2 mm steel) stays reproducible.
+MAX_TIME_STEP_FRACTION = 1.0
+# Soft (a warning): the realised restitution of an impact depends only on e and the number
+# of steps the contact lasts, t_c / dt (measured: a 3 m/s impact of real-stiffness 2 mm steel
+# and a 0.3 m/s one of contacts softened 100x give the same errors at the same t_c / dt). So
+# the soft bound is a step count for a particle–particle impact at CONTACT_SPEED: below
+# MIN_STEPS_PER_CONTACT(e) the rebound is more than ~5 % off the requested e. The dashpot's
+# explicit update is what fails first, so a lower e needs more steps. Points (e, steps), each
+# between the largest measured step count that failed and the smallest that passed (both in
+# docs/stability.md), interpolated linearly and held beyond the ends.
+CONTACT_SPEED = 1.0   # m/s, a hard impact in a vibrated bed (2 A ω at 20 Hz, Γ 6 is 0.9 m/s)
+MIN_STEPS_PER_CONTACT = ((0.05, 44.0), (0.1, 27.0), (0.3, 16.0), (0.5, 11.0), (0.7, 7.0), (0.92, 4.1),
+                         (0.99, 3.5))
+HERTZ_TIME_PREFACTOR = 2.868  # t_c = 2.868 (m*²/(R* E*² v))^(1/5) (PHYSICS §1)
+SOUND_SPEED_AIR = 343.2            # m/s, acoustic.sources.AIR
 PACKING_WALL_TOLERANCE = 0.01       # fraction of a particle's radius it may poke into a wall
 MAX_SEED = 2**31 - 1
 MAX_COUNT = 2**31 - 1                # particle indices are 32-bit in the Warp kernels
@@ -189,13 +215,15 @@ _ACOUSTIC_KEYS = {
     "field_windows": "number of k-Wave windows, spread over one drive period",
     "wall_patch": "edge of the wall patches the particle-wall forces are summed over, m",
     "wall_loss_factor": "loss factor of the container wall's bending vibration",
+    "wall_model": "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections)",
 }
+WALL_MODELS = ("plate", "infinite_plate")
 ACOUSTIC_METHODS = ("analytic", "field")
 # Acoustic fidelity presets: PROVISIONAL until bench/fidelity.py measures them.
 ACOUSTIC_PRESETS: dict[str, dict] = {
     "fast": {"method": "analytic", "field_windows": 1, "grid_spacing": 2.0e-3},
-    "standard": {"method": "analytic", "field_windows": 2, "grid_spacing": 2.0e-3},
-    "reference": {"method": "analytic", "field_windows": 4, "grid_spacing": 2.0e-3},
+    "standard": {"method": "field", "field_windows": 2, "grid_spacing": 2.0e-3},
+    "reference": {"method": "field", "field_windows": 4, "grid_spacing": 2.0e-3},
 }
 
 # Either/or pairs: an override of one drops the other from the base case.
@@ -295,6 +323,7 @@ class AcousticSettings:
     field_windows: int = 2
     wall_patch: float = 5e-3        # m
     wall_loss_factor: float = 0.03
+    wall_model: str = "plate"
 
 
 @dataclass(frozen=True)
@@ -421,6 +450,26 @@ def rayleigh_time(radius: float, density: float, youngs_modulus: float, poisson_
     """Rayleigh time t_R = π R sqrt(ρ/G) / (0.1631 ν + 0.8766), G = E / (2 (1 + ν)), s."""
     shear = youngs_modulus / (2.0 * (1.0 + poisson_ratio))
     return math.pi * radius * math.sqrt(density / shear) / (0.1631 * poisson_ratio + 0.8766)
+
+
+def min_steps_per_contact(restitution: float) -> float:
+    """Steps a particle–particle contact needs for a rebound within ~5 % of restitution e
+    (:data:`MIN_STEPS_PER_CONTACT`)."""
+    pts = MIN_STEPS_PER_CONTACT
+    if restitution <= pts[0][0]:
+        return pts[0][1]
+    for (e0, n0), (e1, n1) in zip(pts, pts[1:]):
+        if restitution <= e1:
+            return n0 + (n1 - n0) * (restitution - e0) / (e1 - e0)
+    return pts[-1][1]
+
+
+def hertz_contact_time(radius: float, density: float, youngs_modulus: float, poisson_ratio: float,
+                       speed: float = CONTACT_SPEED) -> float:
+    """Elastic Hertz duration of a head-on impact of two equal spheres at relative speed v, s."""
+    m_eff = 0.5 * density * 4.0 / 3.0 * math.pi * radius**3
+    e_eff = youngs_modulus / (2.0 * (1.0 - poisson_ratio**2))
+    return HERTZ_TIME_PREFACTOR * (m_eff**2 / (0.5 * radius * e_eff**2 * speed)) ** 0.2
 
 
 def _sphere_volume(diameter: float) -> float:
@@ -878,6 +927,7 @@ class _Resolver:
             field_windows=atab.integer("field_windows", apreset["field_windows"], ge=1, le=64),
             wall_patch=atab.number("wall_patch", 5e-3, ge=1e-3, le=0.1),
             wall_loss_factor=atab.number("wall_loss_factor", 0.03, gt=0, le=1),
+            wall_model=atab.choice("wall_model", WALL_MODELS, "plate"),
         )
 
         # ---------------------------------------------------------------- derivations --
@@ -973,14 +1023,22 @@ class _Resolver:
             fraction = time_step / t_r
             if fraction > MAX_TIME_STEP_FRACTION:
                 raise CaseError(demtab.key("time_step"), time_step,
-                                f"must be ≤ {MAX_TIME_STEP_FRACTION:g} Rayleigh times = {MAX_TIME_STEP_FRACTION * t_r:.3g} s "
-                                f"(t_R = {t_r:.3g} s for d = {2 * r_min:g} m {pmat}, stiffness_scale = {stiffness_scale:g})")
+                                f"must be ≤ {MAX_TIME_STEP_FRACTION:g} Rayleigh time = {MAX_TIME_STEP_FRACTION * t_r:.3g} s, "
+                                f"i.e. dt/t_R in (0, {MAX_TIME_STEP_FRACTION:g}] (this is {fraction:.3g} t_R; "
+                                f"t_R = {t_r:.3g} s for d = {2 * r_min:g} m {pmat}, stiffness_scale = {stiffness_scale:g}): "
+                                "above it the explicit contact update diverges or loses the collision law "
+                                "(docs/stability.md)")
         else:
             time_step = fraction * t_r
-        if fraction > 1.0:
+        e_pp = interactions.get(_pair(pmat, pmat), DEFAULT_INTERACTION).restitution
+        t_c = hertz_contact_time(r_min, pm.density, pm.youngs_modulus * stiffness_scale, pm.poisson_ratio)
+        needed = min_steps_per_contact(e_pp)
+        if t_c / time_step < needed:
             self.warnings.append(
-                f"dem time step = {fraction:.3g} Rayleigh times (> 1): explicit Hertz contacts may be unstable; "
-                "use this only for stability tests"
+                f"dem time step = {fraction:.3g} Rayleigh times resolves a {CONTACT_SPEED:g} m/s particle–particle "
+                f"impact with {t_c / time_step:.2g} steps, fewer than the {needed:.2g} that restitution {e_pp:g} needs "
+                f"(dt ≤ {t_c / needed / t_r:.2g} t_R): expect rebounds more than 5 % off e and a looser energy "
+                f"ledger (docs/stability.md; the hard limit is {MAX_TIME_STEP_FRACTION:g} t_R)"
             )
         period = 1.0 / frequency
         if period < MIN_STEPS_PER_DRIVE_PERIOD * time_step:
@@ -990,6 +1048,15 @@ class _Resolver:
         if record_rate * time_step > 1.0:
             raise CaseError(demtab.key("record_rate"), record_rate,
                             f"must be ≤ 1/dem.time_step = {1 / time_step:.4g} Hz (cannot sample faster than the DEM steps)")
+        if acoustic.method == "field":
+            # k-Wave steps once per DEM sample; one DEM step lasts dt s^(2/5) of real contact time
+            # (coupling.sound), and the k-Wave Courant number c dt / dx may not exceed 1
+            step = time_step * stiffness_scale ** 0.4
+            min_dx = SOUND_SPEED_AIR * step
+            if acoustic.grid_spacing < min_dx:
+                raise CaseError(atab.key("grid_spacing"), acoustic.grid_spacing,
+                                f"must be ≥ {min_dx:.3g} m with acoustic.method = \"field\": one DEM step is "
+                                f"{step:.3g} s of contact time and k-Wave needs c dt / dx ≤ 1")
 
         particles = Particles(
             material=pmat,

@@ -120,7 +120,11 @@ def format_case(case: Case) -> str:
         t = case.thermal
         lines.append(f"thermal     {t.duration:g} s of shaking, ambient {t.ambient_temperature:g} K, step {t.time_step:g} s")
     if "acoustic" in case.physics:
-        lines.append(f"acoustic    band edges {', '.join(f'{x:g}' for x in case.acoustic.band_edges)} Hz")
+        a = case.acoustic
+        lines.append(f"acoustic    band edges {', '.join(f'{x:g}' for x in a.band_edges)} Hz, records to {a.f_max:g} Hz, "
+                     f"wall model {a.wall_model}, method {a.method}"
+                     + (f" ({a.field_windows} k-Wave window(s) of {a.field_window * 1e3:g} ms, grid {a.grid_spacing * 1e3:g} mm, "
+                        f"PML {a.pml_size})" if a.method == "field" else ""))
     if case.warnings:
         lines.append("warnings")
         lines.extend(f"  - {w}" for w in case.warnings)

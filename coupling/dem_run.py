@@ -179,6 +179,10 @@ def energy_dataset(series: xr.Dataset, attrs: dict) -> xr.Dataset:
     d_stored = stored(last) - stored(first)
     exchange = last.spring_exchange_cumulative - first.spring_exchange_cumulative
     residual = w_in - d_stored - float(diss.sum()) - float(exchange.sum())
+    # below Γ = 1 the bed rides with the container and W_in over whole periods is a tiny
+    # part (2e-4 at Γ 0.1) of the work it takes in and gives back each period, so
+    # residual / W_in says nothing about the books; the work moved (as sampled) does
+    throughput = float(np.abs(np.diff(s.input_work_cumulative.values)).sum())
     # time-domain <f v>: over whole periods only the bed's reaction does net work on the
     # sinusoidal container motion; the container pushes the bed with -bed_force
     fv = -s.bed_force.sel(component="z") * s.container_v
@@ -202,6 +206,11 @@ def energy_dataset(series: xr.Dataset, attrs: dict) -> xr.Dataset:
                                                  "- spring_stiffness_exchange")),
             "closure_relative": ((), residual / w_in if w_in else float("nan"),
                                  a("1", "closure_residual / input_work")),
+            "input_work_throughput": ((), throughput, a("J", "sum over the record intervals of |work of the "
+                                                        "container on the bed|: the energy moved in and out")),
+            "closure_relative_throughput": ((), residual / throughput if throughput else float("nan"),
+                                            a("1", "closure_residual / input_work_throughput (meaningful also "
+                                              "when input_work is ~0, as below Γ = 1)")),
         },
         coords={"mechanism": MECHANISMS, "contact": CONTACTS},
         attrs={**attrs, "window_start": float(first.time), "window_end": float(last.time)},

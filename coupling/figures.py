@@ -42,7 +42,8 @@ def ke_profile_figure(dem, path, title: str = "") -> Path:
             per_r = np.where(count > 0, ker / count, np.nan)
         ax.plot(per_t, h, "o-", ms=3, label=f"translational, t = {ph:g} T")
         ax.plot(per_r, h, "s--", ms=3, label=f"rotational, t = {ph:g} T")
-    ax.set_xscale("log")
+    if any((np.asarray(line.get_xdata(), float) > 0).any() for line in ax.get_lines()):
+        ax.set_xscale("log")  # a bed that never moved has no energy to put on a log axis
     ax.set_xlabel("kinetic energy per particle (J)")
     ax.set_ylabel("height above the container bottom (mm)")
     ax.set_title(title or "kinetic energy against height")

@@ -473,7 +473,12 @@ def analyse_impedance_head(t, velocity, acceleration, bed_force_z, container_mas
     if f.size != t.size:
         raise ValueError(f"t and the force signals differ in length ({t.size} vs {f.size})")
     n_avail = _periods(t.size, spp)
-    response = detect_response_period(f, spp, max_multiple=max_multiple)
+    if n_avail < 2:
+        # a one-period window (drive.analysis_periods = 1 is a valid case) has no second
+        # period to compare with: analyse it as one drive period, not shown to repeat
+        response = ResponsePeriod(multiple=1, periodic=False, lags=(), mismatch=())
+    else:
+        response = detect_response_period(f, spp, max_multiple=max_multiple)
     n_win = window_periods(n_avail, response.multiple)
     tw, vw, fw = (last_periods(x, spp, n_win) for x in (t, v, f))
     pf = power_flow(tw, vw, fw, frequency, spp)

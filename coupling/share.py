@@ -13,7 +13,8 @@ The two views answer different questions and are never forced to agree:
   energy of that run. Collision, acoustic and other sum to 1; thermal is the part of the
   collision share that stays as heat, so it is not added to them.
 
-A share whose physics did not run is NaN, and so is the paper view's α_o then.
+A share whose physics did not run is NaN, and so is the paper view's α_o then; with no input
+work (a bed the container never touches) every ledger share is NaN too.
 """
 
 from __future__ import annotations
@@ -53,12 +54,15 @@ def share_variables(energy: xr.Dataset, case, q_paper: float) -> dict:
     sound = float(energy.acoustic_energy.sum()) if "acoustic_energy" in energy else nan
     window = float(energy.attrs.get("window_end", nan)) - float(energy.attrs.get("window_start", nan))
     q_run = q_paper * case.thermal.duration / window if window > 0 else nan
-    paper = [get("loss_factor"), sound / q_paper, get("heat_stored_paper") / q_run]
+    # a share of nothing is undefined, not an error: a zero-gravity bed the container never
+    # touches gets no input work and no heat
+    ratio = lambda a, b: a / b if b else nan
+    paper = [get("loss_factor"), ratio(sound, q_paper), ratio(get("heat_stored_paper"), q_run)]
     paper.append(1.0 - sum(paper))
     heat_in = get("heat_input_energy")
     sound_or_zero = 0.0 if np.isnan(sound) else sound
-    ledger = [(dissipated - sound_or_zero) / w_in, sound / w_in, get("heat_stored") / heat_in,
-              (w_in - dissipated) / w_in]
+    ledger = [ratio(dissipated - sound_or_zero, w_in), ratio(sound, w_in), ratio(get("heat_stored"), heat_in),
+              ratio(w_in - dissipated, w_in)]
     attrs = {"units": "1", "long_name": "energy distribution: share of the input energy by form",
              **{f"definition_{k.replace('/', '_')}": v for k, v in DEFINITIONS.items()}}
     return {

@@ -9,8 +9,10 @@ Two paths (PHYSICS §6):
   transmission loss (closed lid) or through the opening (open lid).
 * **wall**: the normal forces of the balls on the wall, summed over patches of
   ``acoustic.wall_patch`` (forces within a patch add coherently, patches incoherently),
-  drive the wall as a thin plate (acoustic.fastpath: drive-point radiation plus the
-  reverberant bending field of each wall, bottom, side and lid, with its area and loss factor).
+  drive the wall as a thin plate: ``acoustic.wall_model = "plate"`` (default) a finite plate
+  of each wall's area and loss factor (acoustic.fastpath: drive-point radiation plus the
+  reverberant bending field), or ``"infinite_plate"`` (acoustic.plate: the damped infinite
+  plate, whose bending waves never return: a lower bound for a closed cup).
 
 The DEM is sampled every ``k`` steps during the analysis window; the records are cut into
 segments of ``acoustic.segment`` and Fourier transformed segment by segment, so memory stays
@@ -31,6 +33,7 @@ import numpy as np
 import scipy.fft
 
 from acoustic.fastpath import Plate, plate_radiated_energy_spectrum, transmitted_energy_spectrum
+from acoustic.plate import infinite_plate_radiated_energy_spectrum
 from acoustic.sources import AIR, sphere_radiation_resistance, band_energies
 
 PATHS = ["particles", "wall"]
@@ -127,11 +130,14 @@ class SoundRecorder:
         self.freq = np.fft.rfftfreq(ns, self.plan["dt"])
         self.spectrum = {"particles": np.zeros_like(self.freq), "wall": np.zeros_like(self.freq),
                          "wall_by_wall": np.zeros((3, self.freq.size))}
+        self.wall_model = case.acoustic.wall_model
+        self.wall_f2 = np.zeros((3, self.freq.size))  # sum over patches and segments of |F(ω)|², N² s²
         self.duration = 0.0
         self.segments = 0
         self.radius = None
 
     def __call__(self, f):
+        """Add one force sample; returns its wall-patch normal forces (N, time-compressed)."""
         c = self.plan["compression"]
         ids = f["ids"]
         if self.radius is None:
@@ -142,11 +148,12 @@ class SoundRecorder:
         wf = f["wall_force"]
         touching = np.flatnonzero(wf.reshape(len(wf), -1).any(axis=1))  # few: the bed's boundary
         fn, patch = self.patches.normal_forces(f["x"][touching], f["container_z"], wf[touching])
-        self.patch_force[self.k] = np.bincount(patch.ravel(), weights=fn.ravel() / c,
-                                               minlength=self.patches.count)
+        row = np.bincount(patch.ravel(), weights=fn.ravel() / c, minlength=self.patches.count)
+        self.patch_force[self.k] = row
         self.k += 1
         if self.k == self.accel.shape[0]:
             self.flush()
+        return row
 
     def flush(self):
         """Transform the samples held (zero-padded to a full segment) and add their spectra."""
@@ -166,14 +173,32 @@ class SoundRecorder:
             self.spectrum["particles"] += 2.0 * r_rad * inv_w2 * a2[:, group == g].sum(axis=1)
         f2 = np.abs(np.fft.rfft(self.patch_force, axis=0)) ** 2 * dt * dt
         for wall in range(3):
-            f2w = f2[:, self.patches.wall_of == wall].sum(axis=1)
-            if f2w.any():
-                total, _, _ = plate_radiated_energy_spectrum(self.freq, np.sqrt(f2w), self.plates[wall], AIR)
-                self.spectrum["wall_by_wall"][wall] += total
+            self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
+        # the plate models are linear in |F|²: apply them to the running sum
+        self.spectrum["wall_by_wall"] = self.wall_spectra(self.wall_model)
         self.spectrum["wall"] = self.spectrum["wall_by_wall"].sum(axis=0)
         self.duration += self.k * self.plan["every"] * self.dem_dt
         self.segments += 1
         self.k = 0
+
+
+    def wall_spectra(self, model: str) -> np.ndarray:
+        """dE/df (J/Hz) radiated outwards by bottom, side and lid, (3, frequencies).
+
+        ``plate``: a finite plate of the wall's area (drive-point radiation below coincidence
+        plus the reverberant bending field, acoustic.fastpath); ``infinite_plate``: the damped
+        infinite plate (acoustic.plate), whose bending waves never come back.
+        """
+        out = np.zeros((3, self.freq.size))
+        for wall in range(3):
+            f2 = self.wall_f2[wall]
+            if not f2.any():
+                continue
+            if model == "plate":
+                out[wall] = plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], AIR)[0]
+            else:
+                out[wall] = infinite_plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], AIR)
+        return out
 
 
 def outside_particles_spectrum(case, freq, interior):
@@ -214,10 +239,15 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
     wall = rec.spectrum["wall"] * scale
     spectrum = np.stack([outside_p, wall])
     energy = band_energies(freq, spectrum, edges)  # (path, band)
-    method = ["analytic"] * len(labels)
+    method = np.full((len(PATHS), len(labels)), "analytic", dtype=object)
+    extra = {}
     if field is not None:
         energy = energy * field["ratio"]          # (path, band), 1 where the grid cannot resolve
         method = field["band_method"]
+        extra["field_ratio"] = (("path", "band"), field["ratio"], {
+            "units": "1", "long_name": "k-Wave window energy / analytic energy of the same window",
+            "windows": field["windows"], "window": field["window"], "grid_cells_per_axis": field["grid_n"],
+            "f_top": field["f_top"]})
     power = energy / window
     total_power = power.sum(axis=0)
     c = case.container
@@ -243,9 +273,9 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
             "level_near_10mm": var(("band",), lw - 10 * np.log10(s_near), "dB re 20 uPa",
                                    "level on a surface 10 mm outside the container (the paper's near-field "
                                    "microphone): L_W - 10 lg(S / 1 m^2)"),
-            "band_method": var(("band",), np.array(method, dtype=object), "1",
+            "band_method": var(("path", "band"), np.asarray(method, dtype=object), "1",
                                "analytic sum, or analytic sum calibrated by k-Wave windows"),
-        },
+        } | extra,
         coords={"frequency": ("frequency", freq, {"units": "Hz"}), "band": labels, "path": PATHS},
         attrs={**attrs, "band_edges": np.array(edges), "particles_to_outside": how,
                "sample_interval": rec.plan["dt"], "dem_steps_per_sample": rec.plan["every"],

@@ -85,7 +85,10 @@ def test_lossless_periodic_box_conserves_energy_and_equals_source_work():
             energies.append((ke + pe) * dV)
         prev["p"] = sim.p.copy()
 
-    F.run_field(g, [F.PointMonopole((16, 16, 16), q)], record_surface=False, dtype=np.float64, on_step=on_step)
+    # the leapfrog invariant reads cos²(ωdt/2) times the physical energy, which the 1/cos(ωdt/2)
+    # pre-filter cancels (compensate=True); the closed-surface tests measure the physical energy
+    F.run_field(g, [F.PointMonopole((16, 16, 16), q)], record_surface=False, dtype=np.float64, on_step=on_step,
+                compensate=True)
     after = np.array(energies[n_src:])
     assert len(after) > 250
     assert (after.max() - after.min()) / after.mean() <= 1e-6  # float64 leapfrog: exact invariant up to rounding

@@ -175,12 +175,14 @@ def test_explicit_time_step():
     assert case.warnings == ()  # 0.94 t_R: the paper's setting
 
 
-def test_time_step_fraction_above_one_is_allowed_with_a_warning():
-    case = resolve(state_e(), ["dem.time_step_fraction=1.5"])  # stability tests need this
-    assert case.dem.time_step_fraction == 1.5
+def test_time_step_bounds_warn_then_refuse():
+    # docs/stability.md: softened contacts at 0.94 t_R resolve a 1 m/s impact with 3.8 steps,
+    # fewer than e = 0.92 needs; above 1 t_R the case is refused
+    case = resolve(state_e(), ["dem.time_step_fraction=0.94", "dem.stiffness_scale=0.01"])
+    assert case.dem.time_step_fraction == 0.94
     assert any("Rayleigh" in w for w in case.warnings)
-    expect_error(state_e(), "dem.time_step_fraction", ["dem.time_step_fraction=2.5"])
-    expect_error(state_e(), "dem.time_step", ["dem.time_step=1e-5"])  # > 2 t_R
+    expect_error(state_e(), "dem.time_step_fraction", ["dem.time_step_fraction=1.5"])
+    expect_error(state_e(), "dem.time_step", ["dem.time_step=1.5e-6"])  # 1.4 t_R
 
 
 def test_dem_defaults():

@@ -78,9 +78,9 @@ def test_load_result_round_trip(result):
 
 
 def test_unstable_run_exits_3_and_keeps_its_manifest(tmp_path):
-    # strong damping (e = 0.1) at twice the Rayleigh time breaks the explicit stability bound
-    # of the dashpot (c dt / m* > 2): validation allows dt <= 2 t_R, the run must then stop
-    # with a diagnosis instead of writing NaNs
+    # strong damping (e = 0.1) at the largest step validation allows (1 t_R) breaks the explicit
+    # stability bound of the dashpot (c dt / m* > 2) in 1 m/s impacts of softened contacts
+    # (docs/stability.md): the run must then stop with a diagnosis instead of writing NaNs
     case = tmp_path / "boom.toml"
     case.write_text("""
 [case]
@@ -98,13 +98,13 @@ inner_diameter = 14.0e-3
 inner_height = 12.0e-3
 wall_thickness = 3.0e-3
 [drive]
-frequency = 100.0
+frequency = 20.0
 gamma = 6.0
 transient_periods = 1
 analysis_periods = 2
 [dem]
 settle_time = 0.1
-time_step_fraction = 2.0
+time_step_fraction = 1.0
 [interactions."steel_304/steel_304"]
 restitution = 0.1
 [interactions."steel_304/pmma"]

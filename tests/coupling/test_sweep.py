@@ -48,10 +48,11 @@ analysis_periods = 2
 settle_time = 0.1
 """
 
-# strong damping (e = 0.1) at twice the Rayleigh time breaks the dashpot's explicit
-# stability bound (test_pipeline.py): validation allows it, the run must stop as unstable;
-# at the fast preset's 0.5 Rayleigh times it runs
-DAMPED = TINY + """
+# strong damping (e = 0.1) at the largest step validation allows (1 Rayleigh time) breaks the
+# dashpot's explicit stability bound in the 1 m/s impacts of a 20 Hz, Γ 6 drive
+# (test_pipeline.py, docs/stability.md): the run must stop as unstable; at the fast preset's
+# 0.5 Rayleigh times it runs
+DAMPED = TINY.replace("frequency = 100.0\ngamma = 3.0", "frequency = 20.0\ngamma = 6.0") + """
 [interactions."steel_304/steel_304"]
 restitution = 0.1
 [interactions."steel_304/pmma"]
@@ -154,13 +155,13 @@ def test_unstable_point_is_recorded_and_the_other_finishes(tmp_path, cluster, ca
 base = "damped.toml"
 name = "dt"
 [axes]
-"dem.time_step_fraction" = [0.5, 2.0]
+"dem.time_step_fraction" = [0.5, 1.0]
 """)
     out = tmp_path / "out"
     rc = cli.main(["sweep", str(path), "--out", str(out), "--scheduler", cluster])
     printed = capsys.readouterr().out
     assert rc == 1
-    assert "tiny__time_step_fraction0.5" in printed and "tiny__time_step_fraction2.0" in printed
+    assert "tiny__time_step_fraction0.5" in printed and "tiny__time_step_fraction1.0" in printed
     assert "unstable" in printed and "1 of 2 points ok" in printed
     ds = xr.load_dataset(out / "dt" / "sweep.nc")
     assert ds.status.values.tolist() == ["ok", "unstable"]

@@ -1,0 +1,130 @@
+"""Where the shaker's energy goes in the paper's five states: the full answer, all three physics.
+
+    python bench/energy_distribution.py [--runs a:fast:10:10,b:standard:5:10,...]
+
+Each run is STATE:FIDELITY:TRANSIENT:ANALYSIS on the case file cases/state_*.toml (557 g of
+2 mm steel balls, 17,048 particles, the paper's cup) with physics dem + thermal + acoustic.
+Finished runs are reused (their manifest must match). Writes docs/energy_distribution.md
+(the share table of both views, inputs, sound by band, heat, costs) and the README's
+energy-distribution table between its markers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from coupling.case import load_case  # noqa: E402
+from coupling.pipeline import run_case  # noqa: E402
+
+CASES = {"a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_c_intermediate",
+         "d": "state_d_strong", "e": "state_e_gas_like"}
+PAPER = {"a": "solid-like", "b": "micro-vibration", "c": "intermediate", "d": "strong", "e": "gas-like"}
+OUT = ROOT / "out" / "energy_distribution"
+DOC = ROOT / "docs" / "energy_distribution.md"
+README = ROOT / "README.md"
+MARK = ("<!-- energy-distribution:begin -->", "<!-- energy-distribution:end -->")
+DEFAULT_RUNS = "a:fast:10:10,b:standard:5:10,c:standard:5:10,d:fast:10:10,e:fast:10:10"
+
+
+def run(key, fidelity, transient, analysis):
+    case = load_case(ROOT / "cases" / f"{CASES[key]}.toml",
+                     [f'case.fidelity="{fidelity}"', f"drive.transient_periods={transient}",
+                      f"drive.analysis_periods={analysis}", 'case.physics=["dem", "thermal", "acoustic"]'])
+    out = OUT / f"{key}_{fidelity}_{transient}_{analysis}"
+    d = out / case.name
+    mf = d / "manifest.json"
+    if mf.exists():
+        m = json.loads(mf.read_text())
+        if m.get("status") == "ok" and m.get("case") == json.loads(json.dumps(case.to_dict(), default=str)):
+            return xr.load_dataset(d / "energy.nc"), xr.load_dataset(d / "acoustic.nc"), m
+    r = run_case(case, out, progress=False, resume=True)
+    print(f"{key} {fidelity}: {r.manifest['wall_time']['total']:.0f} s", flush=True)
+    return r.energy, xr.load_dataset(r.directory / "acoustic.nc"), r.manifest
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", default=DEFAULT_RUNS)
+    args = ap.parse_args(argv)
+    rows = []
+    for spec in args.runs.split(","):
+        key, fidelity, transient, analysis = spec.split(":")
+        e, a, m = run(key, fidelity, int(transient), int(analysis))
+        rows.append((key, fidelity, int(transient), int(analysis), e, a, m))
+    write(rows)
+
+
+def pct(x):
+    return "n/a" if not np.isfinite(x) else f"{100 * x:.3g} %"
+
+
+def write(rows):
+    share_head = ("| state | drive | fidelity (periods) | label | view | collision | acoustic | thermal | other |\n"
+                  "|---|---|---|---|---|---:|---:|---:|---:|")
+    share_lines = []
+    for key, fid, tr, an, e, a, m in rows:
+        case = m["case"]
+        drive = f"{case['drive']['frequency']:g} Hz, Γ {case['drive']['gamma']:.3g}"
+        for view in ("paper", "ledger"):
+            s = e.share.sel(view=view)
+            share_lines.append(f"| {key} ({PAPER[key]}) | {drive} | {fid} ({tr}+{an}) | "
+                               f"{e.attrs.get('vibration_state', '?')} | {view} | "
+                               + " | ".join(pct(float(s.sel(form=f))) for f in ("collision", "acoustic", "thermal", "other"))
+                               + " |")
+    lines = [
+        "# Energy distribution of the paper's five states",
+        "",
+        f"Measured by `bench/energy_distribution.py` on {datetime.date.today().isoformat()} (2-core CPU, no GPU): "
+        "cases/state_*.toml, 557 g of 2 mm steel balls (17,048) in the paper's closed PMMA cup, physics dem + "
+        "thermal + acoustic, 2 h of heat. Fidelity and periods per row as given (the case files ask for "
+        "standard with 20 + 20 periods, which takes hours per state here: see docs/performance.md).",
+        "",
+        "Shares (definitions in `coupling/share.py` and in energy.nc's `share` attributes): paper view "
+        "α_c = cot φ (eq. 19), α_a = Q_A/Q (eq. 28), α_h = Q_H/Q (eq. 36) with the paper's Q of eq. 38, "
+        "α_o = 1 − the rest; ledger view: fractions of the true input work, collision + acoustic + other = 1, "
+        "thermal = heat still stored after 2 h over the heat run's input (part of collision).",
+        "",
+        share_head, *share_lines, "",
+        "## Inputs, sound and heat", "",
+        "| state | fidelity | input power (W) | eq. 15 (W) | Q eq. 38 / W_in | closure | sound, audible (J) | "
+        "20-50 kHz (J) | > 50 kHz (J) | wall path share of sound | L_W (dB) | heat stored 2 h (J) | "
+        "wall time (s) | CPU (s) |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for key, fid, tr, an, e, a, m in rows:
+        be = a.band_energy
+        total = float(be.sum())
+        wall_share = float(be.sel(path="wall").sum()) / total if total > 0 else np.nan
+        lw = 10 * np.log10(float(a.band_power.sum()) / 1e-12) if total > 0 else np.nan
+        cpu = sum(m.get("cpu_time", {}).values())
+        lines.append(
+            f"| {key} | {fid} | {float(e.input_power):.4g} | {float(e.input_power_eq15):.4g} | "
+            f"{float(e.input_energy_paper) / float(e.input_work):.3g} | {float(e.closure_relative):.1e} | "
+            f"{float(be.isel(band=1).sum()):.3g} | {float(be.isel(band=2).sum()):.3g} | {float(be.isel(band=3).sum()):.3g} | "
+            f"{pct(wall_share)} | {lw:.1f} | {float(e.heat_stored):.4g} | {m['wall_time']['total']:.0f} | {cpu:.0f} |")
+    lines += ["", "Sound energies are over the analysis window, radiated to the room (particles path "
+              "through the wall's mass law, wall path from the plate model); `acoustic.nc` holds the "
+              "spectra, L_W per band and path, and the microphone levels.", ""]
+    DOC.write_text("\n".join(lines) + "\n")
+    if README.exists():
+        text = README.read_text()
+        if MARK[0] in text and MARK[1] in text:
+            head, rest = text.split(MARK[0], 1)
+            _, tail = rest.split(MARK[1], 1)
+            table = "\n".join([share_head, *share_lines])
+            README.write_text(head + MARK[0] + "\n" + table + "\n" + MARK[1] + tail)
+    print(DOC.read_text())
+
+
+if __name__ == "__main__":
+    main()

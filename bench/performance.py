@@ -1,0 +1,151 @@
+"""Performance report: docs/performance.md.
+
+    python bench/performance.py [--quick]
+
+Measures, in one run on this machine:
+* wall and CPU time per stage of the quickstart (all three physics, fast fidelity);
+* state e (557 g bed, 100 Hz, Γ 6) at each preset over 1 transient + 2 analysis periods, and
+  the cost of the full case file (20 + 20 periods) extrapolated from the per-period cost;
+* the overhead of each recording on the DEM stage: the quickstart bed run with physics dem,
+  dem + thermal, dem + acoustic and all three (the kernels are specialised for heat, the sound
+  recorder samples forces), CPU time of the analysis periods against the DEM-only run;
+* k-Wave steps on 64³ and 128³ grids and the share spent in FFTs;
+and embeds the DEM throughput table of docs/performance_dem.md (bench/dem_throughput.py, run
+by `make bench` just before this script). No GPU was lent to this project's sessions so far:
+the CUDA row is absent until one is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from coupling.case import load_case  # noqa: E402
+from coupling.pipeline import run_case  # noqa: E402
+
+OUT = ROOT / "out" / "performance"
+DOC = ROOT / "docs" / "performance.md"
+STAGES = ["settle", "build", "transient", "analysis", "acoustic", "heat", "write", "total"]
+
+
+def run(case_path, overrides, tag):
+    case = load_case(case_path, overrides)
+    r = run_case(case, OUT / tag, progress=False, resume=False)
+    return r.manifest, case
+
+
+def stage_row(label, m):
+    w, c = m["wall_time"], m.get("cpu_time", {})
+    cells = [f"{w[k]:.1f}" if k in w else "—" for k in STAGES]
+    cpu = sum(c.get(k, 0.0) for k in ("transient", "analysis", "acoustic", "heat"))
+    return f"| {label} | " + " | ".join(cells) + f" | {cpu:.1f} |"
+
+
+def kwave_steps(n, steps):
+    """Seconds per k-Wave step on an n³ grid and the share of it in FFTs."""
+    import scipy.fft
+
+    from acoustic.field import PointForce, grid_for, run_field
+
+    grid = grid_for(50e3, n=n, nt=steps)
+    spent = {"fft": 0.0}
+    originals = {name: getattr(scipy.fft, name) for name in ("fftn", "ifftn")}
+
+    def timed(fn):
+        def wrapper(*a, **kw):
+            t = time.perf_counter()
+            out = fn(*a, **kw)
+            spent["fft"] += time.perf_counter() - t
+            return out
+        return wrapper
+
+    sig = np.zeros(steps)
+    sig[:10] = np.hanning(10)
+    src = [PointForce((grid.center,) * 3, sig)]
+    for name, fn in originals.items():
+        setattr(scipy.fft, name, timed(fn))
+    try:
+        t0 = time.perf_counter()
+        run_field(grid, src, record_surface=True)
+        total = time.perf_counter() - t0
+    finally:
+        for name, fn in originals.items():
+            setattr(scipy.fft, name, fn)
+    return total / steps, spent["fft"] / total
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="skip the reference preset and the 128³ grid")
+    args = ap.parse_args(argv)
+    lines = [
+        "# Performance",
+        "",
+        f"Made by `bench/performance.py` on {datetime.date.today().isoformat()}, {platform.processor() or 'CPU'}, "
+        "2 cores, no GPU. Wall time is what a user waits on this shared machine; CPU time (process "
+        "time of the DEM, sound and heat stages) is what the other load on it does not inflate.",
+        "",
+        "## Stages",
+        "",
+        "| run | " + " | ".join(STAGES) + " | CPU (s) |",
+        "|---|" + "---:|" * (len(STAGES) + 1),
+    ]
+    qs, _ = run(ROOT / "cases" / "quickstart.toml", [], "quickstart")
+    lines.append(stage_row("quickstart (2000 balls, fast, dem + thermal + acoustic, 10 + 10 periods)", qs))
+    extrap = []
+    presets = ["fast", "standard"] + ([] if args.quick else ["reference"])
+    for preset in presets:
+        m, case = run(ROOT / "cases" / "state_e_gas_like.toml",
+                      [f'case.fidelity="{preset}"', "drive.transient_periods=1", "drive.analysis_periods=2",
+                       'case.physics=["dem", "thermal", "acoustic"]'], f"state_e_{preset}")
+        lines.append(stage_row(f"state e, {preset}, 1 + 2 periods", m))
+        c = m["cpu_time"]
+        per_period = (c.get("transient", 0.0) + c.get("analysis", 0.0)) / 3
+        extrap.append((preset, per_period, 40 * per_period + c.get("acoustic", 0.0) + c.get("heat", 0.0),
+                       m["dem"]["steps"] / 3))
+    lines += ["", "State e as its case file runs it (20 + 20 periods), extrapolated from the per-period "
+              "CPU time above:", "", "| preset | DEM steps per period | CPU s per period | full case (h) |",
+              "|---|---:|---:|---:|"]
+    for preset, pp, full, steps in extrap:
+        lines.append(f"| {preset} | {steps:.0f} | {pp:.1f} | {full / 3600:.2f} |")
+
+    lines += ["", "## What each recording costs the DEM", "",
+              "The quickstart bed, 1 transient + 4 analysis periods; CPU time of the analysis periods "
+              "(records, heat booking in the kernels, sound sampling) against the DEM-only run.", "",
+              "| physics | analysis CPU (s) | overhead |", "|---|---:|---:|"]
+    base = None
+    for phys in (["dem"], ["dem", "thermal"], ["dem", "acoustic"], ["dem", "thermal", "acoustic"]):
+        m, _ = run(ROOT / "cases" / "quickstart.toml",
+                   [f"case.physics={json.dumps(phys)}", "drive.transient_periods=1", "drive.analysis_periods=4"],
+                   "overhead_" + "_".join(phys))
+        a = m["cpu_time"]["analysis"]
+        base = a if base is None else base
+        lines.append(f"| {' + '.join(phys)} | {a:.2f} | {100 * (a / base - 1):+.0f} % |")
+
+    lines += ["", "## k-Wave (sound field)", "", "| grid | s per step | share in FFTs |", "|---|---:|---:|"]
+    for n, steps in ((64, 40),) + (() if args.quick else ((128, 10),)):
+        per, fft = kwave_steps(n, steps)
+        lines.append(f"| {n}³ | {per * 1e3:.0f} ms | {100 * fft:.0f} % |")
+
+    dem_doc = ROOT / "docs" / "performance_dem.md"
+    if dem_doc.exists():
+        lines += ["", "## DEM throughput (from docs/performance_dem.md)", "",
+                  *[ln for ln in dem_doc.read_text().splitlines()[1:]]]
+    lines += ["", "## GPU", "", "No GPU has been lent to this project's sessions: the kernels have not yet "
+              "been timed with `device=\"cuda\"` (the 3e8 particle-steps/s aim at 136k particles is unverified)."]
+    DOC.write_text("\n".join(lines) + "\n")
+    print(DOC.read_text())
+
+
+if __name__ == "__main__":
+    main()

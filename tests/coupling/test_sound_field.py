@@ -1,0 +1,61 @@
+"""k-Wave windows in lockstep with the DEM (coupling.sound_field) against the analytic sum."""
+
+import math
+
+import numpy as np
+import pytest
+
+from acoustic.sources import hertz_impact
+from coupling.case import resolve_case
+from coupling.dem_run import build
+from coupling.sound_field import field_windows, outer_surface
+from dem.simulation import Simulation
+
+
+def impact_case():
+    return resolve_case({
+        "case": {"name": "impact_field", "seed": 1, "physics": ["dem", "acoustic"], "fidelity": "fast"},
+        "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": 1},
+        "container": {"material": "pmma", "inner_diameter": 16.0e-3, "inner_height": 8.0e-3,
+                      "wall_thickness": 2.0e-3, "lid": False},
+        "drive": {"frequency": 100.0, "amplitude": 1e-12, "transient_periods": 0, "analysis_periods": 1},
+        "interactions": {"pmma/steel_304": {"restitution": 0.99, "sliding_friction": 0.3,
+                                            "rolling_friction": 0.0}},
+        "dem": {"gravity": 0.0, "stiffness_scale": 1.0},
+        "acoustic": {"method": "field", "field_windows": 1, "field_window": 1.0e-3, "grid_spacing": 1.5e-3,
+                     "pml_size": 8},
+    })
+
+
+def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
+    case = impact_case()
+    pm, wm = case.particle_material, case.wall_material
+    hz = hertz_impact(1.0, 1e-3, pm.density, pm.youngs_modulus, pm.poisson_ratio,
+                      radius2=np.inf, rho2=np.inf, E2=wm.youngs_modulus, nu2=wm.poisson_ratio)
+    dt = hz.t_c / 200
+    model, _ = build(case, dt)
+    # the ball touches the bottom 30 µs into the window, well before its end
+    sim = Simulation(model, np.array([[0.0, 0.0, 1e-3 + 3e-5]]), velocities=np.array([[0.0, 0.0, -1.0]]))
+    out = field_windows(case, {"sim": sim}, None)
+    ratio, e_field, e_ana = out["ratio"], out["field_energy"], out["analytic_energy"]
+    assert e_ana[0, 1] > 0 and e_field[0, 1] > 0
+    # audible band: the grid resolves it many times over; the point dipole 2 pi rho a^3 A is the
+    # small-ka rigid sphere (ka = 0.37 at 20 kHz: 0.5 % more than the sphere)
+    assert ratio[0, 1] == pytest.approx(1.0, rel=0.03)  # measured 0.998
+    # 20-50 kHz on a 1.5 mm grid (4.6 points per wavelength at 50 kHz): the point dipole radiates
+    # 1 + (ka)^4/4 times the rigid sphere, up to +18 % at 50 kHz for a 2 mm ball
+    assert 0.97 <= ratio[0, 2] <= 1.10  # measured 1.013
+    assert (out["band_method"][0, 1:3] == "k-Wave calibrated").all()
+    assert out["band_method"][0, 3] == "analytic"  # above 50 kHz: beyond the window's band edge f_max
+    assert (out["band_method"][1] != "k-Wave calibrated").all()  # finite-plate wall: analytic
+
+
+def test_outer_surface_areas_are_the_cups():
+    case = impact_case()
+    pts, wall, nrm, area = outer_surface(case, 1e-3)
+    c = case.container
+    ro, ho = c.inner_radius + c.wall_thickness, c.inner_height + 2 * c.wall_thickness
+    assert area[wall == 0].sum() == pytest.approx(math.pi * ro**2)
+    assert area[wall == 1].sum() == pytest.approx(2 * math.pi * ro * ho)
+    assert not (wall == 2).any()  # no lid
+    np.testing.assert_allclose(np.linalg.norm(nrm, axis=1), 1.0)

@@ -1,0 +1,153 @@
+"""Shared pieces of the stability tests: a tiny case and the audit of outputs.
+
+Every run here is a bed of tens of balls for a few drive periods at the fast preset, so the
+whole directory stays near a minute on two cores. docs/stability.md has the same extremes
+on larger beds (bench/stability.py).
+
+Closure tolerances. The ledger's residual is the integrator's quadrature error, which grows
+with the step a little faster than second order: on the 60-ball bed below (fast preset,
+contacts softened 100x) closure_relative is 1.3e-4 at 0.2 t_R, 2.4e-3 at 0.5 t_R and 1.1e-2
+at 1 t_R, and over the extremes tested here at 0.5 t_R it stays within 5e-5 .. 3.5e-3.
+CLOSURE_AT_HALF = 5e-3 is twice the base bed's value at the fast preset's 0.5 t_R (room for
+another seed or machine, small enough to catch a broken ledger, which is off by >= 1e-2),
+and a run at another step gets CLOSURE_AT_HALF (dt / 0.5 t_R)².
+
+No NaN. A diverged run never writes NaN: it stops (InstabilityError, exit 3) and keeps only
+the finite samples. What remains non-finite in the outputs of a healthy run is a value that
+is undefined by its definition, each listed in :data:`UNDEFINED` with the reason, and
+:func:`audit` allows exactly those (and only where they are undefined).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+CLOSURE_AT_HALF = 5e-3
+
+
+def closure_tolerance(fraction: float) -> float:
+    return CLOSURE_AT_HALF * (fraction / 0.5) ** 2
+
+
+BASE = {
+    "case": {"name": "base", "seed": 3, "physics": ["dem"], "fidelity": "fast"},
+    "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": 60},
+    "container": {"material": "pmma", "inner_diameter": 14.0e-3, "inner_height": 12.0e-3,
+                  "wall_thickness": 3.0e-3, "lid": True},
+    "drive": {"frequency": 100.0, "gamma": 3.0, "transient_periods": 1, "analysis_periods": 2},
+    "dem": {"settle_time": 0.1},
+}
+
+
+def tiny_case(name: str, **sections) -> dict:
+    """BASE with some sections updated key by key, e.g. tiny_case("x", drive={"gamma": 10.0})."""
+    c = copy.deepcopy(BASE)
+    c["case"]["name"] = name
+    for section, values in sections.items():
+        c.setdefault(section, {}).update(values)
+    return c
+
+
+def same_restitution(e: float) -> dict:
+    return {"steel_304/steel_304": {"restitution": e}, "steel_304/pmma": {"restitution": e}}
+
+
+# ------------------------------------------------------------------------------------------
+# the audit
+# ------------------------------------------------------------------------------------------
+
+UNDEFINED = {
+    "dem.nc:bed_force_mean": "the record-interval mean force has no interval before the first sample",
+    "energy.nc:share": "the share of a form whose physics did not run (and the paper's 'other', "
+                       "1 minus the rest), and with no input work every ledger share",
+    "thermal.nc:ir_bed_top": "pixels of the bed-top view under which there is no particle",
+    # only when the container never does work on the bed (no_work=True)
+    "energy.nc:closure_relative": "residual / input work with no input work",
+    "energy.nc:closure_relative_throughput": "residual / work moved with no work moved",
+    "energy.nc:alpha_h_paper": "heat share of no input energy",
+    "energy.nc:alpha_h_budget": "heat share of no input energy",
+    "energy.nc:@eq15_relative_to_ledger": "eq. 15 against a ledger input power of 0",
+    "acoustic.nc:sound_power_level": "dB of zero power is -inf",
+    "acoustic.nc:sound_power_level_band": "dB of zero power is -inf",
+    "acoustic.nc:level_1m": "dB of zero power is -inf",
+    "acoustic.nc:level_near_10mm": "dB of zero power is -inf",
+}
+_NO_WORK_ONLY = {k for k in UNDEFINED if k.split(":")[1] not in ("bed_force_mean", "share", "ir_bed_top")}
+
+
+def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np.ndarray | bool:
+    """Where variable ``name`` of ``file`` may be non-finite (a mask, or True/False)."""
+    key = f"{file}:{name}"
+    if key in _NO_WORK_ONLY:
+        if not no_work:
+            return False
+        return np.isneginf(ds[name].values) if file == "acoustic.nc" else True
+    if key == "dem.nc:bed_force_mean":
+        mask = np.zeros(ds[name].shape, bool)
+        if ds[name].dims[0] == "time":
+            mask[0, ...] = True
+        return mask
+    if key == "energy.nc:share":
+        share = ds[name]
+        mask = xr.zeros_like(share, dtype=bool)
+        missing = [f for f in ("acoustic", "thermal") if f not in physics]
+        for form in missing:
+            mask.loc[{"form": form}] = True
+        if missing:
+            mask.loc[{"view": "paper", "form": "other"}] = True
+        if no_work:
+            mask.loc[{"view": "ledger"}] = True
+        return mask.transpose(*share.dims).values
+    if key == "thermal.nc:ir_bed_top":
+        return True  # the finite pixels are checked against the particle temperatures
+    return False
+
+
+def audit(directory, physics=("dem",), *, no_work: bool = False) -> list[str]:
+    """Problems with the outputs in ``directory``: every float variable and float attribute
+    of every .nc file must be finite except where :data:`UNDEFINED` says it is undefined,
+    and manifest.json must be strict JSON (no NaN / Infinity)."""
+    directory = Path(directory)
+    problems = []
+    files = sorted(directory.glob("*.nc"))
+    if not files:
+        problems.append(f"no .nc files in {directory}")
+    for path in files:
+        ds = xr.load_dataset(path)
+        for name, var in ds.variables.items():
+            if var.dtype.kind not in "fc":
+                continue
+            bad = ~np.isfinite(var.values)
+            if bad.any():
+                bad &= ~np.asarray(_allowed(path.name, name, ds, physics, no_work), dtype=bool)
+            if bad.any():
+                problems.append(f"{path.name}: {name} has {int(bad.sum())} non-finite value(s)")
+        holders = [("", ds.attrs)] + [(f"{n}.", ds[n].attrs) for n in ds.variables]
+        for prefix, attrs in holders:
+            for k, v in attrs.items():
+                if isinstance(v, (float, np.floating)) and not math.isfinite(v):
+                    if not (no_work and f"{path.name}:@{prefix}{k}" in _NO_WORK_ONLY):
+                        problems.append(f"{path.name}: attribute {prefix}{k} = {v}")
+        if "ir_bed_top" in ds:
+            img = ds.ir_bed_top.values
+            seen = img[np.isfinite(img)]
+            t = ds.particle_temperature_final.values
+            if seen.size == 0:
+                problems.append("thermal.nc: ir_bed_top sees no particle at all")
+            elif seen.min() < t.min() - 1e-9 or seen.max() > t.max() + 1e-9:
+                problems.append("thermal.nc: ir_bed_top shows temperatures no particle has")
+    manifest = directory / "manifest.json"
+    if manifest.exists():
+        def reject(token):
+            raise ValueError(f"manifest.json holds {token}")
+        try:
+            json.loads(manifest.read_text(), parse_constant=reject)
+        except ValueError as exc:
+            problems.append(str(exc))
+    return problems
