@@ -161,6 +161,14 @@ def stage_cost(manifest: dict) -> float:
     return sum(w.get(k, 0.0) for k in ("transient", "analysis", "acoustic", "heat"))
 
 
+def same_case(stored, current) -> bool:
+    """Equal on every key the stored run recorded: keys added to the case since (with their
+    defaults) and the warnings list do not invalidate a finished run."""
+    if isinstance(stored, dict) and isinstance(current, dict):
+        return all(k in current and same_case(v, current[k]) for k, v in stored.items() if k != "warnings")
+    return stored == current
+
+
 def run_row(state, row_id, overrides, keep=False):
     """run_case for one row (reused from disk when an identical finished run exists)."""
     case = case_for(state, overrides)
@@ -168,7 +176,7 @@ def run_row(state, row_id, overrides, keep=False):
     mf = out / case.name / "manifest.json"
     if not keep and mf.exists():
         m = json.loads(mf.read_text())
-        if m.get("status") == "ok" and m.get("case") == json.loads(json.dumps(case.to_dict(), default=str)):
+        if m.get("status") == "ok" and same_case(m.get("case"), json.loads(json.dumps(case.to_dict(), default=str))):
             e = xr.load_dataset(out / case.name / "energy.nc")
             return {"headline": headline(e), "cost": stage_cost(m), "state": e.attrs.get("vibration_state", "?"),
                     "result": None}

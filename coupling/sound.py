@@ -240,8 +240,30 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
     spectrum = np.stack([outside_p, wall])
     energy = band_energies(freq, spectrum, edges)  # (path, band)
     method = np.full((len(PATHS), len(labels)), "analytic", dtype=object)
-    extra = {}
+    extra, mic_coords = {}, {}
     if field is not None:
+        # microphone levels from the field: each path's Kirchhoff-Helmholtz exposure per joule the
+        # field radiated, times the joules the analysis window radiates to the room (the particles
+        # path's transmitted field is taken to keep the interior field's directivity); the
+        # finite-plate wall path has no field: free-field spreading of its power instead
+        fe = np.where(field["field_energy"] > 0, field["field_energy"], np.inf)
+        p2 = field["exposure"][0] / fe[0] * energy[0] / window
+        if field["wall_field"]:
+            p2 = p2 + field["exposure"][1] / fe[1] * energy[1] / window
+        else:
+            r = np.linalg.norm(field["microphones"] - np.array([0.0, 0.0, 0.5 * case.container.inner_height]), axis=1)
+            p2 = p2 + (AIR.rho * AIR.c * (energy[1] / window))[None, :] / (4 * math.pi * r[:, None] ** 2)
+        lp = _level(p2, 20e-6**2)
+        extra["level_iso3744"] = (("microphone", "band"), lp[:-1], {
+            "units": "dB re 20 uPa", "long_name": "sound pressure level at the 20 ISO 3744 positions on a 1 m sphere "
+            "about the container (free field), Kirchhoff-Helmholtz extrapolation of the k-Wave windows"})
+        extra["level_near_field_mic"] = (("band",), lp[-1], {
+            "units": "dB re 20 uPa", "long_name": "sound pressure level 10 mm off the side wall at mid height "
+            "(the paper's near-field microphone), Kirchhoff-Helmholtz extrapolation"})
+        mic_coords = {"microphone": np.arange(lp.shape[0] - 1),
+                      "microphone_position": (("microphone", "component"), field["microphones"][:-1],
+                                              {"units": "m", "long_name": "ISO 3744 position, container frame"}),
+                      "component": ["x", "y", "z"]}
         energy = energy * field["ratio"]          # (path, band), 1 where the grid cannot resolve
         method = field["band_method"]
         extra["field_ratio"] = (("path", "band"), field["ratio"], {
@@ -276,7 +298,7 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
             "band_method": var(("path", "band"), np.asarray(method, dtype=object), "1",
                                "analytic sum, or analytic sum calibrated by k-Wave windows"),
         } | extra,
-        coords={"frequency": ("frequency", freq, {"units": "Hz"}), "band": labels, "path": PATHS},
+        coords={"frequency": ("frequency", freq, {"units": "Hz"}), "band": labels, "path": PATHS, **mic_coords},
         attrs={**attrs, "band_edges": np.array(edges), "particles_to_outside": how,
                "sample_interval": rec.plan["dt"], "dem_steps_per_sample": rec.plan["every"],
                "time_compression": rec.plan["compression"], "f_nyquist": rec.plan["f_nyquist"],

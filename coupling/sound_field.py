@@ -108,6 +108,27 @@ def patch_centres(rec: SoundRecorder, case):
     return out
 
 
+def microphones(case) -> np.ndarray:
+    """The 20 ISO 3744 positions on a 1 m sphere about the container's centre (free field:
+    no reflecting floor in the model), then the near-field microphone 10 mm off the side wall
+    at mid height (container frame, m)."""
+    from acoustic.power import iso3744_positions
+
+    c = case.container
+    centre = np.array([0.0, 0.0, 0.5 * c.inner_height])
+    near = np.array([[c.inner_radius + c.wall_thickness + 0.01, 0.0, centre[2]]])
+    return np.concatenate([iso3744_positions(1.0, n=20, center=centre), near])
+
+
+def mic_exposures(result, points, edges, f_top) -> np.ndarray:
+    """∫p² dt per band (Pa² s) at ``points`` (m, from the grid centre) by Kirchhoff-Helmholtz
+    extrapolation from the recording surface, bands above f_top left at 0."""
+    from acoustic.power import kirchhoff_helmholtz, spectrum_band_energies
+
+    freq, P = kirchhoff_helmholtz(result, points, f_max=f_top)
+    return spectrum_band_energies(freq, P, edges)
+
+
 def field_windows(case, dem: dict, main: SoundRecorder) -> dict:
     """Per-band field/analytic ratios (path, band) from k-Wave windows after the analysis window."""
     a, c = case.acoustic, case.container
@@ -127,6 +148,8 @@ def field_windows(case, dem: dict, main: SoundRecorder) -> dict:
     upper = edges + [a.f_max]
     # a band is resolved when the grid carries its top and the window its bottom (a few bins)
     resolved = np.array([u <= f_top and (u >= 4.0 / (n_samples * dt)) for u in upper])
+    mics = microphones(case) - centre
+    exposure = np.zeros((2, mics.shape[0], n_bands))
     field_e = np.zeros((2, n_bands))
     analytic_e = np.zeros((2, n_bands))
     period = 1.0 / case.drive.frequency
@@ -174,6 +197,7 @@ def field_windows(case, dem: dict, main: SoundRecorder) -> dict:
         inside = run_field_streamed(grid, sources_at)
         rec.flush()
         field_e[0] += inside.band_energies(edges)
+        exposure[0] += mic_exposures(inside, mics, edges, f_top)
         z = np.exp(-2j * math.pi * rec.freq * dt)
         h2 = np.abs(alpha * (1 - z) / (1 - alpha * z)) ** 2  # the same high-pass, on the analytic side
         analytic_e[0] += band_energies(rec.freq, rec.spectrum["particles"] * h2, edges)
@@ -193,6 +217,8 @@ def field_windows(case, dem: dict, main: SoundRecorder) -> dict:
         sheet = plate_sheet(grid, pts - centre, velocity, area)
         outside = run_field_streamed(grid, sheet)
         field_e[1] += sheet.energy_factor * outside.band_energies(edges)
+        # the sheet's pressure outside is the wall's (the factor 1/2 is the inward half's energy)
+        exposure[1] += mic_exposures(outside, mics, edges, f_top)
     ratio = np.ones((2, n_bands))
     ok = np.stack([resolved, resolved & wall_field]) & (analytic_e > 0)
     ratio[ok] = field_e[ok] / analytic_e[ok]
@@ -200,4 +226,5 @@ def field_windows(case, dem: dict, main: SoundRecorder) -> dict:
     if not wall_field:
         method[1] = "analytic (finite-plate wall model; the field needs acoustic.wall_model = infinite_plate)"
     return {"ratio": ratio, "band_method": method, "field_energy": field_e, "analytic_energy": analytic_e,
+            "exposure": exposure, "microphones": mics + centre, "wall_field": wall_field,
             "f_top": f_top, "windows": a.field_windows, "window": n_samples * dt, "grid_n": grid.n}

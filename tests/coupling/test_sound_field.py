@@ -48,6 +48,14 @@ def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
     assert (out["band_method"][0, 1:3] == "k-Wave calibrated").all()
     assert out["band_method"][0, 3] == "analytic"  # above 50 kHz: beyond the window's band edge f_max
     assert (out["band_method"][1] != "k-Wave calibrated").all()  # finite-plate wall: analytic
+    # Kirchhoff-Helmholtz to the 20 ISO 3744 positions at 1 m: their energetic mean times
+    # 4 pi r^2 / (rho c) is the energy through the closed surface (ISO 3744's own estimate; the
+    # 20 positions sample the dipole's cos^2 pattern to a few per cent)
+    from acoustic.sources import AIR
+    r = np.linalg.norm(out["microphones"][:-1] - [0.0, 0.0, 0.5 * case.container.inner_height], axis=1)
+    assert r == pytest.approx(1.0)
+    iso = out["exposure"][0, :-1].mean(axis=0) * 4 * math.pi / (AIR.rho * AIR.c)
+    assert iso[1:3] == pytest.approx(e_field[0, 1:3], rel=0.05)  # measured 0.999, 1.013
 
 
 def test_outer_surface_areas_are_the_cups():
