@@ -1,0 +1,61 @@
+"""One small case through every stage: DEM, heat, sound with k-Wave windows, outputs, report."""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_pipeline import small_case  # noqa: E402
+
+from coupling.case import resolve_case
+from coupling.pipeline import run_case
+
+
+@pytest.fixture(scope="module")
+def full(tmp_path_factory):
+    c = small_case("full")
+    c["case"]["physics"] = ["dem", "thermal", "acoustic"]
+    c["thermal"] = {"duration": 600.0, "time_step": 30.0}
+    c["acoustic"] = {"method": "field", "field_windows": 1, "field_window": 5e-4}
+    return run_case(resolve_case(c), tmp_path_factory.mktemp("full"), progress=False)
+
+
+def test_every_output_is_written_and_finite_where_defined(full):
+    d = full.directory
+    for name in ("dem.nc", "energy.nc", "thermal.nc", "acoustic.nc", "frames.nc", "manifest.json",
+                 "particles.vtu", "container.vtu", "ke_profile.png", "ir_outer_surface.png"):
+        assert (d / name).exists(), name
+    e = xr.load_dataset(d / "energy.nc")
+    # every physics ran, so every share of both views is defined
+    assert np.isfinite(e.share.values).all()
+    assert e.share.dims == ("view", "form")
+    assert e.acoustic_energy.dims == ("band", "path")
+    a = xr.load_dataset(d / "acoustic.nc")
+    assert a.attrs["method"] == "field" and "field_ratio" in a and "level_iso3744" in a
+    assert np.isfinite(a.band_energy.values).all() and (a.band_energy.values >= 0).all()
+    m = json.loads((d / "manifest.json").read_text())
+    assert m["status"] == "ok"
+    for stage in ("transient", "analysis", "acoustic", "heat"):
+        assert m["wall_time"][stage] > 0 and m["cpu_time"][stage] > 0, stage
+
+
+def test_shares_follow_their_definitions(full):
+    e = full.energy
+    led, pap = e.share.sel(view="ledger"), e.share.sel(view="paper")
+    w_in = float(e.input_work)
+    sound = float(e.acoustic_energy.sum())
+    assert float(led.sel(form="acoustic")) == pytest.approx(sound / w_in)
+    assert float(led.sel(form="thermal")) == pytest.approx(float(e.heat_stored / e.heat_input_energy))
+    assert float(pap.sel(form="acoustic")) == pytest.approx(sound / float(e.input_energy_paper))
+    assert float(pap.sum()) == pytest.approx(1.0)
+
+
+def test_report_draws_the_run(full):
+    from coupling.report import make_report
+    paths = make_report(full.directory)
+    names = {Path(p).name for p in paths}
+    assert {"summary.md", "summary.html", "shares.png", "sound_spectra.png"} <= names
