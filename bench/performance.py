@@ -86,7 +86,7 @@ def kwave_steps(n, steps):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="skip the reference preset and the 128³ grid")
+    ap.add_argument("--quick", action="store_true", help="skip the reference preset (about 25 CPU minutes)")
     args = ap.parse_args(argv)
     lines = [
         "# Performance",
@@ -133,7 +133,7 @@ def main(argv=None):
         lines.append(f"| {' + '.join(phys)} | {a:.2f} | {100 * (a / base - 1):+.0f} % |")
 
     lines += ["", "## k-Wave (sound field)", "", "| grid | s per step | share in FFTs |", "|---|---:|---:|"]
-    for n, steps in ((64, 40),) + (() if args.quick else ((128, 10),)):
+    for n, steps in ((64, 40), (128, 10)):
         per, fft = kwave_steps(n, steps)
         lines.append(f"| {n}³ | {per * 1e3:.0f} ms | {100 * fft:.0f} % |")
 

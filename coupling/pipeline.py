@@ -78,7 +78,7 @@ class _Progress:
             return
         k, total, t = info
         bar = self.bars.get(stage) or self.bars.setdefault(
-            stage, tqdm(desc=stage, total=total, unit="step" if stage == "heat" else "period",
+            stage, tqdm(desc=stage, total=total, unit={"heat": "step", "sound field": "window"}.get(stage, "period"),
                         file=sys.stderr))
         bar.update(1)
         if k == total:
@@ -148,7 +148,7 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
     heat_times, cpu_stage = {}, {}
     if sound is not None:
         t0, c0 = _time.perf_counter(), _time.process_time()
-        acoustic = _sound_stage(case, dem, sound, energy, attrs)
+        acoustic = _sound_stage(case, dem, sound, energy, attrs, prog)
         write_dataset(acoustic, out / "acoustic.nc")
         energy = energy.assign(acoustic_energy=(("band", "path"), acoustic.band_energy.values, {
             "units": "J", "long_name": "sound radiated to the room over the analysis window, by band and path",
@@ -217,7 +217,7 @@ def _heat_stage(case, dem, energy, progress):
     return run_heat(case, window, progress=progress, element_size=case.thermal.element_size)
 
 
-def _sound_stage(case, dem, sound, energy, attrs):
+def _sound_stage(case, dem, sound, energy, attrs, progress=None):
     """Analysis-window source records -> band energies by path (coupling.sound)."""
     from coupling.sound import acoustic_dataset
 
@@ -226,7 +226,7 @@ def _sound_stage(case, dem, sound, energy, attrs):
     calibration = None
     if case.acoustic.method == "field":
         from coupling.sound_field import field_windows
-        calibration = field_windows(case, dem, sound)
+        calibration = field_windows(case, dem, sound, progress=progress)
     return acoustic_dataset(case, sound, window, attrs, field=calibration)
 
 

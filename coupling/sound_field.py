@@ -129,7 +129,7 @@ def mic_exposures(result, points, edges, f_top) -> np.ndarray:
     return spectrum_band_energies(freq, P, edges)
 
 
-def field_windows(case, dem: dict, main: SoundRecorder) -> dict:
+def field_windows(case, dem: dict, main: SoundRecorder, progress=None) -> dict:
     """Per-band field/analytic ratios (path, band) from k-Wave windows after the analysis window."""
     a, c = case.acoustic, case.container
     sim = dem["sim"]
@@ -202,6 +202,8 @@ def field_windows(case, dem: dict, main: SoundRecorder) -> dict:
         h2 = np.abs(alpha * (1 - z) / (1 - alpha * z)) ** 2  # the same high-pass, on the analytic side
         analytic_e[0] += band_energies(rec.freq, rec.spectrum["particles"] * h2, edges)
         if not wall_field:
+            if progress is not None:
+                progress("sound field", w + 1, a.field_windows, sim.time)
             continue
         analytic_e[1] += band_energies(rec.freq, rec.spectrum["wall"], edges)
         # wall path: the window's patch forces through each wall's plate to a radiating sheet
@@ -217,6 +219,8 @@ def field_windows(case, dem: dict, main: SoundRecorder) -> dict:
         sheet = plate_sheet(grid, pts - centre, velocity, area)
         outside = run_field_streamed(grid, sheet)
         field_e[1] += sheet.energy_factor * outside.band_energies(edges)
+        if progress is not None:
+            progress("sound field", w + 1, a.field_windows, sim.time)
         # the sheet's pressure outside is the wall's (the factor 1/2 is the inward half's energy)
         exposure[1] += mic_exposures(outside, mics, edges, f_top)
     ratio = np.ones((2, n_bands))
