@@ -33,6 +33,7 @@ import copy
 import datetime
 import json
 import math
+import pickle
 import sys
 import time
 from pathlib import Path
@@ -88,23 +89,28 @@ HEAT_ROWS = [  # on the reference run's window; reference: 1 s, 1 mm
     ("h_el2", "container mesh", "2 mm", ["thermal.time_step=1.0", "thermal.element_size=2.0e-3"], "h_ref"),
     ("h_el4", "container mesh", "4 mm", ["thermal.time_step=1.0", "thermal.element_size=4.0e-3"], "h_ref"),
 ]
-SOUND_ROWS = [  # on the reference run's state; reference: k-Wave, 4 windows of 1 ms, 1.5 mm, PML 12
-    ("s_ref", "sound", "k-Wave, 4 x 1 ms windows, 1.5 mm grid, PML 12 (reference of the sound knobs)",
-     ['acoustic.method="field"', "acoustic.field_windows=4", "acoustic.field_window=1.0e-3",
+SOUND_ROWS = [  # on a kept run's state; reference: k-Wave, 4 windows of 0.5 ms, 1.5 mm, PML 12
+    ("s_ref", "sound", "k-Wave, 4 x 0.5 ms windows, 1.5 mm grid, PML 12 (reference of the sound knobs)",
+     ['acoustic.method="field"', "acoustic.field_windows=4", "acoustic.field_window=5.0e-4",
       "acoustic.grid_spacing=1.5e-3", "acoustic.pml_size=12"], None),
     ("s_analytic", "sound method", "analytic sum, no field", ['acoustic.method="analytic"'], "s_ref"),
     ("s_dx2", "sound grid", "2 mm", ['acoustic.method="field"', "acoustic.field_windows=4",
-                                     "acoustic.field_window=1.0e-3", "acoustic.grid_spacing=2.0e-3",
+                                     "acoustic.field_window=5.0e-4", "acoustic.grid_spacing=2.0e-3",
                                      "acoustic.pml_size=12"], "s_ref"),
     ("s_pml8", "sound PML", "8 cells", ['acoustic.method="field"', "acoustic.field_windows=4",
-                                        "acoustic.field_window=1.0e-3", "acoustic.grid_spacing=1.5e-3",
+                                        "acoustic.field_window=5.0e-4", "acoustic.grid_spacing=1.5e-3",
                                         "acoustic.pml_size=8"], "s_ref"),
-    ("s_win0.5", "sound window", "4 x 0.5 ms", ['acoustic.method="field"', "acoustic.field_windows=4",
-                                                 "acoustic.field_window=0.5e-3", "acoustic.grid_spacing=1.5e-3",
-                                                 "acoustic.pml_size=12"], "s_ref"),
-    ("s_n2", "sound windows", "2 x 1 ms", ['acoustic.method="field"', "acoustic.field_windows=2",
-                                           "acoustic.field_window=1.0e-3", "acoustic.grid_spacing=1.5e-3",
-                                           "acoustic.pml_size=12"], "s_ref"),
+    ("s_win0.25", "sound window", "4 x 0.25 ms", ['acoustic.method="field"', "acoustic.field_windows=4",
+                                                   "acoustic.field_window=2.5e-4", "acoustic.grid_spacing=1.5e-3",
+                                                   "acoustic.pml_size=12"], "s_ref"),
+    ("s_n2", "sound windows", "2 x 0.5 ms", ['acoustic.method="field"', "acoustic.field_windows=2",
+                                             "acoustic.field_window=5.0e-4", "acoustic.grid_spacing=1.5e-3",
+                                             "acoustic.pml_size=12"], "s_ref"),
+    ("s_standard", "preset", "standard: 2 x 0.5 ms, 2 mm, PML 8", ['acoustic.method="field"',
+                                                                  "acoustic.field_windows=2",
+                                                                  "acoustic.field_window=5.0e-4",
+                                                                  "acoustic.grid_spacing=2.0e-3",
+                                                                  "acoustic.pml_size=8"], "s_ref"),
 ]
 MECHANISMS = ["normal_damping", "tangential_damping", "sliding", "rolling"]
 
@@ -141,8 +147,10 @@ def errors(h: dict, ref: dict) -> dict:
     a_ref = np.array([ref[k] for k in sorted(ref) if k.startswith("acoustic_band")])
     a = np.array([h[k] for k in sorted(h) if k.startswith("acoustic_band")])
     loud = a_ref >= 0.05 * a_ref.sum()
-    shares = [k for k in ref if k.startswith("share_")]
-    diff = [abs(h[k] - ref[k]) for k in shares if np.isfinite(h[k]) and np.isfinite(ref[k])]
+    def share_diff(view):
+        keys = [k for k in ref if k.startswith(f"share_{view}_")]
+        d = [abs(h[k] - ref[k]) for k in keys if np.isfinite(h[k]) and np.isfinite(ref[k])]
+        return max(d) if d else float("nan")
     return {
         "input_power": rel(h["input_power"], ref["input_power"]),
         "loss_factor": rel(h["loss_factor"], ref["loss_factor"]),
@@ -150,7 +158,8 @@ def errors(h: dict, ref: dict) -> dict:
                            for m, b in zip(MECHANISMS, big) if b),
         "acoustic": float(np.max(np.abs(a[loud] / a_ref[loud] - 1))) if loud.any() else float("nan"),
         "heat_stored": rel(h["heat_stored"], ref["heat_stored"]),
-        "share": max(diff) if diff else float("nan"),
+        "share_ledger": share_diff("ledger"),
+        "share_paper": share_diff("paper"),
     }
 
 
@@ -169,8 +178,9 @@ def same_case(stored, current) -> bool:
     return stored == current
 
 
-def run_row(state, row_id, overrides, keep=False):
-    """run_case for one row (reused from disk when an identical finished run exists)."""
+def run_row(state, row_id, overrides, keep=False, allow_run=True):
+    """run_case for one row (reused from disk when an identical finished run exists; None when
+    there is none and ``allow_run`` is off)."""
     case = case_for(state, overrides)
     out = OUT / state / row_id
     mf = out / case.name / "manifest.json"
@@ -180,6 +190,8 @@ def run_row(state, row_id, overrides, keep=False):
             e = xr.load_dataset(out / case.name / "energy.nc")
             return {"headline": headline(e), "cost": stage_cost(m), "state": e.attrs.get("vibration_state", "?"),
                     "result": None}
+    if not allow_run:
+        return None
     t0 = time.perf_counter()
     r = run_case(case, out, progress=False, resume=False)
     print(f"  {state}/{row_id}: {time.perf_counter() - t0:.0f} s", flush=True)
@@ -228,27 +240,36 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--state", action="append", choices=sorted(STATES), help="default: all")
     ap.add_argument("--no-sound-field", action="store_true", help="skip the k-Wave rows")
-    ap.add_argument("--dem-only", action="store_true", help="run (or reuse) the DEM rows only, write nothing")
+    ap.add_argument("--part", choices=["all", "dem", "stages", "write"], default="all",
+                    help="dem: the DEM rows; stages: the heat and sound rows (saved to "
+                         "out/fidelity/<state>/stages.pkl); write: the doc from what is saved")
     args = ap.parse_args(argv)
     states = args.state or sorted(STATES)
     rows, heat, sound, labels = {}, {}, {}, {}
     for state in states:
         print(f"state {state}", flush=True)
-        res, seen = {}, {}
-        for row_id, knob, setting, overrides, ref in DEM_ROWS:
-            key = json.dumps(case_for(state, overrides).to_dict(), sort_keys=True, default=str)
-            res[row_id] = res[seen[key]] if key in seen else run_row(state, row_id, overrides)
-            seen.setdefault(key, row_id)
-        rows[state] = res
-        labels[state] = res["ref"]["state"]
-        if args.dem_only:
-            continue
-        # heat and sound rows work on a standard-dt run held in memory (its DEM state and window)
-        base = run_row(state, "base", ["dem.time_step_fraction=0.2"], keep=True)["result"]
-        heat[state] = heat_rows(state, base)
-        if not args.no_sound_field:
-            sound[state] = sound_rows(state, base)
-    if not args.dem_only:
+        if args.part in ("all", "dem", "write"):
+            res, seen = {}, {}
+            for row_id, knob, setting, overrides, ref in DEM_ROWS:
+                key = json.dumps(case_for(state, overrides).to_dict(), sort_keys=True, default=str)
+                res[row_id] = res[seen[key]] if key in seen else run_row(state, row_id, overrides,
+                                                                         allow_run=args.part != "write")
+                seen.setdefault(key, row_id)
+            rows[state] = res
+            labels[state] = res["ref"]["state"]
+        saved = OUT / state / "stages.pkl"
+        if args.part in ("all", "stages"):
+            # heat and sound rows work on a standard-dt run held in memory (its DEM state and window)
+            base = run_row(state, "base", ["dem.time_step_fraction=0.2"], keep=True)["result"]
+            stages = {"heat": heat_rows(state, base)}
+            if not args.no_sound_field:
+                stages["sound"] = sound_rows(state, base)
+            saved.parent.mkdir(parents=True, exist_ok=True)
+            saved.write_bytes(pickle.dumps(stages))
+        if saved.exists():
+            stages = pickle.loads(saved.read_bytes())
+            heat[state], sound[state] = stages["heat"], stages.get("sound", {})
+    if args.part in ("all", "write"):
         write(states, rows, heat, sound, labels)
 
 
@@ -265,8 +286,8 @@ def write(states, rows, heat, sound, labels):
         "periods, at two of the paper's drive points: "
         + ", ".join(f"{s} ({' '.join(o.split('=')[1] for o in STATES[s])}; classified {labels[s]})" for s in states)
         + ". Each knob is changed alone; errors are against that knob's reference row. Relative errors; "
-        "`share` is the largest absolute difference of any share (both views) in share units ×100 "
-        "(percentage points). `dissipation` and `acoustic` are the largest relative errors over the "
+        "the share columns give the largest absolute difference of any share of that view, in percentage "
+        "points. `dissipation` and `acoustic` are the largest relative errors over the "
         "mechanisms / bands holding ≥ 5 % of the total. Cost: CPU seconds (process time) of the DEM, sound "
         "and heat stages (settling excluded: beds are cached), so the machine's other load does not inflate "
         "it; the DEM runs on one thread. Speed-up is the reference row's cost over this row's.",
@@ -277,46 +298,52 @@ def write(states, rows, heat, sound, labels):
         res = rows[s]
         lines += [f"## State {s} ({labels[s]})", "",
                   "| knob | setting | input power | loss factor | dissipation | acoustic | heat stored (2 h) | "
-                  "share (pp) | cost (s) | speed-up |",
-                  "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+                  "shares, ledger (pp) | shares, paper (pp) | cost (s) | speed-up |",
+                  "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
         for row_id, knob, setting, overrides, ref in DEM_ROWS:
+            if res.get(row_id) is None or (ref is not None and res.get(ref) is None):
+                continue  # not run for this state (see the notes below the table)
             h = res[row_id]["headline"]
             cost = res[row_id]["cost"]
             if ref is None:
                 lines.append(f"| {knob} | {setting} | {h['input_power']:.4g} W | {h['loss_factor']:.3g} | — | — | "
-                             f"{h['heat_stored']:.4g} J | — | {cost:.0f} | 1 |")
+                             f"{h['heat_stored']:.4g} J | — | — | {cost:.0f} | 1 |")
                 continue
             e = errors(h, res[ref]["headline"])
             sp = res[ref]["cost"] / cost if cost > 0 else float("nan")
             lines.append(f"| {knob} | {setting} | {_pct(e['input_power'])} | {_pct(e['loss_factor'])} | "
                          f"{_pct(e['dissipation'])} | {_pct(e['acoustic'])} | {_pct(e['heat_stored'])} | "
-                         f"{100 * e['share']:.2g} | {cost:.0f} | {sp:.2g}x |")
+                         f"{100 * e['share_ledger']:.2g} | {100 * e['share_paper']:.2g} | {cost:.0f} | {sp:.2g}x |")
             ds_rows.append((s, row_id, knob, setting, e, cost))
         lines += ["", "Heat knobs (heat stage re-run on the DEM window of a 0.2 t_R run):", "",
                   "| knob | setting | heat stored (2 h) | error | cost (s) |", "|---|---|---:|---:|---:|"]
-        for row_id, knob, setting, overrides, ref in HEAT_ROWS:
+        for row_id, knob, setting, overrides, ref in (HEAT_ROWS if s in heat else []):
             hr = heat[s][row_id]
             err = "—" if ref is None else _pct(abs(hr["heat_stored"] / heat[s][ref]["heat_stored"] - 1))
             lines.append(f"| {knob} | {setting} | {hr['heat_stored']:.4g} J | {err} | {hr['cost']:.1f} |")
         if s in sound and sound[s]:
-            lines += ["", "Sound knobs (sound stage on the DEM state of a 0.2 t_R run, the same collisions "
-                      "in every row; energies over the analysis window, both paths):", "",
-                      "| knob | setting | total | largest band error | cost (s) |", "|---|---|---:|---:|---:|"]
+            lines += ["", "Sound knobs (sound stage on the DEM state of a 0.2 t_R run, restored before every "
+                      "row, so every row hears the same collisions; energies radiated to the room over the "
+                      "analysis window). The k-Wave windows calibrate the particles path; the wall path "
+                      "(finite-plate model) stays analytic in every row, so only the particles path is "
+                      "compared:", "",
+                      "| knob | setting | particles path | wall path | largest band error, particles path | "
+                      "cost (s) |", "|---|---|---:|---:|---:|---:|"]
             for row_id, knob, setting, overrides, ref in SOUND_ROWS:
                 sr = sound[s][row_id]
-                tot = sr["bands"].sum()
+                part, wall = sr["bands"][:, 0], sr["bands"][:, 1]
                 if ref is None:
                     err = "—"
                 else:
-                    rb = sound[s][ref]["bands"].sum(axis=1)
-                    b = sr["bands"].sum(axis=1)
+                    rb = sound[s][ref]["bands"][:, 0]
                     loud = rb >= 0.05 * rb.sum()
-                    err = _pct(float(np.max(np.abs(b[loud] / rb[loud] - 1))))
-                lines.append(f"| {knob} | {setting} | {tot:.4g} J | {err} | {sr['cost']:.1f} |")
+                    err = _pct(float(np.max(np.abs(part[loud] / rb[loud] - 1))))
+                lines.append(f"| {knob} | {setting} | {part.sum():.4g} J | {wall.sum():.4g} J | {err} | "
+                             f"{sr['cost']:.1f} |")
         lines.append("")
     DOC.write_text("\n".join(lines) + "\n")
     OUT.mkdir(parents=True, exist_ok=True)
-    keys = ["input_power", "loss_factor", "dissipation", "acoustic", "heat_stored", "share"]
+    keys = ["input_power", "loss_factor", "dissipation", "acoustic", "heat_stored", "share_ledger", "share_paper"]
     ds = xr.Dataset(
         {k: (("row",), np.array([r[4][k] for r in ds_rows]), {"units": "1"}) for k in keys}
         | {"cost": (("row",), np.array([r[5] for r in ds_rows]), {"units": "s"})},

@@ -112,7 +112,7 @@ def main(argv=None):
         c = m["cpu_time"]
         per_period = (c.get("transient", 0.0) + c.get("analysis", 0.0)) / 3
         extrap.append((preset, per_period, 40 * per_period + c.get("acoustic", 0.0) + c.get("heat", 0.0),
-                       m["dem"]["steps"] / 3))
+                       m["fidelity_knobs"]["steps_per_period"]))
     lines += ["", "State e as its case file runs it (20 + 20 periods), extrapolated from the per-period "
               "CPU time above:", "", "| preset | DEM steps per period | CPU s per period | full case (h) |",
               "|---|---:|---:|---:|"]

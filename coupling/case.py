@@ -82,15 +82,23 @@ PHYSICS_CHOICES = ("dem", "thermal", "acoustic")
 FIDELITY_CHOICES = ("fast", "standard", "reference")
 RESTITUTION_MAPPINGS = ("edem", "calibrated")
 
-# Fidelity presets for the DEM knobs. PROVISIONAL: these numbers are engineering guesses,
-# to be replaced by the measured speed/accuracy study from bench/ (docs/ fidelity table).
+# Fidelity presets for the DEM knobs, chosen from the measured study (bench/fidelity.py,
+# docs/fidelity.md; 2000-ball bed, states b and e, errors against dt 0.1 t_R at real stiffness):
+# - reference: that reference row;
+# - standard: 0.2 t_R, real stiffness: within the 10-period window's statistical scatter on
+#   both states (input power 1.9 % at b, 0.3 % at e), 1.7-2x faster;
+# - fast: contacts softened 100x at 0.5 t_R: 22x faster, input power 1.8 %, shares 3.5
+#   points, sound 11 % at e (100 Hz), but 32 % off on input power at b (250 Hz), where the
+#   softened contact resonance comes near the drive: a case warns (SOFT_CONTACT_MAX_FREQUENCY).
 # time_step_fraction: dt / t_Rayleigh; stiffness_scale: E_sim / E; skin: neighbour-list
 # skin as a fraction of the particle diameter. Explicit [dem] keys override the preset.
 FIDELITY_PRESETS: dict[str, dict[str, float]] = {
     "fast": {"time_step_fraction": 0.5, "stiffness_scale": 0.01, "skin": 0.1},
     "standard": {"time_step_fraction": 0.2, "stiffness_scale": 1.0, "skin": 0.1},
-    "reference": {"time_step_fraction": 0.05, "stiffness_scale": 1.0, "skin": 0.1},
+    "reference": {"time_step_fraction": 0.1, "stiffness_scale": 1.0, "skin": 0.1},
 }
+# softened contacts were measured good to 2 % on input power at 100 Hz and 32 % off at 250 Hz
+SOFT_CONTACT_MAX_FREQUENCY = 100.0
 
 # DEM throughput used by Case.cost_estimate(): bench/dem_throughput.py measured 3e6
 # particle-steps/s for a dense 17k bed on one core of the 2-core development machine
@@ -1040,6 +1048,11 @@ class _Resolver:
                 f"(dt ≤ {t_c / needed / t_r:.2g} t_R): expect rebounds more than 5 % off e and a looser energy "
                 f"ledger (docs/stability.md; the hard limit is {MAX_TIME_STEP_FRACTION:g} t_R)"
             )
+        if stiffness_scale < 1.0 and frequency > SOFT_CONTACT_MAX_FREQUENCY:
+            self.warnings.append(
+                f"contacts softened {1 / stiffness_scale:.3g}x at f = {frequency:g} Hz: docs/fidelity.md measured "
+                f"softening good to 2 % on input power at {SOFT_CONTACT_MAX_FREQUENCY:g} Hz but 32 % off at 250 Hz "
+                f"(E x0.01, Γ 1.2); use fidelity standard for numbers to trust")
         period = 1.0 / frequency
         if period < MIN_STEPS_PER_DRIVE_PERIOD * time_step:
             raise CaseError(dtab.key("frequency"), frequency,

@@ -148,7 +148,7 @@ def test_fidelity_presets(fidelity):
 def test_preset_values():
     assert FIDELITY_PRESETS["fast"] == {"time_step_fraction": 0.5, "stiffness_scale": 0.01, "skin": 0.1}
     assert FIDELITY_PRESETS["standard"] == {"time_step_fraction": 0.2, "stiffness_scale": 1.0, "skin": 0.1}
-    assert FIDELITY_PRESETS["reference"] == {"time_step_fraction": 0.05, "stiffness_scale": 1.0, "skin": 0.1}
+    assert FIDELITY_PRESETS["reference"] == {"time_step_fraction": 0.1, "stiffness_scale": 1.0, "skin": 0.1}
 
 
 def test_fast_preset_softening_lengthens_rayleigh_time_tenfold():
