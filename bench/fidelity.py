@@ -56,6 +56,8 @@ STATES = {
 }
 COMMON = ['case.fidelity="standard"', 'case.physics=["dem", "thermal", "acoustic"]',
           "drive.transient_periods=5", "drive.analysis_periods=10", 'acoustic.method="analytic"',
+          # pinned (the DEM rows use the analytic sum, so these only keep their cases fixed)
+          "acoustic.grid_spacing=2.0e-3", "acoustic.pml_size=8", "acoustic.field_windows=2",
           "thermal.time_step=10.0", "thermal.element_size=2.0e-3"]
 REFERENCE = ["dem.time_step_fraction=0.1", "dem.stiffness_scale=1.0", "dem.skin=0.1"]
 
@@ -315,8 +317,9 @@ def write(states, rows, heat, sound, labels):
                          f"{_pct(e['dissipation'])} | {_pct(e['acoustic'])} | {_pct(e['heat_stored'])} | "
                          f"{100 * e['share_ledger']:.2g} | {100 * e['share_paper']:.2g} | {cost:.0f} | {sp:.2g}x |")
             ds_rows.append((s, row_id, knob, setting, e, cost))
-        lines += ["", "Heat knobs (heat stage re-run on the DEM window of a 0.2 t_R run):", "",
-                  "| knob | setting | heat stored (2 h) | error | cost (s) |", "|---|---|---:|---:|---:|"]
+        if s in heat:
+            lines += ["", "Heat knobs (heat stage re-run on the DEM window of a 0.2 t_R run):", "",
+                      "| knob | setting | heat stored (2 h) | error | cost (s) |", "|---|---|---:|---:|---:|"]
         for row_id, knob, setting, overrides, ref in (HEAT_ROWS if s in heat else []):
             hr = heat[s][row_id]
             err = "—" if ref is None else _pct(abs(hr["heat_stored"] / heat[s][ref]["heat_stored"] - 1))
@@ -341,6 +344,23 @@ def write(states, rows, heat, sound, labels):
                 lines.append(f"| {knob} | {setting} | {part.sum():.4g} J | {wall.sum():.4g} J | {err} | "
                              f"{sr['cost']:.1f} |")
         lines.append("")
+    lines += ["## The presets, as measured", "",
+              "The DEM knobs of each preset are one row of the tables above (fast = `fast`, standard = "
+              "`0.2 t_R`, reference = the reference row); the sound knobs of standard are the `2 x 0.5 ms` "
+              "row at 1.5 mm with PML 8 (`sound PML` shows PML 8 costs 0.03 %).", "",
+              "| preset | state | input power | loss factor | acoustic | shares, ledger (pp) | speed-up vs reference |",
+              "|---|---|---:|---:|---:|---:|---:|"]
+    for preset, row_id in (("fast", "fast"), ("standard", "dt0.2")):
+        for s in states:
+            res = rows[s]
+            if res.get(row_id) is None or res.get("ref") is None:
+                continue
+            e = errors(res[row_id]["headline"], res["ref"]["headline"])
+            sp = res["ref"]["cost"] / res[row_id]["cost"]
+            lines.append(f"| {preset} | {s} ({labels[s]}) | {_pct(e['input_power'])} | {_pct(e['loss_factor'])} | "
+                         f"{_pct(e['acoustic'])} | {100 * e['share_ledger']:.2g} | {sp:.2g}x |")
+    lines += ["", "Noise floor: the `noise` rows (another seed at the reference setting) show what a 10-period "
+              "window of this bed cannot resolve; errors at or below them are statistical, not the knob's.", ""]
     DOC.write_text("\n".join(lines) + "\n")
     OUT.mkdir(parents=True, exist_ok=True)
     keys = ["input_power", "loss_factor", "dissipation", "acoustic", "heat_stored", "share_ledger", "share_paper"]

@@ -227,11 +227,14 @@ _ACOUSTIC_KEYS = {
 }
 WALL_MODELS = ("plate", "infinite_plate")
 ACOUSTIC_METHODS = ("analytic", "field")
-# Acoustic fidelity presets: PROVISIONAL until bench/fidelity.py measures them.
+# Acoustic fidelity presets, from bench/fidelity.py (docs/fidelity.md, state b): against 4 k-Wave
+# windows of 0.5 ms at 1.5 mm with PML 12, the particles path is off by 400 % with the analytic
+# sum alone, 32 % at a 2 mm grid, 2.4 % with 2 windows, 0.03 % with PML 8. (The wall path,
+# which carries nearly all the sound that leaves a closed cup, is analytic in every preset.)
 ACOUSTIC_PRESETS: dict[str, dict] = {
-    "fast": {"method": "analytic", "field_windows": 1, "grid_spacing": 2.0e-3},
-    "standard": {"method": "field", "field_windows": 2, "grid_spacing": 2.0e-3},
-    "reference": {"method": "field", "field_windows": 4, "grid_spacing": 2.0e-3},
+    "fast": {"method": "analytic", "field_windows": 1, "grid_spacing": 2.0e-3, "pml_size": 8},
+    "standard": {"method": "field", "field_windows": 2, "grid_spacing": 1.5e-3, "pml_size": 8},
+    "reference": {"method": "field", "field_windows": 4, "grid_spacing": 1.5e-3, "pml_size": 12},
 }
 
 # Either/or pairs: an override of one drops the other from the base case.
@@ -930,7 +933,7 @@ class _Resolver:
             f_max=atab.number("f_max", 150e3, gt=band_edges[-1], le=1e6),
             segment=atab.number("segment", 1e-3, ge=1e-4, le=0.1),
             grid_spacing=atab.number("grid_spacing", apreset["grid_spacing"], ge=2.5e-4, le=1e-2),
-            pml_size=atab.integer("pml_size", 8, ge=4, le=32),
+            pml_size=atab.integer("pml_size", apreset["pml_size"], ge=4, le=32),
             field_window=atab.number("field_window", 0.5e-3, ge=5e-5, le=0.1),
             field_windows=atab.integer("field_windows", apreset["field_windows"], ge=1, le=64),
             wall_patch=atab.number("wall_patch", 5e-3, ge=1e-3, le=0.1),
