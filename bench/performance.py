@@ -84,6 +84,18 @@ def kwave_steps(n, steps):
     return total / steps, spent["fft"] / total
 
 
+def streamed_step(n, steps):
+    """Seconds per step of acoustic.stream.run_field_streamed with one point force."""
+    from acoustic.field import grid_for
+    from acoustic.stream import StepSources, run_field_streamed
+
+    grid = grid_for(50e3, n=n, nt=steps)
+    cell = np.ravel_multi_index((grid.center,) * 3, (n,) * 3)
+    t0 = time.perf_counter()
+    run_field_streamed(grid, lambda k: StepSources([cell], force=np.array([[0.0, 0.0, 1.0 if k < 5 else 0.0]])))
+    return (time.perf_counter() - t0) / steps
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the reference preset (about 25 CPU minutes)")
@@ -132,10 +144,13 @@ def main(argv=None):
         base = a if base is None else base
         lines.append(f"| {' + '.join(phys)} | {a:.2f} | {100 * (a / base - 1):+.0f} % |")
 
-    lines += ["", "## k-Wave (sound field)", "", "| grid | s per step | share in FFTs |", "|---|---:|---:|"]
+    lines += ["", "## k-Wave (sound field)", "",
+              "Per step, set-up included, 2 FFT workers; `run_field` injects through k-Wave's k-space source "
+              "filter, the streamed solver the pipeline uses (acoustic.stream) injects directly.", "",
+              "| grid | run_field | share in FFTs | streamed |", "|---|---:|---:|---:|"]
     for n, steps in ((64, 40), (128, 10)):
         per, fft = kwave_steps(n, steps)
-        lines.append(f"| {n}³ | {per * 1e3:.0f} ms | {100 * fft:.0f} % |")
+        lines.append(f"| {n}³ | {per * 1e3:.0f} ms | {100 * fft:.0f} % | {streamed_step(n, steps) * 1e3:.0f} ms |")
 
     dem_doc = ROOT / "docs" / "performance_dem.md"
     if dem_doc.exists():

@@ -219,7 +219,7 @@ def energy_dataset(series: xr.Dataset, attrs: dict) -> xr.Dataset:
 
 
 def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoint: Path | None = None,
-            checkpoint_every: float = 60.0) -> dict:
+            checkpoint_every: float = 300.0) -> dict:
     """Settle (or load) the bed, drive it, record the analysis window.
 
     ``on_forces`` (e.g. coupling.sound.SoundRecorder) gets the contact forces every

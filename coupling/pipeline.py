@@ -90,11 +90,12 @@ class _Progress:
 
 
 def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool = True,
-             checkpoint_every: float = 60.0) -> Result:
+             checkpoint_every: float = 300.0) -> Result:
     """Run a case (a Case, a path to a TOML file, or a dict) and write its outputs.
 
     The DEM stage saves a checkpoint (DIR/<name>/checkpoint.pkl) every ``checkpoint_every``
-    seconds of wall time; with ``resume`` a run of the same resolved case continues from it
+    seconds of wall time (at the end of a drive period; 170 MB for 17k balls with sound, so
+    not every minute); with ``resume`` a run of the same resolved case continues from it
     and ends with the outputs of an uninterrupted run. It is removed once the run is done.
     """
     from dem.errors import InstabilityError
