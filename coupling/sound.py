@@ -12,7 +12,12 @@ Two paths (PHYSICS §6):
   drive the wall as a thin plate: ``acoustic.wall_model = "plate"`` (default) a finite plate
   of each wall's area and loss factor (acoustic.fastpath: drive-point radiation plus the
   reverberant bending field), or ``"infinite_plate"`` (acoustic.plate: the damped infinite
-  plate, whose bending waves never return: a lower bound for a closed cup).
+  plate, whose bending waves never return: a lower bound for a closed cup). Both hold above
+  the wall's first bending mode; below it (a clamped disc's fundamental for bottom and lid, the
+  ring frequency for the side: about 2.0 and 4.8 kHz for the paper's 5 mm PMMA cup) the wall
+  is stiffness-controlled and its radiation falls as (f/f1)^4. Without this the bed's
+  drive-rate reaction forces, which the rigid cup passes to the shaker, would radiate through
+  the plates' frequency-flat drive-point term.
 
 The DEM is sampled every ``k`` steps during the analysis window; the records are cut into
 segments of ``acoustic.segment`` and Fourier transformed segment by segment, so memory stays
@@ -110,6 +115,24 @@ class WallPatches:
                 Plate(lx=side, ly=side, **kw)]
 
 
+def wall_mode_frequencies(case) -> np.ndarray:
+    """Lowest bending frequency of bottom, side and lid (Hz): a disc clamped at the side wall,
+    f = 10.22 / (2 pi R^2) sqrt(B / m''), and the cylinder's ring frequency c_L / (2 pi R)."""
+    c, m = case.container, case.wall_material
+    h, R = c.wall_thickness, c.inner_radius
+    B = m.youngs_modulus * h**3 / (12 * (1 - m.poisson_ratio**2))
+    disc = 10.22 / (2 * math.pi * R**2) * math.sqrt(B / (m.density * h))
+    ring = math.sqrt(m.youngs_modulus / (m.density * (1 - m.poisson_ratio**2))) / (2 * math.pi * R)
+    return np.array([disc, ring, disc])
+
+
+def stiffness_controlled(freq, f1):
+    """Below its first bending mode f1 a wall moves quasi-statically: its volume velocity, and so
+    its radiated power, falls as (f/f1)^4 against the plate models, which hold above f1."""
+    x4 = (np.asarray(freq, dtype=float) / f1) ** 4
+    return x4 / (1.0 + x4)
+
+
 class SoundRecorder:
     """``on_forces`` callback of the DEM: accumulates the energy spectra of both paths.
 
@@ -131,6 +154,7 @@ class SoundRecorder:
         self.spectrum = {"particles": np.zeros_like(self.freq), "wall": np.zeros_like(self.freq),
                          "wall_by_wall": np.zeros((3, self.freq.size))}
         self.wall_model = case.acoustic.wall_model
+        self.mode_frequency = wall_mode_frequencies(case)
         self.wall_f2 = np.zeros((3, self.freq.size))  # sum over patches and segments of |F(ω)|², N² s²
         self.duration = 0.0
         self.segments = 0
@@ -198,6 +222,7 @@ class SoundRecorder:
                 out[wall] = plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], AIR)[0]
             else:
                 out[wall] = infinite_plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], AIR)
+            out[wall] *= stiffness_controlled(self.freq, self.mode_frequency[wall])
         return out
 
 

@@ -80,7 +80,13 @@ def test_wall_path_is_the_plate_driven_by_the_impact_force(stiff):
     case, rec = stiff
     hz, freq, F = reference(case)
     plate = rec.plates[0]
-    ref = band_energies(freq, plate_radiated_energy_spectrum(freq, F, plate)[0], EDGES)
+    from coupling.sound import stiffness_controlled, wall_mode_frequencies
+    f1 = wall_mode_frequencies(case)[0]
+    # a clamped disc of the inner radius: 10.22 / (2 pi R^2) sqrt(B / m'')
+    B = case.wall_material.youngs_modulus * 5e-3**3 / (12 * (1 - case.wall_material.poisson_ratio**2))
+    assert f1 == pytest.approx(10.22 / (2 * math.pi * 0.01**2) * math.sqrt(B / (case.wall_material.density * 5e-3)))
+    ref = band_energies(freq, plate_radiated_energy_spectrum(freq, F, plate)[0] * stiffness_controlled(freq, f1),
+                        EDGES)
     got = band_energies(rec.freq, rec.spectrum["wall_by_wall"][0], EDGES)
     # the plate weights |F|^2 nearly flat, so the bands around the pulse's first spectral null
     # (1.5 / t_c = 55 kHz here), which the damped pulse's skew fills, differ most: measured
