@@ -104,10 +104,10 @@ def write(rows):
         "",
         share_head, *share_lines, "",
         "## Inputs, sound and heat", "",
-        "| state | fidelity | input power (W) | eq. 15 (W) | Q eq. 38 / W_in | closure | sound, audible (J) | "
+        "| state | fidelity | input power (W) | eq. 15 (W) | Q eq. 38 / W_in | stored change / W_in | closure | sound, audible (J) | "
         "20-50 kHz (J) | > 50 kHz (J) | wall path share of sound | L_W (dB) | heat stored 2 h (J) | "
         "wall time (s) | CPU (s) |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for key, fid, tr, an, e, a, m in rows:
         be = a.band_energy
@@ -117,10 +117,15 @@ def write(rows):
         cpu = sum(m.get("cpu_time", {}).values())
         lines.append(
             f"| {key} | {fid} | {float(e.input_power):.4g} | {float(e.input_power_eq15):.4g} | "
-            f"{float(e.input_energy_paper) / float(e.input_work):.3g} | {float(e.closure_relative):.1e} | "
+            f"{float(e.input_energy_paper) / float(e.input_work):.3g} | "
+            f"{float(e.stored_energy_change) / float(e.input_work):.3g} | {float(e.closure_relative):.1e} | "
             f"{float(be.isel(band=1).sum()):.3g} | {float(be.isel(band=2).sum()):.3g} | {float(be.isel(band=3).sum()):.3g} | "
             f"{pct(wall_share)} | {lw:.1f} | {float(e.heat_stored):.4g} | {m['wall_time']['total']:.0f} | {cpu:.0f} |")
-    lines += ["", "Sound energies are over the analysis window, radiated to the room (particles path "
+    lines += ["", "A ledger `other` share below zero means the bed gave back stored energy over the window "
+              "(`stored change / W_in` < 0: it was still compacting or losing the energy of the transient), "
+              "so its contacts dissipated more than the container put in; the run's steadiness warning says "
+              "so too. Longer transients fix it at a price (docs/performance.md).", "",
+              "Sound energies are over the analysis window, radiated to the room (particles path "
               "through the wall's mass law, wall path from the plate model); `acoustic.nc` holds the "
               "spectra, L_W per band and path, and the microphone levels.", ""]
     DOC.write_text("\n".join(lines) + "\n")
