@@ -359,9 +359,14 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
     if scheduler:
         try:
             client, cluster = Client(scheduler), None
-        except ValueError as exc:
-            raise CaseError("--scheduler", scheduler, f"not a scheduler address such as tcp://host:8786 ({exc})") from None
-        except OSError as exc:
+        except (ValueError, OSError) as exc:
+            # a Client that fails to start has already set dask's scheduler to "dask.distributed":
+            # left so, every later xarray write in this process would wait on a distributed lock
+            import dask
+            dask.config.refresh()
+            if isinstance(exc, ValueError):
+                raise CaseError("--scheduler", scheduler,
+                                f"not a scheduler address such as tcp://host:8786 ({exc})") from None
             raise OSError(f"cannot reach the dask scheduler at {scheduler}: {exc}") from None
     else:
         # dashboard off: several sweeps (and engineers) share this machine's ports

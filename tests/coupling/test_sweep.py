@@ -253,6 +253,10 @@ def test_bad_cluster_option_exits_2(tmp_path, capsys, option, needle):
     path = write(tmp_path / "s.toml", 'base = "tiny.toml"\n[axes]\n"drive.gamma" = [2]\n')
     assert_bad_sweep(capsys, ["sweep", str(path), "--out", str(tmp_path / "out"), *option], needle)
     assert not (tmp_path / "out").exists()
+    # the failed client must not leave dask pointed at a distributed scheduler: later NetCDF writes
+    # in this process would then wait on a distributed lock
+    import dask
+    assert dask.config.get("scheduler", None) != "dask.distributed"
 
 
 def test_fig6_sweep_validates():
