@@ -33,7 +33,7 @@ OUT = ROOT / "out" / "energy_distribution"
 DOC = ROOT / "docs" / "energy_distribution.md"
 README = ROOT / "README.md"
 MARK = ("<!-- energy-distribution:begin -->", "<!-- energy-distribution:end -->")
-DEFAULT_RUNS = "a:fast:10:10,b:standard:5:10,c:standard:5:10,d:fast:10:10,e:fast:10:10"
+DEFAULT_RUNS = "a:fast:10:10,b:fast:10:10,c:fast:10:10,d:fast:10:10,e:fast:10:10"  # standard: hours per state here
 
 
 def same_case(stored, current) -> bool:
@@ -121,7 +121,14 @@ def write(rows):
             f"{float(e.stored_energy_change) / float(e.input_work):.3g} | {float(e.closure_relative):.1e} | "
             f"{float(be.isel(band=1).sum()):.3g} | {float(be.isel(band=2).sum()):.3g} | {float(be.isel(band=3).sum()):.3g} | "
             f"{pct(wall_share)} | {lw:.1f} | {float(e.heat_stored):.4g} | {m['wall_time']['total']:.0f} | {cpu:.0f} |")
-    lines += ["", "A ledger `other` share below zero means the bed gave back stored energy over the window "
+    ratios = [float(e.input_energy_paper) / float(e.input_work) for *_, e, a, m in rows]
+    lines += ["", f"The paper's input energy Q (eq. 38, ½ m v̄² per period) is {min(ratios):.2g}–{max(ratios):.2g} "
+              "times the work the container really does on the bed (column `Q eq. 38 / W_in`), so shares "
+              "measured against it, as the paper view's are, can exceed 100 % or go negative; the ledger "
+              "view is measured against the true input work. A negative paper-view collision share is a "
+              "negative loss factor (state b at fast fidelity: softened contacts resonate near 250 Hz, "
+              "docs/fidelity.md).",
+              "", "A ledger `other` share below zero means the bed gave back stored energy over the window "
               "(`stored change / W_in` < 0: it was still compacting or losing the energy of the transient), "
               "so its contacts dissipated more than the container put in; the run's steadiness warning says "
               "so too. Longer transients fix it at a price (docs/performance.md).", "",
