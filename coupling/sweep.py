@@ -357,13 +357,24 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
     from tqdm import tqdm
 
     if scheduler:
+        from distributed.comm.addressing import parse_address, parse_host_port
+        try:  # before any Client exists (see below)
+            protocol, location = parse_address(scheduler)
+            if protocol in ("tcp", "tls"):
+                parse_host_port(location)
+        except ValueError as exc:
+            raise CaseError("--scheduler", scheduler,
+                            f"not a scheduler address such as tcp://host:8786 ({exc})") from None
         try:
             client, cluster = Client(scheduler), None
         except (ValueError, OSError) as exc:
-            # a Client that fails to start has already set dask's scheduler to "dask.distributed":
-            # left so, every later xarray write in this process would wait on a distributed lock
+            # a Client that fails to start stays registered as the process's default client and
+            # leaves dask's scheduler set to distributed: every later xarray write in this process
+            # would then wait on a distributed lock
             import dask
+            from distributed import client as dclient
             dask.config.refresh()
+            getattr(dclient, "_set_global_client", lambda c: None)(None)
             if isinstance(exc, ValueError):
                 raise CaseError("--scheduler", scheduler,
                                 f"not a scheduler address such as tcp://host:8786 ({exc})") from None

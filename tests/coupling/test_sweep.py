@@ -256,7 +256,9 @@ def test_bad_cluster_option_exits_2(tmp_path, capsys, option, needle):
     # the failed client must not leave dask pointed at a distributed scheduler: later NetCDF writes
     # in this process would then wait on a distributed lock
     import dask
+    from dask.base import get_scheduler
     assert dask.config.get("scheduler", None) != "dask.distributed"
+    assert "Client" not in type(getattr(get_scheduler(), "__self__", None)).__name__
 
 
 def test_fig6_sweep_validates():
