@@ -128,12 +128,14 @@ def case_for(state, overrides):
 def headline(energy: xr.Dataset, acoustic: xr.Dataset | None = None) -> dict:
     """The outputs a user reads, as plain floats."""
     out = {"input_power": float(energy.input_power), "loss_factor": float(energy.get("loss_factor", np.nan))}
-    diss = energy.dissipation.sum("contact")
+    # rates, so that windows of different lengths (the periods knob) compare
+    window = float(energy.attrs["window_end"]) - float(energy.attrs["window_start"])
+    diss = energy.dissipation.sum("contact") / window
     for m in MECHANISMS:
         out[f"dissipation_{m}"] = float(diss.sel(mechanism=m))
     band = (acoustic.band_energy.sum("path") if acoustic is not None else energy.acoustic_energy.sum("path"))
     for i, b in enumerate(band.values):
-        out[f"acoustic_band{i}"] = float(b)
+        out[f"acoustic_band{i}"] = float(b) / window
     out["heat_stored"] = float(energy.get("heat_stored", np.nan))
     for view in ("paper", "ledger"):
         for form in ("collision", "acoustic", "thermal", "other"):
@@ -289,8 +291,8 @@ def write(states, rows, heat, sound, labels):
         + ", ".join(f"{s} ({' '.join(o.split('=')[1] for o in STATES[s])}; classified {labels[s]})" for s in states)
         + ". Each knob is changed alone; errors are against that knob's reference row. Relative errors; "
         "the share columns give the largest absolute difference of any share of that view, in percentage "
-        "points. `dissipation` and `acoustic` are the largest relative errors over the "
-        "mechanisms / bands holding ≥ 5 % of the total. Cost: CPU seconds (process time) of the DEM, sound "
+        "points. `dissipation` and `acoustic` are the largest relative errors of the mean dissipated and "
+        "radiated powers over the mechanisms / bands holding ≥ 5 % of the total. Cost: CPU seconds (process time) of the DEM, sound "
         "and heat stages (settling excluded: beds are cached), so the machine's other load does not inflate "
         "it; the DEM runs on one thread. Speed-up is the reference row's cost over this row's.",
         "",
