@@ -395,29 +395,28 @@ def _one_sided(sig, dt, nfft):
     return freq, np.fft.rfft(sig, nfft) * dt
 
 
+def _derivative_bins(sig, dt, nfft):
+    """(freq, ∫ẋ² dt per one-sided bin): 2 ω²|X(f)|² df (DC and Nyquist once); zero-padded to
+    bins of 100 Hz or finer unless ``nfft`` is given."""
+    sig = np.asarray(sig, dtype=float)
+    nfft = int(2 ** np.ceil(np.log2(max(4 * sig.size, 1.0 / (dt * 100.0))))) if nfft is None else nfft
+    freq, X = _one_sided(sig, dt, nfft)
+    c = np.full(freq.size, 2.0)
+    c[0] = c[-1] = 1.0
+    return freq, c * (2 * np.pi * freq) ** 2 * np.abs(X) ** 2 / (nfft * dt)
+
+
 def monopole_energy_spectrum(q, dt, medium: Air = AIR, nfft: int | None = None):
     """(freq, bin energies) of a free-field point monopole with volume velocity q(t):
     W = ρ₀ Q̇²/(4πc)  →  E = ρ₀/(4πc) ∫Q̇² dt, per bin 2 ω²|Q(f)|² df ρ₀/(4πc)."""
-    q = np.asarray(q, dtype=float)
-    nfft = int(2 ** np.ceil(np.log2(max(4 * q.size, 1.0 / (dt * 100.0))))) if nfft is None else nfft
-    freq, Q = _one_sided(q, dt, nfft)
-    df = 1.0 / (nfft * dt)
-    c = np.full(freq.size, 2.0)
-    c[0] = 1.0
-    c[-1] = 1.0
-    return freq, medium.rho / (4 * np.pi * medium.c) * c * (2 * np.pi * freq) ** 2 * np.abs(Q) ** 2 * df
+    freq, bins = _derivative_bins(q, dt, nfft)
+    return freq, medium.rho / (4 * np.pi * medium.c) * bins
 
 
 def force_energy_spectrum(fsig, dt, medium: Air = AIR, nfft: int | None = None):
     """(freq, bin energies) of a free-field point force: W = Ḟ²/(12π ρ₀ c³)."""
-    fsig = np.asarray(fsig, dtype=float)
-    nfft = int(2 ** np.ceil(np.log2(max(4 * fsig.size, 1.0 / (dt * 100.0))))) if nfft is None else nfft
-    freq, F = _one_sided(fsig, dt, nfft)
-    df = 1.0 / (nfft * dt)
-    c = np.full(freq.size, 2.0)
-    c[0] = 1.0
-    c[-1] = 1.0
-    return freq, c * (2 * np.pi * freq) ** 2 * np.abs(F) ** 2 * df / (12 * np.pi * medium.rho * medium.c**3)
+    freq, bins = _derivative_bins(fsig, dt, nfft)
+    return freq, bins / (12 * np.pi * medium.rho * medium.c**3)
 
 
 def bins_to_bands(freq, bins, edges: Sequence[float] = DEFAULT_BAND_EDGES) -> np.ndarray:

@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from coupling.case import load_case  # noqa: E402
-from coupling.pipeline import run_case  # noqa: E402
+from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
 
 CASES = {"a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_c_intermediate",
          "d": "state_d_strong", "e": "state_e_gas_like"}
@@ -36,14 +36,6 @@ MARK = ("<!-- energy-distribution:begin -->", "<!-- energy-distribution:end -->"
 DEFAULT_RUNS = "a:fast:10:10,b:fast:10:10,c:fast:10:10,d:fast:10:10,e:fast:10:10"  # standard: hours per state here
 
 
-def same_case(stored, current) -> bool:
-    """Equal on every key the stored run recorded: keys added to the case since (with their
-    defaults) and the warnings list do not invalidate a finished run."""
-    if isinstance(stored, dict) and isinstance(current, dict):
-        return all(k in current and same_case(v, current[k]) for k, v in stored.items() if k != "warnings")
-    return stored == current
-
-
 def run(key, fidelity, transient, analysis):
     case = load_case(ROOT / "cases" / f"{CASES[key]}.toml",
                      [f'case.fidelity="{fidelity}"', f"drive.transient_periods={transient}",
@@ -53,7 +45,7 @@ def run(key, fidelity, transient, analysis):
     mf = d / "manifest.json"
     if mf.exists():
         m = json.loads(mf.read_text())
-        if m.get("status") == "ok" and same_case(m.get("case"), json.loads(json.dumps(case.to_dict(), default=str))):
+        if m.get("status") == "ok" and recorded_case_matches(m.get("case"), case):
             return xr.load_dataset(d / "energy.nc"), xr.load_dataset(d / "acoustic.nc"), m
     r = run_case(case, out, progress=False, resume=True)
     print(f"{key} {fidelity}: {r.manifest['wall_time']['total']:.0f} s", flush=True)

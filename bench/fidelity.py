@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from coupling.case import load_case  # noqa: E402
-from coupling.pipeline import _heat_stage, run_case  # noqa: E402
+from coupling.pipeline import _heat_stage, recorded_case_matches, run_case  # noqa: E402
 
 OUT = ROOT / "out" / "fidelity"
 DOC = ROOT / "docs" / "fidelity.md"
@@ -174,14 +174,6 @@ def stage_cost(manifest: dict) -> float:
     return sum(w.get(k, 0.0) for k in ("transient", "analysis", "acoustic", "heat"))
 
 
-def same_case(stored, current) -> bool:
-    """Equal on every key the stored run recorded: keys added to the case since (with their
-    defaults) and the warnings list do not invalidate a finished run."""
-    if isinstance(stored, dict) and isinstance(current, dict):
-        return all(k in current and same_case(v, current[k]) for k, v in stored.items() if k != "warnings")
-    return stored == current
-
-
 def run_row(state, row_id, overrides, keep=False, allow_run=True):
     """run_case for one row (reused from disk when an identical finished run exists; None when
     there is none and ``allow_run`` is off)."""
@@ -190,7 +182,7 @@ def run_row(state, row_id, overrides, keep=False, allow_run=True):
     mf = out / case.name / "manifest.json"
     if not keep and mf.exists():
         m = json.loads(mf.read_text())
-        if m.get("status") == "ok" and same_case(m.get("case"), json.loads(json.dumps(case.to_dict(), default=str))):
+        if m.get("status") == "ok" and recorded_case_matches(m.get("case"), case):
             e = xr.load_dataset(out / case.name / "energy.nc")
             return {"headline": headline(e), "cost": stage_cost(m), "state": e.attrs.get("vibration_state", "?"),
                     "result": None}
@@ -232,7 +224,7 @@ def sound_rows(state, ref_result):
         case = case_for(state, overrides)
         sim.restore(start)
         t0 = time.process_time()
-        calib = field_windows(case, dem, sound) if case.acoustic.method == "field" else None
+        calib = field_windows(case, dem) if case.acoustic.method == "field" else None
         ds = acoustic_dataset(case, sound, window, {}, field=calib)
         cost = time.process_time() - t0
         out[row_id] = {"bands": ds.band_energy.values.copy(), "cost": cost}

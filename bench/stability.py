@@ -48,7 +48,7 @@ from coupling.case import (MAX_TIME_STEP_FRACTION, MIN_STEPS_PER_CONTACT, hertz_
 from coupling.errors import CaseError  # noqa: E402
 from dem.errors import InstabilityError  # noqa: E402
 from dem.model import Container, Drive, Elastic, Friction, build_model, rayleigh_time  # noqa: E402
-from stability_support import UNDEFINED, audit  # noqa: E402
+from stability_support import UNDEFINED, audit, burst_run  # noqa: E402
 
 STEEL = Elastic(7800.0, 2.06e11, 0.3)
 PMMA = Elastic(1190.0, 1.204e9, 0.37)
@@ -361,16 +361,9 @@ def cfl_study(quick: bool):
             refused = str(exc)
         t0 = time.perf_counter()
         with forced_cfl():
-            g = F.grid_for(80e3, n=32, ppw=3, cfl=cfl, duration=400e-6)
-            t = np.arange(g.nt) * g.dt
-            q = 1e-6 * np.exp(-((t - 100e-6) / 25e-6) ** 2) * np.sin(2 * np.pi * 20e3 * (t - 100e-6))
-            peak = []
-            res = F.run_field(g, [F.PointMonopole((g.center,) * 3, q)],
-                              on_step=lambda sim, n: peak.append(float(np.abs(np.asarray(sim.p)).max())))
-        _, bins = F.monopole_energy_spectrum(q, g.dt)
-        peak = np.array(peak)
+            g, res, peak, analytic = burst_run(cfl)
         finite = bool(np.isfinite(peak).all() and all(np.isfinite(p).all() for p in res.surface.p))
-        rows.append({"cfl": cfl, "nt": g.nt, "energy": res.energy() / float(bins.sum()),
+        rows.append({"cfl": cfl, "nt": g.nt, "energy": res.energy() / analytic,
                      "quiet": peak[-1] / peak.max(), "finite": finite, "refused": refused,
                      "wall": time.perf_counter() - t0})
         print(f"  cfl {cfl:4g}  E/E_analytic {rows[-1]['energy']:+.4f}  end/peak {rows[-1]['quiet']:.2e}  "

@@ -227,8 +227,18 @@ def _sound_stage(case, dem, sound, energy, attrs, progress=None):
     calibration = None
     if case.acoustic.method == "field":
         from coupling.sound_field import field_windows
-        calibration = field_windows(case, dem, sound, progress=progress)
+        calibration = field_windows(case, dem, progress=progress)
     return acoustic_dataset(case, sound, window, attrs, field=calibration)
+
+
+def recorded_case_matches(stored: dict | None, case) -> bool:
+    """Whether a manifest's recorded case is this case, on every key it recorded: keys the case
+    gained since (at their defaults) and the warnings list do not make a finished run stale."""
+    def same(a, b):
+        if isinstance(a, dict) and isinstance(b, dict):
+            return all(k in b and same(v, b[k]) for k, v in a.items() if k != "warnings")
+        return a == b
+    return stored is not None and same(stored, json.loads(json.dumps(case.to_dict(), default=str)))
 
 
 def load_result(directory) -> Result:

@@ -323,13 +323,17 @@ def _run_report(d: Path) -> list[Path]:
     if vtu:
         page.p("ParaView snapshots in the run directory: " + ", ".join(vtu)
                + " (container frame, metres; particles: Point Gaussian scaled by `radius`).")
+    _figures_section(page, figures, skipped)
+    return _finish(page, out, f"graindamp report: {name}", written)
+
+
+def _figures_section(page, figures, skipped):
     page.h(2, "Figures")
     for fname, caption in figures:
         page.image(fname, caption)
     if skipped:
         page.h(2, "Not drawn")
         page.items(skipped)
-    return _finish(page, out, f"graindamp report: {name}", written)
 
 
 # ------------------------------------------------------------------------ a sweep
@@ -390,10 +394,5 @@ def _sweep_report(d: Path) -> list[Path]:
     if "vibration_state" in sweep:
         labels, counts = np.unique(np.asarray(sweep.vibration_state.values).astype(str), return_counts=True)
         page.p("states: " + ", ".join(f"{lab or 'no result'} × {c}" for lab, c in zip(labels, counts)))
-    page.h(2, "Figures")
-    for fname, caption in figures:
-        page.image(fname, caption)
-    if skipped:
-        page.h(2, "Not drawn")
-        page.items(skipped)
+    _figures_section(page, figures, skipped)
     return _finish(page, out, f"graindamp sweep report: {name}", written)

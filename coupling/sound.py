@@ -151,8 +151,7 @@ class SoundRecorder:
         self.patch_force = np.zeros((ns, self.patches.count))
         self.k = 0
         self.freq = np.fft.rfftfreq(ns, self.plan["dt"])
-        self.spectrum = {"particles": np.zeros_like(self.freq), "wall": np.zeros_like(self.freq),
-                         "wall_by_wall": np.zeros((3, self.freq.size))}
+        self.particles = np.zeros_like(self.freq)  # dE/df of the balls' dipoles, J/Hz
         self.wall_model = case.acoustic.wall_model
         self.mode_frequency = wall_mode_frequencies(case)
         self.wall_f2 = np.zeros((3, self.freq.size))  # sum over patches and segments of |F(ω)|², N² s²
@@ -194,17 +193,23 @@ class SoundRecorder:
         radii, group = np.unique(self.radius, return_inverse=True)
         for g, a in enumerate(radii):
             r_rad = sphere_radiation_resistance(w, a, AIR)
-            self.spectrum["particles"] += 2.0 * r_rad * inv_w2 * a2[:, group == g].sum(axis=1)
+            self.particles += 2.0 * r_rad * inv_w2 * a2[:, group == g].sum(axis=1)
         f2 = np.abs(np.fft.rfft(self.patch_force, axis=0)) ** 2 * dt * dt
         for wall in range(3):
             self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
-        # the plate models are linear in |F|²: apply them to the running sum
-        self.spectrum["wall_by_wall"] = self.wall_spectra(self.wall_model)
-        self.spectrum["wall"] = self.spectrum["wall_by_wall"].sum(axis=0)
         self.duration += self.k * self.plan["every"] * self.dem_dt
         self.segments += 1
         self.k = 0
 
+
+    @property
+    def spectrum(self) -> dict:
+        """Energy densities (J/Hz) so far: particles, wall (sum of the walls), wall_by_wall (3, f).
+
+        The plate models are linear in |F|², so they are applied once, here, to the running sum
+        (the infinite plate's wavenumber integral costs ~0.1 s per call)."""
+        by_wall = self.wall_spectra(self.wall_model)
+        return {"particles": self.particles, "wall": by_wall.sum(axis=0), "wall_by_wall": by_wall}
 
     def wall_spectra(self, model: str) -> np.ndarray:
         """dE/df (J/Hz) radiated outwards by bottom, side and lid, (3, frequencies).
@@ -259,9 +264,10 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
     labels = band_labels(edges)
     freq = rec.freq
     scale = window / rec.duration if rec.duration > 0 else 0.0
-    interior = rec.spectrum["particles"] * scale
+    spec = rec.spectrum
+    interior = spec["particles"] * scale
     outside_p, how = outside_particles_spectrum(case, np.maximum(freq, 1.0), interior)
-    wall = rec.spectrum["wall"] * scale
+    wall = spec["wall"] * scale
     spectrum = np.stack([outside_p, wall])
     energy = band_energies(freq, spectrum, edges)  # (path, band)
     method = np.full((len(PATHS), len(labels)), "analytic", dtype=object)

@@ -129,7 +129,7 @@ def mic_exposures(result, points, edges, f_top) -> np.ndarray:
     return spectrum_band_energies(freq, P, edges)
 
 
-def field_windows(case, dem: dict, main: SoundRecorder, progress=None) -> dict:
+def field_windows(case, dem: dict, progress=None) -> dict:
     """Per-band field/analytic ratios (path, band) from k-Wave windows after the analysis window."""
     a, c = case.acoustic, case.container
     sim = dem["sim"]
@@ -187,12 +187,13 @@ def field_windows(case, dem: dict, main: SoundRecorder, progress=None) -> dict:
             idx = np.rint(rel / grid.dx).astype(int) + grid.center
             return StepSources(np.ravel_multi_index(tuple(idx.T), (grid.n,) * 3), force=dipole)
 
-        def sources_at(n, out={}):
+        def sources_at(n):
             if n >= n_samples:
                 return None
             sim.run(every - 1)
-            sim.step(on_forces=lambda f: out.__setitem__("s", collect(f)))
-            return out["s"]
+            got = []
+            sim.step(on_forces=lambda f: got.append(collect(f)))
+            return got[0]
 
         inside = run_field_streamed(grid, sources_at)
         rec.flush()
@@ -200,7 +201,7 @@ def field_windows(case, dem: dict, main: SoundRecorder, progress=None) -> dict:
         exposure[0] += mic_exposures(inside, mics, edges, f_top)
         z = np.exp(-2j * math.pi * rec.freq * dt)
         h2 = np.abs(alpha * (1 - z) / (1 - alpha * z)) ** 2  # the same high-pass, on the analytic side
-        analytic_e[0] += band_energies(rec.freq, rec.spectrum["particles"] * h2, edges)
+        analytic_e[0] += band_energies(rec.freq, rec.particles * h2, edges)
         if not wall_field:
             if progress is not None:
                 progress("sound field", w + 1, a.field_windows, sim.time)

@@ -16,17 +16,20 @@ from dem.simulation import Simulation
 EDGES = (20.0, 20e3, 50e3)
 
 
-def impact_case(scale=1.0, lid=False):
+def impact_case(scale=1.0, lid=False, container=(20.0e-3, 10.0e-3, 5.0e-3),
+                acoustic=(("f_max", 1.0e6), ("segment", 2.0e-4))):
+    """One steel ball, no gravity, a still PMMA cup (diameter, height, wall): a lone impact."""
+    diameter, height, wall = container
     return resolve_case({
         "case": {"name": "impact", "seed": 1, "physics": ["dem", "acoustic"], "fidelity": "fast"},
         "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": 1},
-        "container": {"material": "pmma", "inner_diameter": 20.0e-3, "inner_height": 10.0e-3,
-                      "wall_thickness": 5.0e-3, "lid": lid},
+        "container": {"material": "pmma", "inner_diameter": diameter, "inner_height": height,
+                      "wall_thickness": wall, "lid": lid},
         "drive": {"frequency": 100.0, "amplitude": 1e-12, "transient_periods": 0, "analysis_periods": 1},
         "interactions": {"pmma/steel_304": {"restitution": 0.99, "sliding_friction": 0.3,
                                             "rolling_friction": 0.0}},
         "dem": {"gravity": 0.0, "stiffness_scale": scale},
-        "acoustic": {"f_max": 1.0e6, "segment": 2.0e-4},
+        "acoustic": dict(acoustic),
     })
 
 

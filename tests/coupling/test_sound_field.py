@@ -6,25 +6,20 @@ import numpy as np
 import pytest
 
 from acoustic.sources import hertz_impact
-from coupling.case import resolve_case
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_sound import impact_case as sound_case  # noqa: E402
 from coupling.dem_run import build
 from coupling.sound_field import field_windows, outer_surface
 from dem.simulation import Simulation
 
 
 def impact_case():
-    return resolve_case({
-        "case": {"name": "impact_field", "seed": 1, "physics": ["dem", "acoustic"], "fidelity": "fast"},
-        "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": 1},
-        "container": {"material": "pmma", "inner_diameter": 16.0e-3, "inner_height": 8.0e-3,
-                      "wall_thickness": 2.0e-3, "lid": False},
-        "drive": {"frequency": 100.0, "amplitude": 1e-12, "transient_periods": 0, "analysis_periods": 1},
-        "interactions": {"pmma/steel_304": {"restitution": 0.99, "sliding_friction": 0.3,
-                                            "rolling_friction": 0.0}},
-        "dem": {"gravity": 0.0, "stiffness_scale": 1.0},
-        "acoustic": {"method": "field", "field_windows": 1, "field_window": 1.0e-3, "grid_spacing": 1.5e-3,
-                     "pml_size": 8},
-    })
+    return sound_case(container=(16.0e-3, 8.0e-3, 2.0e-3), acoustic=(
+        ("method", "field"), ("field_windows", 1), ("field_window", 1.0e-3), ("grid_spacing", 1.5e-3),
+        ("pml_size", 8)))
 
 
 def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
@@ -36,7 +31,7 @@ def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
     model, _ = build(case, dt)
     # the ball touches the bottom 30 µs into the window, well before its end
     sim = Simulation(model, np.array([[0.0, 0.0, 1e-3 + 3e-5]]), velocities=np.array([[0.0, 0.0, -1.0]]))
-    out = field_windows(case, {"sim": sim}, None)
+    out = field_windows(case, {"sim": sim})
     ratio, e_field, e_ana = out["ratio"], out["field_energy"], out["analytic_energy"]
     assert e_ana[0, 1] > 0 and e_field[0, 1] > 0
     # audible band: the grid resolves it many times over; the point dipole 2 pi rho a^3 A is the
@@ -58,12 +53,21 @@ def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
     assert iso[1:3] == pytest.approx(e_field[0, 1:3], rel=0.05)  # measured 0.999, 1.013
 
 
-def test_outer_surface_areas_are_the_cups():
+def test_outer_surface_points_lie_on_the_cup_and_sample_it_evenly():
     case = impact_case()
-    pts, wall, nrm, area = outer_surface(case, 1e-3)
+    dx = 1e-3
+    pts, wall, nrm, area = outer_surface(case, dx)
     c = case.container
-    ro, ho = c.inner_radius + c.wall_thickness, c.inner_height + 2 * c.wall_thickness
-    assert area[wall == 0].sum() == pytest.approx(math.pi * ro**2)
-    assert area[wall == 1].sum() == pytest.approx(2 * math.pi * ro * ho)
+    ro, h = c.inner_radius + c.wall_thickness, c.wall_thickness
+    side, bottom = pts[wall == 1], pts[wall == 0]
+    np.testing.assert_allclose(np.hypot(side[:, 0], side[:, 1]), ro, rtol=1e-12)
+    assert (side[:, 2] > -h).all() and (side[:, 2] < c.inner_height + h).all()
+    np.testing.assert_allclose(bottom[:, 2], -h)
+    assert (np.hypot(bottom[:, 0], bottom[:, 1]) <= ro).all()
+    # about one point per dx² of wall: the grid's own count, independent of the areas handed out
+    assert (wall == 0).sum() == pytest.approx(math.pi * ro**2 / dx**2, rel=0.05)
+    assert (wall == 1).sum() == pytest.approx(2 * math.pi * ro * (c.inner_height + 2 * h) / dx**2, rel=0.05)
     assert not (wall == 2).any()  # no lid
-    np.testing.assert_allclose(np.linalg.norm(nrm, axis=1), 1.0)
+    # outward normals: radial on the side, down at the bottom
+    np.testing.assert_allclose(np.sum(nrm[wall == 1][:, :2] * side[:, :2], axis=1), ro, rtol=1e-12)
+    np.testing.assert_allclose(nrm[wall == 0], np.tile([0.0, 0.0, -1.0], ((wall == 0).sum(), 1)))

@@ -151,3 +151,19 @@ def audit(directory, physics=("dem",), *, no_work: bool = False) -> list[str]:
         except ValueError as exc:
             problems.append(str(exc))
     return problems
+
+
+def burst_run(cfl):
+    """A 20 kHz monopole burst on a 32³ grid at Courant number ``cfl``: the grid, the field, the
+    peak |p| after every step and the analytic radiated energy (J)."""
+    import numpy as np
+    from acoustic import field as F
+
+    g = F.grid_for(80e3, n=32, ppw=3, cfl=cfl, duration=400e-6)
+    t = np.arange(g.nt) * g.dt
+    q = 1e-6 * np.exp(-((t - 100e-6) / 25e-6) ** 2) * np.sin(2 * np.pi * 20e3 * (t - 100e-6))
+    peak = []
+    res = F.run_field(g, [F.PointMonopole((g.center,) * 3, q)],
+                      on_step=lambda sim, n: peak.append(float(np.abs(np.asarray(sim.p)).max())))
+    _, bins = F.monopole_energy_spectrum(q, g.dt)
+    return g, res, np.array(peak), float(bins.sum())

@@ -14,15 +14,7 @@ import pytest
 from acoustic import field as F
 
 
-def burst_run(cfl):
-    g = F.grid_for(80e3, n=32, ppw=3, cfl=cfl, duration=400e-6)
-    t = np.arange(g.nt) * g.dt
-    q = 1e-6 * np.exp(-((t - 100e-6) / 25e-6) ** 2) * np.sin(2 * np.pi * 20e3 * (t - 100e-6))
-    peak = []
-    res = F.run_field(g, [F.PointMonopole((g.center,) * 3, q)],
-                      on_step=lambda sim, n: peak.append(float(np.abs(np.asarray(sim.p)).max())))
-    _, bins = F.monopole_energy_spectrum(q, g.dt)
-    return g, res, np.array(peak), float(bins.sum())
+from stability_support import burst_run  # noqa: E402
 
 
 def test_field_at_the_cfl_bound_is_finite_and_bounded():
