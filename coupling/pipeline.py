@@ -233,10 +233,11 @@ def _sound_stage(case, dem, sound, energy, attrs, progress=None):
 
 def recorded_case_matches(stored: dict | None, case) -> bool:
     """Whether a manifest's recorded case is this case, on every key it recorded: keys the case
-    gained since (at their defaults) and the warnings list do not make a finished run stale."""
+    gained since (at their defaults), the warnings list and the path the case file was read
+    from (a checkout elsewhere runs the same case) do not make a finished run stale."""
     def same(a, b):
         if isinstance(a, dict) and isinstance(b, dict):
-            return all(k in b and same(v, b[k]) for k, v in a.items() if k != "warnings")
+            return all(k in b and same(v, b[k]) for k, v in a.items() if k not in ("warnings", "source"))
         return a == b
     return stored is not None and same(stored, json.loads(json.dumps(case.to_dict(), default=str)))
 

@@ -195,6 +195,8 @@ class Walls:
 @wp.func
 def roll_down(om: wp.vec3d, dw: wp.float64) -> wp.vec3d:
     """Reduce |ω| by dw without reversing it (regularised rolling friction)."""
+    if dw == ZERO:  # no contact: skip the square root (om * (mag / mag) is om exactly anyway)
+        return om
     mag = wp.length(om)
     if mag <= dw:
         return wp.vec3d(ZERO, ZERO, ZERO)
@@ -226,7 +228,8 @@ def step_kernels(heat: bool = False):
                     law: Law, dt: wp.float64, record: int,
                     hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
                     p_energy: wp.array(dtype=wp.float64),
-                    p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64)):
+                    p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64),
+                    touched: wp.array(dtype=wp.int32)):
         p = wp.tid() + offset
         i = pair_i[p]
         j = pair_j[p]
@@ -245,6 +248,9 @@ def step_kernels(heat: bool = False):
                 p_energy[p] = ZERO
             return
         p_on[p] = 1
+        # both bodies gather this step; racing threads all store the same value
+        touched[i] = 1
+        touched[j] = 1
         dist = wp.sqrt(dist2)
         n = d * (ONE / dist)
         delta = rsum - dist
@@ -293,7 +299,8 @@ def step_kernels(heat: bool = False):
                         e_wall: wp.array(dtype=wp.float64), f_contact: wp.array(dtype=wp.vec3d),
                         p_heat: wp.array(dtype=wp.float64),
                         heat_share_pp: wp.float64, heat_share_pw: wp.float64,
-                        heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64)):
+                        heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
+                        touched: wp.array(dtype=wp.int32)):
         i = wp.tid() + offset
         xi = x[i]
         ri = radius[i]
@@ -324,77 +331,82 @@ def step_kernels(heat: bool = False):
         q_p = ZERO  # heat booked to this particle this step
         # The two gather loops below differ only in sign and arm; they are written out with
         # scalar accumulators because Warp spills vec3 loop accumulators to the stack (-23 %).
-        # --- as first body of its pairs
-        for p in range(pair_start[i], pair_start[i + 1]):
-            if p_on[p] != 0:
-                f = p_f[p]
-                arm = f[14]
-                s = f[0] + f[1]
-                ftx = f[8]
-                fty = f[9]
-                ftz = f[10]
-                tdx = f[11]
-                tdy = f[12]
-                tdz = f[13]
-                nx = f[5]
-                ny = f[6]
-                nz = f[7]
-                fx += s * nx + ftx
-                fy += s * ny + fty
-                fz += s * nz + ftz
-                tx -= arm * (ny * ftz - nz * fty)
-                ty -= arm * (nz * ftx - nx * ftz)
-                tz -= arm * (nx * fty - ny * ftx)
-                ndx += f[1] * nx
-                ndy += f[1] * ny
-                ndz += f[1] * nz
-                tdsx += tdx
-                tdsy += tdy
-                tdsz += tdz
-                ttx -= arm * (ny * tdz - nz * tdy)
-                tty -= arm * (nz * tdx - nx * tdz)
-                ttz -= arm * (nx * tdy - ny * tdx)
-                roll_pp += f[2]
-                slip_pp += HALF * f[3]
-                exch_pp += HALF * f[4]
-                if wp.static(heat):
-                    q_p += heat_share_pp * p_heat[p]
-        # --- as second body: the force on j is minus the force on i, the arm is a_j
-        for k in range(j_start[i], j_start[i + 1]):
-            q = j_pairs[k]
-            if p_on[q] != 0:
-                f = p_f[q]
-                arm = f[15]
-                s = f[0] + f[1]
-                ftx = f[8]
-                fty = f[9]
-                ftz = f[10]
-                tdx = f[11]
-                tdy = f[12]
-                tdz = f[13]
-                nx = f[5]
-                ny = f[6]
-                nz = f[7]
-                fx -= s * nx + ftx
-                fy -= s * ny + fty
-                fz -= s * nz + ftz
-                tx -= arm * (ny * ftz - nz * fty)
-                ty -= arm * (nz * ftx - nx * ftz)
-                tz -= arm * (nx * fty - ny * ftx)
-                ndx -= f[1] * nx
-                ndy -= f[1] * ny
-                ndz -= f[1] * nz
-                tdsx -= tdx
-                tdsy -= tdy
-                tdsz -= tdz
-                ttx -= arm * (ny * tdz - nz * tdy)
-                tty -= arm * (nz * tdx - nx * tdz)
-                ttz -= arm * (nx * tdy - ny * tdx)
-                roll_pp += f[2]
-                slip_pp += HALF * f[3]
-                exch_pp += HALF * f[4]
-                if wp.static(heat):
-                    q_p += (ONE - heat_share_pp) * p_heat[q]
+        # A particle none of whose pairs is in contact skips the gather: in a flying or gas-like
+        # bed that is most particles, and walking their pair slots was half this kernel's time.
+        had_pairs = touched[i]
+        if had_pairs != 0:
+            touched[i] = 0
+            # --- as first body of its pairs
+            for p in range(pair_start[i], pair_start[i + 1]):
+                if p_on[p] != 0:
+                    f = p_f[p]
+                    arm = f[14]
+                    s = f[0] + f[1]
+                    ftx = f[8]
+                    fty = f[9]
+                    ftz = f[10]
+                    tdx = f[11]
+                    tdy = f[12]
+                    tdz = f[13]
+                    nx = f[5]
+                    ny = f[6]
+                    nz = f[7]
+                    fx += s * nx + ftx
+                    fy += s * ny + fty
+                    fz += s * nz + ftz
+                    tx -= arm * (ny * ftz - nz * fty)
+                    ty -= arm * (nz * ftx - nx * ftz)
+                    tz -= arm * (nx * fty - ny * ftx)
+                    ndx += f[1] * nx
+                    ndy += f[1] * ny
+                    ndz += f[1] * nz
+                    tdsx += tdx
+                    tdsy += tdy
+                    tdsz += tdz
+                    ttx -= arm * (ny * tdz - nz * tdy)
+                    tty -= arm * (nz * tdx - nx * tdz)
+                    ttz -= arm * (nx * tdy - ny * tdx)
+                    roll_pp += f[2]
+                    slip_pp += HALF * f[3]
+                    exch_pp += HALF * f[4]
+                    if wp.static(heat):
+                        q_p += heat_share_pp * p_heat[p]
+            # --- as second body: the force on j is minus the force on i, the arm is a_j
+            for k in range(j_start[i], j_start[i + 1]):
+                q = j_pairs[k]
+                if p_on[q] != 0:
+                    f = p_f[q]
+                    arm = f[15]
+                    s = f[0] + f[1]
+                    ftx = f[8]
+                    fty = f[9]
+                    ftz = f[10]
+                    tdx = f[11]
+                    tdy = f[12]
+                    tdz = f[13]
+                    nx = f[5]
+                    ny = f[6]
+                    nz = f[7]
+                    fx -= s * nx + ftx
+                    fy -= s * ny + fty
+                    fz -= s * nz + ftz
+                    tx -= arm * (ny * ftz - nz * fty)
+                    ty -= arm * (nz * ftx - nx * ftz)
+                    tz -= arm * (nx * fty - ny * ftx)
+                    ndx -= f[1] * nx
+                    ndy -= f[1] * ny
+                    ndz -= f[1] * nz
+                    tdsx -= tdx
+                    tdsy -= tdy
+                    tdsz -= tdz
+                    ttx -= arm * (ny * tdz - nz * tdy)
+                    tty -= arm * (nz * tdx - nx * tdz)
+                    ttz -= arm * (nx * tdy - ny * tdx)
+                    roll_pp += f[2]
+                    slip_pp += HALF * f[3]
+                    exch_pp += HALF * f[4]
+                    if wp.static(heat):
+                        q_p += (ONE - heat_share_pp) * p_heat[q]
         force = wp.vec3d(fx, fy, fz)
         torque = wp.vec3d(tx, ty, tz)
         f_nd_pp = wp.vec3d(ndx, ndy, ndz)
@@ -419,54 +431,62 @@ def step_kernels(heat: bool = False):
         # it lets go); interior particles then never touch the wall springs in memory
         mask = wmask[i]
         new_mask = int(0)
-        for wall in range(3):
-            delta = ZERO
-            n = ez
-            r_eff = ri
-            if wall == 0:
-                delta = ri - (xi[2] - walls.z_bottom)
-            elif wall == 1:
-                delta = rxy + ri - walls.radius
-                if rxy > ZERO:
-                    n = wp.vec3d(-xi[0] / rxy, -xi[1] / rxy, ZERO)
-                # sphere inside a cylinder: principal radii R/(1 - R/Rc) and R, geometric mean
-                r_eff = ri / wp.sqrt(ONE - ri / walls.radius)
-            else:
-                if walls.lid != 0:
-                    delta = xi[2] + ri - (walls.z_bottom + walls.height)
-                    n = -ez
-            fw = zero3
-            if delta > ZERO:
-                arm = ri - delta
-                v_pred = vp[i] - arm * wp.cross(wp_[i], n) - vw_pred
-                v_half = v[i] - arm * wp.cross(w[i], n) - vw_half
-                c = contact_law(delta, n, v_pred, v_half, whist[i, wall], r_eff, mi, law, dt)
-                whist[i, wall] = c.spring
-                new_mask = new_mask | (1 << wall)
-                ft = c.f_ts + c.f_td
-                fw = (c.f_ne + c.f_nd) * n + ft
-                torque -= arm * wp.cross(n, ft)
-                f_nd_pw += c.f_nd * n
-                f_td_pw += c.f_td
-                t_td_pw -= arm * wp.cross(n, c.f_td)
-                roll_pw += law.mu_r * (c.f_ne + c.f_nd)
-                slip_pw += c.slip
-                exch_pw += c.exchange
-                if wp.static(heat):
-                    vn_w = wp.dot(v_pred, n)
-                    q_w = -(c.f_nd * vn_w + wp.dot(c.f_td, v_pred - vn_w * n)) * dt + c.slip
-                    q_w += law.mu_r * (c.f_ne + c.f_nd) * ri * wp.length(wp_[i]) * dt
-                    q_p += heat_share_pw * q_w
-                    heat_wall[i, wall] = heat_wall[i, wall] + (ONE - heat_share_pw) * q_w
-                if (record & 1) != 0:
-                    e_w += contact_energy(delta, r_eff, law, c.spring)
-            elif (mask & (1 << wall)) != 0:
-                whist[i, wall] = wp.vec4d()
-            force += fw
-            f_all_w += fw
-            fz_wall[wall] = fw[2]
-            if record != 0:
-                f_wall[i, wall] = fw
+        d_bot = ri - (xi[2] - walls.z_bottom)
+        d_side = rxy + ri - walls.radius
+        d_lid = ZERO
+        if walls.lid != 0:
+            d_lid = xi[2] + ri - (walls.z_bottom + walls.height)
+        # a particle touching no wall and holding no wall spring skips the loop (on plain steps:
+        # record steps write its zero wall forces)
+        if mask != 0 or record != 0 or d_bot > ZERO or d_side > ZERO or d_lid > ZERO:
+            for wall in range(3):
+                delta = ZERO
+                n = ez
+                r_eff = ri
+                if wall == 0:
+                    delta = d_bot
+                elif wall == 1:
+                    delta = d_side
+                    if rxy > ZERO:
+                        n = wp.vec3d(-xi[0] / rxy, -xi[1] / rxy, ZERO)
+                    # sphere inside a cylinder: principal radii R/(1 - R/Rc) and R, geometric mean
+                    r_eff = ri / wp.sqrt(ONE - ri / walls.radius)
+                else:
+                    if walls.lid != 0:
+                        delta = d_lid
+                        n = -ez
+                fw = zero3
+                if delta > ZERO:
+                    arm = ri - delta
+                    v_pred = vp[i] - arm * wp.cross(wp_[i], n) - vw_pred
+                    v_half = v[i] - arm * wp.cross(w[i], n) - vw_half
+                    c = contact_law(delta, n, v_pred, v_half, whist[i, wall], r_eff, mi, law, dt)
+                    whist[i, wall] = c.spring
+                    new_mask = new_mask | (1 << wall)
+                    ft = c.f_ts + c.f_td
+                    fw = (c.f_ne + c.f_nd) * n + ft
+                    torque -= arm * wp.cross(n, ft)
+                    f_nd_pw += c.f_nd * n
+                    f_td_pw += c.f_td
+                    t_td_pw -= arm * wp.cross(n, c.f_td)
+                    roll_pw += law.mu_r * (c.f_ne + c.f_nd)
+                    slip_pw += c.slip
+                    exch_pw += c.exchange
+                    if wp.static(heat):
+                        vn_w = wp.dot(v_pred, n)
+                        q_w = -(c.f_nd * vn_w + wp.dot(c.f_td, v_pred - vn_w * n)) * dt + c.slip
+                        q_w += law.mu_r * (c.f_ne + c.f_nd) * ri * wp.length(wp_[i]) * dt
+                        q_p += heat_share_pw * q_w
+                        heat_wall[i, wall] = heat_wall[i, wall] + (ONE - heat_share_pw) * q_w
+                    if (record & 1) != 0:
+                        e_w += contact_energy(delta, r_eff, law, c.spring)
+                elif (mask & (1 << wall)) != 0:
+                    whist[i, wall] = wp.vec4d()
+                force += fw
+                f_all_w += fw
+                fz_wall[wall] = fw[2]
+                if record != 0:
+                    f_wall[i, wall] = fw
 
         if new_mask != mask:
             wmask[i] = new_mask
@@ -485,22 +505,28 @@ def step_kernels(heat: bool = False):
             share_pp = ri * roll_pp / roll_total
         vi = v[i]
         om = w[i]
+        # without a contact every ledger increment is exactly zero: a flying particle's books
+        # are neither computed nor read and written (a fifth of this kernel in a gas-like bed)
+        booked = had_pairs != 0 or new_mask != 0
         book = ledger_vec()
         if first == 0:
             om_b = om + dw_t
             om_c = roll_down(om_b, dw_roll)
-            book = kick_ledger(hdt, vi + HALF * dv, HALF * (om + om_b),
-                               HALF * inertia * (wp.dot(om_b, om_b) - wp.dot(om_c, om_c)), share_pp,
-                               f_nd_pp, f_td_pp, t_td_pp, f_nd_pw, f_td_pw, t_td_pw, f_all_w, vw_pred)
-            book = add_impulse(book, hdt, fz_wall)
+            if booked:
+                book = kick_ledger(hdt, vi + HALF * dv, HALF * (om + om_b),
+                                   HALF * inertia * (wp.dot(om_b, om_b) - wp.dot(om_c, om_c)), share_pp,
+                                   f_nd_pp, f_td_pp, t_td_pp, f_nd_pw, f_td_pw, t_td_pw, f_all_w, vw_pred)
+                book = add_impulse(book, hdt, fz_wall)
             vi = vi + dv
             om = om_c
-        # sliding happens at the force evaluation, i.e. at t_k
-        book[2] = book[2] + slip_pp
-        book[6] = book[6] + slip_pw
-        book[9] = book[9] + exch_pp
-        book[10] = book[10] + exch_pw
-        book = ledger[i] + book
+        if booked:
+            # sliding happens at the force evaluation, i.e. at t_k
+            book[2] = book[2] + slip_pp
+            book[6] = book[6] + slip_pw
+            book[9] = book[9] + exch_pp
+            book[10] = book[10] + exch_pw
+        if booked or (record & 1) != 0:
+            book = ledger[i] + book
         if record != 0:
             x_sync[i] = xi
             f_contact[i] = force
@@ -511,10 +537,11 @@ def step_kernels(heat: bool = False):
             ledger_sync[i] = book
         om_b = om + dw_t
         om_c = roll_down(om_b, dw_roll)
-        ledger[i] = add_impulse(book, hdt, fz_wall) + kick_ledger(
-            hdt, vi + HALF * dv, HALF * (om + om_b),
-            HALF * inertia * (wp.dot(om_b, om_b) - wp.dot(om_c, om_c)), share_pp,
-            f_nd_pp, f_td_pp, t_td_pp, f_nd_pw, f_td_pw, t_td_pw, f_all_w, vw_pred)
+        if booked:
+            ledger[i] = add_impulse(book, hdt, fz_wall) + kick_ledger(
+                hdt, vi + HALF * dv, HALF * (om + om_b),
+                HALF * inertia * (wp.dot(om_b, om_b) - wp.dot(om_c, om_c)), share_pp,
+                f_nd_pp, f_td_pp, t_td_pp, f_nd_pw, f_td_pw, t_td_pw, f_all_w, vw_pred)
         vi = vi + dv
         om = om_c
 

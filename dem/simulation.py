@@ -65,6 +65,7 @@ class Simulation:
         self.e_wall = wp.zeros(n, dtype=wp.float64, device=dev)
         self.f_contact = wp.zeros(n, dtype=wp.vec3d, device=dev)
         self.rebuild_flag = wp.zeros(1, dtype=wp.int32, device=dev)
+        self.touched = wp.zeros(n, dtype=wp.int32, device=dev)  # in contact with a particle this step
         self.heat = bool(model.heat)
         self.pair_kernel, self.particle_kernel = K.step_kernels(self.heat)
         hn = n if self.heat else 1  # without heat the arrays are placeholders, never touched
@@ -83,10 +84,11 @@ class Simulation:
         self.first = 1
         self.rebuilds = 0
         self.threads = max(1, int(model.threads)) if self.device.is_cpu else 1
-        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         # on a GPU reading the flag costs a transfer, so look ahead and check less often
         self.check_every = 1 if self.device.is_cpu else 10
         self._synced_step = -1
+        self._flag_view = None
         self._cmds = None
         self._sample = None
         if n:
@@ -240,14 +242,14 @@ class Simulation:
         pair_inputs = [
             self.pair_i, self.pair_j, self.x, self.v, self.w, self.vp, self.wp, self.radius,
             self.mass, self.pp_law, dt, 0, self.hist, self.p_f, self.p_energy, self.p_on,
-            self.p_heat]
+            self.p_heat, self.touched]
         particle_inputs = [
             self.x, self.v, self.w, self.vp, self.wp, self.radius, self.mass, self.pair_start,
             self.j_start, self.j_pairs, self.p_f, self.p_on,
             self.walls, self.pw_law, self.whist, self.wmask, m.gravity, dt, self.first, 0, self.x_build,
             0.5 * m.skin, (self.check_every - 1) * dt, self.rebuild_flag, self.ledger,
             self.ledger_sync, self.x_sync, self.v_sync, self.w_sync, self.f_wall, self.e_wall, self.f_contact,
-            self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall]
+            self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall, self.touched]
         self._cmds = (self._ranges(self.pair_kernel, self.npairs, pair_inputs),
                       self._ranges(self.particle_kernel, self.n, particle_inputs))
         return self._cmds
@@ -261,8 +263,10 @@ class Simulation:
                           record_cmd=True) for o in range(0, count, chunk)]
 
     def _run(self, cmds):
-        if len(cmds) > 1:
-            for f in [self._pool.submit(c.launch) for c in cmds]:
+        if len(cmds) > 1:  # the last range runs on this thread: one hand-off fewer per launch
+            futures = [self._pool.submit(c.launch) for c in cmds[:-1]]
+            cmds[-1].launch()
+            for f in futures:
                 f.result()
         elif cmds:
             cmds[0].launch()
@@ -298,10 +302,20 @@ class Simulation:
             on_forces(self._forces(t))
         self.first = 0
         self.step_count += 1
-        if self.n and self.step_count % self.check_every == 0 and self.rebuild_flag.numpy()[0]:
+        if self.n and self.step_count % self.check_every == 0 and self._rebuild_requested():
             if record:  # the synchronised arrays are in the pre-rebuild particle and pair order
                 self._sample = self._take_sample()
             self.rebuild()
+
+    def _rebuild_requested(self) -> bool:
+        # on the CPU a NumPy view of the flag is read in place: wp.array.numpy() costs ~0.1 ms,
+        # 6 % of a 17k-particle step
+        if self.device.is_cpu:
+            view = self._flag_view
+            if view is None or view[1] is not self.rebuild_flag:
+                self._flag_view = view = (self.rebuild_flag.numpy(), self.rebuild_flag)
+            return bool(view[0][0])
+        return bool(self.rebuild_flag.numpy()[0])
 
     def run(self, n_steps: int, record_every: int = 0, on_sample=None, force_every: int = 0, on_forces=None):
         """Advance n_steps, calling on_sample(sample) every record_every steps (0: never) and
