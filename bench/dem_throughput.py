@@ -99,6 +99,35 @@ def row(label, sim, n_steps):
     return r
 
 
+def _one_process(x, transient, steps, barrier, device):
+    """Worker of ``two_processes``: one single-threaded run of the shaken bed."""
+    sim = Simulation(model(17048, 0.036, 1, device=device), x)
+    sim.run(transient)
+    barrier.wait()
+    t0 = time.perf_counter()
+    sim.run(steps)
+    return sim.n * steps, t0, time.perf_counter()
+
+
+def two_processes(x, transient, steps, device):
+    """Both cores through independent runs (what a sweep's two workers do): aggregate
+    particle-steps per second from the first start to the last finish of two processes that
+    each step the shaken bed on one thread."""
+    import multiprocessing as mp
+    ctx = mp.get_context("spawn")
+    with ctx.Manager() as mgr:
+        barrier = mgr.Barrier(2)
+        with ctx.Pool(2) as pool:
+            res = pool.starmap(_one_process, [(x, transient, steps, barrier, device)] * 2)
+    work = sum(r[0] for r in res)
+    span = max(r[2] for r in res) - min(r[1] for r in res)
+    rate = work / span
+    print(f"{'settled 17k, two processes at once':<34} N=  17048 x2  {rate:.3g} particle-steps/s in all", flush=True)
+    return {"label": "settled 17k, 100 Hz Γ6, dt 1e-6, 1 period, two single-threaded processes at once",
+            "N": 17048, "threads": "1 + 1", "steps": steps, "rate": rate, "pairs": float("nan"),
+            "contacts": float("nan"), "rebuilds": "", **dict.fromkeys(("forces", "integration", "neighbours", "other"), float("nan"))}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer steps, no 136k row")
@@ -119,6 +148,8 @@ def main():
         sim = Simulation(model(17048, rc_paper, thr, device=args.device), x)
         sim.run(period_steps if not args.quick else 500)  # transient
         rows.append(row("settled 17k, 100 Hz Γ6, dt 1e-6, 1 period", sim, period_steps))
+    if args.device == "cpu":
+        rows.append(two_processes(x, period_steps + 300 if not args.quick else 800, period_steps, args.device))
     # growth with N: lattice beds with the paper's bed height
     sizes = (2000, 17048, 68192) if args.quick else (2000, 17048, 68192, 136384)
     for n in sizes:
@@ -149,20 +180,30 @@ def write_doc(path, rows, expo, args):
         "| scene | N | threads | particle-steps/s | forces | integration + walls | neighbours | other | pairs/particle | contacts/particle | rebuilds |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
+    def cell(v, spec):  # stages are not split with several threads or processes
+        return "–" if isinstance(v, float) and math.isnan(v) else format(v, spec)
+
     for r in rows:
-        lines.append(f"| {r['label']} | {r['N']} | {r['threads']} | {r['rate']:.3g} | {r['forces']:.0%} | "
-                     f"{r['integration']:.0%} | {r['neighbours']:.0%} | {r['other']:.0%} | {r['pairs']:.2f} | "
-                     f"{r['contacts']:.2f} | {r['rebuilds']} |")
+        lines.append(f"| {r['label']} | {r['N']} | {r['threads']} | {r['rate']:.3g} | {cell(r['forces'], '.0%')} | "
+                     f"{cell(r['integration'], '.0%')} | {cell(r['neighbours'], '.0%')} | {cell(r['other'], '.0%')} | "
+                     f"{cell(r['pairs'], '.2f')} | {cell(r['contacts'], '.2f')} | {r['rebuilds']} |")
     for scene, label in (("shaken bed", "settled"), ("dense resting 17k lattice", "resting lattice")):
         rate = {r["threads"]: r["rate"] for r in rows if r["label"].startswith(label) and r["N"] == 17048}
         if 1 in rate and 2 in rate:
             lines += ["", f"Two threads against one on the {scene}: {rate[2] / rate[1]:.2f}x."]
+        if 1 in rate and "1 + 1" in rate:
+            lines += ["", f"Two single-threaded processes at once against one on the {scene}: "
+                          f"{rate['1 + 1'] / rate[1]:.2f}x in all (the way `graindamp sweep` uses both cores)."]
     lines += ["", f"Time per step grows as N^{expo:.3f} over the lattice rows (1.0 is linear).", "",
               "Stages: *forces* is the pair kernel (contact law for every pair of the Verlet list); "
               "*integration + walls* is the particle kernel (wall contacts, gathering the pair forces, "
               "velocity-Verlet kicks and drift, the energy ledger); *neighbours* is every kernel of the "
               "Verlet-list rebuilds (cell sort, re-ordering, pair search, history transfer); *other* is "
-              "Python-side overhead.", ""]
+              "Python-side overhead.", "",
+              "Threads split each kernel launch into ranges run at once. On this machine that pays on a "
+              "dense bed, where the contact law dominates, and loses on the shaken bed, where both kernels "
+              "mostly stream memory: there two independent runs (sweep workers) are the way to use both "
+              "cores, and `dem.threads` stays 1 by default.", ""]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))
     print(f"wrote {path}")
