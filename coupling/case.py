@@ -100,10 +100,13 @@ FIDELITY_PRESETS: dict[str, dict[str, float]] = {
 # softened contacts were measured good to 2 % on input power at 100 Hz and 32 % off at 250 Hz
 SOFT_CONTACT_MAX_FREQUENCY = 100.0
 
-# DEM throughput used by Case.cost_estimate(): bench/dem_throughput.py measured 3e6
-# particle-steps/s for a dense 17k bed on one core of the 2-core development machine
-# (docs/performance_dem.md); gas-like beds run faster, so this is a conservative estimate.
-ASSUMED_PARTICLE_STEPS_PER_S = 3e6
+# DEM throughput used by Case.cost_estimate(), one core of the 2-core development machine
+# (bench/dem_throughput.py, docs/performance_dem.md, 2026-12-12): 1.5e6-2.0e6 particle-steps/s
+# for a dense resting 17k lattice, the slowest scene, and 1.3e7 for the shaken 17k bed at
+# 100 Hz, Γ 6. The estimate takes the dense figure (an upper bound on the time) and also gives
+# the shaken-bed one (a lower bound).
+ASSUMED_PARTICLE_STEPS_PER_S = 2e6
+SHAKEN_PARTICLE_STEPS_PER_S = 1.3e7
 
 DEFAULT_GRAVITY = 9.79              # m/s² (paper)
 DEFAULT_WALL_THICKNESS = 5.0e-3     # m (paper does not give it; PHYSICS.md §1)
@@ -412,6 +415,7 @@ class Case:
             "particle_steps": particle_steps,
             "estimated_seconds": particle_steps / ASSUMED_PARTICLE_STEPS_PER_S,
             "assumed_particle_steps_per_s": ASSUMED_PARTICLE_STEPS_PER_S,
+            "estimated_seconds_shaken": particle_steps / SHAKEN_PARTICLE_STEPS_PER_S,
         }
 
     def to_dict(self) -> dict:

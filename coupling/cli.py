@@ -113,8 +113,9 @@ def format_case(case: Case) -> str:
         f"KE-vs-height phases {', '.join(f'{x:g}' for x in dem.ke_phases) or 'none'}",
         f"steps       {cost['n_steps']} DEM steps = {cost['settle_steps']} settle + {cost['drive_steps']} driven; "
         f"{cost['particle_steps']:.4g} particle-steps",
-        f"cost        ≈ {_duration(cost['estimated_seconds'])} at an assumed "
-        f"{cost['assumed_particle_steps_per_s']:.3g} particle-steps/s (one core, measured by bench/dem_throughput.py)",
+        f"cost        DEM ≈ {_duration(cost['estimated_seconds_shaken'])} (a shaken, mostly flying bed) to "
+        f"{_duration(cost['estimated_seconds'])} (a dense bed, {cost['assumed_particle_steps_per_s']:.3g} particle-steps/s) "
+        f"on one core (bench/dem_throughput.py)",
     ]
     if "thermal" in case.physics:
         t = case.thermal
