@@ -64,6 +64,37 @@ def main(argv=None):
     write(rows)
 
 
+RANK = {"fast": 0, "standard": 1, "reference": 2}
+
+
+def fidelity_comparison(rows):
+    """States run at fast and at a higher fidelity: what the fast preset gets wrong."""
+    by = {}
+    for key, fid, tr, an, e, a, m in rows:
+        by.setdefault(key, {})[fid] = (tr, an, e, a)
+    out = []
+    for key, runs in by.items():
+        hi = max(runs, key=RANK.get)
+        if "fast" not in runs or hi == "fast":
+            continue
+        (tf, af, ef, acf), (th, ah, eh, ach) = runs["fast"], runs[hi]
+        ledger = lambda e, f: float(e.share.sel(view="ledger", form=f))
+        lw = lambda ac: 10 * np.log10(float(ac.band_power.sum()) / 1e-12)
+        out.append(f"| {key} | fast ({tf}+{af}) against {hi} ({th}+{ah}) | "
+                   f"{float(ef.input_power) / float(eh.input_power):.3g} | "
+                   + " | ".join(f"{100 * (ledger(ef, f) - ledger(eh, f)):+.3g}" for f in ("collision", "acoustic", "thermal"))
+                   + f" | {lw(acf) - lw(ach):+.2g} | {float(ef.heat_stored) / float(eh.heat_stored):.3g} |")
+    if not out:
+        return []
+    return ["## What the fast preset gets wrong", "",
+            "States run at both fidelities: the fast preset's figure over (ratios) or minus (points, dB) "
+            "the higher fidelity's. Different window lengths are compared as powers (input power, L_W) "
+            "and fractions (shares), not totals.", "",
+            "| state | runs | input power ratio | ledger collision (pp) | ledger acoustic (pp) | "
+            "ledger thermal (pp) | L_W (dB) | heat stored ratio |",
+            "|---|---|---:|---:|---:|---:|---:|---:|", *out, ""]
+
+
 def pct(x):
     return "n/a" if not np.isfinite(x) else f"{100 * x:.3g} %"
 
@@ -127,13 +158,19 @@ def write(rows):
               "Sound energies are over the analysis window, radiated to the room (particles path "
               "through the wall's mass law, wall path from the plate model); `acoustic.nc` holds the "
               "spectra, L_W per band and path, and the microphone levels.", ""]
+    lines += fidelity_comparison(rows)
     DOC.write_text("\n".join(lines) + "\n")
     if README.exists():
         text = README.read_text()
         if MARK[0] in text and MARK[1] in text:
             head, rest = text.split(MARK[0], 1)
             _, tail = rest.split(MARK[1], 1)
-            table = "\n".join([share_head, *share_lines])
+            best = {}
+            for k, row in enumerate(rows):  # the README shows each state at its highest fidelity
+                if row[0] not in best or RANK[row[1]] > RANK[rows[best[row[0]]][1]]:
+                    best[row[0]] = k
+            keep = [best[k] for k in sorted(best)]
+            table = "\n".join([share_head, *(share_lines[2 * k + v] for k in keep for v in (0, 1))])
             README.write_text(head + MARK[0] + "\n" + table + "\n" + MARK[1] + tail)
     print(DOC.read_text())
 
