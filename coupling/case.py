@@ -139,8 +139,8 @@ MAX_SEED = 2**31 - 1
 MAX_COUNT = 2**31 - 1                # particle indices are 32-bit in the Warp kernels
 MAX_PERIODS = 10**6
 
-_SAFE_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
-_DEVICE = re.compile(r"^(cpu|cuda|cuda:[0-9]+)$")
+_SAFE_NAME = re.compile(r"^[A-Za-z0-9_.\-]+\Z")  # \Z: "$" would let a trailing newline through
+_DEVICE = re.compile(r"^(cpu|cuda|cuda:[0-9]+)\Z")
 
 _SECTIONS = {
     "case": "case identity and physics selection",

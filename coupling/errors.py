@@ -19,7 +19,7 @@ from pathlib import PurePath
 __all__ = ["CaseError", "CaseFileError", "MISSING", "format_key", "format_value"]
 
 _MAX_VALUE_CHARS = 80
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+\Z")  # \Z: "$" would let a trailing newline through
 
 
 class _Missing:

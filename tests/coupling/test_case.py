@@ -321,6 +321,21 @@ def test_name_defaults_to_file_stem(tmp_path):
     expect_error(data, "case.name")  # from a dict there is no file name to default to
 
 
+def test_trailing_newline_is_not_a_safe_name():
+    """Python's "$" matches before a final newline: names, devices and material keys ending
+    in one must be refused, and the message must stay one line (found by the property test)."""
+    data = state_e()
+    data["case"]["name"] = "state_e\n"
+    expect_error(data, "case.name")
+    data = state_e()
+    data.setdefault("dem", {})["device"] = "cpu\n"
+    expect_error(data, "dem.device")
+    data = state_e()
+    data["materials"]["0\n"] = {}
+    err = expect_error(data, 'materials."0\\n"')
+    assert "\n" not in str(err)
+
+
 # ------------------------------------------------------------------ overrides --
 
 
