@@ -72,7 +72,7 @@ def fidelity_comparison(rows):
     by = {}
     for key, fid, tr, an, e, a, m in rows:
         by.setdefault(key, {})[fid] = (tr, an, e, a)
-    out = []
+    out, dlw, ratio, names = [], [], [], []
     for key, runs in by.items():
         hi = max(runs, key=RANK.get)
         if "fast" not in runs or hi == "fast":
@@ -80,19 +80,35 @@ def fidelity_comparison(rows):
         (tf, af, ef, acf), (th, ah, eh, ach) = runs["fast"], runs[hi]
         ledger = lambda e, f: float(e.share.sel(view="ledger", form=f))
         lw = lambda ac: 10 * np.log10(float(ac.band_power.sum()) / 1e-12)
+        steady = all(float(x.input_work) > 0 and abs(float(x.stored_energy_change) / float(x.input_work)) < 0.2
+                     for x in (ef, eh))
+        if steady:  # where the bed still gives back stored energy, power ratios say nothing
+            dlw.append(lw(acf) - lw(ach))
+            ratio.append(float(ef.input_power) / float(eh.input_power))
+            names.append(key)
         out.append(f"| {key} | fast ({tf}+{af}) against {hi} ({th}+{ah}) | "
                    f"{float(ef.input_power) / float(eh.input_power):.3g} | "
                    + " | ".join(f"{100 * (ledger(ef, f) - ledger(eh, f)):+.3g}" for f in ("collision", "acoustic", "thermal"))
                    + f" | {lw(acf) - lw(ach):+.2g} | {float(ef.heat_stored) / float(eh.heat_stored):.3g} |")
     if not out:
         return []
-    return ["## What the fast preset gets wrong", "",
+    lines = ["## What the fast preset gets wrong", "",
             "States run at both fidelities: the fast preset's figure over (ratios) or minus (points, dB) "
             "the higher fidelity's. Different window lengths are compared as powers (input power, L_W) "
             "and fractions (shares), not totals.", "",
             "| state | runs | input power ratio | ledger collision (pp) | ledger acoustic (pp) | "
             "ledger thermal (pp) | L_W (dB) | heat stored ratio |",
             "|---|---|---:|---:|---:|---:|---:|---:|", *out, ""]
+    if not names:
+        return lines
+    return lines + [
+            f"Over the states whose windows are near steady in both runs ({', '.join(names)}: input work "
+            f"positive, stored energy change under 20 % of it) the fast preset's input power is "
+            f"{min(ratio):.3g}–{max(ratio):.3g} times the "
+            f"higher fidelity's and its sound power level {min(dlw):+.2g} to {max(dlw):+.2g} dB off: the "
+            "time compression of softened contacts restores a single impact's band energies to 2 % "
+            "(tests/coupling/test_sound.py) but not a whole bed's sound; why is not pinned down yet. "
+            "Use fast for a first look at the motion and the heat, not for sound levels.", ""]
 
 
 def pct(x):
@@ -154,7 +170,9 @@ def write(rows):
               "", "A ledger `other` share below zero means the bed gave back stored energy over the window "
               "(`stored change / W_in` < 0: it was still compacting or losing the energy of the transient), "
               "so its contacts dissipated more than the container put in; the run's steadiness warning says "
-              "so too. Longer transients fix it at a price (docs/performance.md).", "",
+              "so too. Longer transients fix it at a price (docs/performance.md). Where the input work itself "
+              "is negative, the relaxing bed did net work on the container over the window and no share "
+              "is meaningful.", "",
               "Sound energies are over the analysis window, radiated to the room (particles path "
               "through the wall's mass law, wall path from the plate model); `acoustic.nc` holds the "
               "spectra, L_W per band and path, and the microphone levels.", ""]
