@@ -1060,6 +1060,11 @@ class _Resolver:
                 f"contacts softened {1 / stiffness_scale:.3g}x at f = {frequency:g} Hz: docs/fidelity.md measured "
                 f"softening good to 2 % on input power at {SOFT_CONTACT_MAX_FREQUENCY:g} Hz but 32 % off at 250 Hz "
                 f"(E x0.01, Γ 1.2); use fidelity standard for numbers to trust")
+        if stiffness_scale < 1.0 and "acoustic" in physics:
+            self.warnings.append(
+                f"contacts softened {1 / stiffness_scale:.3g}x with acoustic: on the paper's states c, d and e the fast "
+                f"preset's sound power level came out 7 dB above standard fidelity's (docs/energy_distribution.md); "
+                f"use fidelity standard for sound levels")
         period = 1.0 / frequency
         if period < MIN_STEPS_PER_DRIVE_PERIOD * time_step:
             raise CaseError(dtab.key("frequency"), frequency,

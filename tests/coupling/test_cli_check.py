@@ -124,7 +124,8 @@ def test_run_default_out_dir(fake_pipeline):
 def test_run_instability_exits_3(fake_pipeline, capsys):
     rc = cli.main(["run", str(QUICKSTART), "--set", "drive.gamma=500"])
     assert rc == 3
-    assert capsys.readouterr().err.startswith("unstable: kinetic energy blew up")
+    err = capsys.readouterr().err.splitlines()  # the case's warnings may come first
+    assert any(line.startswith("unstable: kinetic energy blew up") for line in err)
 
 
 def test_run_bad_case_exits_2_before_pipeline(fake_pipeline, capsys):
