@@ -91,28 +91,23 @@ HEAT_ROWS = [  # on the reference run's window; reference: 1 s, 1 mm
     ("h_el2", "container mesh", "2 mm", ["thermal.time_step=1.0", "thermal.element_size=2.0e-3"], "h_ref"),
     ("h_el4", "container mesh", "4 mm", ["thermal.time_step=1.0", "thermal.element_size=4.0e-3"], "h_ref"),
 ]
+def field_knobs(windows=4, window=5.0e-4, dx=1.5e-3, pml=12):
+    """Overrides of a k-Wave sound run; the defaults are the sound knobs' reference."""
+    return ['acoustic.method="field"', f"acoustic.field_windows={windows}", f"acoustic.field_window={window}",
+            f"acoustic.grid_spacing={dx}", f"acoustic.pml_size={pml}"]
+
+
 SOUND_ROWS = [  # on a kept run's state; reference: k-Wave, 4 windows of 0.5 ms, 1.5 mm, PML 12
     ("s_ref", "sound", "k-Wave, 4 x 0.5 ms windows, 1.5 mm grid, PML 12 (reference of the sound knobs)",
-     ['acoustic.method="field"', "acoustic.field_windows=4", "acoustic.field_window=5.0e-4",
-      "acoustic.grid_spacing=1.5e-3", "acoustic.pml_size=12"], None),
+     field_knobs(), None),
     ("s_analytic", "sound method", "analytic sum, no field", ['acoustic.method="analytic"'], "s_ref"),
-    ("s_dx2", "sound grid", "2 mm", ['acoustic.method="field"', "acoustic.field_windows=4",
-                                     "acoustic.field_window=5.0e-4", "acoustic.grid_spacing=2.0e-3",
-                                     "acoustic.pml_size=12"], "s_ref"),
-    ("s_pml8", "sound PML", "8 cells", ['acoustic.method="field"', "acoustic.field_windows=4",
-                                        "acoustic.field_window=5.0e-4", "acoustic.grid_spacing=1.5e-3",
-                                        "acoustic.pml_size=8"], "s_ref"),
-    ("s_win0.25", "sound window", "4 x 0.25 ms", ['acoustic.method="field"', "acoustic.field_windows=4",
-                                                   "acoustic.field_window=2.5e-4", "acoustic.grid_spacing=1.5e-3",
-                                                   "acoustic.pml_size=12"], "s_ref"),
-    ("s_n2", "sound windows", "2 x 0.5 ms", ['acoustic.method="field"', "acoustic.field_windows=2",
-                                             "acoustic.field_window=5.0e-4", "acoustic.grid_spacing=1.5e-3",
-                                             "acoustic.pml_size=12"], "s_ref"),
-    ("s_standard", "preset", "standard: 2 x 0.5 ms, 2 mm, PML 8", ['acoustic.method="field"',
-                                                                  "acoustic.field_windows=2",
-                                                                  "acoustic.field_window=5.0e-4",
-                                                                  "acoustic.grid_spacing=2.0e-3",
-                                                                  "acoustic.pml_size=8"], "s_ref"),
+    ("s_dx2", "sound grid", "2 mm", field_knobs(dx=2.0e-3), "s_ref"),
+    ("s_pml8", "sound PML", "8 cells", field_knobs(pml=8), "s_ref"),
+    ("s_win0.25", "sound window", "4 x 0.25 ms", field_knobs(window=2.5e-4), "s_ref"),
+    ("s_n2", "sound windows", "2 x 0.5 ms", field_knobs(windows=2), "s_ref"),
+    # the standard preset when this study was made; its 2 mm grid was then moved to 1.5 mm
+    ("s_standard", "preset", "2 x 0.5 ms, 2 mm, PML 8 (the standard preset before this study)",
+     field_knobs(windows=2, dx=2.0e-3, pml=8), "s_ref"),
 ]
 MECHANISMS = ["normal_damping", "tangential_damping", "sliding", "rolling"]
 
@@ -247,7 +242,7 @@ def main(argv=None):
         if args.part in ("all", "dem", "write"):
             res, seen = {}, {}
             for row_id, knob, setting, overrides, ref in DEM_ROWS:
-                key = json.dumps(case_for(state, overrides).to_dict(), sort_keys=True, default=str)
+                key = json.dumps(case_for(state, overrides).identity(), sort_keys=True)
                 res[row_id] = res[seen[key]] if key in seen else run_row(state, row_id, overrides,
                                                                          allow_run=args.part != "write")
                 seen.setdefault(key, row_id)

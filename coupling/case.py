@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import json
 import math
 import re
 import tomllib
@@ -90,6 +91,8 @@ RESTITUTION_MAPPINGS = ("edem", "calibrated")
 # - fast: contacts softened 100x at 0.5 t_R: 22x faster, input power 1.8 %, shares 3.5
 #   points, sound 11 % at e (100 Hz), but 32 % off on input power at b (250 Hz), where the
 #   softened contact resonance comes near the drive: a case warns (SOFT_CONTACT_MAX_FREQUENCY).
+#   On the paper's own 17k bed (docs/energy_distribution.md) its sound power level came out
+#   7 dB above standard's on states c, d, e: a case with acoustic warns too.
 # time_step_fraction: dt / t_Rayleigh; stiffness_scale: E_sim / E; skin: neighbour-list
 # skin as a fraction of the particle diameter. Explicit [dem] keys override the preset.
 FIDELITY_PRESETS: dict[str, dict[str, float]] = {
@@ -107,6 +110,9 @@ SOFT_CONTACT_MAX_FREQUENCY = 100.0
 # the shaken-bed one (a lower bound).
 ASSUMED_PARTICLE_STEPS_PER_S = 2e6
 SHAKEN_PARTICLE_STEPS_PER_S = 1.3e7
+
+# top-level keys of Case.to_dict that do not change what a run computes
+IDENTITY_IGNORED = ("source", "warnings")
 
 DEFAULT_GRAVITY = 9.79              # m/s² (paper)
 DEFAULT_WALL_THICKNESS = 5.0e-3     # m (paper does not give it; PHYSICS.md §1)
@@ -432,6 +438,15 @@ class Case:
                 value = {f"{a}/{b}": _plain(i) for (a, b), i in sorted(pairs.items())}
             out[f.name] = _plain(value)
         return out
+
+    def identity(self) -> dict:
+        """What makes two resolved cases the same run, as manifest.json stores it: ``to_dict``
+        without the path the file was read from (another checkout runs the same case) and the
+        warnings (derived from the rest). Checkpoints, benches and sweeps all compare this."""
+        plain = json.loads(json.dumps(self.to_dict(), default=str))
+        for k in IDENTITY_IGNORED:
+            plain.pop(k, None)
+        return plain
 
 
 def _ceil(x: float):

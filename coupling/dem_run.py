@@ -329,7 +329,7 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
 
 def _case_key(case) -> str:
     import json
-    return json.dumps(case.to_dict(), sort_keys=True, default=str)
+    return json.dumps(case.identity(), sort_keys=True)
 
 
 def load_checkpoint(path: Path | None, case):

@@ -232,14 +232,17 @@ def _sound_stage(case, dem, sound, energy, attrs, progress=None):
 
 
 def recorded_case_matches(stored: dict | None, case) -> bool:
-    """Whether a manifest's recorded case is this case, on every key it recorded: keys the case
-    gained since (at their defaults), the warnings list and the path the case file was read
-    from (a checkout elsewhere runs the same case) do not make a finished run stale."""
+    """Whether a manifest's recorded case is this case (``Case.identity``) on every key it
+    recorded: keys the case gained since, at their defaults, do not make a finished run stale."""
+    from coupling.case import IDENTITY_IGNORED
+
     def same(a, b):
         if isinstance(a, dict) and isinstance(b, dict):
-            return all(k in b and same(v, b[k]) for k, v in a.items() if k not in ("warnings", "source"))
+            return all(k in b and same(v, b[k]) for k, v in a.items())
         return a == b
-    return stored is not None and same(stored, json.loads(json.dumps(case.to_dict(), default=str)))
+    if not isinstance(stored, dict):
+        return False
+    return same({k: v for k, v in stored.items() if k not in IDENTITY_IGNORED}, case.identity())
 
 
 def load_result(directory) -> Result:

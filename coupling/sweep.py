@@ -331,22 +331,16 @@ def run_point(case: Case, points_dir: str) -> dict:
     return _record(case.name, "ok", "", float(result.manifest["wall_time"]["total"]))
 
 
-def _comparable(case_dict) -> object:
-    if not isinstance(case_dict, dict):
-        return None
-    plain = json.loads(json.dumps(case_dict, default=str))  # as manifest.json stores it
-    plain.pop("source", None)
-    return plain
-
-
 def _done_record(point: Point, directory: Path) -> dict | None:
+    from coupling.pipeline import recorded_case_matches
+
     try:
         manifest = json.loads((directory / "manifest.json").read_text())
     except (OSError, ValueError):
         return None
     if (not isinstance(manifest, dict) or manifest.get("status") != "ok"
             or not (directory / "energy.nc").is_file()
-            or _comparable(manifest.get("case")) != _comparable(point.case.to_dict())):
+            or not recorded_case_matches(manifest.get("case"), point.case)):
         return None
     wall = (manifest.get("wall_time") or {}).get("total", math.nan)
     return _record(point.name, "ok", "", float(wall), ran=False)
@@ -358,13 +352,13 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
 
     if scheduler:
         from distributed.comm.addressing import parse_address, parse_host_port
+        bad_address = "not a scheduler address such as tcp://host:8786 ({})"
         try:  # before any Client exists (see below)
             protocol, location = parse_address(scheduler)
             if protocol in ("tcp", "tls"):
                 parse_host_port(location)
         except ValueError as exc:
-            raise CaseError("--scheduler", scheduler,
-                            f"not a scheduler address such as tcp://host:8786 ({exc})") from None
+            raise CaseError("--scheduler", scheduler, bad_address.format(exc)) from None
         try:
             client, cluster = Client(scheduler), None
         except (ValueError, OSError) as exc:
@@ -376,8 +370,7 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
             dask.config.refresh()
             getattr(dclient, "_set_global_client", lambda c: None)(None)
             if isinstance(exc, ValueError):
-                raise CaseError("--scheduler", scheduler,
-                                f"not a scheduler address such as tcp://host:8786 ({exc})") from None
+                raise CaseError("--scheduler", scheduler, bad_address.format(exc)) from None
             raise OSError(f"cannot reach the dask scheduler at {scheduler}: {exc}") from None
     else:
         # dashboard off: several sweeps (and engineers) share this machine's ports

@@ -116,6 +116,7 @@ class Simulation:
             setattr(self, k, wp.array(a, dtype=getattr(self, k).dtype, device=self.device))
         self.p_f = wp.zeros(self.cap, dtype=K.vec16d, device=self.device)
         self._cmds = None   # the packed launches point at the old arrays
+        self._flag_view = None
         self._sample = None
 
     # ------------------------------------------------------------------ time
@@ -309,13 +310,12 @@ class Simulation:
 
     def _rebuild_requested(self) -> bool:
         # on the CPU a NumPy view of the flag is read in place: wp.array.numpy() costs ~0.1 ms,
-        # 6 % of a 17k-particle step
-        if self.device.is_cpu:
-            view = self._flag_view
-            if view is None or view[1] is not self.rebuild_flag:
-                self._flag_view = view = (self.rebuild_flag.numpy(), self.rebuild_flag)
-            return bool(view[0][0])
-        return bool(self.rebuild_flag.numpy()[0])
+        # 6 % of a 17k-particle step (restore() drops the view with the array it viewed)
+        if not self.device.is_cpu:
+            return bool(self.rebuild_flag.numpy()[0])
+        if self._flag_view is None:
+            self._flag_view = self.rebuild_flag.numpy()
+        return bool(self._flag_view[0])
 
     def run(self, n_steps: int, record_every: int = 0, on_sample=None, force_every: int = 0, on_forces=None):
         """Advance n_steps, calling on_sample(sample) every record_every steps (0: never) and

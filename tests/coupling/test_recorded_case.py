@@ -32,3 +32,16 @@ def test_key_the_case_gained_since_does_not_make_it_stale():
     del stored["drive"]["frequency"]  # an older manifest that never recorded this key
     assert recorded_case_matches(stored, case)
     assert not recorded_case_matches(None, case)
+
+
+def test_checkpoint_resumes_from_a_copy_of_the_case_file(tmp_path):
+    """Checkpoints use the same identity: a copy of the case file elsewhere resumes the run,
+    another drive does not."""
+    from coupling.dem_run import load_checkpoint, write_checkpoint
+    copy = tmp_path / "elsewhere" / "quickstart.toml"
+    copy.parent.mkdir()
+    copy.write_text(QUICKSTART.read_text())
+    ckpt = tmp_path / "checkpoint.pkl"
+    write_checkpoint(ckpt, load_case(QUICKSTART), {"marker": 1})
+    assert load_checkpoint(ckpt, load_case(copy))["marker"] == 1
+    assert load_checkpoint(ckpt, load_case(copy, ["drive.frequency=120"])) is None
