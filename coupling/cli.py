@@ -36,7 +36,8 @@ def _build_parser() -> argparse.ArgumentParser:
         p.add_argument("--fidelity", choices=FIDELITY_CHOICES, default=None,
                        help="override case.fidelity")
 
-    p_check = sub.add_parser("check", help="validate and print the resolved case (no compute)")
+    p_check = sub.add_parser("check", help="validate and print the resolved case, or every point of a sweep file "
+                                          "with the sweep's total cost (no compute)")
     common(p_check)
     p_run = sub.add_parser("run", help="run a case and write DIR/<case.name>/")
     common(p_run)
@@ -134,7 +135,55 @@ def format_case(case: Case) -> str:
     return "\n".join(lines)
 
 
+def format_sweep(sweep, workers: int = 2) -> str:
+    """What ``graindamp check SWEEP`` prints: every point with its DEM cost, the total, the warnings."""
+    costs = [p.case.cost_estimate() for p in sweep.points]
+    axis_w = [max(len(a.key), *(len(f"{v:g}" if isinstance(v, float) else str(v)) for v in a.values))
+              for a in sweep.axes]
+    lines = [
+        f"sweep       {sweep.name}   ({sweep.source}), base {sweep.base.name}",
+        f"set         {', '.join(sweep.settings) or 'nothing'}",
+        "axes        " + " × ".join(f"{a.key} ({len(a.values)})" for a in sweep.axes) + f" = {len(sweep.points)} points",
+        "",
+        "  ".join(f"{a.key:>{w}}" for a, w in zip(sweep.axes, axis_w))
+        + f"  {'N':>7}  {'fidelity':<9} {'DEM steps':>10}  {'particle-steps':>14}  DEM cost on one core (shaken – dense)",
+    ]
+    for point, cost in zip(sweep.points, costs):
+        shown = [f"{v:g}" if isinstance(v, float) else str(v) for v in point.values]
+        lines.append("  ".join(f"{t:>{w}}" for t, w in zip(shown, axis_w))
+                     + f"  {point.case.particles.count:>7}  {point.case.fidelity:<9} {cost['n_steps']:>10}  "
+                       f"{cost['particle_steps']:>14.4g}  {_duration(cost['estimated_seconds_shaken'])} – "
+                       f"{_duration(cost['estimated_seconds'])}")
+    shaken = sum(c["estimated_seconds_shaken"] for c in costs)
+    dense = sum(c["estimated_seconds"] for c in costs)
+    lines += [
+        "",
+        f"total       {sum(c['particle_steps'] for c in costs):.4g} particle-steps; DEM ≈ {_duration(shaken)} – "
+        f"{_duration(dense)} of one core, ≈ {_duration(shaken / workers)} – {_duration(dense / workers)} on "
+        f"{workers} workers if the points share them evenly (heat and sound stages not included; "
+        "points already done are not run again)",
+    ]
+    seen: dict[str, int] = {}
+    for point in sweep.points:
+        for w in point.case.warnings:
+            seen[w] = seen.get(w, 0) + 1
+    if seen:
+        lines.append("warnings")
+        lines.extend(f"  - {w} ({n} of {len(sweep.points)} points)" for w, n in seen.items())
+    else:
+        lines.append("warnings    none")
+    return "\n".join(lines)
+
+
 def _cmd_check(args) -> int:
+    from coupling.sweep import is_sweep_file, load_sweep
+
+    if is_sweep_file(args.case):
+        if _overrides(args):
+            raise CaseError("--set", " ".join(_overrides(args)),
+                            "a sweep file is checked as written; put overrides in its [set] table")
+        print(format_sweep(load_sweep(args.case)))
+        return EXIT_OK
     case = load_case(args.case, _overrides(args))
     print(format_case(case))
     return EXIT_OK

@@ -63,7 +63,7 @@ import numpy as np
 from coupling.case import Case, _is_safe_name, apply_overrides, resolve_case
 from coupling.errors import MISSING, CaseError, CaseFileError, format_key, format_value
 
-__all__ = ["Axis", "Point", "Sweep", "SweepResult", "load_sweep", "run_sweep", "run_point", "combine"]
+__all__ = ["Axis", "Point", "Sweep", "SweepResult", "is_sweep_file", "load_sweep", "run_sweep", "run_point", "combine"]
 
 _TOP_KEYS = ("base", "name", "set", "axes")
 _MAX_NAME = 100
@@ -227,6 +227,18 @@ def _point_name(base: str, labels: list[str], values: tuple) -> str:
 
 def _dim_name(path) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "_", "_".join(path)).strip("_")
+
+
+def is_sweep_file(path) -> bool:
+    """True when ``path`` reads as a sweep file (top-level ``base`` or ``axes``, no ``[case]``).
+
+    Anything unreadable is not a sweep file, so the case loader reports what is wrong with it.
+    """
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return "case" not in data and ("base" in data or "axes" in data)
 
 
 def load_sweep(path) -> Sweep:

@@ -132,3 +132,46 @@ def test_run_bad_case_exits_2_before_pipeline(fake_pipeline, capsys):
     rc = cli.main(["run", str(QUICKSTART), "--set", "drive.frequency=0"])
     assert rc == 2 and fake_pipeline == []
     assert "drive.frequency" in capsys.readouterr().err
+
+
+# -- check on a sweep file: every point resolved, the total cost, before hours of compute ----
+
+FIG6 = REPO / "cases" / "fig6_sweep.toml"
+
+
+def test_check_sweep_lists_every_point_and_sums_their_cost(capsys):
+    from coupling.case import load_case
+
+    assert cli.main(["check", str(FIG6)]) == 0
+    out = capsys.readouterr().out
+    rows = [line.split() for line in out.splitlines() if line.strip().endswith(("min", "h", "days", " s"))
+            and line.split()[0].replace(".", "").isdigit()]
+    assert len(rows) == 28
+    assert {(float(r[0]), float(r[1])) for r in rows} == {
+        (f, g) for f in (20, 50, 100, 150, 200, 250, 300) for g in (0.8, 1.2, 2.5, 6)}
+    # the same points built the way `graindamp run --set` builds them, not through the sweep loader
+    expected = sum(load_case(STATE_E, [f"drive.frequency={f}", f"drive.gamma={g}"]).cost_estimate()["particle_steps"]
+                   for f in (20, 50, 100, 150, 200, 250, 300) for g in (0.8, 1.2, 2.5, 6))
+    total_line = next(line for line in out.splitlines() if line.startswith("total"))
+    assert float(total_line.split()[1]) == pytest.approx(expected, rel=5e-4)
+    assert "28 points" in out and "warnings" in out
+
+
+def test_check_sweep_counts_each_warning_once(tmp_path, capsys):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'base = "{STATE_E.as_posix()}"\n[set]\n"case.fidelity" = "fast"\n'
+                     '[axes]\n"drive.frequency" = [100, 250]\n')
+    assert cli.main(["check", str(sweep)]) == 0
+    out = capsys.readouterr().out
+    assert "(2 of 2 points)" in out          # the fast preset's sound warning, on both points
+    assert "f = 250 Hz" in out and "(1 of 2 points)" in out  # the softening warning, on one
+
+
+def test_check_sweep_bad_point_exits_2(tmp_path):
+    sweep = tmp_path / "bad_sweep.toml"
+    sweep.write_text(f'base = "{STATE_E.as_posix()}"\n[axes]\n"drive.gamma" = [6, -1]\n')
+    assert_bad_case(graindamp("check", sweep), "drive.gamma", "-1", "sweep point")
+
+
+def test_check_sweep_refuses_overrides():
+    assert_bad_case(graindamp("check", FIG6, "--set", "drive.gamma=2"), "--set", "[set]")
