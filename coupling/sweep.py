@@ -395,12 +395,20 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
         records = {}
         bar = tqdm(as_completed(futures), total=len(futures), desc="sweep", unit="point",
                    file=sys.stderr, disable=None if progress is None else not progress)
-        for fut in bar:
+        # a sweep run under nohup or a batch system has no terminal for the bar: it logs a line
+        # per finished point instead, so its log shows how far it got
+        log_lines = progress is None and bar.disable
+        for k, fut in enumerate(bar, 1):
             name = futures[fut]
             try:
                 records[name] = fut.result()
             except Exception as exc:  # the worker itself died (e.g. KilledWorker)
                 records[name] = _record(name, "failed", f"{type(exc).__name__}: {exc}")
+            if log_lines:
+                r = records[name]
+                print(f"sweep: {k}/{len(futures)} points finished; {name} {r['status']} "
+                      f"after {r['wall_time']:.0f} s" + (f": {r['message']}" if r["message"] else ""),
+                      file=sys.stderr, flush=True)
         return records
     finally:
         client.close()

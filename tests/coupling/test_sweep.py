@@ -159,8 +159,13 @@ name = "dt"
 """)
     out = tmp_path / "out"
     rc = cli.main(["sweep", str(path), "--out", str(out), "--scheduler", cluster])
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
     assert rc == 1
+    # no terminal for a bar: one log line per finished point, the last one counting both
+    finished = [line for line in captured.err.splitlines() if line.startswith("sweep: ")]
+    assert len(finished) == 2 and finished[-1].startswith("sweep: 2/2 points finished"), captured.err
+    assert any("unstable after" in line for line in finished)
     assert "tiny__time_step_fraction0.5" in printed and "tiny__time_step_fraction1.0" in printed
     assert "unstable" in printed and "1 of 2 points ok" in printed
     ds = xr.load_dataset(out / "dt" / "sweep.nc")
