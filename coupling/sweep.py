@@ -385,9 +385,10 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
                 raise CaseError("--scheduler", scheduler, bad_address.format(exc)) from None
             raise OSError(f"cannot reach the dask scheduler at {scheduler}: {exc}") from None
     else:
-        # dashboard off: several sweeps (and engineers) share this machine's ports
+        # the dashboard on any free port: several sweeps (and engineers) share this machine's
+        # ports, and None still means the configured 8787 (a warning when a second sweep runs)
         cluster = LocalCluster(n_workers=min(workers, len(points)), threads_per_worker=1,
-                               processes=True, dashboard_address=None)
+                               processes=True, dashboard_address=":0")
         client = Client(cluster)
     try:
         where = str(Path(points_dir).resolve())  # workers elsewhere have another working directory
