@@ -92,7 +92,10 @@ RESTITUTION_MAPPINGS = ("edem", "calibrated")
 #   points, sound 11 % at e (100 Hz), but 32 % off on input power at b (250 Hz), where the
 #   softened contact resonance comes near the drive: a case warns (SOFT_CONTACT_MAX_FREQUENCY).
 #   On the paper's own 17k bed (docs/energy_distribution.md) its sound power level came out
-#   7 dB above standard's on states c, d, e: a case with acoustic warns too.
+#   7 dB above standard's on states c, d, e while the sound stage compressed the held wall
+#   contacts with the impacts; with those kept on the real clock (coupling.wall_events) the
+#   wall path's audible power is within 2 dB on the recorded windows (docs/fidelity.md). A
+#   case with acoustic still warns.
 # time_step_fraction: dt / t_Rayleigh; stiffness_scale: E_sim / E; skin: neighbour-list
 # skin as a fraction of the particle diameter. Explicit [dem] keys override the preset.
 FIDELITY_PRESETS: dict[str, dict[str, float]] = {
@@ -1077,9 +1080,10 @@ class _Resolver:
                 f"(E x0.01, Γ 1.2); use fidelity standard for numbers to trust")
         if stiffness_scale < 1.0 and "acoustic" in physics:
             self.warnings.append(
-                f"contacts softened {1 / stiffness_scale:.3g}x with acoustic: on the paper's states c, d and e the fast "
-                f"preset's sound power level came out 7 dB above standard fidelity's (docs/energy_distribution.md); "
-                f"use fidelity standard for sound levels")
+                f"contacts softened {1 / stiffness_scale:.3g}x with acoustic: the sound stage maps the softened "
+                f"impacts back to Hertz durations, which on the paper's states c, d and e put the wall path's audible "
+                f"power within 2 dB of standard fidelity's (docs/fidelity.md) but is calibrated on those states only; "
+                f"use fidelity standard for sound levels to quote")
         period = 1.0 / frequency
         if period < MIN_STEPS_PER_DRIVE_PERIOD * time_step:
             raise CaseError(dtab.key("frequency"), frequency,

@@ -332,8 +332,14 @@ def _case_key(case) -> str:
     return json.dumps(case.identity(), sort_keys=True)
 
 
+# The layout of what a checkpoint pickles (Simulation.state, the recorders, the sound recorder):
+# raise it whenever that layout changes, so that a run never resumes into objects of another
+# shape. 2: the sound recorder's wall-impact separator (coupling.wall_events).
+CHECKPOINT_FORMAT = 2
+
+
 def load_checkpoint(path: Path | None, case):
-    """The saved state in ``path`` if it belongs to this very case (else None)."""
+    """The saved state in ``path`` if it belongs to this very case and checkpoint format (else None)."""
     import pickle
     if path is None or not Path(path).exists():
         return None
@@ -341,6 +347,8 @@ def load_checkpoint(path: Path | None, case):
         with open(path, "rb") as fh:
             saved = pickle.load(fh)
     except Exception:  # a checkpoint from another version of the code: start afresh
+        return None
+    if saved.get("format") != CHECKPOINT_FORMAT:
         return None
     return saved if saved.get("case") == _case_key(case) else None
 
@@ -351,5 +359,6 @@ def write_checkpoint(path: Path, case, state: dict):
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as fh:
-        pickle.dump({"case": _case_key(case), **state}, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        pickle.dump({"case": _case_key(case), "format": CHECKPOINT_FORMAT, **state}, fh,
+                    protocol=pickle.HIGHEST_PROTOCOL)
     os.replace(tmp, path)

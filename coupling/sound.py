@@ -26,8 +26,12 @@ segments of ``acoustic.segment`` and Fourier transformed segment by segment, so 
 Softened contacts (dem.stiffness_scale s ≠ 1) last s^(-2/5) times the Hertz time. The
 records are therefore compressed in time by c = s^(2/5) with their amplitude divided by c,
 which restores each pulse's Hertz duration and keeps its impulse: an isolated impact then
-has the spectrum of the real one. What the compression also shifts (the slow, drive-rate
-part of the forces, by 1/c) is an error of the softening, measured in docs/fidelity.md.
+has the spectrum of the real one. On the wall path only impacts are compressed: the loads of
+balls held against a wall (the bed's weight and drive-rate reaction) stay on the real clock,
+as compressing them would move the drive harmonics up by 1/c into the band where the walls
+radiate (coupling.wall_events). The particles path still compresses all of a ball's
+acceleration, its slow part included; it carries about 2e-6 of the radiated sound on the
+paper's states, through the wall's transmission loss.
 """
 
 from __future__ import annotations
@@ -126,6 +130,26 @@ def wall_mode_frequencies(case) -> np.ndarray:
     return np.array([disc, ring, disc])
 
 
+HELD_CONTACT_FACTOR = 3.0
+
+
+def held_contact_threshold(case, factor: float = HELD_CONTACT_FACTOR, v_slow: float = 0.01) -> float:
+    """DEM time (s) beyond which a particle-wall contact is held, not an impact: ``factor`` Hertz
+    contact times of a ``v_slow`` impact at the run's (softened) stiffness.
+
+    A lone impact at 1 cm/s lasts one such time (durations scale as v^(-1/5)); impacts in a
+    bed last longer, as a ball pressed between a wall and a neighbour arriving at once rings
+    for several. The factor 3 was set on the paper's states c and e at the fast preset against
+    standard fidelity (docs/fidelity.md: 1.5 left the wall path's audible energy 0.4-0.6 times
+    standard's, 5 gave 1.6-2.1 times, 3 gave 0.8-1.04 times) and then checked on state d."""
+    from acoustic.sources import hertz_impact
+
+    pm, wm, s = case.particle_material, case.wall_material, case.dem.stiffness_scale
+    hz = hertz_impact(v_slow, 0.5 * case.particles.diameter, pm.density, pm.youngs_modulus * s, pm.poisson_ratio,
+                      radius2=np.inf, rho2=np.inf, E2=wm.youngs_modulus * s, nu2=wm.poisson_ratio)
+    return factor * hz.t_c
+
+
 def stiffness_controlled(freq, f1):
     """Below its first bending mode f1 a wall moves quasi-statically: its volume velocity, and so
     its radiated power, falls as (f/f1)^4 against the plate models, which hold above f1."""
@@ -140,7 +164,7 @@ class SoundRecorder:
     far, on the frequency grid ``freq`` (Hz); ``duration`` the DEM time they cover (s).
     """
 
-    def __init__(self, case, dem_time_step: float):
+    def __init__(self, case, dem_time_step: float, separate_held: bool = True):
         self.plan = sample_plan(case, dem_time_step)
         self.dem_dt = dem_time_step
         c = case.container
@@ -158,6 +182,18 @@ class SoundRecorder:
         self.duration = 0.0
         self.segments = 0
         self.radius = None
+        # softened contacts: wall impacts compressed, held contacts on the real clock
+        # (coupling.wall_events); the k-Wave windows pass False, as their sources are the
+        # compressed rows this recorder returns
+        self.separator = None
+        self.wall_duration = 0.0
+        if separate_held and self.plan["compression"] < 1.0:
+            from coupling.wall_events import WallImpactSeparator
+            self.max_impact = held_contact_threshold(case)
+            self.separator = WallImpactSeparator(
+                self.patches.count, self.plan["compression"],
+                max_samples=math.ceil(self.max_impact / (self.plan["every"] * dem_time_step)),
+                segment_samples=ns)
 
     def __call__(self, f):
         """Add one force sample; returns its wall-patch normal forces (N, time-compressed)."""
@@ -173,12 +209,33 @@ class SoundRecorder:
         fn, patch = self.patches.normal_forces(f["x"][touching], f["container_z"], wf[touching])
         row = np.bincount(patch.ravel(), weights=fn.ravel() / c, minlength=self.patches.count)
         self.patch_force[self.k] = row
+        if self.separator is not None:
+            on = fn != 0.0
+            keys = (ids[touching][:, None] * 3 + np.arange(3))[on]
+            self.separator.push(keys, patch[on], fn[on])
+            for seg in self.separator.segments():
+                self._add_wall(seg, seg.shape[0])
         self.k += 1
         if self.k == self.accel.shape[0]:
-            self.flush()
+            self._transform()
         return row
 
+    def _add_wall(self, patch_force, valid: int):
+        dt = self.plan["dt"]
+        f2 = np.abs(np.fft.rfft(patch_force, axis=0)) ** 2 * dt * dt
+        for wall in range(3):
+            self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
+        self.wall_duration += valid * dt
+
     def flush(self):
+        """End of the record: transform the samples held (zero-padded to a full segment)."""
+        self._transform()
+        if self.separator is not None:
+            segments, valid = self.separator.finish()
+            for j, seg in enumerate(segments):
+                self._add_wall(seg, valid if j == len(segments) - 1 else seg.shape[0])
+
+    def _transform(self):
         """Transform the samples held (zero-padded to a full segment) and add their spectra."""
         if self.k == 0 or self.accel is None:
             return
@@ -194,10 +251,10 @@ class SoundRecorder:
         for g, a in enumerate(radii):
             r_rad = sphere_radiation_resistance(w, a, AIR)
             self.particles += 2.0 * r_rad * inv_w2 * a2[:, group == g].sum(axis=1)
-        f2 = np.abs(np.fft.rfft(self.patch_force, axis=0)) ** 2 * dt * dt
-        for wall in range(3):
-            self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
         self.duration += self.k * self.plan["every"] * self.dem_dt
+        if self.separator is None:
+            self._add_wall(self.patch_force, self.k)
+            self.wall_duration = self.duration  # one clock: the compressed record covers the DEM time
         self.segments += 1
         self.k = 0
 
@@ -267,7 +324,7 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
     spec = rec.spectrum
     interior = spec["particles"] * scale
     outside_p, how = outside_particles_spectrum(case, np.maximum(freq, 1.0), interior)
-    wall = spec["wall"] * scale
+    wall = spec["wall"] * (window / rec.wall_duration if rec.wall_duration > 0 else 0.0)
     spectrum = np.stack([outside_p, wall])
     energy = band_energies(freq, spectrum, edges)  # (path, band)
     method = np.full((len(PATHS), len(labels)), "analytic", dtype=object)
@@ -334,6 +391,11 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
                "sample_interval": rec.plan["dt"], "dem_steps_per_sample": rec.plan["every"],
                "time_compression": rec.plan["compression"], "f_nyquist": rec.plan["f_nyquist"],
                "segments": rec.segments, "window": window,
+               "wall_held_contacts": ("none: contacts are not softened" if rec.separator is None else
+                                      f"particle-wall contacts longer than {rec.max_impact:.3g} s of DEM time are held "
+                                      "(weight, drive-rate load) and kept on the real clock, shorter ones are impacts "
+                                      f"compressed to the Hertz duration: {rec.separator.impacts} impacts, "
+                                      f"{rec.separator.held_contacts} held contacts"),
                "method": "field" if field is not None else "analytic"},
     )
     return ds

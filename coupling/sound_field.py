@@ -163,7 +163,7 @@ def field_windows(case, dem: dict, progress=None) -> dict:
         start = t_first + w * period / a.field_windows
         if sim.time < start:
             sim.run(int(round((start - sim.time) / sim.dt)))
-        rec = SoundRecorder(case, sim.dt)
+        rec = SoundRecorder(case, sim.dt, separate_held=False)
         patch_series = []
         hp = {"x": None, "y": None}
 

@@ -65,3 +65,17 @@ def test_a_checkpoint_of_another_case_is_not_used(tmp_path):
     assert load_checkpoint(tmp_path / "c.pkl", case())["phase"] == "analysis"
     other = case().with_overrides(["drive.gamma=2.5"])
     assert load_checkpoint(tmp_path / "c.pkl", other) is None
+
+
+def test_a_checkpoint_of_another_format_is_not_used(tmp_path):
+    import pickle
+
+    from coupling import dem_run
+    path = tmp_path / "c.pkl"
+    dem_run.write_checkpoint(path, case(), {"phase": "analysis"})
+    saved = pickle.loads(path.read_bytes())
+    assert saved["format"] == dem_run.CHECKPOINT_FORMAT
+    # one written before the sound recorder changed shape (no format key, or an older one)
+    for stale in ({k: v for k, v in saved.items() if k != "format"}, {**saved, "format": 1}):
+        path.write_bytes(pickle.dumps(stale))
+        assert dem_run.load_checkpoint(path, case()) is None

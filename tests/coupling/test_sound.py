@@ -144,3 +144,66 @@ def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
     for v in a.data_vars:
         if a[v].dtype.kind == "f":
             assert np.isfinite(a[v].values).all(), v
+
+
+# -- a ball held on a shaken bottom: the drive-rate force must stay at the drive rate ----------
+
+
+def shaken_ball_case(scale):
+    """One steel ball resting on the bottom of a cup shaken at 100 Hz, Γ 0.5: it never leaves,
+    so the bottom feels m (g + z_c''(t)) at 100 Hz whatever the contact stiffness."""
+    return resolve_case({
+        "case": {"name": "held", "seed": 1, "physics": ["dem", "acoustic"], "fidelity": "fast"},
+        "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": 1},
+        "container": {"material": "pmma", "inner_diameter": 20.0e-3, "inner_height": 10.0e-3,
+                      "wall_thickness": 5.0e-3, "lid": False},
+        "drive": {"frequency": 100.0, "gamma": 0.5, "transient_periods": 1, "analysis_periods": 2},
+        "interactions": {"pmma/steel_304": {"restitution": 0.3, "sliding_friction": 0.3, "rolling_friction": 0.0}},
+        "dem": {"stiffness_scale": scale},
+        # segments of one drive period: the 100 Hz line falls on a bin, without leakage
+        "acoustic": {"segment": 0.01},
+    })
+
+
+def record_held(scale, separate_held=True):
+    case = shaken_ball_case(scale)
+    dt = 1.0e-6 * scale ** -0.4
+    model, _ = build(case, dt)
+    sim = Simulation(model, np.array([[0.0, 0.0, 1.0e-3]]))
+    sim.run(int(round(0.01 / dt)))  # one period: the landing on the bottom rings down
+    rec = SoundRecorder(case, dt, separate_held=separate_held)
+    t0 = sim.time
+    sim.run(int(round(0.02 / dt)), force_every=rec.plan["every"], on_forces=rec)
+    rec.flush()
+    return case, rec, t0
+
+
+def held_reference(case, rec, t0):
+    """The plate driven by m (g + z_c''), sampled on the recorder's clock and segments."""
+    d = case.drive
+    mass = case.particle_material.density * 4 / 3 * math.pi * 1e-9
+    dt, ns = rec.plan["dt"], rec.plan["segment_samples"]
+    n = int(round(rec.wall_duration / dt))  # the samples the recorder held, in its segments
+    t = t0 + np.arange(n) * dt
+    force = mass * (case.dem.gravity - d.amplitude * d.omega**2 * np.sin(d.omega * t))
+    force = np.concatenate([force, np.zeros(-n % ns)]).reshape(-1, ns)
+    f2 = (np.abs(np.fft.rfft(force, axis=1)) ** 2).sum(axis=0) * dt * dt
+    from coupling.sound import stiffness_controlled, wall_mode_frequencies
+    spec = plate_radiated_energy_spectrum(rec.freq, np.sqrt(f2), rec.plates[0])[0]
+    return band_energies(rec.freq, spec * stiffness_controlled(rec.freq, wall_mode_frequencies(case)[0]), EDGES)
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+def test_a_held_ball_radiates_its_drive_rate_force_at_any_stiffness(scale):
+    case, rec, t0 = record_held(scale)
+    ref = held_reference(case, rec, t0)
+    got = band_energies(rec.freq, rec.spectrum["wall"], EDGES)
+    # every band, the clock's segment-edge leakage included (the same segments on both sides):
+    # measured within 0.2 % at full stiffness and 0.3-3.7 % softened 100x
+    np.testing.assert_allclose(got, ref, rtol=0.05, atol=0)
+    if scale < 1:
+        assert rec.separator.held_contacts == 1 and rec.separator.impacts == 0
+        # compressing the held contact as if it were an impact moves the line to 100 / c = 631 Hz
+        # with 1/c the amplitude, which the wall's (f/f1)^4 stiffness roll-off lets through
+        _, old, _ = record_held(scale, separate_held=False)
+        assert band_energies(old.freq, old.spectrum["wall"], EDGES)[1] > 10 * ref[1]

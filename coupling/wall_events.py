@@ -1,0 +1,185 @@
+"""Softened contacts on the wall path: impacts back on the Hertz clock, held contacts on the real one.
+
+Softened contacts (dem.stiffness_scale s < 1) last s^(-2/5) times too long, and the sound stage
+compresses its records in time by c = s^(2/5), with the amplitude divided by c, so that each
+impact gets back its Hertz duration and keeps its impulse. That is right for impacts and wrong
+for the forces of balls that rest on, or are pressed against, the wall: the bed's weight and its
+drive-rate reaction. Those are no softening artefact, and compressing them moves the drive
+harmonics up by 1/c (100 Hz to 630 Hz at the fast preset) and raises their amplitude by 1/c,
+right into the band where the cup's walls start to radiate. On the paper's states c, d and e
+that put the fast preset's sound power level 7 dB above standard fidelity's; sorted as below,
+the wall path's audible power comes within 2 dB (docs/fidelity.md).
+
+:class:`WallImpactSeparator` therefore sorts the particle-wall contacts by duration. A contact
+that ends within ``max_samples`` DEM samples (a few Hertz contact times of a slow impact at the
+softened stiffness) is an impact: its force history goes onto the output clock compressed, as
+before. A contact that lasts longer is held: its load stays on the real clock (DEM time is real time;
+only the contact law was softened), linearly interpolated onto the output samples, while the
+landing that starts it, the part of its first force peak above a straight loading ramp
+(:func:`split_landing`), is an impact like the others and is compressed.
+
+Output rows are per wall patch, sampled at ``c × (DEM sample interval)``, the same clock as the
+particles path, so both paths share the frequency grid.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def split_landing(forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A held contact's first samples as (landing, load), landing + load = forces on the head.
+
+    The head runs from the contact's start through its first force peak down to the next local
+    minimum, where the landing has rung out. The load over the head is the straight ramp from
+    zero to the force there, and the landing is what lies above it: a pulse that starts and ends
+    at zero, so neither clock gets a step. ``load`` covers the whole history (ramp, then the
+    forces as they are); ``landing`` only the head.
+    """
+    j = int(np.argmax(forces))
+    while j + 1 < len(forces) and forces[j + 1] <= forces[j]:
+        j += 1
+    ramp = forces[j] * np.arange(j + 1) / max(j, 1)
+    load = forces.copy()
+    load[:j + 1] = ramp
+    return forces[:j + 1] - ramp, load
+
+
+class WallImpactSeparator:
+    """Streams per-sample particle-wall normal forces, yields finished output segments.
+
+    ``push(pids, walls, patches, forces)`` once per DEM sample with the non-zero normal forces
+    (N) of that sample; ``segments()`` returns the output segments (ns, n_patches) that no
+    undecided contact can still change; ``finish()`` decides every open contact by its age so
+    far and returns the rest, the last segment zero-padded.
+    """
+
+    def __init__(self, n_patches: int, compression: float, max_samples: int, segment_samples: int):
+        if not 0.0 < compression < 1.0:
+            raise ValueError(f"compression {compression} must lie in (0, 1): at 1 nothing is softened")
+        self.n = n_patches
+        self.c = compression
+        self.max_samples = max(1, int(max_samples))
+        self.ns = segment_samples
+        self.k = 0                               # DEM samples pushed so far
+        self.open: dict[int, list] = {}          # contact key -> [start sample, patches, forces]
+        self.held: set[int] = set()              # keys of contacts known to be held
+        self.slow = np.zeros((0, n_patches))     # held forces per DEM sample, from slow_base on
+        self.slow_base = 0
+        self.fast = np.zeros((0, n_patches))     # compressed impacts per output sample, from out_base on
+        self.out_base = 0                        # first output sample not yet returned
+        self.impacts = 0
+        self.held_contacts = 0
+
+    # -- input ----------------------------------------------------------------------------
+
+    def _grow(self, name: str, rows: int):
+        buf = getattr(self, name)
+        if buf.shape[0] < rows:
+            extra = max(rows - buf.shape[0], buf.shape[0], 64)
+            setattr(self, name, np.vstack([buf, np.zeros((extra, self.n))]))
+
+    def _deposit_slow(self, rows, patches, forces):
+        rows = np.asarray(rows) - self.slow_base
+        self._grow("slow", int(rows.max()) + 1)
+        np.add.at(self.slow, (rows, np.asarray(patches)), np.asarray(forces))
+
+    def _deposit_impact(self, start: int, patches, forces):
+        # output samples before out_base are returned already; segments() only returns what no
+        # open contact can reach, so a pulse never starts before out_base
+        rows = int(round(start / self.c)) - self.out_base + np.arange(len(forces))
+        self._grow("fast", int(rows.max()) + 1)
+        np.add.at(self.fast, (rows, np.asarray(patches)), np.asarray(forces) / self.c)
+        self.impacts += 1
+
+    def _close(self, entry: list, impact: bool):
+        start, patches, forces = entry
+        rows = start + np.arange(len(forces))
+        if impact and start > 0:
+            self._deposit_impact(start, patches, forces)
+            return
+        self.held_contacts += 1
+        if start == 0:  # open when the record began: its landing, if any, is not in the record
+            self._deposit_slow(rows, patches, forces)
+            return
+        landing, load = split_landing(np.asarray(forces, dtype=float))
+        if landing.any():
+            self._deposit_impact(start, patches[:len(landing)], landing)
+            self.impacts -= 1  # counted as the held contact it is
+        self._deposit_slow(rows, patches, load)
+
+    def push(self, keys, patches, forces):
+        """One DEM sample: contact keys (unique ints, e.g. particle id × 3 + wall), patch, force."""
+        k = self.k
+        now = set()
+        held_p, held_f = [], []
+        for key, p, f in zip(np.asarray(keys).tolist(), np.asarray(patches).tolist(), np.asarray(forces).tolist()):
+            now.add(key)
+            if key in self.held:
+                held_p.append(p)
+                held_f.append(f)
+                continue
+            entry = self.open.get(key)
+            if entry is None:
+                self.open[key] = [k, [p], [f]]
+            else:
+                entry[1].append(p)
+                entry[2].append(f)
+                if k - entry[0] >= self.max_samples:  # too long for an impact: held from its start
+                    del self.open[key]
+                    self.held.add(key)
+                    self._close(entry, impact=False)
+        if held_p:
+            self._deposit_slow(np.full(len(held_p), k), held_p, held_f)
+        for key in [key for key in self.open if key not in now]:
+            self._close(self.open.pop(key), impact=True)
+        self.held &= now
+        self.k += 1
+
+    # -- output ---------------------------------------------------------------------------
+
+    def _decided_until(self) -> int:
+        """Output samples before this index can no longer change: an open contact still deposits
+        from its start on (compressed at start / c, or held at DEM sample start), and an output
+        sample interpolates the held forces of the two DEM samples around it."""
+        oldest = min((e[0] for e in self.open.values()), default=self.k)
+        return max(0, int(math.floor((min(oldest, self.k) - 2) / self.c)))
+
+    def _segment(self) -> np.ndarray:
+        o = self.out_base + np.arange(self.ns)
+        t = o * self.c - self.slow_base              # output times in DEM samples, slow-buffer frame
+        i = np.floor(t).astype(int)
+        w = (t - i)[:, None]
+        self._grow("slow", int(i.max()) + 2)
+        seg = (1 - w) * self.slow[i] + w * self.slow[i + 1]
+        self._grow("fast", self.ns)
+        seg += self.fast[:self.ns]
+        # drop what is returned
+        self.fast = self.fast[self.ns:]
+        self.out_base += self.ns
+        drop = int(math.floor(self.out_base * self.c)) - self.slow_base
+        if drop > 0:
+            self.slow = self.slow[drop:]
+            self.slow_base += drop
+        return seg
+
+    def segments(self) -> list[np.ndarray]:
+        out = []
+        while self._decided_until() >= self.out_base + self.ns:
+            out.append(self._segment())
+        return out
+
+    def finish(self) -> tuple[list[np.ndarray], int]:
+        """Close every open contact; the remaining segments and the valid samples of the last."""
+        for key in list(self.open):
+            self._close(self.open.pop(key), impact=True)  # open ones are younger than max_samples
+        end = int(math.floor((self.k - 1) / self.c)) + 1 if self.k else self.out_base  # output samples covered
+        out, valid = [], self.ns
+        while self.out_base < end:
+            valid = min(self.ns, end - self.out_base)
+            seg = self._segment()
+            seg[valid:] = 0.0
+            out.append(seg)
+        return out, valid
