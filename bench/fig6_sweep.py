@@ -69,6 +69,8 @@ def _point_row(point, directory: Path) -> dict:
         lw = a.sound_power_level
         # both paths radiate into the room: their powers add
         row["L_W"] = float(10 * math.log10(sum(10 ** (float(v) / 10) for v in lw.values)))
+        # points run before coupling.wall_events compressed held wall contacts at softened stiffness
+        row["sound_prefix"] = point.case.dem.stiffness_scale < 1 and "wall_held_contacts" not in a.attrs
     else:
         row["L_W"] = math.nan
     return row
@@ -206,13 +208,20 @@ def write_doc(sweep, out_dir: Path, rows: dict, missing: list[str], elapsed: flo
         "| L_W (dB) | heat 2 h (J) | lift / d | flight | coordination | wall (s) |",
         "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
+    stale = [k for k, r in rows.items() if r.get("sound_prefix")]
     for (f, g) in sorted(rows):
         r = rows[(f, g)]
+        lw = _g(r["L_W"]) + ("†" if r.get("sound_prefix") else "")
         out.append(f"| {f:g} | {g:g} | {r['state']} | {_g(r['input_power'], 4)} | {_g(r['loss_factor'])} | "
                    f"{_pct(r['ledger_collision'])} | {_pct(r['ledger_acoustic'])} | {_pct(r['ledger_thermal'])} | "
-                   f"{_pct(r['ledger_other'])} | {_g(r['stored_over_input'])} | {_g(r['L_W'])} | "
+                   f"{_pct(r['ledger_other'])} | {_g(r['stored_over_input'])} | {lw} | "
                    f"{_g(r['heat_stored'], 4)} | {_g(r['lift'])} | {_g(r['flight'])} | {_g(r['coordination'])} | "
                    f"{r['wall_time']:.0f} |")
+    if stale:
+        out += ["", f"† {len(stale)} point(s) ran before the sound stage kept held wall contacts off the compressed "
+                "clock (coupling.wall_events): at the fast preset their sound power level and acoustic share read "
+                "about 7 dB (5 times) high (docs/held_contacts.md). The motion, the other shares and the heat are "
+                "not affected."]
     out += ["", "Paper-view shares (α_c = cot φ, α_a and α_h against the paper's Q of eq. 38; "
             "docs/energy_distribution.md says why they leave 0–100 %):", "",
             "| f (Hz) | Γ | collision | acoustic | thermal | other |", "|---:|---:|---:|---:|---:|---:|"]

@@ -56,13 +56,15 @@ class WallImpactSeparator:
     far and returns the rest, the last segment zero-padded.
     """
 
-    def __init__(self, n_patches: int, compression: float, max_samples: int, segment_samples: int):
+    def __init__(self, n_patches: int, compression: float, max_samples: int, segment_samples: int,
+                 split_landings: bool = True):
         if not 0.0 < compression < 1.0:
             raise ValueError(f"compression {compression} must lie in (0, 1): at 1 nothing is softened")
         self.n = n_patches
         self.c = compression
         self.max_samples = max(1, int(max_samples))
         self.ns = segment_samples
+        self.split_landings = split_landings  # False: a held contact's landing stays softened too
         self.k = 0                               # DEM samples pushed so far
         self.open: dict[int, list] = {}          # contact key -> [start sample, patches, forces]
         self.held: set[int] = set()              # keys of contacts known to be held
@@ -101,7 +103,7 @@ class WallImpactSeparator:
             self._deposit_impact(start, patches, forces)
             return
         self.held_contacts += 1
-        if start == 0:  # open when the record began: its landing, if any, is not in the record
+        if start == 0 or not self.split_landings:  # open when the record began: no landing in the record
             self._deposit_slow(rows, patches, forces)
             return
         landing, load = split_landing(np.asarray(forces, dtype=float))
