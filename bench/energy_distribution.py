@@ -105,10 +105,12 @@ def fidelity_comparison(rows):
             f"Over the states whose windows are near steady in both runs ({', '.join(names)}: input work "
             f"positive, stored energy change under 20 % of it) the fast preset's input power is "
             f"{min(ratio):.3g}–{max(ratio):.3g} times the "
-            f"higher fidelity's and its sound power level {min(dlw):+.2g} to {max(dlw):+.2g} dB off: the "
-            "time compression of softened contacts restores a single impact's band energies to 2 % "
-            "(tests/coupling/test_sound.py) but not a whole bed's sound; why is not pinned down yet. "
-            "Use fast for a first look at the motion and the heat, not for sound levels.", ""]
+            f"higher fidelity's and its sound power level {min(dlw):+.2g} to {max(dlw):+.2g} dB off. The "
+            "sound stage compresses softened impacts back to their Hertz durations (a single impact's band "
+            "energies to 2 %, tests/coupling/test_sound.py) and keeps the loads of balls held against the "
+            "walls on the real clock (coupling.wall_events); compressing those loads too had put the fast "
+            "preset 7 dB high (docs/held_contacts.md). Use fast for a first look at the motion, the heat "
+            "and the sound; quote standard fidelity's sound levels.", ""]
 
 
 def pct(x):

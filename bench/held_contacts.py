@@ -103,6 +103,8 @@ def replay(state, data, factor=None, split_landings=True) -> tuple[np.ndarray, d
                 a, b = offsets[k], offsets[k + 1]
                 seg[j] = np.bincount(patch[a:b], weights=force[a:b], minlength=n) / c
             rec._add_wall(seg, min(ns, len(counts) - s0))
+        # the compressed record spans c times the window, yet holds all of the window's pulses
+        rec.wall_duration = len(counts) * every * dt_dem
     else:
         max_samples = math.ceil(held_contact_threshold(case, factor=factor) / (every * dt_dem))
         sep = WallImpactSeparator(n, c, max_samples, ns, split_landings=split_landings)
