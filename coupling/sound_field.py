@@ -163,6 +163,9 @@ def field_windows(case, dem: dict, progress=None) -> dict:
         start = t_first + w * period / a.field_windows
         if sim.time < start:
             sim.run(int(round((start - sim.time) / sim.dt)))
+        # the window's sources are the rows this recorder returns, compressed whole at softened
+        # stiffness; its analytic side must see the same, so no held-contact separation here:
+        # the band ratio then calibrates the propagation, not the source mapping
         rec = SoundRecorder(case, sim.dt, separate_held=False)
         patch_series = []
         hp = {"x": None, "y": None}
