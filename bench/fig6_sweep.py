@@ -140,7 +140,14 @@ def _agreement(rows: dict) -> list[str]:
     named = [(k, v) for k, v in PAPER_POINTS.items() if k in rows]
     if named:
         ok = sum(rows[k]["state"] == v.split(", ")[1] for k, v in named)
-        lines.append(f"- The paper's own states on the grid: {ok} of {len(named)} labelled as the paper labels them.")
+        lines.append(f"- The paper's own states on the grid: {ok} of {len(named)} labelled as the paper labels them "
+                     "(the same runs the classifier's thresholds were placed on, so no test of it).")
+    relaxing = sorted(k for k, r in rows.items() if abs(r["stored_over_input"]) > 0.2)
+    if relaxing:
+        lines.append(f"- {len(relaxing)} of {len(rows)} windows are far from steady (|stored / W_in| > 0.2: the bed "
+                     "was still giving back its transient's energy): "
+                     + ", ".join(f"{f:g} Hz Γ {g:g}" for f, g in relaxing)
+                     + ". Their labels and shares describe a relaxing bed, and want longer transients.")
     return lines
 
 
@@ -177,7 +184,8 @@ def write_doc(sweep, out_dir: Path, rows: dict, missing: list[str], elapsed: flo
         + (f"; missing: {', '.join(missing)}" if missing else "") + ".",
         f"Cost: {wall / 3600:.3g} h of point wall time in all ({cpu / 3600:.3g} CPU-hours)"
         + (f"; {span / 3600:.3g} h from the first point's start to the last one's end" if span else "")
-        + f" on {workers} single-threaded dask workers"
+        + f" on {workers} single-threaded dask workers (wall times include whatever else shared the cores; "
+          "CPU time does not)"
         + (f"; this invocation ran {elapsed / 3600:.3g} h" if elapsed else "") + ".",
         "",
         "## The state map",
