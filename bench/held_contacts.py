@@ -64,16 +64,12 @@ def record(state) -> dict:
     keys, patches, forces, counts = [], [], [], []
 
     def on_forces(f):
-        row = rec(f)
-        wf = f["wall_force"]
-        touching = np.flatnonzero(wf.reshape(len(wf), -1).any(axis=1))
-        fn, patch = rec.patches.normal_forces(f["x"][touching], f["container_z"], wf[touching])
-        on = fn != 0.0
-        keys.append((f["ids"][touching][:, None] * 3 + np.arange(3))[on].astype(np.int64))
-        patches.append(patch[on].astype(np.int32))
-        forces.append(fn[on])
-        counts.append(int(on.sum()))
-        return row
+        k, p, fn = rec.wall_contacts(f)
+        keys.append(k.astype(np.int64))
+        patches.append(p.astype(np.int32))
+        forces.append(fn)
+        counts.append(len(fn))
+        return rec(f)
 
     t0 = time.process_time()
     run_dem(case, on_forces=on_forces, force_every=rec.plan["every"])
@@ -102,9 +98,7 @@ def replay(state, data, factor=None, split_landings=True) -> tuple[np.ndarray, d
             for j, k in enumerate(range(s0, min(s0 + ns, len(counts)))):
                 a, b = offsets[k], offsets[k + 1]
                 seg[j] = np.bincount(patch[a:b], weights=force[a:b], minlength=n) / c
-            rec._add_wall(seg, min(ns, len(counts) - s0))
-        # the compressed record spans c times the window, yet holds all of the window's pulses
-        rec.wall_duration = len(counts) * every * dt_dem
+            rec._add_wall(seg, min(ns, len(counts) - s0) * every * dt_dem)  # DEM time the segment holds
     else:
         max_samples = math.ceil(held_contact_threshold(case, factor=factor) / (every * dt_dem))
         sep = WallImpactSeparator(n, c, max_samples, ns, split_landings=split_landings)
@@ -112,10 +106,10 @@ def replay(state, data, factor=None, split_landings=True) -> tuple[np.ndarray, d
             a, b = offsets[k], offsets[k + 1]
             sep.push(keys[a:b], patch[a:b], force[a:b])
             for seg in sep.segments():
-                rec._add_wall(seg, ns)
+                rec._add_wall(seg, ns * rec.plan["dt"])
         rest, valid = sep.finish()
         for j, seg in enumerate(rest):
-            rec._add_wall(seg, valid if j == len(rest) - 1 else ns)
+            rec._add_wall(seg, (valid if j == len(rest) - 1 else ns) * rec.plan["dt"])
         info = {"impacts": sep.impacts, "held": sep.held_contacts}
     window = len(counts) * every * dt_dem
     energy = band_energies(rec.freq, rec.spectrum["wall"] * window / rec.wall_duration, case.acoustic.band_edges)

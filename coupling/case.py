@@ -94,7 +94,7 @@ RESTITUTION_MAPPINGS = ("edem", "calibrated")
 #   On the paper's own 17k bed (docs/energy_distribution.md) its sound power level came out
 #   7 dB above standard's on states c, d, e while the sound stage compressed the held wall
 #   contacts with the impacts; with those kept on the real clock (coupling.wall_events) the
-#   wall path's audible power is within 2 dB on the recorded windows (docs/fidelity.md). A
+#   wall path's audible power is within 2 dB on the recorded windows (docs/held_contacts.md). A
 #   case with acoustic still warns.
 # time_step_fraction: dt / t_Rayleigh; stiffness_scale: E_sim / E; skin: neighbour-list
 # skin as a fraction of the particle diameter. Explicit [dem] keys override the preset.
@@ -1082,7 +1082,7 @@ class _Resolver:
             self.warnings.append(
                 f"contacts softened {1 / stiffness_scale:.3g}x with acoustic: the sound stage maps the softened "
                 f"impacts back to Hertz durations, which on the paper's states c, d and e put the wall path's audible "
-                f"power within 2 dB of standard fidelity's (docs/fidelity.md) but is calibrated on those states only; "
+                f"power within 2 dB of standard fidelity's (docs/held_contacts.md) but is calibrated on those states only; "
                 f"use fidelity standard for sound levels to quote")
         period = 1.0 / frequency
         if period < MIN_STEPS_PER_DRIVE_PERIOD * time_step:

@@ -140,8 +140,8 @@ def held_contact_threshold(case, factor: float = HELD_CONTACT_FACTOR, v_slow: fl
     A lone impact at 1 cm/s lasts one such time (durations scale as v^(-1/5)); impacts in a
     bed last longer, as a ball pressed between a wall and a neighbour arriving at once rings
     for several. The factor 3 was set on the paper's states c and e at the fast preset against
-    standard fidelity (docs/fidelity.md: 1.5 left the wall path's audible energy 0.4-0.6 times
-    standard's, 5 gave 1.6-2.1 times, 3 gave 0.8-1.04 times) and then checked on state d."""
+    standard fidelity and then checked on state d (docs/held_contacts.md: the wall path's audible
+    power +0.2, +1.9, -1.0 dB on c, d, e; factor 1.5 gave -2.5 to -2.0 dB, 5 gave +2.0 to +3.2)."""
     from acoustic.sources import hertz_impact
 
     pm, wm, s = case.particle_material, case.wall_material, case.dem.stiffness_scale
@@ -204,28 +204,35 @@ class SoundRecorder:
             self.radius[ids] = f["radius"]
             self.accel = np.zeros((self.patch_force.shape[0], ids.size, 3), dtype=np.float32)
         self.accel[self.k, ids] = f["force"] / (f["mass"][:, None] * c)
-        wf = f["wall_force"]
-        touching = np.flatnonzero(wf.reshape(len(wf), -1).any(axis=1))  # few: the bed's boundary
-        fn, patch = self.patches.normal_forces(f["x"][touching], f["container_z"], wf[touching])
-        row = np.bincount(patch.ravel(), weights=fn.ravel() / c, minlength=self.patches.count)
+        keys, patch, fn = self.wall_contacts(f)
+        row = np.bincount(patch, weights=fn / c, minlength=self.patches.count)
         self.patch_force[self.k] = row
         if self.separator is not None:
-            on = fn != 0.0
-            keys = (ids[touching][:, None] * 3 + np.arange(3))[on]
-            self.separator.push(keys, patch[on], fn[on])
+            self.separator.push(keys, patch, fn)
             for seg in self.separator.segments():
-                self._add_wall(seg, seg.shape[0])
+                self._add_wall(seg, seg.shape[0] * self.plan["dt"])
         self.k += 1
         if self.k == self.accel.shape[0]:
             self._transform()
         return row
 
-    def _add_wall(self, patch_force, valid: int):
+    def wall_contacts(self, f):
+        """The sample's particle-wall contacts with a non-zero normal force: keys (particle id x 3
+        + wall: bottom, side, lid), wall patches and normal forces (N, as the DEM felt them)."""
+        wf = f["wall_force"]
+        touching = np.flatnonzero(wf.reshape(len(wf), -1).any(axis=1))  # few: the bed's boundary
+        fn, patch = self.patches.normal_forces(f["x"][touching], f["container_z"], wf[touching])
+        on = fn != 0.0
+        return (f["ids"][touching][:, None] * 3 + np.arange(3))[on], patch[on], fn[on]
+
+    def _add_wall(self, patch_force, covered: float):
+        """Add one segment of patch forces (output samples, patches) that covers ``covered``
+        seconds of the window (DEM time)."""
         dt = self.plan["dt"]
         f2 = np.abs(np.fft.rfft(patch_force, axis=0)) ** 2 * dt * dt
         for wall in range(3):
             self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
-        self.wall_duration += valid * dt
+        self.wall_duration += covered
 
     def flush(self):
         """End of the record: transform the samples held (zero-padded to a full segment)."""
@@ -233,7 +240,7 @@ class SoundRecorder:
         if self.separator is not None:
             segments, valid = self.separator.finish()
             for j, seg in enumerate(segments):
-                self._add_wall(seg, valid if j == len(segments) - 1 else seg.shape[0])
+                self._add_wall(seg, (valid if j == len(segments) - 1 else seg.shape[0]) * self.plan["dt"])
 
     def _transform(self):
         """Transform the samples held (zero-padded to a full segment) and add their spectra."""
@@ -251,10 +258,10 @@ class SoundRecorder:
         for g, a in enumerate(radii):
             r_rad = sphere_radiation_resistance(w, a, AIR)
             self.particles += 2.0 * r_rad * inv_w2 * a2[:, group == g].sum(axis=1)
-        self.duration += self.k * self.plan["every"] * self.dem_dt
+        covered = self.k * self.plan["every"] * self.dem_dt  # the compressed record holds this much DEM time
+        self.duration += covered
         if self.separator is None:
-            self._add_wall(self.patch_force, self.k)
-            self.wall_duration = self.duration  # one clock: the compressed record covers the DEM time
+            self._add_wall(self.patch_force, covered)
         self.segments += 1
         self.k = 0
 

@@ -8,7 +8,7 @@ drive-rate reaction. Those are no softening artefact, and compressing them moves
 harmonics up by 1/c (100 Hz to 630 Hz at the fast preset) and raises their amplitude by 1/c,
 right into the band where the cup's walls start to radiate. On the paper's states c, d and e
 that put the fast preset's sound power level 7 dB above standard fidelity's; sorted as below,
-the wall path's audible power comes within 2 dB (docs/fidelity.md).
+the wall path's audible power comes within 2 dB (docs/held_contacts.md).
 
 :class:`WallImpactSeparator` therefore sorts the particle-wall contacts by duration. A contact
 that ends within ``max_samples`` DEM samples (a few Hertz contact times of a slow impact at the
@@ -50,7 +50,7 @@ def split_landing(forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class WallImpactSeparator:
     """Streams per-sample particle-wall normal forces, yields finished output segments.
 
-    ``push(pids, walls, patches, forces)`` once per DEM sample with the non-zero normal forces
+    ``push(keys, patches, forces)`` once per DEM sample with the non-zero normal forces
     (N) of that sample; ``segments()`` returns the output segments (ns, n_patches) that no
     undecided contact can still change; ``finish()`` decides every open contact by its age so
     far and returns the rest, the last segment zero-padded.
@@ -98,11 +98,11 @@ class WallImpactSeparator:
 
     def _close(self, entry: list, impact: bool):
         start, patches, forces = entry
-        rows = start + np.arange(len(forces))
         if impact and start > 0:
             self._deposit_impact(start, patches, forces)
             return
         self.held_contacts += 1
+        rows = start + np.arange(len(forces))
         if start == 0 or not self.split_landings:  # open when the record began: no landing in the record
             self._deposit_slow(rows, patches, forces)
             return
