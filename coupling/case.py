@@ -105,6 +105,7 @@ FIDELITY_PRESETS: dict[str, dict[str, float]] = {
 }
 # softened contacts were measured good to 2 % on input power at 100 Hz and 32 % off at 250 Hz
 SOFT_CONTACT_MAX_FREQUENCY = 100.0
+MIN_DRIVE_FREQUENCY = 0.1           # Hz
 
 # DEM throughput used by Case.cost_estimate(), one core of the 2-core development machine
 # (bench/dem_throughput.py, docs/performance_dem.md, 2026-12-12): 1.5e6-2.0e6 particle-steps/s
@@ -910,7 +911,9 @@ class _Resolver:
             raise CaseError(ctab.key("inner_diameter"), inner_diameter, "the container is too small to hold anything")
 
         # -- drive --
-        frequency = dtab.number("frequency", required=True, gt=0)
+        # below this a drive is no vibration (a 0.1 Hz Γ 1 stroke is 25 m), and f -> 0 underflows
+        # ω² to zero: A = Γ g / ω² must stay finite
+        frequency = dtab.number("frequency", required=True, ge=MIN_DRIVE_FREQUENCY)
         gamma = dtab.number("gamma", gt=0)
         amplitude = dtab.number("amplitude", gt=0)
         if (gamma is MISSING) == (amplitude is MISSING):

@@ -672,3 +672,10 @@ def test_random_override_text_never_crashes(text):
         resolve_case(state_e(), REPO, [text])
     except CaseError as err:
         assert err.key in str(err)
+
+
+@pytest.mark.parametrize("f", [0.0, 1.0785583563455754e-281, 0.05])
+def test_a_drive_too_slow_to_vibrate_is_refused(f):
+    # hypothesis found 1e-281 Hz: ω² underflowed to zero and A = Γ g / ω² divided by it
+    err = expect_error(state_e(), "drive.frequency", [f"drive.frequency={f!r}"])
+    assert "≥ 0.1" in err.allowed
