@@ -70,16 +70,19 @@ class _Progress:
         if not self.enabled:
             return
         from tqdm import tqdm
+        # a tqdm bar has no truth value while its total is unknown (the settle bar's): look
+        # bars up by key, never with `bars.get(stage) or ...`
         if stage == "settle":
             phase, t, ratio = info
-            bar = self.bars.get(stage) or self.bars.setdefault(
-                stage, tqdm(desc="settle", unit="ms", bar_format="{desc}: {postfix}", file=sys.stderr))
-            bar.set_postfix_str(f"{phase} t = {t * 1e3:.0f} ms, KE/(N m g d) = {ratio:.2e}")
+            if stage not in self.bars:
+                self.bars[stage] = tqdm(desc="settle", unit="ms", bar_format="{desc}: {postfix}", file=sys.stderr)
+            self.bars[stage].set_postfix_str(f"{phase} t = {t * 1e3:.0f} ms, KE/(N m g d) = {ratio:.2e}")
             return
         k, total, t = info
-        bar = self.bars.get(stage) or self.bars.setdefault(
-            stage, tqdm(desc=stage, total=total, unit={"heat": "step", "sound field": "window"}.get(stage, "period"),
-                        file=sys.stderr))
+        if stage not in self.bars:
+            self.bars[stage] = tqdm(desc=stage, total=total, file=sys.stderr,
+                                    unit={"heat": "step", "sound field": "window"}.get(stage, "period"))
+        bar = self.bars[stage]
         bar.update(1)
         if k == total:
             bar.close()
