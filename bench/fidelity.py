@@ -33,7 +33,6 @@ import copy
 import datetime
 import json
 import math
-import pickle
 import sys
 import time
 from pathlib import Path
@@ -44,6 +43,7 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from coupling import checkpoint  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import _heat_stage, recorded_case_matches, run_case  # noqa: E402
 
@@ -248,7 +248,7 @@ def main(argv=None):
                 seen.setdefault(key, row_id)
             rows[state] = res
             labels[state] = res["ref"]["state"]
-        saved = OUT / state / "stages.pkl"
+        saved = OUT / state / "stages.npz"  # data only (coupling.checkpoint): nothing read back runs code
         if args.part in ("all", "stages"):
             # heat and sound rows work on a standard-dt run held in memory (its DEM state and window)
             base = run_row(state, "base", ["dem.time_step_fraction=0.2"], keep=True)["result"]
@@ -256,9 +256,11 @@ def main(argv=None):
             if not args.no_sound_field:
                 stages["sound"] = sound_rows(state, base)
             saved.parent.mkdir(parents=True, exist_ok=True)
-            saved.write_bytes(pickle.dumps(stages))
+            checkpoint.write(saved, {}, stages, {})
         if saved.exists():
-            stages = pickle.loads(saved.read_bytes())
+            stages, why = checkpoint.read(saved, {}, {})
+            if stages is None:
+                raise SystemExit(f"{saved}: {why}; re-run with --part stages")
             heat[state], sound[state] = stages["heat"], stages.get("sound", {})
     if args.part in ("all", "write"):
         write(states, rows, heat, sound, labels)

@@ -29,7 +29,6 @@ import datetime
 import math
 import os
 from pathlib import Path
-import pickle
 import platform
 import sys
 import time
@@ -42,6 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "stability"))
 
+from coupling import checkpoint  # noqa: E402
 import coupling.case as case_mod  # noqa: E402
 from coupling.case import (MAX_TIME_STEP_FRACTION, MIN_STEPS_PER_CONTACT, hertz_contact_time,  # noqa: E402
                            min_steps_per_contact, resolve_case)
@@ -598,15 +598,17 @@ def main(argv=None):
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    saved = out / "results.pkl"
+    saved = out / "results.npz"  # data only (coupling.checkpoint): nothing read back runs code
     if args.render:
-        results = pickle.loads(saved.read_bytes())
+        results, why = checkpoint.read(saved, {}, {})
+        if results is None:
+            raise SystemExit(f"{saved}: {why}; run without --render first")
     else:
         t0 = time.perf_counter()
         results = {"A": restitution_study(args.quick), "B": closure_study(out, args.quick),
                    "C": matrix(out, args.quick), "D": heat_study(out, args.quick), "E": cfl_study(args.quick)}
         results.update(total=time.perf_counter() - t0, quick=args.quick)
-        saved.write_bytes(pickle.dumps(results))
+        checkpoint.write(saved, {}, results, {})
     write_doc(args.doc, results["A"], results["B"], results["C"], results["D"], results["E"],
               results["total"], results["quick"])
     print(f"wrote {args.doc} ({results['total'] / 60:.1f} min of measurements)")

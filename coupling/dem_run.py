@@ -8,6 +8,7 @@ as the power-flow method (PHYSICS §4) needs.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 from pathlib import Path
@@ -20,6 +21,7 @@ from dem.errors import InstabilityError
 from dem.model import Container, Drive, Elastic, Friction, build_model
 from dem.packing import read_packing, settled_bed
 
+from coupling import checkpoint
 from coupling.frames import FrameRecorder
 from coupling.profiles import ProfileRecorder
 
@@ -332,33 +334,40 @@ def _case_key(case) -> str:
     return json.dumps(case.identity(), sort_keys=True)
 
 
-# The layout of what a checkpoint pickles (Simulation.state, the recorders, the sound recorder):
+# The layout of what a checkpoint holds (Simulation.state, the recorders, the sound recorder):
 # raise it whenever that layout changes, so that a run never resumes into objects of another
-# shape. 2: the sound recorder's wall-impact separator (coupling.wall_events).
-CHECKPOINT_FORMAT = 2
+# shape. 2: the sound recorder's wall-impact separator (coupling.wall_events). 3: the .npz
+# checkpoint of coupling.checkpoint, in place of a pickle.
+CHECKPOINT_FORMAT = 3
+CHECKPOINT_NAME = "checkpoint.npz"
+log = logging.getLogger("graindamp")
+
+
+def checkpoint_classes() -> dict:
+    """The classes a checkpoint may hold, by the name it stores them under."""
+    from acoustic.fastpath import Plate
+    from coupling.sound import SoundRecorder, WallPatches
+    from coupling.wall_events import WallImpactSeparator
+    classes = (SeriesRecorder, WindowRecorder, ProfileRecorder, FrameRecorder,
+               SoundRecorder, WallPatches, WallImpactSeparator, Plate)
+    return {f"{c.__module__}.{c.__qualname__}": c for c in classes}
 
 
 def load_checkpoint(path: Path | None, case):
-    """The saved state in ``path`` if it belongs to this very case and checkpoint format (else None)."""
-    import pickle
+    """The saved state in ``path`` if it belongs to this very case and checkpoint format, else None.
+
+    A file that does not match (another case, another format, not a checkpoint) is refused
+    with one logged line and never decoded."""
     if path is None or not Path(path).exists():
         return None
-    try:
-        with open(path, "rb") as fh:
-            saved = pickle.load(fh)
-    except Exception:  # a checkpoint from another version of the code: start afresh
-        return None
-    if saved.get("format") != CHECKPOINT_FORMAT:
-        return None
-    return saved if saved.get("case") == _case_key(case) else None
+    state, reason = checkpoint.read(path, {"format": CHECKPOINT_FORMAT, "case": _case_key(case)},
+                                    checkpoint_classes())
+    if state is None:
+        log.warning("%s not used (%s): the run starts afresh", path, reason)
+    return state
 
 
 def write_checkpoint(path: Path, case, state: dict):
-    """Atomically: a killed write never leaves a checkpoint that looks complete."""
-    import pickle
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        pickle.dump({"case": _case_key(case), "format": CHECKPOINT_FORMAT, **state}, fh,
-                    protocol=pickle.HIGHEST_PROTOCOL)
-    os.replace(tmp, path)
+    """Atomically, owner-only, under a unique temporary name (coupling.checkpoint)."""
+    checkpoint.write(path, {"format": CHECKPOINT_FORMAT, "case": _case_key(case)}, state,
+                     checkpoint_classes())

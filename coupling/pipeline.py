@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import json
+import logging
 import platform
 from pathlib import Path
 import sys
@@ -16,7 +17,7 @@ import time as _time
 import numpy as np
 import xarray as xr
 
-from coupling.dem_run import energy_dataset, run_dem
+from coupling.dem_run import CHECKPOINT_NAME, energy_dataset, run_dem
 from coupling.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
 from coupling.outputs import write_dataset, write_json
@@ -96,9 +97,9 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
              checkpoint_every: float = 300.0) -> Result:
     """Run a case (a Case, a path to a TOML file, or a dict) and write its outputs.
 
-    The DEM stage saves a checkpoint (DIR/<name>/checkpoint.pkl) every ``checkpoint_every``
-    seconds of wall time (at the end of a drive period; 170 MB for 17k balls with sound, so
-    not every minute); with ``resume`` a run of the same resolved case continues from it
+    The DEM stage saves a checkpoint (DIR/<name>/checkpoint.npz, data only: coupling.checkpoint)
+    every ``checkpoint_every`` seconds of wall time (at the end of a drive period; 170 MB for
+    17k balls with sound, so not every minute); with ``resume`` a run of the same resolved case continues from it
     and ends with the outputs of an uninterrupted run. It is removed once the run is done.
     """
     from dem.errors import InstabilityError
@@ -117,7 +118,11 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
             from coupling.dem_run import step_plan
             from coupling.sound import SoundRecorder
             sound = SoundRecorder(case, step_plan(case)["time_step"])
-        ckpt = out / "checkpoint.pkl"
+        ckpt = out / CHECKPOINT_NAME
+        if (out / "checkpoint.pkl").exists():
+            logging.getLogger("graindamp").warning(
+                "%s is a pickle checkpoint of an earlier version and is never read (a pickle can carry code)",
+                out / "checkpoint.pkl")
         if not resume:
             ckpt.unlink(missing_ok=True)
         dem = run_dem(case, progress=prog, on_forces=sound,
@@ -126,7 +131,7 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
         sound = dem["on_forces"]
     except InstabilityError as err:
         prog.close()
-        (out / "checkpoint.pkl").unlink(missing_ok=True)  # resuming would only diverge again
+        (out / CHECKPOINT_NAME).unlink(missing_ok=True)  # resuming would only diverge again
         rec = getattr(err, "series", None)
         if rec is not None and rec.rows:
             write_dataset(rec.dataset({**attrs, "status": "unstable"}), out / "dem.nc")

@@ -40,12 +40,12 @@ def test_killed_run_resumes_to_identical_outputs(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         run_case(case(), tmp_path / "cut", progress=False, checkpoint_every=0.0)
     out = tmp_path / "cut" / "resume"
-    assert (out / "checkpoint.pkl").exists() and not (out / "energy.nc").exists()
+    assert (out / "checkpoint.npz").exists() and not (out / "energy.nc").exists()
     monkeypatch.setattr(Simulation, "run", real_run)
 
     resumed = run_case(case(), tmp_path / "cut", progress=False, checkpoint_every=0.0)
     assert resumed.manifest["resumed_from_checkpoint"] and not whole.manifest["resumed_from_checkpoint"]
-    assert not (out / "checkpoint.pkl").exists()
+    assert not (out / "checkpoint.npz").exists()
     for name in ("dem.nc", "energy.nc", "acoustic.nc", "frames.nc"):
         a = xr.load_dataset(whole.directory / name)
         b = xr.load_dataset(out / name)
@@ -61,21 +61,31 @@ def test_killed_run_resumes_to_identical_outputs(tmp_path, monkeypatch):
 
 def test_a_checkpoint_of_another_case_is_not_used(tmp_path):
     from coupling.dem_run import load_checkpoint, write_checkpoint
-    write_checkpoint(tmp_path / "c.pkl", case(), {"phase": "analysis"})
-    assert load_checkpoint(tmp_path / "c.pkl", case())["phase"] == "analysis"
+    write_checkpoint(tmp_path / "c.npz", case(), {"phase": "analysis"})
+    assert load_checkpoint(tmp_path / "c.npz", case())["phase"] == "analysis"
     other = case().with_overrides(["drive.gamma=2.5"])
-    assert load_checkpoint(tmp_path / "c.pkl", other) is None
+    assert load_checkpoint(tmp_path / "c.npz", other) is None
 
 
-def test_a_checkpoint_of_another_format_is_not_used(tmp_path):
-    import pickle
+def _rewrite_tree(path, edit):
+    """Rewrite a checkpoint's JSON tree with ``edit(tree)``, keeping its arrays."""
+    with np.load(path, allow_pickle=False) as f:
+        members = {k: f[k] for k in f.files}
+    tree = json.loads(members.pop("__tree__").tobytes())
+    edit(tree)
+    with open(path, "wb") as fh:
+        np.savez(fh, __tree__=np.frombuffer(json.dumps(tree).encode(), dtype=np.uint8), **members)
 
+
+def test_a_checkpoint_of_another_format_is_not_used(tmp_path, caplog):
     from coupling import dem_run
-    path = tmp_path / "c.pkl"
+    path = tmp_path / "c.npz"
     dem_run.write_checkpoint(path, case(), {"phase": "analysis"})
-    saved = pickle.loads(path.read_bytes())
-    assert saved["format"] == dem_run.CHECKPOINT_FORMAT
-    # one written before the sound recorder changed shape (no format key, or an older one)
-    for stale in ({k: v for k, v in saved.items() if k != "format"}, {**saved, "format": 1}):
-        path.write_bytes(pickle.dumps(stale))
-        assert dem_run.load_checkpoint(path, case()) is None
+    assert dem_run.load_checkpoint(path, case()) == {"phase": "analysis"}
+    # one written before the recorders changed shape (no format key, or an older one)
+    _rewrite_tree(path, lambda t: t["header"].pop("format"))
+    assert dem_run.load_checkpoint(path, case()) is None
+    dem_run.write_checkpoint(path, case(), {"phase": "analysis"})
+    _rewrite_tree(path, lambda t: t["header"].update(format=2))
+    assert dem_run.load_checkpoint(path, case()) is None
+    assert "format differs" in caplog.text and "starts afresh" in caplog.text
