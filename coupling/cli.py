@@ -49,7 +49,11 @@ def _build_parser() -> argparse.ArgumentParser:
                          help="worker processes of the local cluster (default: 2)")
     p_sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
                          help="run on an existing dask scheduler instead (its workers must see DIR), "
-                              "e.g. tcp://host:8786")
+                              "e.g. tls://host:8786")
+    for option, what in (("--tls-ca-file", "the CA certificate"), ("--tls-cert", "this client's certificate"),
+                         ("--tls-key", "this client's private key")):
+        p_sweep.add_argument(option, default=None, metavar="PEM",
+                             help=f"{what} for a tls:// --scheduler (PEM file; all three together)")
     p_report = sub.add_parser("report", help="figures and a markdown/HTML summary from existing outputs")
     p_report.add_argument("directory", metavar="DIR", help="a run directory (DIR/<case.name>) or a sweep directory")
     return parser
@@ -228,11 +232,12 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from coupling.sweep import load_sweep, run_sweep
+    from coupling.sweep import load_sweep, run_sweep, scheduler_security
 
     sweep = load_sweep(args.sweep)
+    security = scheduler_security(args.tls_ca_file, args.tls_cert, args.tls_key)
     try:
-        result = run_sweep(sweep, args.out, workers=args.workers, scheduler=args.scheduler)
+        result = run_sweep(sweep, args.out, workers=args.workers, scheduler=args.scheduler, security=security)
     except OSError as exc:  # no scheduler at that address, or DIR not writable
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE

@@ -38,7 +38,15 @@ Each point is one dask task (:func:`run_point`) that calls :func:`~coupling.pipe
 in the worker and returns a small status record; a failing point never stops the others. By
 default the tasks run on a ``LocalCluster`` of single-threaded worker processes; with
 ``scheduler`` they go to an existing cluster, whose workers must have graindamp installed
-and see the same file system. A fresh worker loads the Warp kernels that earlier runs
+and see the same file system.
+
+Nothing is open to the network by default. The local cluster's scheduler, workers and
+dashboard listen on 127.0.0.1 only, and every connection between them is TLS with a
+temporary certificate made for this sweep (``Security.temporary``): another process on the
+same machine cannot join the cluster or submit code to its workers. Workers run no dashboard.
+An existing scheduler is reached with the ``security`` given (CLI: ``--tls-ca-file``,
+``--tls-cert``, ``--tls-key``), or with dask's ``distributed.comm.tls`` configuration; a
+``tcp://`` address is unauthenticated, and a warning says so when it is not on this machine. A fresh worker loads the Warp kernels that earlier runs
 compiled into ~/.cache/warp, and the settled beds of ~/.cache/graindamp, instead of
 rebuilding them.
 """
@@ -358,8 +366,54 @@ def _done_record(point: Point, directory: Path) -> dict | None:
     return _record(point.name, "ok", "", float(wall), ran=False)
 
 
-def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, progress) -> dict[str, dict]:
-    from dask.distributed import Client, LocalCluster, as_completed
+def scheduler_security(ca_file=None, cert=None, key=None):
+    """dask ``Security`` for an existing scheduler: mutual TLS from the given PEM files, or
+    (none given) whatever dask's configuration says. A missing file is a CaseError."""
+    from distributed.security import Security
+
+    given = {"--tls-ca-file": ca_file, "--tls-cert": cert, "--tls-key": key}
+    if not any(given.values()):
+        return Security()
+    for option, path in given.items():
+        if path is None:
+            raise CaseError(option, None, "--tls-ca-file, --tls-cert and --tls-key go together")
+        if not Path(path).is_file():
+            raise CaseError(option, path, "must be a readable PEM file")
+    return Security(tls_ca_file=str(ca_file), tls_client_cert=str(cert), tls_client_key=str(key),
+                    require_encryption=True)
+
+
+def _is_loopback(location: str) -> bool:
+    import ipaddress
+    import socket
+    from distributed.comm.addressing import parse_host_port
+
+    host = parse_host_port(location)[0]
+    try:
+        return all(ipaddress.ip_address(info[4][0]).is_loopback
+                   for info in socket.getaddrinfo(host, None))
+    except (OSError, ValueError):
+        return False
+
+
+def _local_cluster(n_workers: int):
+    """A cluster only this process can use: loopback addresses and TLS with a throwaway certificate."""
+    from dask.distributed import Client, LocalCluster
+    from distributed.security import Security
+
+    security = Security.temporary()
+    # the dashboard on any free port: several sweeps (and engineers) share this machine's
+    # ports, and None still means the configured 8787 (a warning when a second sweep runs)
+    cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address="127.0.0.1:0", worker_dashboard_address=None,
+                           security=security)
+    print(f"sweep: dashboard at {cluster.dashboard_link} (this machine only)", file=sys.stderr, flush=True)
+    return Client(cluster, security=security), cluster
+
+
+def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, progress,
+             security=None) -> dict[str, dict]:
+    from dask.distributed import Client, as_completed
     from tqdm import tqdm
 
     if scheduler:
@@ -371,8 +425,11 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
                 parse_host_port(location)
         except ValueError as exc:
             raise CaseError("--scheduler", scheduler, bad_address.format(exc)) from None
+        if protocol == "tcp" and not _is_loopback(location):
+            print(f"warning: {scheduler} is plain tcp: anyone who reaches it can run code on its workers; "
+                  "use a tls:// scheduler with --tls-ca-file, --tls-cert and --tls-key", file=sys.stderr)
         try:
-            client, cluster = Client(scheduler), None
+            client, cluster = Client(scheduler, security=security or scheduler_security()), None
         except (ValueError, OSError) as exc:
             # a Client that fails to start stays registered as the process's default client and
             # leaves dask's scheduler set to distributed: every later xarray write in this process
@@ -385,11 +442,7 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
                 raise CaseError("--scheduler", scheduler, bad_address.format(exc)) from None
             raise OSError(f"cannot reach the dask scheduler at {scheduler}: {exc}") from None
     else:
-        # the dashboard on any free port: several sweeps (and engineers) share this machine's
-        # ports, and None still means the configured 8787 (a warning when a second sweep runs)
-        cluster = LocalCluster(n_workers=min(workers, len(points)), threads_per_worker=1,
-                               processes=True, dashboard_address=":0")
-        client = Client(cluster)
+        client, cluster = _local_cluster(min(workers, len(points)))
     try:
         where = str(Path(points_dir).resolve())  # workers elsewhere have another working directory
         futures = {client.submit(run_point, p.case, where, pure=False): p.name for p in points}
@@ -418,9 +471,10 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
 
 
 def run_sweep(sweep, out_dir="out", *, workers: int = 2, scheduler: str | None = None,
-              progress: bool | None = None) -> SweepResult:
+              progress: bool | None = None, security=None) -> SweepResult:
     """Run the points of a sweep (a :class:`Sweep` or a sweep file) that are not done yet
-    and write ``DIR/<sweep name>/sweep.nc``. ``progress=None``: a bar when stderr is a terminal."""
+    and write ``DIR/<sweep name>/sweep.nc``. ``progress=None``: a bar when stderr is a terminal.
+    ``security``: a dask ``Security`` for ``scheduler`` (default: :func:`scheduler_security`)."""
     from coupling.outputs import write_dataset
 
     if not isinstance(sweep, Sweep):
@@ -431,7 +485,7 @@ def run_sweep(sweep, out_dir="out", *, workers: int = 2, scheduler: str | None =
     records = {p.name: r for p in sweep.points if (r := _done_record(p, points_dir / p.name))}
     todo = [p for p in sweep.points if p.name not in records]
     if todo:
-        records.update(_execute(todo, points_dir, workers, scheduler, progress))
+        records.update(_execute(todo, points_dir, workers, scheduler, progress, security))
     ordered = [records[p.name] for p in sweep.points]
     ds = combine(sweep, out_dir, ordered)
     write_dataset(ds, sweep.directory(out_dir) / "sweep.nc")
