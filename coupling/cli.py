@@ -21,11 +21,25 @@ EXIT_BAD_CASE = 2
 EXIT_UNSTABLE = 3
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("graindamp")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="graindamp",
         description="Coupled DEM + heat + acoustics simulator of vibrated particle dampers.",
     )
+    parser.add_argument("--version", action="version", version=f"graindamp {_version()}")
+    noise = parser.add_mutually_exclusive_group()
+    noise.add_argument("-q", "--quiet", action="store_const", dest="verbosity", const=-1, default=0,
+                       help="warnings and errors only: no progress bars or lines")
+    noise.add_argument("-v", "--verbose", action="store_const", dest="verbosity", const=1,
+                       help="also debugging lines")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
@@ -217,7 +231,8 @@ def _cmd_run(args) -> int:
         raise
     out_dir = Path(args.out)
     try:
-        result = run_case(case, out_dir)
+        # -q: no bars either; otherwise bars in a terminal and log lines without one
+        result = run_case(case, out_dir, progress=False if args.verbosity < 0 else None)
     except unstable as exc:
         print(f"unstable: {exc}", file=sys.stderr)
         return EXIT_UNSTABLE
@@ -274,6 +289,8 @@ def _cmd_report(args) -> int:
 def main(argv=None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
+    from coupling.progress import configure_logging
+    configure_logging(args.verbosity)
     try:
         if args.command == "check":
             return _cmd_check(args)

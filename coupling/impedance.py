@@ -426,10 +426,9 @@ def assess_steadiness(period_power, response_multiple: int = 1, *,
                             f"over the window (tolerance {100 * drift_tolerance:.2g} %): the transient "
                             f"has not died out, run more transient periods")
         if sem > standard_error_tolerance:
-            hint = "" if r > 1 else "; if the bed's response repeats every few periods, pass its response_multiple"
             problems.append(f"the window mean is known only to {100 * sem:.2g} % (tolerance "
                             f"{100 * standard_error_tolerance:.2g} %; scatter {100 * scatter:.2g} % per "
-                            f"response period over {J}): analyse more periods{hint}")
+                            f"response period over {J}): analyse more periods (drive.analysis_periods)")
     warning = None
     if problems:
         warning = f"input power not steady (mean {mean:.4g} W): " + "; ".join(problems)

@@ -21,6 +21,7 @@ from coupling.dem_run import CHECKPOINT_NAME, energy_dataset, run_dem
 from coupling.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
 from coupling.outputs import write_dataset, write_json
+from coupling.progress import Progress
 from coupling.states import classify, state_metrics
 from coupling.vibration import response_variables
 from coupling.vtu import has_container_field, write_container_vtu, write_particles_vtu
@@ -60,37 +61,11 @@ def _as_case(case):
     return load_case(case)
 
 
-class _Progress:
-    """One tqdm bar per stage, on stderr; silent when stderr is not a terminal."""
+def _silent(stage, *info):
+    pass
 
-    def __init__(self, enabled: bool):
-        self.enabled = enabled
-        self.bars = {}
 
-    def __call__(self, stage, *info):
-        if not self.enabled:
-            return
-        from tqdm import tqdm
-        # a tqdm bar has no truth value while its total is unknown (the settle bar's): look
-        # bars up by key, never with `bars.get(stage) or ...`
-        if stage == "settle":
-            phase, t, ratio = info
-            if stage not in self.bars:
-                self.bars[stage] = tqdm(desc="settle", unit="ms", bar_format="{desc}: {postfix}", file=sys.stderr)
-            self.bars[stage].set_postfix_str(f"{phase} t = {t * 1e3:.0f} ms, KE/(N m g d) = {ratio:.2e}")
-            return
-        k, total, t = info
-        if stage not in self.bars:
-            self.bars[stage] = tqdm(desc=stage, total=total, file=sys.stderr,
-                                    unit={"heat": "step", "sound field": "window"}.get(stage, "period"))
-        bar = self.bars[stage]
-        bar.update(1)
-        if k == total:
-            bar.close()
-
-    def close(self):
-        for b in self.bars.values():
-            b.close()
+_silent.close = lambda: None
 
 
 def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool = True,
@@ -108,7 +83,8 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
     out = Path(out_dir) / case.name
     out.mkdir(parents=True, exist_ok=True)
     wall0 = _time.perf_counter()
-    prog = _Progress(sys.stderr.isatty() if progress is None else progress)
+    # None: bars in a terminal, log lines without one; False: silent
+    prog = Progress(sys.stderr.isatty()) if progress is None else Progress(True) if progress else _silent
     manifest = {"case": case.to_dict(), "seed": case.seed, "versions": _versions(),
                 "physics": list(case.physics), "status": "running"}
     attrs = {"case": case.name, "seed": case.seed, "fidelity": case.fidelity}

@@ -17,10 +17,9 @@ wp.set_module_options({"enable_backward": False})
 
 from . import kernels as K
 from . import neighbors as NB
+from . import warp_init
 from .errors import InstabilityError
 from .model import Model
-
-wp.config.quiet = True
 
 
 def _law(p) -> K.Law:
@@ -39,6 +38,7 @@ class Simulation:
 
     def __init__(self, model: Model, positions, velocities=None, spins=None, *, time: float = 0.0):
         self.model = model
+        warp_init.init(model.device)
         self.device = wp.get_device(model.device)
         n = model.count
         self.n = n

@@ -93,7 +93,7 @@ def fake_pipeline(monkeypatch):
 
     pipeline = types.ModuleType("coupling.pipeline")
 
-    def run_case(case, out_dir):
+    def run_case(case, out_dir, **options):  # progress=, checkpoint options
         calls.append((case, out_dir))
         if case.drive.gamma > 100:
             raise InstabilityError("kinetic energy blew up at t = 0.01 s")

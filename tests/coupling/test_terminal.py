@@ -73,6 +73,7 @@ def test_run_in_a_terminal_settles_a_new_bed_with_progress(tmp_path):
     assert rc == 0, out
     assert "Traceback" not in out, out
     assert "settle" in out and "analysis" in out, out  # the bars were drawn
+    assert "Warp" not in out and "Module " not in out, out  # Warp's chatter is silenced on the CPU
     assert (tmp_path / "out" / "tty" / "energy.nc").is_file()
 
 
@@ -84,3 +85,62 @@ def test_api_with_progress_settles_a_new_bed(tmp_path, monkeypatch, capsys):
     r = run_case(resolve_case(c), tmp_path / "out", progress=True)
     assert r.manifest["status"] == "ok"
     assert "settle" in capsys.readouterr().err
+
+
+def _run_piped(tmp_path, *extra):
+    case = tmp_path / "tty.toml"
+    case.write_text(CASE_TOML)
+    env = dict(os.environ, GRAINDAMP_CACHE=str(tmp_path / "cache"))
+    return subprocess.run([sys.executable, "-m", "coupling.cli", *extra, "run", str(case), "--out", str(tmp_path / "out")],
+                          env=env, capture_output=True, text=True, timeout=300)
+
+
+def test_without_a_terminal_each_stage_logs_lines_and_warnings_are_one_line(tmp_path):
+    r = _run_piped(tmp_path)
+    assert r.returncode == 0, r.stderr
+    # nothing from Warp: no banner, no module loads, no CUDA-driver warning
+    assert "Warp" not in r.stdout + r.stderr and "Module " not in r.stdout + r.stderr, r.stdout + r.stderr
+    lines = r.stderr.splitlines()
+    assert "settle: settling a new bed (it is cached for later runs)" in lines
+    assert "transient: 1 period" in r.stderr or "transient: 1 of 1 periods done (100 %)" in lines
+    assert "analysis: 1 of 1 periods done (100 %)" in lines
+    warns = [x for x in lines if x.startswith("warning:")]
+    assert warns, r.stderr  # one period cannot be judged steady: the run says so
+    assert not any(".py:" in x or "UserWarning" in x for x in lines), r.stderr
+    assert r.stdout.strip() == f"outputs in {tmp_path / 'out' / 'tty'}"
+
+
+def test_quiet_keeps_only_warnings(tmp_path):
+    r = _run_piped(tmp_path, "-q")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr and all(x.startswith("warning:") for x in r.stderr.splitlines()), r.stderr
+
+
+def test_version():
+    r = subprocess.run([sys.executable, "-m", "coupling.cli", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.startswith("graindamp ")
+
+
+def test_log_lines_carry_the_time_left():
+    import logging
+    from coupling.progress import Progress
+    t = [0.0]
+    p = Progress(bars=False, every=1e9, clock=lambda: t[0])
+    records = []
+    handler = logging.Handler()
+    handler.emit = lambda rec: records.append(rec.getMessage())
+    log = logging.getLogger("graindamp")
+    log.addHandler(handler)
+    old = log.level
+    log.setLevel(logging.INFO)
+    try:
+        for k in range(1, 41):
+            t[0] = 2.0 * k  # 2 s a period
+            p("analysis", k, 40, 0.0)
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(old)
+    assert records[0] == "analysis: 40 periods"
+    assert len(records) == 11  # the start, and one line per tenth
+    assert records[1] == "analysis: 4 of 40 periods done (10 %), about 72 s left"
+    assert records[-1] == "analysis: 40 of 40 periods done (100 %)"
