@@ -18,9 +18,7 @@ units: a frame of 17 000 particles is one draw call, not 17 000 patches.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
-import tempfile
 
 import matplotlib
 
@@ -31,6 +29,8 @@ from matplotlib.colors import LogNorm  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
+
+from coupling.outputs import atomic_write  # noqa: E402
 
 CMAP = "viridis"
 STRIP_FRAMES = 8
@@ -139,20 +139,6 @@ class SideView:
         return artists
 
 
-def _tmp(path: Path) -> str:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    return tmp
-
-
-def _replace(tmp: str, path: Path):
-    try:
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def frame_rate(frames: xr.Dataset) -> float:
     """Frames per second of the virtual camera (from the frame times)."""
     t = frames.time.values
@@ -167,22 +153,19 @@ def camera_gif(frames: xr.Dataset, path, *, fps: float = 20.0, lab_frame: bool =
     rate = frame_rate(frames)
     head = f"virtual side camera, {rate:.0f} frames/s" if np.isfinite(rate) else "virtual side camera"
     view = SideView(frames, lab_frame=lab_frame, title=f"{title}\n{head}" if title else head, dpi=dpi)
-    tmp = _tmp(path)
     writer = PillowWriter(fps=fps)
-    try:
-        # the temporary name keeps the .gif suffix: Pillow picks the format from it.
-        # Frames are grabbed by hand rather than through FuncAnimation.save, which draws
-        # each frame twice (once to advance, once to grab): at 17 000 discs a draw is most
-        # of the cost
+
+    def grab(tmp):
+        # frames are grabbed by hand rather than through FuncAnimation.save, which draws each
+        # frame twice (once to advance, once to grab): at 17 000 discs a draw is most of the cost
         with writer.saving(view.fig, tmp, dpi):
             for k in range(frames.sizes["frame"]):
                 view.draw(k)
                 writer.grab_frame()
-        _replace(tmp, path)
+    try:
+        atomic_write(path, grab)
     finally:
         plt.close(view.fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path
 
 
@@ -217,12 +200,8 @@ def camera_strip(frames: xr.Dataset, path, *, count: int = STRIP_FRAMES, lab_fra
     fig.colorbar(sm, ax=axes.ravel().tolist(), label="translational kinetic energy (J)", shrink=0.8)
     if title:
         fig.suptitle(title, fontsize=9)
-    tmp = _tmp(path)
     try:
-        fig.savefig(tmp, format="png")
-        _replace(tmp, path)
+        atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
-import tempfile
 
 import matplotlib
 
@@ -12,19 +10,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from coupling.outputs import atomic_write  # noqa: E402
 
-def _save(fig, path: Path):
+
+def save_figure(fig, path: Path):
     """Atomic PNG write: a figure is never seen half-written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight")
-        os.replace(tmp, path)
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight"))
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def ke_profile_figure(dem, path, title: str = "") -> Path:
@@ -49,5 +43,5 @@ def ke_profile_figure(dem, path, title: str = "") -> Path:
     ax.set_title(title or "kinetic energy against height")
     ax.legend(fontsize=7)
     ax.grid(True, which="both", alpha=0.3)
-    _save(fig, path)
+    save_figure(fig, path)
     return path

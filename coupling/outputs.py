@@ -1,33 +1,81 @@
-"""Writing results: atomic NetCDF and JSON files.
+"""Writing results: one atomic writer for every output file, NetCDF with CF global attributes.
 
-A file is written under a temporary name in its own directory and renamed into place, so a
-half-written file never looks complete (rename is atomic on POSIX file systems).
+A file is written under a unique temporary name in its own directory and renamed into place,
+so a half-written file never looks complete (rename is atomic on POSIX file systems). The
+temporary keeps the target's suffix, since Pillow and Matplotlib pick the format from it.
+Results get the permissions the process's umask gives new files (0644 under the usual 022),
+so a group can read them; checkpoints, which only the run reads back, stay owner-only
+(coupling.checkpoint).
 """
 
+import datetime
 import json
 import math
 import os
 from pathlib import Path
+import sys
 import tempfile
 
+CONVENTIONS = "CF-1.10"
+REFERENCES = ("Exploring the collision, acoustic and thermal energy dissipation distribution of "
+              "discrete mass (the source paper of graindamp's model); graindamp docs/physics.md")
 
-def _atomic(path: Path, write):
+
+def _umask() -> int:
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    mask = os.umask(0o022)  # no /proc: read it by setting it (and put it back at once)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write(path, write) -> Path:
+    """``write(tmp)`` fills a temporary file beside ``path``, which then replaces ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix or ".tmp")
     os.close(fd)
     try:
         write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    return path
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("graindamp")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def cf_global_attributes(ds) -> dict:
+    """CF-1.10 global attributes a graindamp file carries (those it already has are kept)."""
+    case = ds.attrs.get("case", "")
+    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    command = " ".join(Path(a).name if i == 0 else a for i, a in enumerate(sys.argv)) or "python"
+    return {"Conventions": CONVENTIONS,
+            "title": f"graindamp results of case {case}" if case else "graindamp results",
+            "source": f"graindamp {_version()}",
+            "history": f"{now} written by graindamp ({command})",
+            "references": REFERENCES}
 
 
 def write_dataset(ds, path):
-    """Write an xarray Dataset as NetCDF4 atomically."""
-    _atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
+    """Write an xarray Dataset as NetCDF4 atomically, with the CF global attributes."""
+    ds = ds.copy(deep=False)
+    ds.attrs = {**cf_global_attributes(ds), **ds.attrs}
+    atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
 
 
 def _finite_json(obj):
@@ -47,4 +95,4 @@ def write_json(obj, path):
         with open(tmp, "w") as f:
             json.dump(_finite_json(obj), f, indent=2, sort_keys=False, default=str, allow_nan=False)
             f.write("\n")
-    _atomic(path, w)
+    atomic_write(path, w)

@@ -20,7 +20,7 @@ import xarray as xr
 from coupling.dem_run import CHECKPOINT_NAME, energy_dataset, run_dem
 from coupling.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
-from coupling.outputs import write_dataset, write_json
+from coupling.outputs import atomic_write, write_dataset, write_json
 from coupling.progress import Progress
 from coupling.states import classify, state_metrics
 from coupling.vibration import response_variables
@@ -146,8 +146,8 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
         write_dataset(heat.thermal, out / "thermal.nc")
         if has_container_field(heat.thermal):
             write_container_vtu(heat.thermal, out / "container.vtu")
-        save_ir_png(heat.ir_image, out / "ir_outer_surface.png",
-                    f"{case.name}: outer surface after {case.thermal.duration:g} s")
+        atomic_write(out / "ir_outer_surface.png", lambda tmp: save_ir_png(
+            heat.ir_image, tmp, f"{case.name}: outer surface after {case.thermal.duration:g} s"))
         energy = xr.merge([energy, heat.energy_dataset()], combine_attrs="override")
         energy.attrs.update({f"heat_{k}": v for k, v in heat.attrs.items()
                              if isinstance(v, (int, float, str)) and not isinstance(v, bool)})

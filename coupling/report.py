@@ -24,7 +24,7 @@ import numpy as np
 import xarray as xr
 
 from coupling import report_figures as rf
-from coupling.outputs import _atomic
+from coupling.outputs import atomic_write
 
 REPORT_DIR = "report"
 
@@ -133,7 +133,7 @@ def _write_text(text: str, path: Path) -> Path:
     def w(tmp):
         with open(tmp, "w", encoding="utf-8") as f:
             f.write(text)
-    _atomic(path, w)
+    atomic_write(path, w)
     return path
 
 

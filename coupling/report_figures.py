@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from coupling.figures import _save  # noqa: E402
+from coupling.figures import save_figure  # noqa: E402
 
 FORM_COLOURS = {"collision": "tab:blue", "acoustic": "tab:orange", "thermal": "tab:red", "other": "tab:gray"}
 CONTACT_LABELS = {"particle_particle": "particle–particle", "particle_wall": "particle–wall"}
@@ -85,7 +85,7 @@ def ledger_figure(energy: xr.Dataset, path, title: str = "") -> Path:
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     return path
 
 
@@ -144,7 +144,7 @@ def share_figure(share: xr.DataArray, path, title: str = "") -> Path:
     _dedup_legend(ax)
     ax.grid(True, axis="y", alpha=0.3)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     return path
 
 
@@ -200,7 +200,7 @@ def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     return path
 
 
@@ -232,7 +232,7 @@ def temperature_figure(thermal: xr.Dataset, path, title: str = "") -> Path:
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     return path
 
 
@@ -317,7 +317,7 @@ def state_map_figure(sweep: xr.Dataset, path, title: str = "") -> Path:
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in STATE_COLOURS]
     ax.legend(handles, STATES, fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     return path
 
 
@@ -358,5 +358,5 @@ def sweep_share_figure(sweep: xr.Dataset, path, title: str = "") -> Path:
     axes[-1, 0].set_xticks(range(n), ticks, fontsize=7)
     fig.suptitle(title or "energy distribution across the sweep", fontsize=10, y=1.0 if len(dims) > 1 else None)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     return path

@@ -33,14 +33,14 @@ import meshio
 import numpy as np
 import xarray as xr
 
-from coupling.outputs import _atomic
+from coupling.outputs import atomic_write
 
 SECTORS = 48
 
 
 def _write(mesh: meshio.Mesh, path) -> Path:
     path = Path(path)
-    _atomic(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
+    atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
     return path
 
 
