@@ -29,12 +29,21 @@ from coupling.vtu import has_container_field, write_container_vtu, write_particl
 
 @dataclass
 class Result:
-    """What a run produced: the Datasets, the manifest and where they were written."""
+    """What a run produced: the Datasets, the manifest and where they were written.
+
+    ``dem`` (dem.nc), ``energy`` (energy.nc), ``acoustic`` (acoustic.nc), ``thermal``
+    (thermal.nc) and ``frames`` (frames.nc) are the Datasets of the output files; a Dataset
+    is None where the run did not write its file (``acoustic`` and ``thermal`` when the case
+    does not list that physics). docs/outputs.md lists every variable.
+    """
 
     directory: Path
     dem: xr.Dataset
     energy: xr.Dataset
     manifest: dict
+    acoustic: xr.Dataset | None = None
+    thermal: xr.Dataset | None = None
+    frames: xr.Dataset | None = None
     # in-memory stage products (the DEM Simulation and recorders), for notebooks and studies
     # that re-run a later stage with other settings; empty for load_result
     stages: dict = field(default_factory=dict, repr=False)
@@ -186,7 +195,9 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
     )
     write_json(manifest, out / "manifest.json")
     ckpt.unlink(missing_ok=True)
-    return Result(out, series, energy, manifest, stages={"dem": dem, "sound": sound})
+    return Result(out, series, energy, manifest, acoustic=acoustic if sound is not None else None,
+                  thermal=heat.thermal if "thermal" in case.physics else None, frames=frames,
+                  stages={"dem": dem, "sound": sound})
 
 
 def _heat_stage(case, dem, energy, progress):
@@ -230,7 +241,14 @@ def recorded_case_matches(stored: dict | None, case) -> bool:
 
 
 def load_result(directory) -> Result:
-    """Open the outputs of an earlier run."""
+    """Open the outputs of an earlier run: every Dataset whose file is in ``directory``
+    (``acoustic``, ``thermal``, ``frames`` are None where their file is absent, and
+    ``acoustic``, ``thermal`` also where the manifest's physics does not list them: such a
+    file was left by an earlier run of another case into the same folder)."""
     d = Path(directory)
     manifest = json.loads((d / "manifest.json").read_text())
-    return Result(d, xr.load_dataset(d / "dem.nc"), xr.load_dataset(d / "energy.nc"), manifest)
+    physics = manifest.get("physics", ["acoustic", "thermal"])
+    opened = {name: xr.load_dataset(d / f"{name}.nc")
+              if (d / f"{name}.nc").exists() and (name == "frames" or name in physics) else None
+              for name in ("acoustic", "thermal", "frames")}
+    return Result(d, xr.load_dataset(d / "dem.nc"), xr.load_dataset(d / "energy.nc"), manifest, **opened)

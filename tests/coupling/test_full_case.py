@@ -59,3 +59,14 @@ def test_report_draws_the_run(full):
     paths = make_report(full.directory)
     names = {Path(p).name for p in paths}
     assert {"summary.md", "summary.html", "shares.png", "sound_spectra.png"} <= names
+
+
+def test_result_carries_every_dataset_it_wrote(full):
+    from coupling.pipeline import load_result
+    again = load_result(full.directory)
+    for name in ("dem", "energy", "acoustic", "thermal", "frames"):
+        ran, loaded = getattr(full, name), getattr(again, name)
+        assert ran is not None and loaded is not None, name
+        assert set(ran.data_vars) == set(loaded.data_vars), name
+    xr.testing.assert_equal(again.thermal, full.thermal)
+    np.testing.assert_array_equal(again.acoustic.band_energy.values, full.acoustic.band_energy.values)
