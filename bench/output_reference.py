@@ -241,7 +241,8 @@ def render(directory: Path, meta: dict) -> str:
         f"{meta['wall']:.0f} s here), so the sizes and values are that run's. A case without "
         "`thermal` writes no thermal.nc, container.vtu or ir_outer_surface.png and no `heat_*` variables "
         "in energy.nc; one without `acoustic` no acoustic.nc and no `acoustic_energy`; with "
-        "`acoustic.method = \"analytic\"` acoustic.nc has no `field_ratio` and no microphone levels. "
+        "`acoustic.method = \"analytic\"` acoustic.nc has no `field_ratio`, `level_iso3744` or "
+        "`level_near_field_mic` (its `level_1m` and `level_near_10mm` are there either way). "
         "A share or ratio whose physics did not run is NaN. `docs/physics.md` says what each "
         "quantity means; in Python, `graindamp.load_result(DIR)` opens them all.",
         "",
