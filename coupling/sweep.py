@@ -14,7 +14,9 @@ Keys in ``[set]`` and ``[axes]`` are dotted keys with the meaning of ``--set`` (
 pairs included: an axis over ``drive.amplitude`` drops the base case's ``drive.gamma``);
 unquoted dotted keys (nested tables) work too. :func:`load_sweep` validates the file and
 resolves every point's case before anything runs, so a bad value anywhere is one
-:class:`~coupling.errors.CaseError` (exit 2), never a failed point hours into a sweep.
+:class:`~coupling.errors.CaseError` (exit 2), never a failed point hours into a sweep. The
+sweep file and its base are read only when they are regular files of at most
+:data:`MAX_TOML_BYTES` (dem.files): a base naming a FIFO, a device or a directory is refused.
 
 Outputs, in ``DIR/<sweep name>/``:
 
@@ -62,11 +64,13 @@ import numpy as np
 
 from coupling.case import Case, _is_safe_name, apply_overrides, resolve_case
 from coupling.errors import MISSING, CaseError, CaseFileError, format_key, format_value
+from dem.files import read_regular_file
 
 __all__ = ["Axis", "Point", "Sweep", "SweepResult", "is_sweep_file", "load_sweep", "run_sweep", "run_point", "combine"]
 
 _TOP_KEYS = ("base", "name", "set", "axes")
 _MAX_NAME = 100
+MAX_TOML_BYTES = 2**20  # a sweep file or its base case: a few kB in practice
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.\-]+")
 
 
@@ -118,19 +122,18 @@ class SweepResult:
 # --------------------------------------------------------------------------------------
 
 
-def _read_toml(path: Path, key=None) -> dict:
+def _read_toml(path: Path, key=None, shown=None) -> dict:
+    """The TOML table in ``path``; errors name ``key`` = ``shown`` (the path as written), or the file."""
     def bad(problem):
-        return CaseError(key, str(path), problem) if key else CaseFileError(path, problem)
+        return CaseError(key, str(path) if shown is None else shown, problem) if key else CaseFileError(path, problem)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise bad("no such file") from None
-    except IsADirectoryError:
-        raise bad("is a directory, not a TOML file") from None
+        # a regular file of bounded size only: a base pointing at a FIFO or /dev/zero must not
+        # hang or fill memory before the sweep has said anything
+        text = read_regular_file(path, MAX_TOML_BYTES).decode("utf-8")
     except UnicodeDecodeError:
         raise bad("is not UTF-8 text") from None
-    except (OSError, ValueError) as exc:
-        raise bad(f"cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    except ValueError as exc:
+        raise bad(str(exc)) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -253,7 +256,7 @@ def load_sweep(path) -> Sweep:
         raise CaseError("base", data.get("base", MISSING),
                         "required: the base case file, a path relative to the sweep file")
     base = path.parent / base_text
-    if not base.is_file():
+    if not base.exists():  # a stat, which opens nothing; what exists is vetted when it is read
         raise CaseError("base", base_text, f"no such case file ({base})")
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not _is_safe_name(name):
@@ -288,7 +291,7 @@ def load_sweep(path) -> Sweep:
         if dims.count(a.dim) > 1:
             raise CaseError(("axes", a.key), list(a.values), f"its dimension name {a.dim!r} clashes with another axis")
 
-    raw = _read_toml(base, "base")
+    raw = _read_toml(base, "base", base_text)
     case_table = apply_overrides(raw, settings).get("case")
     base_name = case_table.get("name") if isinstance(case_table, Mapping) else None
     if not isinstance(base_name, str):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import types
 from pathlib import Path
@@ -249,6 +250,31 @@ def test_malformed_sweep_exits_2_naming_the_key(tmp_path, capsys, text, needles)
     path = write(tmp_path / "s.toml", text)
     assert_bad_sweep(capsys, ["sweep", str(path), "--out", str(tmp_path / "out")], *needles)
     assert not (tmp_path / "out").exists()  # nothing ran
+
+
+@pytest.mark.parametrize("kind, needle", [("fifo", "FIFO (named pipe)"), ("device", "character device"),
+                                          ("directory", "is a directory"), ("big", "above the limit of 100 bytes")])
+def test_base_must_be_a_small_regular_file(tmp_path, capsys, monkeypatch, kind, needle):
+    """A base pointing at a FIFO must not block, /dev/zero must not fill memory: refused with
+    exit 2 naming the key base and the path, before any point is resolved."""
+    base = tmp_path / "base.toml"  # named as a relative path, so the sweep file is under 100 bytes
+    if kind == "fifo":
+        if not hasattr(os, "mkfifo"):
+            pytest.skip("needs FIFOs")
+        os.mkfifo(base)
+    elif kind == "device":
+        if not Path("/dev/zero").exists():
+            pytest.skip("needs /dev/zero")
+        base = Path("/dev/zero")
+    elif kind == "directory":
+        base.mkdir()
+    else:
+        write(base, TINY)
+        monkeypatch.setattr(sweep_mod, "MAX_TOML_BYTES", 100)
+    shown = base.name if base.parent == tmp_path else str(base)
+    path = write(tmp_path / "s.toml", f'base = "{shown}"\n[axes]\n"drive.gamma" = [2]\n')
+    assert_bad_sweep(capsys, ["sweep", str(path), "--out", str(tmp_path / "out")], f'base = "{shown}"', needle)
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.parametrize("option, needle", [(["--workers", "0"], "--workers"),
