@@ -10,7 +10,10 @@ stiff contacts. Settling is preparation, not physics: its energy books are not k
 the mean kinetic energy per particle relative to m g d.
 
 Beds are cached as ``.npz`` files keyed by a hash of everything that shapes them (radii,
-container, materials, contact laws, gravity, seed), so later cases skip settling.
+container, materials, contact laws, gravity, seed, and the settling tolerance and time budget),
+so later cases skip settling. Only a bed that came to rest is stored: one that ran out of time
+before it was quiescent is handed to the run that settled it (its report says so) and then
+forgotten, so that a case with a longer budget or a stricter tolerance settles afresh.
 """
 
 from dataclasses import replace
@@ -67,14 +70,21 @@ def _soft(model: Model, factor: float, restitution: float) -> Model:
     return replace(model, pp=pp, pw=pw, time_step=dt)
 
 
-def bed_key(model: Model, seed: int) -> str:
+def bed_key(model: Model, seed: int, *, tolerance: float, max_time: float) -> str:
+    """Cache key of the bed :func:`settled_bed` makes: everything that shapes it.
+
+    The settling tolerance and time budget are in it because they decide where settling stops
+    (a bed stopped early is a different bed); version 2 added them.
+    """
     blob = {
         "radius": hashlib.sha256(np.ascontiguousarray(model.radius).tobytes()).hexdigest(),
         "container": [model.container.inner_radius, model.container.inner_height],
         "particle": [model.particle.density, model.particle.youngs_modulus, model.particle.poisson_ratio],
         "pp": [model.pp.e_eff, model.pp.g_eff, model.pp.mu_s, model.pp.mu_r],
         "pw": [model.pw.e_eff, model.pw.g_eff, model.pw.mu_s, model.pw.mu_r],
-        "gravity": model.gravity, "seed": seed, "version": 1,
+        "gravity": model.gravity, "seed": seed,
+        "settle": {"tolerance": float(tolerance), "max_time": float(max_time)},
+        "version": 2,
     }
     return hashlib.sha256(json.dumps(blob, sort_keys=True).encode()).hexdigest()[:20]
 
@@ -121,16 +131,21 @@ def settle(model: Model, positions: np.ndarray, *, tolerance: float = 1e-5, max_
 
 def settled_bed(model: Model, seed: int, *, cache_dir: str | os.PathLike | None = ".cache/beds",
                 tolerance: float = 1e-5, max_time: float = 0.5, progress=None) -> tuple[np.ndarray, dict]:
-    """A quiescent bed for this model, from the cache when one exists."""
-    key = bed_key(model, seed)
+    """A settled bed for this model, from the cache when a quiescent one is there.
+
+    The report's ``quiescent`` says whether the bed came to rest; only one that did is stored.
+    """
+    key = bed_key(model, seed, tolerance=tolerance, max_time=max_time)
     path = Path(cache_dir) / f"{key}.npz" if cache_dir else None
     if path is not None and path.exists():
         with np.load(path, allow_pickle=False) as f:
-            return f["positions"], {"cached": str(path), **json.loads(str(f["report"]))}
+            positions, report = f["positions"], json.loads(str(f["report"]))
+        if report.get("quiescent"):  # never reuse a bed that did not come to rest, whoever stored it
+            return positions, {"cached": str(path), **report}
     r = float(model.radius.mean())
     x0 = lattice_positions(model.count, r, model.container, seed)
     x, report = settle(model, x0, tolerance=tolerance, max_time=max_time, progress=progress)
-    if path is not None:
+    if path is not None and report["quiescent"]:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
         os.close(fd)
