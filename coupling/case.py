@@ -21,9 +21,13 @@ Choices written down here (where CASES.md / PHYSICS.md are silent):
   (docs/stability.md measures both).
 - The Rayleigh time uses the particle material (softened by ``dem.stiffness_scale``) and the
   smallest particle radius (the given diameter, or the smallest radius in a packing file).
-- A packing file's particles must lie inside the container within 1 % of their radius
-  (exported beds overlap walls by nanometres). ``particles.diameter`` is optional with a
-  packing; it defaults to the mean diameter in the file.
+- A packing file is read by dem.packing.load_packing, the reader ``run`` uses, whose docstring
+  gives the format (header x, y, z, radius; ``#`` comment lines and extra columns allowed; at most
+  2 000 000 balls and 256 MiB; a regular file only; no pair overlapping by more than 1e-3 of the
+  smaller radius). Its particles must lie inside the container within 1 % of their radius
+  (exported beds overlap walls by nanometres) and fill at most 0.64 (random close packing) of
+  the container volume. ``particles.diameter`` is optional with a packing; it defaults to the
+  mean diameter in the file.
 - The default container mass is the wall material's density times the volume of the side
   wall (annulus between the inner radius R and R + t, height inner_height), the bottom disc
   and, with a lid, the lid disc (each of radius R + t, thickness t).
@@ -34,7 +38,6 @@ Choices written down here (where CASES.md / PHYSICS.md are silent):
 from __future__ import annotations
 
 import copy
-import csv
 import json
 import math
 import re
@@ -145,6 +148,10 @@ MIN_STEPS_PER_CONTACT = ((0.05, 44.0), (0.1, 27.0), (0.3, 16.0), (0.5, 11.0), (0
 HERTZ_TIME_PREFACTOR = 2.868  # t_c = 2.868 (m*²/(R* E*² v))^(1/5) (PHYSICS §1)
 SOUND_SPEED_AIR = 343.2            # m/s, acoustic.sources.AIR
 PACKING_WALL_TOLERANCE = 0.01       # fraction of a particle's radius it may poke into a wall
+# a packing file's bed may be denser than the lattice the DEM places (RANDOM_CLOSE_PACKING_LIMIT)
+# but not than random close packing of equal spheres: walls only lower what a real bed reaches,
+# so more means overlapping balls or the wrong container
+PACKING_MAX_SOLID_FRACTION = 0.64
 MAX_SEED = 2**31 - 1
 MAX_COUNT = 2**31 - 1                # particle indices are 32-bit in the Warp kernels
 MAX_PERIODS = 10**6
@@ -776,72 +783,23 @@ class _Table:
 # Packing files
 # --------------------------------------------------------------------------------------
 
-_PACKING_COLUMNS = ("x", "y", "z", "radius")
+def _load_packing(path: Path, key, shown=None):
+    """The balls of a packing file (dem.packing.load_packing, the reader ``run`` uses too);
+    raises CaseError(key, shown, ...), ``shown`` being the path as the case wrote it."""
+    from dem.packing import PackingError, load_packing  # numpy and scipy: only when a case has a packing
 
-
-def _parse_packing(path: Path, key) -> list[tuple[int, float, float, float, float]]:
-    """Rows (line number, x, y, z, radius) of a packing CSV; raises CaseError(key, ...)."""
-    shown = str(path)
     try:
-        fh = open(path, newline="", encoding="utf-8")
-    except FileNotFoundError:
-        raise CaseError(key, shown, "packing file not found") from None
-    except IsADirectoryError:
-        raise CaseError(key, shown, "is a directory, not a packing CSV file") from None
-    except (OSError, ValueError) as exc:
-        raise CaseError(key, shown, f"cannot read the packing file: {getattr(exc, 'strerror', None) or exc}") from None
-    rows = []
-    with fh:
-        try:
-            reader = csv.reader(fh)
-            columns = None
-            for row in reader:
-                line = reader.line_num
-                if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
-                    continue
-                if columns is None:
-                    names = [c.strip().lower() for c in row]
-                    missing = [c for c in _PACKING_COLUMNS if c not in names]
-                    if missing:
-                        raise CaseError(key, shown, f"line {line}: the header must name columns x, y, z, radius "
-                                                    f"(missing: {', '.join(missing)})")
-                    for c in _PACKING_COLUMNS:
-                        if names.count(c) > 1:
-                            raise CaseError(key, shown, f"line {line}: column {c!r} appears twice in the header")
-                    columns = [names.index(c) for c in _PACKING_COLUMNS]
-                    continue
-                vals = []
-                for c, idx in zip(_PACKING_COLUMNS, columns):
-                    if idx >= len(row):
-                        raise CaseError(key, shown, f"line {line}: no value in column {c!r}")
-                    cell = row[idx].strip()
-                    try:
-                        x = float(cell)
-                    except ValueError:
-                        raise CaseError(key, shown, f"line {line}: {c} = {cell!r} is not a number") from None
-                    if not math.isfinite(x):
-                        raise CaseError(key, shown, f"line {line}: {c} = {cell!r} is not finite")
-                    vals.append(x)
-                if not vals[3] > 0:
-                    raise CaseError(key, shown, f"line {line}: radius = {vals[3]!r} must be > 0 (m)")
-                rows.append((line, *vals))
-        except UnicodeDecodeError:
-            raise CaseError(key, shown, "the packing file is not UTF-8 text") from None
-        except csv.Error as exc:
-            raise CaseError(key, shown, f"not a valid CSV file: {exc}") from None
-    if columns is None:
-        raise CaseError(key, shown, "empty packing file: expected a header x, y, z, radius and one row per particle")
-    if not rows:
-        raise CaseError(key, shown, "the packing file has a header but no particles")
-    return rows
+        return load_packing(path)
+    except PackingError as exc:
+        raise CaseError(key, str(path) if shown is None else shown, exc.problem) from None
 
 
 def read_packing(path):
     """Read a packing CSV as an (N, 4) float64 array of x, y, z, radius (m)."""
     import numpy as np
 
-    rows = _parse_packing(Path(path), "particles.packing")
-    return np.array([r[1:] for r in rows], dtype=np.float64).reshape(-1, 4)
+    packing = _load_packing(Path(path), "particles.packing")
+    return np.column_stack([packing.positions, packing.radius])
 
 
 # --------------------------------------------------------------------------------------
@@ -986,16 +944,23 @@ class _Resolver:
                 packing_path = packing_path.resolve()
             except (OSError, ValueError, RuntimeError):
                 raise CaseError(ptab.key("packing"), packing_value, "is not a usable file path") from None
-            rows = _parse_packing(packing_path, ptab.key("packing"))
-            self._check_packing_inside(rows, packing_path, ptab.key("packing"), inner_radius, inner_height)
-            count = len(rows)
-            radii = [r[4] for r in rows]
+            # errors show the path as written: a resolved one is often cut short in the one line
+            packing = _load_packing(packing_path, ptab.key("packing"), packing_value)
+            self._check_packing_inside(packing, packing_value, ptab.key("packing"), inner_radius, inner_height)
+            count = len(packing.radius)
+            radii = packing.radius.tolist()
             if diameter is MISSING:
                 diameter = 2.0 * math.fsum(radii) / count
             r_min = min(radii)
             self._check_fits(ptab.key("diameter"), diameter, inner_diameter, inner_height)
             total_mass = pm.density * math.fsum(4.0 / 3.0 * math.pi * r * r * r for r in radii)
             particle_volume = total_mass / pm.density
+            if not particle_volume / inner_volume <= PACKING_MAX_SOLID_FRACTION:
+                raise CaseError(ptab.key("packing"), packing_value,
+                                f"{count} balls occupy {particle_volume:.4g} m³ = {particle_volume / inner_volume:.3f} "
+                                f"of the container volume {inner_volume:.4g} m³, more than random close packing "
+                                f"(solid fraction ≤ {PACKING_MAX_SOLID_FRACTION:.2f}): is the container too small "
+                                "for this bed?")
         else:
             r_min = diameter / 2.0
             m_particle = pm.density * _sphere_volume(diameter)
@@ -1312,15 +1277,19 @@ class _Resolver:
                 raise CaseError(key, diameter,
                                 f"must be < {limit_name} = {limit:g} m (the particles must fit in the container)")
 
-    def _check_packing_inside(self, rows, path, key, inner_radius, inner_height):
-        for line, x, y, z, r in rows:
-            tol = PACKING_WALL_TOLERANCE * r
-            rho = math.hypot(x, y)
-            if rho + r > inner_radius + tol or z - r < -tol or z + r > inner_height + tol:
-                raise CaseError(key, str(path),
-                                f"line {line}: particle at x, y, z = {x:g}, {y:g}, {z:g} m with radius {r:g} m lies "
-                                f"outside the container (inner radius {inner_radius:g} m, height {inner_height:g} m; "
-                                "axis at x = y = 0, bottom at z = 0)")
+    def _check_packing_inside(self, packing, shown, key, inner_radius, inner_height):
+        import numpy as np
+
+        x, y, z = packing.positions.T
+        r = packing.radius
+        tol = PACKING_WALL_TOLERANCE * r
+        out = (np.hypot(x, y) + r > inner_radius + tol) | (z - r < -tol) | (z + r > inner_height + tol)
+        if out.any():
+            k = int(np.argmax(out))  # the first such line, as a reader of the file meets it
+            raise CaseError(key, shown,
+                            f"line {packing.lines[k]}: particle at x, y, z = {x[k]:g}, {y[k]:g}, {z[k]:g} m with "
+                            f"radius {r[k]:g} m lies outside the container (inner radius {inner_radius:g} m, height "
+                            f"{inner_height:g} m; axis at x = y = 0, bottom at z = 0)")
 
 
 def _is_safe_name(name: str) -> bool:

@@ -1,4 +1,4 @@
-"""Initial packings: place N spheres in the container and settle them under gravity.
+"""Initial packings: place N spheres in the container and settle them under gravity, or read them.
 
 Placement is a jittered hexagonal close-packed lattice at 1.06 diameters spacing, filled from
 the bottom, so the bed starts near its final density and falls only a fraction of a diameter:
@@ -14,9 +14,30 @@ container, materials, contact laws, gravity, seed, and the settling tolerance an
 so later cases skip settling. Only a bed that came to rest is stored: one that ran out of time
 before it was quiescent is handed to the run that settled it (its report says so) and then
 forgotten, so that a case with a longer budget or a stricter tolerance settles afresh.
+
+Packing files (:func:`load_packing`, :func:`read_packing`) are the one reader of beds given as
+CSV, used by both ``graindamp check`` (through coupling.case) and ``run``. The format:
+
+- UTF-8 text; a byte-order mark at the start is allowed (spreadsheets write one).
+- Blank lines, and lines whose first character other than a space is ``#``, are skipped
+  wherever they are.
+- The first other line is the header: it names the columns ``x``, ``y``, ``z`` and ``radius``
+  (m; any order, any letter case, spaces around names ignored). Other columns (an id, a
+  velocity) are allowed and ignored.
+- Every further line is one ball, with as many cells as the header has columns; x, y, z and
+  radius must be finite numbers and radius > 0.
+- At most :data:`MAX_PACKING_COUNT` balls and :data:`MAX_PACKING_BYTES` bytes; only a regular
+  file is read (never a FIFO or a device: see dem.files).
+- No two balls may overlap by more than :data:`PACKING_OVERLAP_TOLERANCE` of the smaller
+  radius (beds exported from a DEM code overlap by nanometres; half-overlapping balls would
+  start the run with a large elastic energy that the ledger books as input).
+
+Where the balls are relative to the container is the caller's to check (coupling.case).
 """
 
-from dataclasses import replace
+from array import array
+import csv
+from dataclasses import dataclass, replace
 import hashlib
 import json
 import math
@@ -26,8 +47,15 @@ import tempfile
 
 import numpy as np
 
+from .files import read_regular_file
 from .model import Container, Drive, Model, PairLaw, rayleigh_time
 from .restitution import damping_ratio
+
+PACKING_COLUMNS = ("x", "y", "z", "radius")
+MAX_PACKING_COUNT = 2_000_000       # balls in a packing file: over 100x the 17 048 of CASES.md's example
+# a full-precision row is under 100 bytes, so 2 M balls fit with room for comments and extra columns
+MAX_PACKING_BYTES = 256 * 2**20
+PACKING_OVERLAP_TOLERANCE = 1e-3    # largest pair overlap allowed, as a fraction of the smaller radius
 
 
 def lattice_positions(count: int, radius: float, container: Container, seed: int,
@@ -155,13 +183,200 @@ def settled_bed(model: Model, seed: int, *, cache_dir: str | os.PathLike | None 
     return x, report
 
 
-def read_packing(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
-    """Positions (N,3) and radii (N,) from a CSV with header columns x, y, z, radius (m)."""
-    data = np.genfromtxt(path, delimiter=",", names=True, dtype=np.float64)
-    names = [n.lower() for n in data.dtype.names]
-    cols = {n: data.dtype.names[k] for k, n in enumerate(names)}
-    missing = [c for c in ("x", "y", "z", "radius") if c not in cols]
+# ---------------------------------------------------------------- packing files
+class PackingError(ValueError):
+    """A packing file that cannot be used; ``problem`` says why in one line, without the path."""
+
+    def __init__(self, path, problem: str):
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"packing file {self.path}: {problem}")
+
+
+@dataclass(frozen=True)
+class Packing:
+    """The balls of a packing file."""
+
+    positions: np.ndarray  # (N, 3) m, container axis at x = y = 0, bottom at z = 0
+    radius: np.ndarray     # (N,) m
+    lines: np.ndarray      # (N,) line of the file each ball is on, for messages
+
+
+def _header(row: list[str], line: int) -> list[int]:
+    names = [c.strip().lower() for c in row]
+    missing = [c for c in PACKING_COLUMNS if c not in names]
     if missing:
-        raise ValueError(f"packing file {path}: missing columns {missing}")
-    pos = np.stack([np.atleast_1d(data[cols[c]]) for c in ("x", "y", "z")], axis=1)
-    return pos, np.atleast_1d(data[cols["radius"]]).astype(np.float64)
+        raise ValueError(f"line {line}: the header must name columns x, y, z, radius (missing: {', '.join(missing)})")
+    for c in PACKING_COLUMNS:
+        if names.count(c) > 1:
+            raise ValueError(f"line {line}: column {c!r} appears twice in the header")
+    return [names.index(c) for c in PACKING_COLUMNS]
+
+
+def _ball(row: list[str], line: int, columns: list[int], width: int) -> list[float]:
+    if len(row) != width:
+        raise ValueError(f"line {line}: {len(row)} values, but the header names {width} columns")
+    vals = []
+    for name, idx in zip(PACKING_COLUMNS, columns):
+        cell = row[idx].strip()
+        try:
+            x = float(cell)
+        except ValueError:
+            raise ValueError(f"line {line}: {name} = {cell!r} is not a number") from None
+        if not math.isfinite(x):
+            raise ValueError(f"line {line}: {name} = {cell!r} is not finite")
+        vals.append(x)
+    if not vals[3] > 0:
+        raise ValueError(f"line {line}: radius = {vals[3]!r} must be > 0 (m)")
+    return vals
+
+
+def _records(text: str, where: list[int]):
+    """The lines that are not blank or comments; ``where[0]`` follows the line number."""
+    for number, raw in enumerate(text.split("\n"), 1):
+        raw = raw.rstrip("\r")
+        # comments are dropped before the CSV reader sees them, so a quote in one cannot
+        # open a quoted cell that swallows the lines after it
+        if raw.strip() and not raw.lstrip().startswith("#"):
+            where[0] = number
+            yield raw
+
+
+def parse_packing(text: str) -> tuple[np.ndarray, np.ndarray]:
+    """Line numbers (N,) and x, y, z, radius (N, 4) of packing CSV text (format: module docstring).
+
+    Raises ValueError naming the line for anything that is not that format.
+    """
+    where = [0]
+    columns, width, lines = None, 0, []
+    balls = array("d")  # flat x, y, z, radius: 32 bytes a ball, not ~200 as a list of floats
+    try:
+        for row in csv.reader(_records(text, where)):
+            line = where[0]
+            if all(not c.strip() for c in row):
+                continue
+            if columns is None:
+                columns, width = _header(row, line), len(row)
+                continue
+            if len(lines) == MAX_PACKING_COUNT:
+                raise ValueError(f"more than {MAX_PACKING_COUNT} particles (the most a packing file may hold)")
+            balls.extend(_ball(row, line, columns, width))
+            lines.append(line)
+    except csv.Error as exc:
+        raise ValueError(f"line {where[0]}: not valid CSV: {exc}") from None
+    if columns is None:
+        raise ValueError("empty packing file: expected a header x, y, z, radius and one row per particle")
+    if not lines:
+        raise ValueError("the packing file has a header but no particles")
+    return np.array(lines, dtype=np.int64), np.frombuffer(balls, dtype=np.float64).reshape(-1, 4).copy()
+
+
+# positions are float64: beyond 1e11 smallest radii from the origin their spacing exceeds
+# 2e-5 of that radius, too coarse to tell an overlap of PACKING_OVERLAP_TOLERANCE
+_MAX_REACH_IN_RADII = 1e11
+# balls per range search: with at most ~800 candidates a ball (see _overlaps) a search holds
+# at most ~300 MB of pairs, however the balls of a bad file overlap
+_CHUNK_BALLS = 16384
+
+
+def _relative_overlap(u: np.ndarray, s: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    d = np.linalg.norm(u[i] - u[j], axis=1)
+    return (s[i] + s[j] - d) / np.minimum(s[i], s[j])
+
+
+def _shared_cell(u: np.ndarray, side: float) -> tuple[int, int] | None:
+    """Two points (indices into u) in one cube of the grid of spacing ``side``, or None."""
+    c = np.floor(u / side).astype(np.int64)
+    c -= c.min(axis=0)
+    span = c.max(axis=0) + 1
+    if float(span[0]) * float(span[1]) * float(span[2]) < 2.0**62:
+        key = (c[:, 0] * span[1] + c[:, 1]) * span[2] + c[:, 2]
+        order = np.argsort(key, kind="stable")
+        same = key[order][1:] == key[order][:-1]
+    else:  # a cloud too wide for one integer key per cell
+        order = np.lexsort(c.T[::-1])
+        same = np.all(c[order][1:] == c[order][:-1], axis=1)
+    if not same.any():
+        return None
+    k = int(np.argmax(same))
+    return int(order[k]), int(order[k + 1])
+
+
+def _overlaps(u: np.ndarray, s: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (i, j, overlap / smaller radius) overlapping by more than ``tolerance``: the first
+    ones found (empty when there are none). ``u`` and ``s`` are in units of the smallest radius.
+
+    Balls are grouped by octave of radius (radii within a factor 2). Two balls of one group in
+    one cube of side the group's smallest radius are at most sqrt(3) of it apart, so they
+    overlap by at least (2 - sqrt(3)) / 2 = 0.13 of the smaller radius: a sort of cell keys finds
+    such a pair at once. Otherwise a group has at most one ball per cube, and a range search
+    out to the sum of two groups' largest radii (at most 4 cube sides) finds at most ~800
+    candidates per ball, whatever the spread of sizes: searched in chunks of balls, stopping at
+    the first chunk with an overlap, the work and memory stay bounded even for a bed of
+    coincident balls, on which a plain k-d tree search takes O(N^2).
+    """
+    from scipy.spatial import cKDTree
+
+    assert tolerance < 0.13  # the shared-cell argument above
+    octave = np.floor(np.log2(s.max() / s)).astype(np.int64)
+    groups = [np.flatnonzero(octave == k) for k in np.unique(octave)]
+    for g in groups:
+        pair = _shared_cell(u[g], float(s[g].min()))
+        if pair is not None:
+            i, j = np.array([g[pair[0]]]), np.array([g[pair[1]]])
+            return i, j, _relative_overlap(u, s, i, j)
+    trees = [cKDTree(u[g]) for g in groups]
+    for a, (ga, ta) in enumerate(zip(groups, trees)):
+        for gb in groups[a:]:  # gb: balls no larger than those of ga
+            reach = float(s[ga].max() + s[gb].max() - tolerance * s[gb].min())  # no farther than an overlap
+            for start in range(0, len(gb), _CHUNK_BALLS):
+                chunk = gb[start:start + _CHUNK_BALLS]
+                p = ta.sparse_distance_matrix(cKDTree(u[chunk]), reach, output_type="ndarray")
+                i, j = ga[p["i"]], chunk[p["j"]]
+                i, j = i[i != j], j[i != j]
+                rel = _relative_overlap(u, s, i, j)
+                if np.any(rel > tolerance):
+                    keep = rel > tolerance
+                    return i[keep], j[keep], rel[keep]
+    return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+
+
+def check_overlaps(packing: Packing, tolerance: float = PACKING_OVERLAP_TOLERANCE) -> None:
+    """Raise ValueError when two balls overlap by more than ``tolerance`` of the smaller radius."""
+    x, r = packing.positions, packing.radius
+    if len(r) < 2:
+        return
+    r_min = float(r.min())
+    far = float(np.abs(x).max())
+    if far > _MAX_REACH_IN_RADII * r_min:
+        raise ValueError(f"a coordinate of {far:g} m is more than {_MAX_REACH_IN_RADII:g} times the smallest radius "
+                         f"{r_min:g} m from the origin: float64 positions cannot resolve that ball's contacts")
+    i, j, rel = _overlaps(x / r_min, r / r_min, tolerance)
+    if len(rel):
+        w = int(np.argmax(rel))
+        a, b = sorted((int(packing.lines[i[w]]), int(packing.lines[j[w]])))
+        raise ValueError(f"the balls on lines {a} and {b} overlap by {rel[w]:.3g} of the smaller radius "
+                         f"(at most {tolerance:g} is allowed)")
+
+
+def load_packing(path: str | os.PathLike) -> Packing:
+    """The balls of a packing file (format: module docstring); PackingError when unusable."""
+    try:
+        text = read_regular_file(path, MAX_PACKING_BYTES).decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise PackingError(path, "is not UTF-8 text") from None
+    except ValueError as exc:
+        raise PackingError(path, str(exc)) from None
+    try:
+        lines, balls = parse_packing(text)
+        packing = Packing(positions=balls[:, :3].copy(), radius=balls[:, 3].copy(), lines=lines)
+        check_overlaps(packing)
+    except ValueError as exc:
+        raise PackingError(path, str(exc)) from None
+    return packing
+
+
+def read_packing(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (N, 3) and radii (N,) of a packing file (m); PackingError when unusable."""
+    packing = load_packing(path)
+    return packing.positions, packing.radius

@@ -6,6 +6,8 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
+import threading
 from pathlib import Path
 
 import pytest
@@ -582,6 +584,92 @@ def test_packing_errors(tmp_path):
     data = packing_data("ok.csv")
     data["particles"]["count"] = 1
     expect_error(data, "particles.count", base_dir=tmp_path)
+
+
+def test_packing_comment_line_and_extra_column_agree_in_check_and_run(tmp_path):
+    """check (resolve_case) and run (coupling.dem_run.build) read a packing with one reader."""
+    from coupling.dem_run import build
+    from dem.packing import read_packing as run_reader
+
+    (tmp_path / "bed.csv").write_text("# exported bed, m\nid,x,y,z,radius\n1,0.0,0.0,0.001,0.001\n"
+                                      "# second ball\n2,0.01,0.0,0.001,0.0005\n")
+    case = resolve(packing_data(), base_dir=tmp_path)
+    model, positions = build(case, case.dem.time_step)
+    assert case.particles.count == model.count == 2
+    assert positions.tolist() == [[0.0, 0.0, 0.001], [0.01, 0.0, 0.001]]
+    assert model.radius.tolist() == [0.001, 0.0005]
+    # a row with a cell more than the header has columns: both refuse it, naming the line
+    (tmp_path / "wide.csv").write_text("x,y,z,radius\n0.0,0.0,0.001,0.001,7\n")
+    err = expect_error(packing_data("wide.csv"), "particles.packing", base_dir=tmp_path)
+    with pytest.raises(ValueError) as info:
+        run_reader(tmp_path / "wide.csv")
+    assert err.allowed == "line 2: 5 values, but the header names 4 columns"
+    assert str(info.value).endswith(err.allowed)
+
+
+def test_packing_with_a_byte_order_mark(tmp_path):
+    (tmp_path / "bed.csv").write_text("x,y,z,radius\n0.0,0.0,0.001,0.001\n", encoding="utf-8-sig")
+    assert resolve(packing_data(), base_dir=tmp_path).particles.count == 1
+
+
+def test_packing_overlapping_balls_are_refused(tmp_path):
+    key = "particles.packing"
+    _write_packing(tmp_path / "half.csv", [(0.0, 0.0, 1e-3, 1e-3), (1e-3, 0.0, 1e-3, 1e-3)])
+    err = expect_error(packing_data("half.csv"), key, base_dir=tmp_path)
+    assert "lines 2 and 3 overlap by 1 of the smaller radius" in str(err) and "half.csv" in str(err)
+    _write_packing(tmp_path / "touch.csv", [(0.0, 0.0, 1e-3, 1e-3), (2e-3 - 1e-7, 0.0, 1e-3, 1e-3)])
+    assert resolve(packing_data("touch.csv"), base_dir=tmp_path).particles.count == 2  # 1e-4 R: nanometres
+
+
+def test_packing_denser_than_random_close_packing_is_refused(tmp_path):
+    # one ball in a cup that just holds it: 4/3 / (1.01² 2.01) = 0.650 of the volume
+    _write_packing(tmp_path / "snug.csv", [(0.0, 0.0, 1e-3, 1e-3)])
+    data = packing_data("snug.csv")
+    data["container"].update(inner_diameter=2.02e-3, inner_height=2.01e-3)
+    err = expect_error(data, "particles.packing", base_dir=tmp_path)
+    assert "0.650 of the container volume" in str(err) and "≤ 0.64" in str(err)
+    data["container"].update(inner_diameter=2.06e-3)  # 0.625
+    assert resolve(data, base_dir=tmp_path).particles.solid_fraction == pytest.approx(
+        4 / 3 / (1.03**2 * 2.01), rel=1e-12)
+
+
+def test_packing_caps_count_and_size(tmp_path, monkeypatch):
+    import dem.packing
+
+    _write_packing(tmp_path / "bed.csv", [(0.0, 0.0, 1e-3, 1e-3), (0.01, 0.0, 1e-3, 1e-3), (0.02, 0.0, 1e-3, 1e-3)])
+    monkeypatch.setattr(dem.packing, "MAX_PACKING_COUNT", 2)
+    assert "more than 2 particles" in str(expect_error(packing_data(), "particles.packing", base_dir=tmp_path))
+    monkeypatch.setattr(dem.packing, "MAX_PACKING_BYTES", 50)
+    assert "above the limit of 50 bytes" in str(expect_error(packing_data(), "particles.packing", base_dir=tmp_path))
+
+
+def test_packing_must_be_a_regular_file(tmp_path):
+    key = "particles.packing"
+    err = expect_error(packing_data(str(tmp_path)), key)
+    assert err.value == str(tmp_path) and "is a directory" in str(err)
+    if Path("/dev/null").exists():  # read as an empty file before; never opened now
+        assert "is a character device" in str(expect_error(packing_data("/dev/null"), key))
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_packing_fifo_is_refused_without_blocking(tmp_path):
+    os.mkfifo(tmp_path / "bed.csv")
+    out = {}
+
+    def check():
+        try:
+            resolve(packing_data(), base_dir=tmp_path)
+        except CaseError as exc:
+            out["error"] = exc
+
+    worker = threading.Thread(target=check, daemon=True)
+    worker.start()
+    worker.join(10)
+    if worker.is_alive():  # blocked in open(): a writer's open releases it
+        os.close(os.open(tmp_path / "bed.csv", os.O_WRONLY | os.O_NONBLOCK))
+        pytest.fail("resolving a case whose packing is a FIFO blocked")
+    err = out["error"]
+    assert err.key == "particles.packing" and err.value == "bed.csv" and "FIFO" in str(err) and "\n" not in str(err)
 
 
 # ------------------------------------------------------------------ property --

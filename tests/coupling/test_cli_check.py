@@ -3,6 +3,7 @@ never a traceback), 3 instability. Subprocess tests use `python -m coupling.cli`
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import types
@@ -79,6 +80,17 @@ def test_check_malformed_set_exits_2():
 def test_check_overfull_exits_2():
     assert_bad_case(graindamp("check", STATE_E, "--set", "particles.total_mass=2.0"),
                     "particles.total_mass", "random close packing")
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_check_packing_fifo_exits_2_at_once(tmp_path):
+    # the open() of a FIFO blocks until a writer comes: check hung here
+    os.mkfifo(tmp_path / "bed.csv")
+    case = tmp_path / "fifo.toml"
+    case.write_text('[case]\nname = "fifo"\n[particles]\nmaterial = "steel_304"\npacking = "bed.csv"\n'
+                    '[container]\nmaterial = "pmma"\ninner_diameter = 0.014\ninner_height = 0.012\n'
+                    '[drive]\nfrequency = 100.0\ngamma = 3.0\ntransient_periods = 1\nanalysis_periods = 1\n')
+    assert_bad_case(graindamp("check", case), 'particles.packing = "bed.csv"', "FIFO")
 
 
 # -- run, in-process with stand-ins for the pipeline and the DEM's InstabilityError --------
