@@ -47,6 +47,7 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
 from coupling.errors import MISSING, CaseError, CaseFileError, format_key, format_value
+from dem.files import read_regular_file
 from coupling.materials import (
     BUILTIN_MATERIALS,
     DEFAULT_INTERACTION,
@@ -155,6 +156,7 @@ PACKING_MAX_SOLID_FRACTION = 0.64
 MAX_SEED = 2**31 - 1
 MAX_COUNT = 2**31 - 1                # particle indices are 32-bit in the Warp kernels
 MAX_PERIODS = 10**6
+MAX_CASE_FILE_BYTES = 2**20  # a case file is a few kB; a bound keeps /dev/zero from filling memory
 
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9_.\-]+\Z")  # \Z: "$" would let a trailing newline through
 _DEVICE = re.compile(r"^(cpu|cuda|cuda:[0-9]+)\Z")
@@ -620,17 +622,13 @@ def load_case(path, overrides=()) -> Case:
     """Read a TOML case file, apply ``--set`` overrides, validate, resolve."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CaseFileError(path, "no such case file") from None
-    except IsADirectoryError:
-        raise CaseFileError(path, "is a directory, not a case file") from None
+        text = read_regular_file(path, MAX_CASE_FILE_BYTES).decode("utf-8")
     except UnicodeDecodeError:
         raise CaseFileError(path, "is not UTF-8 text (a TOML case file must be)") from None
-    except OSError as exc:
-        raise CaseFileError(path, f"cannot read: {exc.strerror or exc}") from None
-    except ValueError as exc:  # e.g. an embedded NUL in the path
-        raise CaseFileError(path, f"cannot read: {exc}") from None
+    except ValueError as exc:  # dem.files: missing, unreadable, not a regular file, too large
+        reason = {"no such file": "no such case file",
+                  "is a directory; only a regular file is accepted": "is a directory, not a case file"}
+        raise CaseFileError(path, reason.get(str(exc), str(exc))) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -246,8 +246,8 @@ def is_sweep_file(path) -> bool:
     Anything unreadable is not a sweep file, so the case loader reports what is wrong with it.
     """
     try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = tomllib.loads(read_regular_file(path, MAX_TOML_BYTES).decode("utf-8"))
+    except (OSError, ValueError):  # UnicodeDecodeError and TOMLDecodeError are ValueErrors
         return False
     return "case" not in data and ("base" in data or "axes" in data)
 

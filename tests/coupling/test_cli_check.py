@@ -187,3 +187,16 @@ def test_check_sweep_bad_point_exits_2(tmp_path):
 
 def test_check_sweep_refuses_overrides():
     assert_bad_case(graindamp("check", FIG6, "--set", "drive.gamma=2"), "--set", "[set]")
+
+
+def test_check_of_a_fifo_or_device_case_file_exits_2_at_once(tmp_path):
+    import os
+    import subprocess
+    import sys
+    fifo = tmp_path / "case.toml"
+    os.mkfifo(fifo)
+    for path in (fifo, "/dev/zero"):
+        r = subprocess.run([sys.executable, "-m", "coupling.cli", "check", str(path)], capture_output=True,
+                           text=True, timeout=60)
+        assert r.returncode == 2, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and "only a regular file" in r.stderr, r.stderr
