@@ -21,7 +21,7 @@ from dem.errors import InstabilityError
 from dem.model import Container, Drive, Elastic, Friction, build_model
 from dem.packing import read_packing, settled_bed
 
-from coupling import checkpoint
+from coupling import checkpoint, interrupt
 from coupling.frames import FrameRecorder
 from coupling.profiles import ProfileRecorder
 
@@ -263,14 +263,19 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
         recorders, phase, done = {"series": SeriesRecorder()}, "transient", 0
     last_save = _time.perf_counter()
 
-    def save(phase, done):
+    def save(phase, done, periodic=True):
+        """At the end of a drive period: the checkpoint when it is due or a stop was asked
+        for (SIGINT, SIGTERM: coupling.interrupt), then the stop itself."""
         nonlocal last_save
-        if checkpoint is None or _time.perf_counter() - last_save < checkpoint_every:
-            return
-        write_checkpoint(checkpoint, case, {"sim": sim.state(), "times": times, "settle": settle_report,
-                                            "recorders": recorders, "phase": phase, "done": done,
-                                            "on_forces": on_forces})
-        last_save = _time.perf_counter()
+        stop = interrupt.requested()
+        due = periodic and _time.perf_counter() - last_save >= checkpoint_every
+        if checkpoint is not None and (due or stop is not None):
+            write_checkpoint(checkpoint, case, {"sim": sim.state(), "times": times, "settle": settle_report,
+                                                "recorders": recorders, "phase": phase, "done": done,
+                                                "on_forces": on_forces})
+            last_save = _time.perf_counter()
+        if stop is not None:
+            raise interrupt.Interrupted(stop, checkpoint)
 
     cpu = times.setdefault("cpu", {})  # process time per stage: what a shared machine's load does not inflate
     cpu_mark = [_time.process_time()]
@@ -281,6 +286,8 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
         cpu[stage] = cpu.get(stage, 0.0) + now - cpu_mark[0]
         cpu_mark[0] = now
 
+    # from here on a signal waits for the end of a drive period, where save() checkpoints
+    interrupt.defer()
     try:
         t0 = _time.perf_counter()
         cpu_mark[0] = _time.process_time()
@@ -313,17 +320,22 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
             sim.run(spp, record_every=every, on_sample=both, force_every=force_every, on_forces=on_forces)
             if progress is not None:
                 progress("analysis", k + 1, d.analysis_periods, sim.time)
-            if k + 1 < d.analysis_periods:
-                clock("analysis", t0)
-                save("analysis", k + 1)
-                t0 = _time.perf_counter()
-                cpu_mark[0] = _time.process_time()
+            clock("analysis", t0)
+            # no periodic save after the last period (the run is about to end), but a stop
+            # asked for then is kept: done = analysis_periods resumes to the closing step
+            save("analysis", k + 1, periodic=k + 1 < d.analysis_periods)
+            t0 = _time.perf_counter()
+            cpu_mark[0] = _time.process_time()
         sim.step(record=True)  # closes the window on a whole number of periods
         both(sim.sample())
         clock("analysis", t0)
     except InstabilityError as err:
         err.series = recorders["series"]
         raise
+    finally:
+        interrupt.undefer()
+    if interrupt.requested() is not None:  # a signal in the closing step: the last checkpoint stands
+        raise interrupt.Interrupted(interrupt.requested(), checkpoint)
     return {"sim": sim, "model": model, "recorder": recorders["series"], "profiles": recorders["profiles"],
             "window": recorders["window"], "frames": recorders["frames"], "on_forces": on_forces,
             "times": times, "plan": plan, "settle": settle_report, "resumed": saved is not None}
