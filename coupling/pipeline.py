@@ -2,6 +2,8 @@
 
 Only the physics a case lists runs. This stage of the project runs the DEM and writes
 ``dem.nc``, ``energy.nc`` and ``manifest.json``; the heat and sound stages join here.
+A run owns its folder (coupling.run_folder): checked and locked before any compute, and
+cleared of an earlier run's files but its checkpoint (see :func:`run_case`).
 """
 
 from __future__ import annotations
@@ -97,16 +99,48 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
              checkpoint_every: float = 300.0) -> Result:
     """Run a case (a Case, a path to a TOML file, or a dict) and write its outputs.
 
+    The run owns DIR/<name>/ (coupling.run_folder). Before any compute it refuses a folder it
+    cannot use (an empty DIR, a file in the way, a symbolic link, no write permission, a
+    read-only or full file system, a folder of files no run wrote) with an OutputError that
+    names the path and the cause; it then locks the folder (DIR/<name>/.lock: a second run
+    into it is refused at once) and removes everything an earlier run left there but the
+    checkpoint. So after a successful run the folder holds this run's files only. A run that
+    fails leaves what it wrote before it failed and nothing older: an unstable run its
+    partial dem.nc and a manifest with status "unstable" (its checkpoint removed, since
+    resuming would only diverge again); a run killed or interrupted its checkpoint, if it got
+    to one (and any outputs it had finished writing).
+
     The DEM stage saves a checkpoint (DIR/<name>/checkpoint.npz, data only: coupling.checkpoint)
     every ``checkpoint_every`` seconds of wall time (at the end of a drive period; 170 MB for
-    17k balls with sound, so not every minute); with ``resume`` a run of the same resolved case continues from it
-    and ends with the outputs of an uninterrupted run. It is removed once the run is done.
+    17k balls with sound, so not every minute), and at the end of the drive period in which
+    SIGINT or SIGTERM came when the caller installed coupling.interrupt's handlers (the CLI
+    does); it then raises coupling.interrupt.Interrupted, which names the checkpoint. With
+    ``resume`` a run of the same resolved case continues from it and ends with the outputs of
+    an uninterrupted run. It is removed once the run is done.
     """
-    from dem.errors import InstabilityError
+    from coupling import interrupt, run_folder
 
     case = _as_case(case)
-    out = Path(out_dir) / case.name
-    out.mkdir(parents=True, exist_ok=True)
+    out = run_folder.prepare(out_dir, case.name)
+    with run_folder.lock(out):
+        if (out / "checkpoint.pkl").exists():
+            logging.getLogger("graindamp").warning(
+                "%s is a pickle checkpoint of an earlier version and is never read (a pickle can carry "
+                "code): removed", out / "checkpoint.pkl")
+        run_folder.clear(out, keep=[CHECKPOINT_NAME] if resume else [])
+        try:
+            return _run_in(case, out, progress, checkpoint_every)
+        except interrupt.Interrupted as exc:
+            # a signal outside the drive (settling, heat, sound) leaves the last periodic checkpoint
+            ckpt = out / CHECKPOINT_NAME
+            exc.checkpoint = ckpt if ckpt.exists() else None
+            raise
+
+
+def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
+    """run_case's work, in the prepared, locked and cleared run folder ``out``."""
+    from dem.errors import InstabilityError
+
     wall0 = _time.perf_counter()
     prog = _Progress(sys.stderr.isatty() if progress is None else progress)
     manifest = {"case": case.to_dict(), "seed": case.seed, "versions": _versions(),
@@ -119,12 +153,6 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
             from coupling.sound import SoundRecorder
             sound = SoundRecorder(case, step_plan(case)["time_step"])
         ckpt = out / CHECKPOINT_NAME
-        if (out / "checkpoint.pkl").exists():
-            logging.getLogger("graindamp").warning(
-                "%s is a pickle checkpoint of an earlier version and is never read (a pickle can carry code)",
-                out / "checkpoint.pkl")
-        if not resume:
-            ckpt.unlink(missing_ok=True)
         dem = run_dem(case, progress=prog, on_forces=sound,
                       force_every=sound.plan["every"] if sound is not None else 0,
                       checkpoint=ckpt, checkpoint_every=checkpoint_every)

@@ -10,6 +10,9 @@ acoustic.nc, frames.nc). Each figure is drawn when its input exists and is skipp
 otherwise; the summary lists what was skipped and why, so that a missing figure is never
 silent. A sweep directory holds sweep.nc: the swept parameters as dimensions, the
 energy.nc variables and a string ``vibration_state`` per point.
+
+An input that exists but cannot be read (a corrupt or truncated NetCDF file, a manifest.json
+that is not a JSON object) is a coupling.run_folder.OutputError naming the file.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import xarray as xr
 
 from coupling import report_figures as rf
 from coupling.outputs import _atomic
+from coupling.run_folder import OutputError
 
 REPORT_DIR = "report"
 
@@ -33,8 +37,34 @@ class NotAReportDirectory(ValueError):
     """The directory holds neither a run's energy.nc nor a sweep's sweep.nc."""
 
 
+def _unreadable(path: Path, exc: Exception) -> OutputError:
+    text = getattr(exc, "strerror", None) or str(exc)
+    if "did not find a match in any of xarray's" in text:  # no backend recognises the bytes
+        text = "not a NetCDF file"
+    text = " ".join(text.split())
+    return OutputError(path, f"cannot read ({text[:160]})")
+
+
+def _load(path: Path) -> xr.Dataset:
+    """A NetCDF output; one that cannot be read (corrupt, truncated) is an OutputError naming it."""
+    try:
+        return xr.load_dataset(path)
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise _unreadable(path, exc) from None
+
+
+def _manifest(path: Path) -> dict:
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        raise _unreadable(path, exc) from None
+    if not isinstance(manifest, dict):
+        raise OutputError(path, "cannot read (not a JSON object)")
+    return manifest
+
+
 def _open(path: Path):
-    return xr.load_dataset(path) if path.exists() else None
+    return _load(path) if path.exists() else None
 
 
 def _num(x, unit: str = "", digits: int = 4) -> str:
@@ -154,7 +184,7 @@ def make_report(directory) -> list[Path]:
     if (d / "energy.nc").exists():
         return _run_report(d)
     if (d / "manifest.json").exists():
-        status = json.loads((d / "manifest.json").read_text()).get("status", "unknown")
+        status = _manifest(d / "manifest.json").get("status", "unknown")
         raise NotAReportDirectory(f"{d}: the run did not finish (manifest status {status!r}): no energy.nc to report")
     raise NotAReportDirectory(f"{d}: not a run directory (no energy.nc) nor a sweep directory (no sweep.nc)")
 
@@ -233,8 +263,8 @@ def _state_text(e: xr.Dataset) -> str:
 def _run_report(d: Path) -> list[Path]:
     out = d / REPORT_DIR
     out.mkdir(parents=True, exist_ok=True)
-    energy = xr.load_dataset(d / "energy.nc")
-    manifest = json.loads((d / "manifest.json").read_text()) if (d / "manifest.json").exists() else {}
+    energy = _load(d / "energy.nc")
+    manifest = _manifest(d / "manifest.json") if (d / "manifest.json").exists() else {}
     case = manifest.get("case", {})
     name = case.get("name", energy.attrs.get("case", d.name))
     dr = case.get("drive", {})
@@ -341,7 +371,7 @@ def _figures_section(page, figures, skipped):
 def _sweep_report(d: Path) -> list[Path]:
     out = d / REPORT_DIR
     out.mkdir(parents=True, exist_ok=True)
-    sweep = xr.load_dataset(d / "sweep.nc")
+    sweep = _load(d / "sweep.nc")
     dims = rf.swept_dims(sweep)
     name = sweep.attrs.get("sweep", sweep.attrs.get("name", d.name))
     written: list[Path] = []
