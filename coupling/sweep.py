@@ -26,13 +26,28 @@ Outputs, in ``DIR/<sweep name>/``:
   non-alphanumerics replaced by ``_`` (``drive_frequency``, attribute ``key`` = the dotted
   key). Every variable of the points' ``energy.nc`` is stacked over those dimensions (keeping
   its own, e.g. ``dissipation[mechanism, contact]``), NaN where a point is not ok. String
-  variables ``status`` (ok | unstable | failed), ``message`` (the diagnosis or error, "" when
+  variables ``status`` (ok | unstable | failed | interrupted), ``message`` (the diagnosis or error, "" when
   ok) and ``vibration_state`` ("" when not ok); ``wall_time`` (s, the manifest's total).
 
 Re-running a sweep runs only the points that are not done. A point is done when its
 ``manifest.json`` says ``status = "ok"`` and records the same resolved case as the point
 resolves to now; the case's ``source`` path is left out of that comparison so that a moved
-or copied sweep directory is not recomputed.
+or copied sweep directory is not recomputed. A point that is not done runs again through
+run_case, which clears its folder of the earlier run's files but keeps its checkpoint: a
+point whose run was killed continues from its last checkpoint (``checkpoint_every``,
+``graindamp sweep --checkpoint-every``) and ends as an uninterrupted run would.
+
+Signals. SIGINT or SIGTERM to the sweep's process (``graindamp sweep`` handles them) asks every
+worker to stop: a running point checkpoints at the end of its drive period and comes back as
+``interrupted``, points not started come back at once, and no sweep.nc is written; running
+the same command again continues. Each worker process also takes the two signals itself
+(:func:`install_worker_handlers`, on the workers there when the sweep starts): a terminal's
+Ctrl-C, which reaches the workers too, so no longer kills them before they checkpoint; a
+worker sent SIGTERM alone checkpoints its point, exits, and dask runs the point again
+elsewhere from that checkpoint. A worker that dask starts later (a restart) keeps dask's own
+handling: killed by either signal, its point resumes from its last periodic checkpoint.
+While the sweep stops, ``points/.stopping`` exists, so that a point dask hands to a
+restarted worker then does not start.
 
 Each point is one dask task (:func:`run_point`) that calls :func:`~coupling.pipeline.run_case`
 in the worker and returns a small status record; a failing point never stops the others. By
@@ -49,8 +64,9 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import re
-import shutil
+import signal
 import sys
 import time as _time
 import tomllib
@@ -60,6 +76,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coupling import interrupt, run_folder
 from coupling.case import Case, _is_safe_name, apply_overrides, resolve_case
 from coupling.errors import MISSING, CaseError, CaseFileError, format_key, format_value
 
@@ -323,23 +340,66 @@ def _record(name, status, message="", wall_time=math.nan, ran=True) -> dict:
     return {"name": name, "status": status, "message": message, "wall_time": wall_time, "ran": ran}
 
 
-def run_point(case: Case, points_dir: str) -> dict:
+STOPPING = ".stopping"  # in the points folder while a sweep stops (a restarted worker has no request)
+# this worker process: points running now, and whether it was sent SIGTERM
+_worker = {"running": 0, "terminated": False}
+
+
+def _worker_signal(signum, frame):
+    """SIGINT or SIGTERM in a worker process: its running point checkpoints at the end of the
+    drive period. After SIGINT the point comes back as interrupted; after SIGTERM the process
+    then exits (status 143; at once when no point runs) and dask runs the point again on
+    another worker, from that checkpoint."""
+    interrupt.request(signum)
+    if signum == signal.SIGTERM:
+        _worker["terminated"] = True
+        if not _worker["running"]:
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+
+
+def install_worker_handlers() -> bool:
+    """Take SIGINT and SIGTERM in this dask worker process (run in its main thread by
+    ``Client.run``). Without this, a terminal's Ctrl-C, which reaches the workers too, would
+    kill them before the sweep could have their points checkpoint."""
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        return False
+    for s in interrupt.SIGNALS:
+        signal.signal(s, _worker_signal)
+    return True
+
+
+def run_point(case: Case, points_dir: str, checkpoint_every: float | None = None) -> dict:
     """One sweep point, in a dask worker: run the case, return a status record
-    ``{name, status: ok|unstable|failed, message, wall_time, ran}``. A failing run is a
-    record, not an exception."""
+    ``{name, status: ok|unstable|failed|interrupted, message, wall_time, ran}``. A failing
+    run is a record, not an exception.
+
+    A point that runs again continues from the checkpoint its killed run left (run_case
+    keeps it and clears the folder of every other file of the earlier run).
+    ``checkpoint_every`` (s, None: run_case's default) is how often the DEM saves one."""
     from dem.errors import InstabilityError
 
-    # a point re-runs because it is not done: files of its earlier run (e.g. a thermal.nc
-    # from other physics) must not survive next to the new ones
-    shutil.rmtree(Path(points_dir) / case.name, ignore_errors=True)
+    if interrupt.requested() is not None or (Path(points_dir) / STOPPING).exists():
+        # the sweep is stopping: leave the point to the next one
+        return _record(case.name, "interrupted", "not started: the sweep was stopping", ran=False)
+    kwargs = {} if checkpoint_every is None else {"checkpoint_every": checkpoint_every}
     t0 = _time.perf_counter()
+    _worker["running"] += 1
     try:
         from coupling.pipeline import run_case
-        result = run_case(case, points_dir, progress=False)
+        result = run_case(case, points_dir, progress=False, **kwargs)
+    except interrupt.Interrupted as exc:
+        if _worker["terminated"]:
+            os._exit(exc.exit_status)  # the checkpoint is on disk; the point runs again elsewhere
+        where = f"checkpoint in {exc.checkpoint}" if exc.checkpoint else "no checkpoint yet"
+        return _record(case.name, "interrupted", f"{exc.signal_name}: {where}", _time.perf_counter() - t0)
     except InstabilityError as exc:
         return _record(case.name, "unstable", str(exc), _time.perf_counter() - t0)
     except Exception as exc:  # a failing point must not stop the sweep
         return _record(case.name, "failed", f"{type(exc).__name__}: {exc}", _time.perf_counter() - t0)
+    finally:
+        _worker["running"] -= 1
     return _record(case.name, "ok", "", float(result.manifest["wall_time"]["total"]))
 
 
@@ -358,19 +418,56 @@ def _done_record(point: Point, directory: Path) -> dict | None:
     return _record(point.name, "ok", "", float(wall), ran=False)
 
 
-def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, progress) -> dict[str, dict]:
+def _result(fut, name) -> dict:
+    try:
+        return fut.result()
+    except Exception as exc:  # the worker itself died (e.g. KilledWorker)
+        return _record(name, "failed", f"{type(exc).__name__}: {exc}")
+
+
+def _stop(client, futures: dict, records: dict, exc: interrupt.Interrupted, points_dir: Path):
+    """A signal in the sweep's process: every worker's running point checkpoints at the end of
+    its drive period and comes back, points not started come back at once; then ``exc`` is
+    raised with ``points``, the names of the points that left a checkpoint."""
+    (points_dir / STOPPING).touch()
+    try:
+        client.run(interrupt.request, exc.signum)
+    except Exception:  # workers that are gone have nothing to checkpoint
+        pass
+    for fut, name in futures.items():  # a second signal raises here and stops at once
+        if name not in records:
+            records[name] = _result(fut, name)
+    try:
+        client.run(interrupt.clear)  # the workers of a --scheduler cluster outlive this sweep
+    except Exception:
+        pass
+    (points_dir / STOPPING).unlink(missing_ok=True)
+    exc.checkpoint = points_dir
+    exc.points = [n for n, r in records.items()
+                  if r["status"] == "interrupted" and (points_dir / n / "checkpoint.npz").is_file()]
+    raise exc
+
+
+def _check_scheduler(scheduler: str) -> str:
+    """Refuse a scheduler address that does not parse; returns the text of that refusal."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+    bad_address = "not a scheduler address such as tcp://host:8786 ({})"
+    try:
+        protocol, location = parse_address(scheduler)
+        if protocol in ("tcp", "tls"):
+            parse_host_port(location)
+    except ValueError as exc:
+        raise CaseError("--scheduler", scheduler, bad_address.format(exc)) from None
+    return bad_address
+
+
+def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, progress,
+             checkpoint_every: float | None = None) -> dict[str, dict]:
     from dask.distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
     if scheduler:
-        from distributed.comm.addressing import parse_address, parse_host_port
-        bad_address = "not a scheduler address such as tcp://host:8786 ({})"
-        try:  # before any Client exists (see below)
-            protocol, location = parse_address(scheduler)
-            if protocol in ("tcp", "tls"):
-                parse_host_port(location)
-        except ValueError as exc:
-            raise CaseError("--scheduler", scheduler, bad_address.format(exc)) from None
+        bad_address = _check_scheduler(scheduler)  # before any Client exists (see below)
         try:
             client, cluster = Client(scheduler), None
         except (ValueError, OSError) as exc:
@@ -391,25 +488,30 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
                                processes=True, dashboard_address=":0")
         client = Client(cluster)
     try:
+        try:
+            client.run(install_worker_handlers)
+        except Exception:  # a worker that cannot take them dies of a signal as before
+            pass
         where = str(Path(points_dir).resolve())  # workers elsewhere have another working directory
-        futures = {client.submit(run_point, p.case, where, pure=False): p.name for p in points}
+        futures = {client.submit(run_point, p.case, where, checkpoint_every, pure=False): p.name for p in points}
         records = {}
         bar = tqdm(as_completed(futures), total=len(futures), desc="sweep", unit="point",
                    file=sys.stderr, disable=None if progress is None else not progress)
         # a sweep run under nohup or a batch system has no terminal for the bar: it logs a line
         # per finished point instead, so its log shows how far it got
         log_lines = progress is None and bar.disable
-        for k, fut in enumerate(bar, 1):
-            name = futures[fut]
-            try:
-                records[name] = fut.result()
-            except Exception as exc:  # the worker itself died (e.g. KilledWorker)
-                records[name] = _record(name, "failed", f"{type(exc).__name__}: {exc}")
-            if log_lines:
-                r = records[name]
-                print(f"sweep: {k}/{len(futures)} points finished; {name} {r['status']} "
-                      f"after {r['wall_time']:.0f} s" + (f": {r['message']}" if r["message"] else ""),
-                      file=sys.stderr, flush=True)
+        try:
+            for k, fut in enumerate(bar, 1):
+                name = futures[fut]
+                records[name] = _result(fut, name)
+                if log_lines:
+                    r = records[name]
+                    print(f"sweep: {k}/{len(futures)} points finished; {name} {r['status']} "
+                          f"after {r['wall_time']:.0f} s" + (f": {r['message']}" if r["message"] else ""),
+                          file=sys.stderr, flush=True)
+        except interrupt.Interrupted as exc:
+            bar.close()
+            _stop(client, futures, records, exc, Path(where))
         return records
     finally:
         client.close()
@@ -418,23 +520,36 @@ def _execute(points: list[Point], points_dir: Path, workers: int, scheduler, pro
 
 
 def run_sweep(sweep, out_dir="out", *, workers: int = 2, scheduler: str | None = None,
-              progress: bool | None = None) -> SweepResult:
+              progress: bool | None = None, checkpoint_every: float | None = None) -> SweepResult:
     """Run the points of a sweep (a :class:`Sweep` or a sweep file) that are not done yet
-    and write ``DIR/<sweep name>/sweep.nc``. ``progress=None``: a bar when stderr is a terminal."""
+    and write ``DIR/<sweep name>/sweep.nc``. ``progress=None``: a bar when stderr is a terminal.
+    ``checkpoint_every``: each point's checkpoint interval (s; None: run_case's default).
+
+    Before any worker starts, the sweep folder is created and proven writable, and locked
+    (``.sweep.lock``: a second sweep into it is refused) until sweep.nc is written: a
+    coupling.run_folder.OutputError otherwise. A SIGINT or SIGTERM in this process (with
+    coupling.interrupt's handlers installed) has the running points checkpoint and raises
+    coupling.interrupt.Interrupted, with ``points`` naming those that left a checkpoint."""
     from coupling.outputs import write_dataset
 
     if not isinstance(sweep, Sweep):
         sweep = load_sweep(sweep)
     if workers < 1:
         raise CaseError("--workers", workers, "must be an integer ≥ 1")
-    points_dir = sweep.points_dir(out_dir)
-    records = {p.name: r for p in sweep.points if (r := _done_record(p, points_dir / p.name))}
-    todo = [p for p in sweep.points if p.name not in records]
-    if todo:
-        records.update(_execute(todo, points_dir, workers, scheduler, progress))
-    ordered = [records[p.name] for p in sweep.points]
-    ds = combine(sweep, out_dir, ordered)
-    write_dataset(ds, sweep.directory(out_dir) / "sweep.nc")
+    if scheduler:
+        _check_scheduler(scheduler)  # a bad option creates no folder
+    run_folder.check_out_dir(out_dir)
+    run_folder.ensure_folder(sweep.directory(out_dir))
+    with run_folder.lock(sweep.directory(out_dir), what="sweep", name=".sweep.lock"):
+        points_dir = run_folder.ensure_folder(sweep.points_dir(out_dir))
+        (points_dir / STOPPING).unlink(missing_ok=True)  # left by a sweep killed while it stopped
+        records = {p.name: r for p in sweep.points if (r := _done_record(p, points_dir / p.name))}
+        todo = [p for p in sweep.points if p.name not in records]
+        if todo:
+            records.update(_execute(todo, points_dir, workers, scheduler, progress, checkpoint_every))
+        ordered = [records[p.name] for p in sweep.points]
+        ds = combine(sweep, out_dir, ordered)
+        write_dataset(ds, sweep.directory(out_dir) / "sweep.nc")
     return SweepResult(sweep.directory(out_dir), ds, ordered)
 
 
@@ -458,7 +573,11 @@ def combine(sweep: Sweep, out_dir, records: list[dict]):
         status[point.index], message[point.index], wall[point.index] = rec["status"], rec["message"], rec["wall_time"]
         if rec["status"] != "ok":
             continue
-        energy = xr.load_dataset(sweep.points_dir(out_dir) / point.name / "energy.nc")
+        path = sweep.points_dir(out_dir) / point.name / "energy.nc"
+        try:
+            energy = xr.load_dataset(path)
+        except (OSError, ValueError, RuntimeError) as exc:
+            raise run_folder.OutputError(path, f"cannot read ({' '.join(str(exc).split())[:160]})") from None
         state[point.index] = str(energy.attrs.get("vibration_state", ""))
         energy.attrs = {}
         # dims without labels (e.g. period) get integer labels, so that points with more or
@@ -472,7 +591,7 @@ def combine(sweep: Sweep, out_dir, records: list[dict]):
     # numpy unicode arrays (not object arrays): NetCDF4 stores them as strings, and
     # xr.load_dataset gives the same values back, "" included (tests/coupling/test_sweep.py)
     ds = ds.assign(
-        status=(dims, status.astype(str), {"long_name": "point status: ok | unstable | failed"}),
+        status=(dims, status.astype(str), {"long_name": "point status: ok | unstable | failed | interrupted"}),
         message=(dims, message.astype(str), {"long_name": "instability diagnosis or error of a point that is not ok"}),
         vibration_state=(dims, state.astype(str), {"long_name": "vibration state (energy.nc attribute); '' when not ok"}),
         wall_time=(dims, wall, {"units": "s", "long_name": "wall time of the point's run (manifest wall_time.total)"}),
