@@ -1,24 +1,43 @@
-"""Command line: ``graindamp check CASE`` and ``graindamp run CASE``.
+"""Command line: ``graindamp check|run|sweep|report``.
 
-Exit status (CASES.md): 0 success, 2 bad case file (one line ``error: <key> = <value>: <allowed>``
-on stderr, never a traceback), 3 run stopped for instability (``unstable: <diagnosis>``).
-``graindamp sweep SWEEP`` (coupling.sweep) exits 1 when some point is unstable or failed.
-``graindamp report DIR`` (coupling.report) exits 2 when DIR is neither a run nor a sweep directory.
+Exit status (CASES.md), each with one line on stderr and never a traceback:
+
+- 0: success.
+- 1: ``sweep``: some point is unstable, failed or interrupted (the table says which); or
+  the dask scheduler cannot be reached.
+- 2: a bad case or sweep file, or a bad option value (``error: <key> = <value>: <allowed>``);
+  ``report``: DIR is neither a run nor a sweep directory.
+- 3: ``run`` stopped for instability (``unstable: <diagnosis>``); the partial dem.nc and the
+  manifest are kept.
+- 4: an output path that cannot be used or a file that cannot be read or written
+  (``error: <path>: <cause>``): ``--out ""``; a file where DIR or DIR/<name> should be a
+  folder; DIR/<name> a symbolic link (a run clears its folder, so it refuses to follow one)
+  or a folder of files no run wrote; no write permission or a read-only file system (found
+  by a probe file before any compute); a full disk; another run or sweep writing into the
+  same folder (its lock is held); for ``report``, a corrupt or truncated energy.nc, sweep.nc
+  or manifest.json.
+- 130 and 143: stopped by SIGINT (Ctrl-C) or SIGTERM. ``run`` finishes its drive period and
+  writes a checkpoint first (a second signal stops at once); ``sweep`` has each running point
+  do so. The line says where the checkpoint is; running the same command again resumes.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
+from coupling import interrupt
 from coupling.case import FIDELITY_CHOICES, Case, load_case
 from coupling.errors import CaseError
+from coupling.run_folder import OutputError, check_out_dir, io_line
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_BAD_CASE = 2
 EXIT_UNSTABLE = 3
+EXIT_IO = 4
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -42,6 +61,9 @@ def _build_parser() -> argparse.ArgumentParser:
     p_run = sub.add_parser("run", help="run a case and write DIR/<case.name>/")
     common(p_run)
     p_run.add_argument("--out", default="out", metavar="DIR", help="output directory (default: out)")
+    p_run.add_argument("--checkpoint-every", type=float, default=None, metavar="SECONDS",
+                       help="wall time between DEM checkpoints, written at the end of a drive period "
+                            "(default: 300; 0: every period)")
     p_sweep = sub.add_parser("sweep", help="run the points of a sweep file on dask and write DIR/<sweep name>/sweep.nc")
     p_sweep.add_argument("sweep", metavar="SWEEP", help="sweep file (TOML): base case, [set], [axes]")
     p_sweep.add_argument("--out", default="out", metavar="DIR", help="output directory (default: out)")
@@ -50,9 +72,21 @@ def _build_parser() -> argparse.ArgumentParser:
     p_sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
                          help="run on an existing dask scheduler instead (its workers must see DIR), "
                               "e.g. tcp://host:8786")
+    p_sweep.add_argument("--checkpoint-every", type=float, default=None, metavar="SECONDS",
+                         help="wall time between each point's DEM checkpoints (default: 300; 0: every period)")
     p_report = sub.add_parser("report", help="figures and a markdown/HTML summary from existing outputs")
     p_report.add_argument("directory", metavar="DIR", help="a run directory (DIR/<case.name>) or a sweep directory")
     return parser
+
+
+def _checkpoint_every(args) -> dict:
+    """run_case's checkpoint_every when --checkpoint-every was given (its default stays in one place)."""
+    every = args.checkpoint_every
+    if every is None:
+        return {}
+    if not math.isfinite(every) or every < 0:
+        raise CaseError("--checkpoint-every", every, "must be a number of seconds ≥ 0 (0: every drive period)")
+    return {"checkpoint_every": every}
 
 
 def _overrides(args) -> list[str]:
@@ -195,6 +229,7 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_run(args) -> int:
+    every = _checkpoint_every(args)
     case = load_case(args.case, _overrides(args))
     for w in case.warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -211,9 +246,11 @@ def _cmd_run(args) -> int:
             print("error: the run pipeline (coupling.pipeline) is not available in this installation", file=sys.stderr)
             return EXIT_FAILURE
         raise
+    check_out_dir(args.out)  # Path("") would be the working directory
     out_dir = Path(args.out)
     try:
-        result = run_case(case, out_dir)
+        with interrupt.handlers():
+            result = run_case(case, out_dir, **every)
     except unstable as exc:
         print(f"unstable: {exc}", file=sys.stderr)
         return EXIT_UNSTABLE
@@ -230,11 +267,17 @@ def _cmd_run(args) -> int:
 def _cmd_sweep(args) -> int:
     from coupling.sweep import load_sweep, run_sweep
 
+    every = _checkpoint_every(args)
+    check_out_dir(args.out)
     sweep = load_sweep(args.sweep)
     try:
-        result = run_sweep(sweep, args.out, workers=args.workers, scheduler=args.scheduler)
-    except OSError as exc:  # no scheduler at that address, or DIR not writable
-        print(f"error: {exc}", file=sys.stderr)
+        with interrupt.handlers():
+            result = run_sweep(sweep, args.out, workers=args.workers, scheduler=args.scheduler,
+                               checkpoint_every=every.get("checkpoint_every"))
+    except OSError as exc:
+        if isinstance(exc, OutputError) or exc.filename is not None:
+            raise  # a path: main's I/O error
+        print(f"error: {exc}", file=sys.stderr)  # no scheduler at that address
         return EXIT_FAILURE
     width = max(len("point"), *(len(r["name"]) for r in result.records))
     print(f"{'point':<{width}}  {'status':<8}  {'run':<7}  {'wall time':>9}  message")
@@ -266,6 +309,20 @@ def _cmd_report(args) -> int:
     return EXIT_OK
 
 
+def _interrupted(exc: interrupt.Interrupted) -> str:
+    """The one line of a run or sweep stopped by a signal: where its work is kept."""
+    head = f"interrupted ({exc.signal_name})"
+    points = getattr(exc, "points", None)
+    if points is not None:  # a sweep
+        if not points:
+            return f"{head}: no point had a checkpoint; run the same command again to continue the sweep"
+        return (f"{head}: {len(points)} point(s) checkpointed under {exc.checkpoint}; run the same command "
+                "again to resume them (finished points are kept)")
+    if exc.checkpoint is None:
+        return f"{head} before the first checkpoint; run the same command again to start afresh"
+    return f"{head}: checkpoint in {exc.checkpoint}; run the same command again to resume"
+
+
 def main(argv=None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
@@ -282,6 +339,12 @@ def main(argv=None) -> int:
     except CaseError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_CASE
+    except OSError as exc:  # output paths, and files report reads (OutputError names the path)
+        print(f"error: {io_line(exc)}", file=sys.stderr)
+        return EXIT_IO
+    except interrupt.Interrupted as exc:
+        print(_interrupted(exc), file=sys.stderr)
+        return exc.exit_status
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
