@@ -5,7 +5,8 @@ so a half-written file never looks complete (rename is atomic on POSIX file syst
 temporary keeps the target's suffix, since Pillow and Matplotlib pick the format from it.
 Results get the permissions the process's umask gives new files (0644 under the usual 022),
 so a group can read them; checkpoints, which only the run reads back, stay owner-only
-(coupling.checkpoint).
+(coupling.checkpoint). A write that fails (no permission, a read-only or full disk) raises
+coupling.run_folder.OutputError naming the file it was writing, not the temporary.
 """
 
 import datetime
@@ -13,8 +14,11 @@ import json
 import math
 import os
 from pathlib import Path
+import shutil
 import sys
 import tempfile
+
+from coupling.run_folder import OutputError, cause
 
 CONVENTIONS = "CF-1.10"
 REFERENCES = ("Exploring the collision, acoustic and thermal energy dissipation distribution of "
@@ -37,18 +41,33 @@ def _umask() -> int:
 def atomic_write(path, write) -> Path:
     """``write(tmp)`` fills a temporary file beside ``path``, which then replaces ``path``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix or ".tmp")
-    os.close(fd)
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix or ".tmp")
+        os.close(fd)
         write(tmp)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+    except BaseException as exc:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            raise OutputError(path, f"cannot write ({cause(exc)})") from exc
         raise
     return path
+
+
+def _netcdf_failure(exc: RuntimeError, ds, path: Path) -> str:
+    """netCDF4 reports a full disk as RuntimeError('NetCDF: HDF error'), without errno: say so
+    when the folder has less room than the data."""
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:
+        return str(exc)
+    if free < ds.nbytes + (1 << 20):
+        return f"cannot write (No space left on device: {free} bytes free; {exc})"
+    return f"cannot write ({exc})"
 
 
 def _version() -> str:
@@ -75,7 +94,12 @@ def write_dataset(ds, path):
     """Write an xarray Dataset as NetCDF4 atomically, with the CF global attributes."""
     ds = ds.copy(deep=False)
     ds.attrs = {**cf_global_attributes(ds), **ds.attrs}
-    atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
+    try:
+        atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
+    except RuntimeError as exc:
+        if not str(exc).startswith("NetCDF:"):
+            raise
+        raise OutputError(path, _netcdf_failure(exc, ds, Path(path))) from exc
 
 
 def _finite_json(obj):

@@ -6,7 +6,7 @@ import psutil
 import pytest
 
 from coupling.errors import CaseError
-from coupling.sweep import _is_loopback, _local_cluster, scheduler_security
+from coupling.sweep import _is_loopback, _local_cluster, forget_failed_client, scheduler_security
 
 
 def _listening(pids):
@@ -19,6 +19,7 @@ def _refused(address, security, timeout=3):
         with Client(address, security=security, timeout=timeout) as c:
             c.submit(os.getpid).result(timeout=timeout)
     except Exception:
+        forget_failed_client()  # later NetCDF writes in this process must not wait on its lock
         return True
     return False
 
@@ -94,6 +95,15 @@ def test_a_missing_tls_file_is_named(tmp_path):
     (tmp_path / "k").write_text("x")
     with pytest.raises(CaseError, match="--tls-ca-file"):
         scheduler_security(tmp_path / "nope.pem", tmp_path / "c", tmp_path / "k")
+
+
+def test_a_refused_client_leaves_netcdf_writes_alone(local, tmp_path):
+    import dask
+    import xarray as xr
+    from distributed.security import Security
+    assert _refused(local[1].scheduler_address, Security())
+    assert dask.config.get("scheduler", None) != "dask.distributed"
+    xr.Dataset({"x": ((), 1.0)}).to_netcdf(tmp_path / "x.nc")
 
 
 def test_loopback_addresses_are_told_from_others():
