@@ -2,7 +2,9 @@
 
 ``Simulation`` owns the changing state (positions, half-step and predicted velocities, spins,
 contact histories, per-particle ledger). ``step`` advances it; ``sample`` returns the
-synchronised state of the last recorded step as NumPy arrays. Recorders (``records.py``) read
+synchronised state of the last recorded step as NumPy arrays, and raises InstabilityError
+when that state is non-finite, a particle has tunnelled through a wall, or particles have
+been thrown out of an open top for good (above ``escape_height``). Recorders (``records.py``) read
 samples at their own rate; the loop does not know which exist.
 """
 
@@ -21,6 +23,9 @@ from .errors import InstabilityError
 from .model import Model
 
 wp.config.quiet = True
+
+# the "few diameters" above the free-flight apex at which a ball over an open top has escaped
+ESCAPE_DIAMETERS = 5.0
 
 
 def _law(p) -> K.Law:
@@ -400,7 +405,10 @@ class Simulation:
         return s
 
     def _check(self, s):
-        """Stop with a diagnosis instead of carrying NaNs or escaped particles forward."""
+        """Stop with a diagnosis instead of carrying NaNs or escaped particles forward.
+
+        Reads the sample only, so a run that passes its checks steps exactly as without them.
+        """
         x, v = s["x"], s["v"]
         bad = ~np.isfinite(x).all(axis=1) | ~np.isfinite(v).all(axis=1)
         if bad.any():
@@ -409,22 +417,70 @@ class Simulation:
                 f"non-finite state of particle {i} at t = {s['time']:.6g} s (step {self._synced_step}); "
                 f"the time step {self.dt:.3g} s is probably too large for the contact stiffness",
                 time=s["time"], step=self._synced_step)
-        m = self.model
-        c = m.container
+        self._check_walls(s)
+        self._check_open_top(s)
+
+    def _check_walls(self, s):
+        """A particle more than one radius through a wall has tunnelled: a numerical failure."""
+        x, v = s["x"], s["v"]
+        c = self.model.container
         r = np.hypot(x[:, 0], x[:, 1])
         zrel = x[:, 2] - s["container_z"]
-        rad = m.radius
-        tol = rad  # a particle more than one radius through a wall has tunnelled
-        out = (r > c.inner_radius + tol) | (zrel < -tol)
+        tol = self.model.radius
+        through = {"bottom": zrel < -tol, "side": r > c.inner_radius + tol}
         if c.lid:
-            out |= zrel > c.inner_height + tol
-        if out.any():
-            i = int(np.flatnonzero(out)[0])
-            raise InstabilityError(
-                f"particle {i} left the container at t = {s['time']:.6g} s (step {self._synced_step}): "
-                f"position {x[i].tolist()} m, speed {float(np.linalg.norm(v[i])):.3g} m/s; "
-                f"contacts are too soft or the time step too large (dt = {self.dt:.3g} s)",
-                time=s["time"], step=self._synced_step)
+            through["lid"] = zrel > c.inner_height + tol
+        out = np.logical_or.reduce(list(through.values()))
+        if not out.any():
+            return
+        i = int(np.flatnonzero(out)[0])
+        where = ", ".join(f"{int(m.sum())} through the {wall}" for wall, m in through.items() if m.any())
+        d = self.model.drive
+        raise InstabilityError(
+            f"{int(out.sum())} of {self.n} particles left the container ({where}) at t = {s['time']:.6g} s "
+            f"(step {self._synced_step}): particle {i} at position {x[i].tolist()} m, speed "
+            f"{float(np.linalg.norm(v[i])):.3g} m/s (container peak speed {d.amplitude * d.omega:.3g} m/s); "
+            f"contacts are too soft or the time step too large (dt = {self.dt:.3g} s)",
+            time=s["time"], step=self._synced_step)
+
+    def escape_height(self) -> float:
+        """Height above the container's bottom beyond which a particle over an open top has left
+        for good: the rim, plus what a ball thrown at the container's peak speed A ω can rise,
+        (A ω)²/2g, the stroke 2A the rim itself moves, and ESCAPE_DIAMETERS of the largest ball.
+        In zero gravity nothing falls back, so there the ball must also be moving up."""
+        m = self.model
+        d = m.drive
+        h = m.container.inner_height + 2.0 * abs(d.amplitude) + ESCAPE_DIAMETERS * 2.0 * float(m.radius.max(initial=0.0))
+        if m.gravity > 0:
+            h += (d.amplitude * d.omega) ** 2 / (2.0 * m.gravity)
+        return h
+
+    def _check_open_top(self, s):
+        """Particles thrown out of an open cup: its side wall is modelled as infinitely tall, so
+        they would come back after seconds, but a real cup has lost them (and with the whole bed
+        in flight the window books no input work). A still container throws nothing out (the
+        settle, whose lattice may start above the rim, is not checked)."""
+        m = self.model
+        d = m.drive
+        if m.container.lid or self.n == 0 or d.amplitude * d.omega == 0:
+            return
+        x, v = s["x"], s["v"]
+        zrel = x[:, 2] - s["container_z"]
+        reach = self.escape_height()
+        gone = zrel > reach
+        if m.gravity <= 0:
+            gone &= v[:, 2] > 0
+        if not gone.any():
+            return
+        i = int(np.argmax(np.where(gone, zrel, -np.inf)))
+        rim = m.container.inner_height
+        raise InstabilityError(
+            f"{int(gone.sum())} of {self.n} particles left the open top of the container by t = {s['time']:.6g} s "
+            f"(step {self._synced_step}): the highest, particle {i}, is {zrel[i] - rim:.3g} m above the rim at "
+            f"{v[i, 2]:+.3g} m/s, beyond the {reach - rim:.3g} m a ball thrown at the container's peak speed "
+            f"A ω = {d.amplitude * d.omega:.3g} m/s reaches ((A ω)²/2g + 2A + {ESCAPE_DIAMETERS:g} d); "
+            "the drive throws balls out of the open cup: close the lid or drive it more gently",
+            time=s["time"], step=self._synced_step)
 
 
 @wp.kernel

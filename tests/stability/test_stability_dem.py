@@ -121,6 +121,103 @@ def test_dashpot_instability_stops_with_a_diagnosis(run, tmp_path):
     assert audit(out) in ([], [f"no .nc files in {out}"])  # a partial dem.nc, if any, is finite
 
 
+# ------------------------------------------------------------------------------ open top
+
+def test_balls_thrown_out_of_an_open_cup_stop_the_run_with_exit_3(tmp_path, capsys):
+    # 20 Hz, Γ 10, no lid: balls fly several centimetres above a 12 mm cup. The side wall is an
+    # infinitely tall tube in the DEM, so the run used to carry on, book no input work once the
+    # bed was airborne (closure NaN) and exit 0
+    path = tmp_path / "thrown.toml"
+    path.write_text(CASE_TOML.replace('name = "refused"', 'name = "thrown"'))
+    out = tmp_path / "out"
+    rc = cli.main(["run", str(path), "--out", str(out), "--set", "container.lid=false",
+                   "--set", "drive.frequency=20.0", "--set", "drive.gamma=10.0", "--set", "dem.settle_time=0.1"])
+    err = capsys.readouterr().err
+    assert rc == cli.EXIT_UNSTABLE, err
+    line, = [x for x in err.splitlines() if x.startswith("unstable: ")]
+    # how many, where, and the drive, not the time step, as the cause
+    assert " of 60 particles left the open top" in line and "above the rim" in line, line
+    assert "A ω = 0.779 m/s" in line and "close the lid" in line and "time step" not in line, line
+    manifest = json.loads((out / "thrown" / "manifest.json").read_text())
+    assert manifest["status"] == "unstable" and "left the open top" in manifest["diagnosis"]
+
+
+def test_an_open_cup_whose_balls_stay_near_the_rim_runs(run):
+    # 100 Hz, Γ 10, no lid: the balls hop (the highest about 1 mm over the rim, measured) within
+    # the 12.7 mm that (A ω)²/2g + 2A + 5 d allows: no escape, and the books close
+    r = run(tiny_case("hop", container={"lid": False}, drive={"gamma": 10.0}))
+    assert_closed(r)
+    assert audit(r.directory) == []
+
+
+def open_cup(gravity=9.79, frequency=20.0, gamma=10.0, lid=False, n=2):
+    """A Simulation of n balls in an open 14 x 12 mm cup (nothing stepped) and its escape height."""
+    from dem.model import Container, Drive, Elastic, Friction, build_model
+    from dem.simulation import Simulation
+    steel, pmma = Elastic(7800.0, 2.06e11, 0.3), Elastic(1190.0, 1.204e9, 0.37)
+    fr = Friction(0.92, 0.3, 0.01)
+    omega = 2 * np.pi * frequency
+    amplitude = gamma * 9.79 / omega**2
+    model = build_model(np.full(n, 1e-3), steel, pmma, fr, fr, Container(7e-3, 12e-3, lid),
+                        Drive(frequency, amplitude), 1e-7, gravity=gravity, stiffness_scale=0.01)
+    x = np.array([[0.0, 0.0, 1e-3 + 2.1e-3 * k] for k in range(n)])
+    return Simulation(model, x), model
+
+
+def check_at(sim, heights, vz=0.0):
+    x = np.zeros((len(heights), 3))
+    x[:, 2] = heights
+    v = np.zeros_like(x)
+    v[:, 2] = vz
+    sim._check({"time": 0.0, "container_z": 0.0, "x": x, "v": v})
+
+
+def test_escape_height_is_the_free_flight_apex_above_the_rim():
+    sim, model = open_cup()
+    d = model.drive
+    reach = 12e-3 + 2 * d.amplitude + 5 * 2e-3 + (d.amplitude * d.omega) ** 2 / (2 * 9.79)
+    assert sim.escape_height() == pytest.approx(reach, rel=1e-12)
+    check_at(sim, [1e-3, reach - 1e-4], vz=2.0)  # flying high but within reach: no escape
+    with pytest.raises(InstabilityError) as info:
+        check_at(sim, [1e-3, reach + 1e-4], vz=-0.1)  # beyond it: gone, even on the way down
+    assert "1 of 2 particles left the open top" in str(info.value)
+    assert f"{reach - 12e-3:.3g} m" in str(info.value)
+    # a closed cup has no open top (a ball through the lid is a tunnelling, diagnosed as one)
+    closed, _ = open_cup(lid=True)
+    check_at(closed, [1e-3, 11e-3])
+    with pytest.raises(InstabilityError) as info:
+        check_at(closed, [1e-3, 13.5e-3])
+    assert "1 of 2 particles left the container (1 through the lid)" in str(info.value)
+    assert "time step" in str(info.value)
+
+
+def test_without_gravity_a_ball_above_the_rim_has_escaped_only_on_its_way_out():
+    sim, _ = open_cup(gravity=0.0)
+    reach = sim.escape_height()
+    assert np.isfinite(reach)
+    check_at(sim, [1e-3, reach + 1e-3], vz=-0.01)  # coming back
+    with pytest.raises(InstabilityError):
+        check_at(sim, [1e-3, reach + 1e-3], vz=0.01)  # nothing will ever bring it back
+
+
+def test_a_still_open_container_is_not_checked_for_escapes():
+    # the settle runs without drive and without lid, from a lattice that may start above the rim
+    still, _ = open_cup(gamma=0.0)
+    check_at(still, [1e-3, 0.5], vz=1.0)
+
+
+def test_the_escape_check_leaves_the_trajectory_bit_identical():
+    # the checks only read the samples: an open cup sampled with and without them steps the same
+    def final(skip_checks):
+        sim, _ = open_cup(frequency=100.0, gamma=3.0, n=6)
+        if skip_checks:
+            sim._check = lambda s: None
+        sim.run(3000, record_every=50, on_sample=lambda s: None)
+        return sim.sample()["x"]
+
+    assert np.array_equal(final(False), final(True))
+
+
 # ------------------------------------------------------------------------------ drive
 
 def test_gamma_0_1_closes_on_the_work_moved(run):
