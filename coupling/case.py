@@ -29,21 +29,45 @@ Choices written down here (where CASES.md / PHYSICS.md are silent):
   and, with a lid, the lid disc (each of radius R + t, thickness t).
 - ``case.seed`` is limited to [0, 2³¹ − 1] so that it fits Warp's 32-bit RNG seed.
 - ``case.name`` defaults to the case file's stem.
+
+Whatever ``check`` accepts must run: nothing may overflow, exhaust memory or run without end.
+
+- Inputs that size a run have finite upper bounds (the constants below say why): container
+  inner diameter and height ≤ 1 m, wall ≤ 0.1 m, mass ≤ 1e4 kg (given or from the geometry);
+  Γ ≤ 100 (a stroke given instead may not exceed that peak acceleration); g ≤ 100 m/s²;
+  0 < ``dem.settle_time`` ≤ 60 s; ``thermal.duration`` ≤ 30 days in at most 1e6 heat steps;
+  ``thermal.ambient_temperature`` ≤ 400 K.
+- Every derived quantity (particle and container mass, Rayleigh and Hertz times) must come out
+  a finite number > 0; where it overflows or vanishes the error names the input that caused
+  it (the first whose typical value, that of 2 mm steel, repairs it).
+- :meth:`Case.memory_estimate` (particles, neighbour grid, dem.nc records, sound records and
+  k-Wave grid) must stay below :data:`MEMORY_CAP_BYTES`; the error names the key of the
+  largest part. A :meth:`Case.cost_estimate` above :data:`COST_WARNING_SECONDS` for a shaken
+  bed (the optimistic figure) is a warning.
+- ``dem.record_rate`` lies in [3 f, 1/dt]: at 2 samples per period the drive frequency sits on
+  the records' Nyquist frequency. With the default 50 f the drive frequency is then bounded by
+  1/(50 dt), and the error on ``drive.frequency`` says so. The run fits a whole number of steps
+  into each record interval, which lengthens its step (:func:`run_time_step`, the arithmetic of
+  coupling.dem_run.step_plan); that step must stay ≤ (1 + :data:`MAX_STEP_ROUNDING`) t_R with
+  at least 20 steps per period, and lengthening it by more than 5 % is a warning.
+- Acoustic band edges must lie below ``acoustic.f_max`` (given or the default 150 kHz).
+- ``dem.device = "cuda"`` or ``"cuda:N"`` needs that CUDA device (Warp is asked, only then).
 """
 
 from __future__ import annotations
 
 import copy
 import csv
+import functools
 import json
 import math
 import re
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 
-from coupling.errors import MISSING, CaseError, CaseFileError, format_key, format_value
+from coupling.errors import MISSING, CaseError, CaseFileError, cap_message, format_key, format_value
 from coupling.materials import (
     BUILTIN_MATERIALS,
     DEFAULT_INTERACTION,
@@ -148,6 +172,49 @@ PACKING_WALL_TOLERANCE = 0.01       # fraction of a particle's radius it may pok
 MAX_SEED = 2**31 - 1
 MAX_COUNT = 2**31 - 1                # particle indices are 32-bit in the Warp kernels
 MAX_PERIODS = 10**6
+
+# Physical ranges: every input that sizes the run has a finite upper bound, so that nothing
+# check accepts overflows, exhausts memory or runs without end.
+# Containers of particle dampers are centimetres to decimetres; at 1 m a bed of 2 mm balls
+# already needs a neighbour grid of 1e8 cells (a 10 m cup asked for 1.65 GB of it).
+MAX_CONTAINER_SIZE = 1.0            # m, inner diameter and inner height
+MAX_WALL_THICKNESS = 0.1            # m
+MAX_CONTAINER_MASS = 1.0e4          # kg: a 1 m steel cup with 0.1 m walls weighs 4.5 t
+# Electrodynamic shakers reach about 100 g; the paper spans Γ 0.8-6, the stability tests 10.
+MAX_GAMMA = 100.0
+# Ten times Earth's gravity, beyond any planet's surface (Jupiter's 24.8 m/s²). The settle's
+# softened contacts let a 3-layer bed of 2 mm balls through the floor at 1e4 m/s² on the fast
+# preset, which the DEM then (rightly for the settle, wrongly for the case) blames on the step.
+MAX_GRAVITY = 100.0                 # m/s²
+MAX_SETTLE_TIME = 60.0              # s: 200x the default; a bed that is not still by then never is
+# Heat: a month of shaking in at most a million implicit steps (the default is 720 steps).
+MAX_THERMAL_DURATION = 30 * 86400.0  # s
+MAX_THERMAL_STEPS = 10**6
+# PMMA's glass transition is 378 K: above 400 K the built-in cup would be soft.
+MAX_AMBIENT_TEMPERATURE = 400.0     # K
+# The impedance analysis needs the drive frequency below the Nyquist frequency of the
+# records: with 2 samples per period it sits on it and the run fails after the DEM.
+MIN_SAMPLES_PER_PERIOD = 3
+# A run fits a whole number of DEM steps into each record interval (coupling.dem_run.step_plan),
+# which lengthens the step by up to 1 / (steps per record interval): 5 % with 20 steps. Beyond
+# that the case warns, and the lengthened step may not exceed the hard bound by more than this.
+MAX_STEP_ROUNDING = 0.05
+# Estimated memory of a run (Case.memory_estimate) must stay below this: a third of a 48 GB
+# workstation, and 100x the paper's 17k bed with sound (about 0.3 GB).
+MEMORY_CAP_BYTES = 16 * 2**30
+# A cost estimate (Case.cost_estimate) above a week, even for a shaken bed, is a warning.
+COST_WARNING_SECONDS = 7 * 86400.0
+# Bytes the run holds, counted from the arrays of dem.simulation, the recorders of
+# coupling.dem_run and coupling.sound, and acoustic.stream, rounded up:
+MEMORY_PER_PARTICLE = 8192          # device state ~1.2 kB, ~7 pair slots of ~240 B, samples, frames
+MEMORY_PER_GRID_CELL = 8            # the neighbour grid's cell start and end
+MEMORY_PER_RECORD = 2048            # one row of the dem.nc series (a dict of small arrays)
+MEMORY_PER_SOUND_VALUE = 36         # per particle and segment sample: float32 xyz + its FFT
+MEMORY_PER_FIELD_CELL = 80          # k-Wave's ~12 float32 fields and FFT workspace
+# what a derived-quantity error suggests instead of a value that overflows (2 mm steel)
+TYPICAL = {"diameter": 2.0e-3, "density": 7800.0, "youngs_modulus": 2.06e11}
+SOUND_CFL = 0.3                     # coupling.sound.CFL
+FIELD_MARGIN = 3                    # coupling.sound_field.MARGIN
 
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9_.\-]+\Z")  # \Z: "$" would let a trailing newline through
 _DEVICE = re.compile(r"^(cpu|cuda|cuda:[0-9]+)\Z")
@@ -428,6 +495,34 @@ class Case:
             "estimated_seconds_shaken": particle_steps / SHAKEN_PARTICLE_STEPS_PER_S,
         }
 
+    def memory_estimate(self) -> dict:
+        """Rough peak memory of the run in bytes, by part (the MEMORY_PER_* constants): the
+        particles (device state, pair list, samples, frames), the neighbour grid, the dem.nc
+        records and, with acoustic, the sound stage's segment of forces and the k-Wave grid."""
+        p, c, d, dem, a = self.particles, self.container, self.drive, self.dem, self.acoustic
+        h = p.diameter * (1.0 + dem.skin)  # cell edge (dem.simulation); the mean diameter over-counts cells
+        nxy = math.ceil((2.0 * c.inner_radius + 2.0 * h) / h)
+        nz = math.ceil((c.inner_height + 2.0 * h) / h)
+        step, samples, _ = run_time_step(d.frequency, dem.record_rate, dem.time_step)
+        parts = {
+            "particles": p.count * MEMORY_PER_PARTICLE,
+            "neighbour grid": nxy * nxy * nz * MEMORY_PER_GRID_CELL,
+            "records": (d.analysis_periods * samples + 1) * MEMORY_PER_RECORD,
+        }
+        if "acoustic" in self.physics:
+            sound_step = step * dem.stiffness_scale ** 0.4  # coupling.sound.sample_plan
+            target = 0.5 / a.f_max
+            if a.method == "field":
+                target = min(target, SOUND_CFL * a.grid_spacing / SOUND_SPEED_AIR)
+            dt = max(1, math.floor(target / sound_step + 1e-9)) * sound_step
+            parts["sound"] = p.count * max(8, round(a.segment / dt)) * MEMORY_PER_SOUND_VALUE
+            if a.method == "field":  # coupling.sound_field.field_grid and acoustic.stream's surface record
+                half = max(c.inner_radius + c.wall_thickness, 0.5 * c.inner_height + c.wall_thickness)
+                n = 2 * (a.pml_size + FIELD_MARGIN + math.ceil(half / a.grid_spacing) + 2)
+                nt = max(8, round(a.field_window / dt)) + math.ceil(0.9 * n * a.grid_spacing / (SOUND_SPEED_AIR * dt)) + 8
+                parts["sound field"] = n**3 * MEMORY_PER_FIELD_CELL + 48 * nt * n * n
+        return {"parts": parts, "total": sum(parts.values()), "cap": MEMORY_CAP_BYTES}
+
     def to_dict(self) -> dict:
         """JSON-serialisable resolved case (for the run manifest). Non-finite floats -> str."""
         out = {}
@@ -454,7 +549,16 @@ class Case:
 
 
 def _ceil(x: float):
-    return math.ceil(x) if math.isfinite(x) else math.inf
+    # beyond 1e18 steps no run ends (and an exact int of 300 digits would not divide into a float)
+    return math.ceil(x) if x <= 1e18 else math.inf
+
+
+def _long_duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "forever"
+    if seconds >= 365.25 * 86400:
+        return f"{seconds / (365.25 * 86400):.3g} years"
+    return f"{seconds / 86400:.3g} days"
 
 
 def _pair(a: str, b: str) -> tuple[str, str]:
@@ -506,6 +610,88 @@ def hertz_contact_time(radius: float, density: float, youngs_modulus: float, poi
     return HERTZ_TIME_PREFACTOR * (m_eff**2 / (0.5 * radius * e_eff**2 * speed)) ** 0.2
 
 
+def run_time_step(frequency: float, record_rate: float, time_step: float) -> tuple[float, int, int]:
+    """The step a run takes, its records per drive period and DEM steps per record, as
+    coupling.dem_run.step_plan sets them: round(record_rate / f) records per period, each a whole
+    number of steps no shorter than ``time_step`` (so the run's step is never shorter)."""
+    period = 1.0 / frequency
+    samples = max(1, int(round(record_rate * period)))
+    every = max(1, int(math.floor(period / (samples * time_step))))
+    return period / (samples * every), samples, every
+
+
+def _workable_record_rate(frequency: float, time_step: float, max_step: float):
+    """The highest record rate (a whole number of records per period, ≤ 50) whose run step is
+    ≤ max_step with ≥ MIN_STEPS_PER_DRIVE_PERIOD steps per period, or None."""
+    for n in range(RECORD_SAMPLES_PER_PERIOD, MIN_SAMPLES_PER_PERIOD - 1, -1):
+        rate = n * frequency
+        if rate * time_step > 1.0:
+            continue
+        step, samples, every = run_time_step(frequency, rate, time_step)
+        if step <= max_step and samples * every >= MIN_STEPS_PER_DRIVE_PERIOD:
+            return rate
+    return None
+
+
+def _usable(fn, values) -> float | None:
+    """fn(*values) when it is a finite number > 0; None when it overflows, vanishes or fails."""
+    try:
+        x = float(fn(*values))
+    except (ArithmeticError, ValueError):
+        return None
+    return x if math.isfinite(x) and x > 0 else None
+
+
+def _derived(what: str, fn, inputs) -> float:
+    """``fn`` of the inputs' values, or a CaseError naming the input that makes it overflow or
+    vanish: the first whose replacement by its typical value gives a usable result.
+    ``inputs``: (key, value, typical value) per argument of fn."""
+    values = [v for _, v, _ in inputs]
+    x = _usable(fn, values)
+    if x is not None:
+        return x
+    culprit = inputs[0]
+    for i, item in enumerate(inputs):
+        if _usable(fn, values[:i] + [item[2]] + values[i + 1:]) is not None:
+            culprit = item
+            break
+    key, value, typical = culprit
+    raise CaseError(key, value, f"makes the {what} overflow or vanish (it must be a finite number > 0): "
+                                f"use a physical value (2 mm steel has {typical:g})")
+
+
+@functools.lru_cache(maxsize=1)
+def _cuda_device_count() -> int:
+    """CUDA devices Warp can use here (asked once per process, and only for a case that names
+    one). Warp's first initialisation prints a banner (stdout) and, without a driver, a native
+    warning (stderr): both are held back, so that a refused case still gives one line."""
+    import os
+    import warp as wp
+
+    level = wp.config.log_level
+    wp.config.log_level = wp.LOG_WARNING
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            wp.init()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        wp.config.log_level = level
+    return int(wp.get_cuda_device_count())
+
+
+def _check_cuda_device(key, device: str):
+    count = _cuda_device_count()
+    if count == 0:
+        raise CaseError(key, device, 'no CUDA device on this machine (Warp finds none): use "cpu"')
+    index = int(device.partition(":")[2] or 0)
+    if index >= count:
+        raise CaseError(key, device, f"this machine has {count} CUDA device(s): "
+                                     f"\"cuda\" or \"cuda:0\" .. \"cuda:{count - 1}\"")
+
+
 def _sphere_volume(diameter: float) -> float:
     return math.pi / 6.0 * diameter * diameter * diameter
 
@@ -522,7 +708,7 @@ class OverrideError(CaseError):
         super().__init__("--set", text, problem)
 
     def __str__(self) -> str:
-        return f"--set {format_value(self.value)}: {self.allowed}"
+        return cap_message(f"--set {format_value(self.value)}: {self.allowed}")
 
     def __reduce__(self):
         return (type(self), (self.value, self.allowed))
@@ -708,8 +894,7 @@ class _Table:
                             if len(path) == 1 else f"must be a table with keys: {', '.join(keys)}")
         for k in value:
             if k not in keys:
-                where = f"[{format_key(path)}]"
-                raise CaseError(path + (k,), value[k], f"unknown key in {where}; allowed keys: {', '.join(keys)}")
+                raise CaseError(path + (k,), value[k], f"unknown key; allowed keys: {', '.join(keys)}")
         self.data = value
         self.path = path
         self.keys = keys
@@ -900,11 +1085,11 @@ class _Resolver:
         # -- container --
         wmat = ctab.string("material", required=True)
         self._known_material(ctab.key("material"), wmat, materials)
-        inner_diameter = ctab.number("inner_diameter", required=True, gt=0)
-        inner_height = ctab.number("inner_height", required=True, gt=0)
-        wall = ctab.number("wall_thickness", DEFAULT_WALL_THICKNESS, gt=0)
+        inner_diameter = ctab.number("inner_diameter", required=True, gt=0, le=MAX_CONTAINER_SIZE)
+        inner_height = ctab.number("inner_height", required=True, gt=0, le=MAX_CONTAINER_SIZE)
+        wall = ctab.number("wall_thickness", DEFAULT_WALL_THICKNESS, gt=0, le=MAX_WALL_THICKNESS)
         lid = ctab.boolean("lid", True)
-        given_mass = ctab.number("mass", gt=0)
+        given_mass = ctab.number("mass", gt=0, le=MAX_CONTAINER_MASS)
         inner_radius = inner_diameter / 2.0
         inner_volume = math.pi * inner_radius * inner_radius * inner_height
         if not inner_volume > 0:
@@ -914,7 +1099,7 @@ class _Resolver:
         # below this a drive is no vibration (a 0.1 Hz Γ 1 stroke is 25 m), and f -> 0 underflows
         # ω² to zero: A = Γ g / ω² must stay finite
         frequency = dtab.number("frequency", required=True, ge=MIN_DRIVE_FREQUENCY)
-        gamma = dtab.number("gamma", gt=0)
+        gamma = dtab.number("gamma", gt=0, le=MAX_GAMMA)
         amplitude = dtab.number("amplitude", gt=0)
         if (gamma is MISSING) == (amplitude is MISSING):
             both = gamma is not MISSING
@@ -935,27 +1120,35 @@ class _Resolver:
         skin = demtab.number("skin", preset["skin"], gt=0, le=1)
         mapping = demtab.choice("restitution_mapping", RESTITUTION_MAPPINGS, "calibrated")
         record_rate = demtab.number("record_rate", RECORD_SAMPLES_PER_PERIOD * frequency, gt=0)
-        gravity = demtab.number("gravity", DEFAULT_GRAVITY, ge=0)
+        gravity = demtab.number("gravity", DEFAULT_GRAVITY, ge=0, le=MAX_GRAVITY)
         device = demtab.string("device", "cpu")
         if not _DEVICE.match(device):
             raise CaseError(demtab.key("device"), device, 'must be "cpu", "cuda" or "cuda:N" (N a device number)')
+        if device != "cpu":
+            _check_cuda_device(demtab.key("device"), device)
         threads = demtab.integer("threads", 1, ge=1, le=64)
-        settle_time = demtab.number("settle_time", 0.3, ge=0)
+        # the settle's first phase runs while its clock is below settle_time: 0 runs no step
+        settle_time = demtab.number("settle_time", 0.3, gt=0, le=MAX_SETTLE_TIME)
         settle_tolerance = demtab.number("settle_tolerance", 1e-5, gt=0)
         ke_phases = self._ke_phases(demtab)
 
         # -- thermal, acoustic --
-        t_duration = ttab.number("duration", 7200.0, gt=0)
-        t_ambient = ttab.number("ambient_temperature", 293.15, gt=0)
+        t_duration = ttab.number("duration", 7200.0, gt=0, le=MAX_THERMAL_DURATION)
+        t_ambient = ttab.number("ambient_temperature", 293.15, gt=0, le=MAX_AMBIENT_TEMPERATURE)
         t_step = ttab.number("time_step", 10.0, gt=0)
         if t_step > t_duration:
             raise CaseError(ttab.key("time_step"), t_step, f"must be ≤ thermal.duration = {t_duration:g} s")
+        if t_duration / t_step > MAX_THERMAL_STEPS:
+            raise CaseError(ttab.key("time_step"), t_step,
+                            f"must be in [{t_duration / MAX_THERMAL_STEPS:.6g}, {t_duration:.6g}] s: at most "
+                            f"{MAX_THERMAL_STEPS:.0e} heat steps over thermal.duration = {t_duration:g} s")
         band_edges = self._band_edges(atab)
+        f_max = self._f_max(atab, band_edges)
         apreset = ACOUSTIC_PRESETS[fidelity]
         acoustic = AcousticSettings(
             band_edges=band_edges,
             method=atab.choice("method", ACOUSTIC_METHODS, apreset["method"]),
-            f_max=atab.number("f_max", 150e3, gt=band_edges[-1], le=1e6),
+            f_max=f_max,
             segment=atab.number("segment", 1e-3, ge=1e-4, le=0.1),
             grid_spacing=atab.number("grid_spacing", apreset["grid_spacing"], ge=2.5e-4, le=1e-2),
             pml_size=atab.integer("pml_size", apreset["pml_size"], ge=4, le=32),
@@ -998,17 +1191,23 @@ class _Resolver:
             particle_volume = total_mass / pm.density
         else:
             r_min = diameter / 2.0
-            m_particle = pm.density * _sphere_volume(diameter)
+            m_particle = _derived("particle mass", lambda rho, d: rho * _sphere_volume(d),
+                                  [(("materials", pmat, "density"), pm.density, TYPICAL["density"]),
+                                   (ptab.key("diameter"), diameter, TYPICAL["diameter"])])
             if count is MISSING:
-                n_float = total_mass / m_particle if m_particle > 0 else math.inf
+                n_float = total_mass / m_particle
                 if not math.isfinite(n_float):
                     raise CaseError(ptab.key("total_mass"), total_mass,
-                                    f"gives an impossible particle count with d = {diameter:g} m")
+                                    f"gives an impossible particle count with d = {diameter:.6g} m")
+                if n_float >= MAX_COUNT + 0.5:
+                    raise CaseError(ptab.key("total_mass"), total_mass,
+                                    f"gives {n_float:.6g} particles of d = {diameter:.6g} m: must give at most "
+                                    f"{MAX_COUNT} (≤ {MAX_COUNT * m_particle:.6g} kg)")
                 count = round(n_float)
                 if count < 1:
                     raise CaseError(ptab.key("total_mass"), total_mass,
                                     f"must be at least half a particle's mass ({m_particle / 2:.3g} kg for "
-                                    f"d = {diameter:g} m of {pmat})")
+                                    f"d = {diameter:.6g} m of {pmat})")
                 count_key = ptab.key("total_mass")
                 count_value = total_mass
             else:
@@ -1016,23 +1215,19 @@ class _Resolver:
                 count_value = count
             total_mass = count * m_particle
             particle_volume = count * _sphere_volume(diameter)
+        if not math.isfinite(total_mass):
+            raise CaseError(("materials", pmat, "density"), pm.density,
+                            f"makes the bed's mass overflow ({count} particles): a physical density is near "
+                            f"{TYPICAL['density']:g} kg/m³")
 
         solid_fraction = particle_volume / inner_volume
         if not has_packing and not solid_fraction <= RANDOM_CLOSE_PACKING_LIMIT:
             raise CaseError(count_key, count_value,
-                            f"{count} particles of d = {diameter * 1e3:g} mm occupy {particle_volume:.4g} m³ = "
-                            f"{solid_fraction:.3f} of the container volume {inner_volume:.4g} m³; a bed denser than "
-                            f"random close packing (solid fraction ≤ {RANDOM_CLOSE_PACKING_LIMIT:.2f}) cannot be placed: "
-                            "use fewer particles or a larger container")
+                            f"{count} particles of d = {diameter * 1e3:.4g} mm fill {solid_fraction:.3g} of the "
+                            f"container, above random close packing ({RANDOM_CLOSE_PACKING_LIMIT:.2f}): use fewer "
+                            "particles or a larger container")
 
-        # container mass
-        if given_mass is MISSING:
-            r_out = inner_radius + wall
-            wall_volume = math.pi * (r_out * r_out - inner_radius * inner_radius) * inner_height
-            disc_volume = math.pi * r_out * r_out * wall
-            mass = wm.density * (wall_volume + disc_volume * (2 if lid else 1))
-        else:
-            mass = given_mass
+        mass = self._container_mass(ctab, given_mass, wm, inner_radius, inner_height, wall, lid)
 
         # drive
         omega = 2.0 * math.pi * frequency
@@ -1042,32 +1237,30 @@ class _Resolver:
                                 "needs dem.gravity > 0 (Γ = A ω²/g); with gravity off give drive.amplitude")
             amplitude = gamma * gravity / (omega * omega)
         else:
-            gamma = amplitude * omega * omega / gravity if gravity > 0 else math.inf
+            gamma = self._gamma_of(dtab, amplitude, omega, gravity)
         if not lid and gamma > 1:
             self.warnings.append(
                 f"container.lid = false with drive Γ = {gamma:.3g} > 1: particles can leave the open top"
             )
 
         # time step
-        try:
-            t_r = rayleigh_time(r_min, pm.density, pm.youngs_modulus * stiffness_scale, pm.poisson_ratio)
-        except ArithmeticError:
-            t_r = math.nan
-        if not (math.isfinite(t_r) and t_r > 0):
-            raise CaseError(ptab.key("diameter"), diameter, "gives no usable Rayleigh time (particle too small?)")
+        contact = [(ptab.key("diameter"), 2.0 * r_min, TYPICAL["diameter"]),
+                   (("materials", pmat, "density"), pm.density, TYPICAL["density"]),
+                   (("materials", pmat, "youngs_modulus"), pm.youngs_modulus, TYPICAL["youngs_modulus"]),
+                   (demtab.key("stiffness_scale"), stiffness_scale, 1.0)]
+        t_r = _derived("Rayleigh time", lambda d, rho, e, s: rayleigh_time(d / 2, rho, e * s, pm.poisson_ratio), contact)
         if time_step is not MISSING:
             fraction = time_step / t_r
             if fraction > MAX_TIME_STEP_FRACTION:
                 raise CaseError(demtab.key("time_step"), time_step,
-                                f"must be ≤ {MAX_TIME_STEP_FRACTION:g} Rayleigh time = {MAX_TIME_STEP_FRACTION * t_r:.3g} s, "
-                                f"i.e. dt/t_R in (0, {MAX_TIME_STEP_FRACTION:g}] (this is {fraction:.3g} t_R; "
-                                f"t_R = {t_r:.3g} s for d = {2 * r_min:g} m {pmat}, stiffness_scale = {stiffness_scale:g}): "
-                                "above it the explicit contact update diverges or loses the collision law "
-                                "(docs/stability.md)")
+                                f"must be ≤ {MAX_TIME_STEP_FRACTION:g} t_R = {MAX_TIME_STEP_FRACTION * t_r:.3g} s, "
+                                f"i.e. dt/t_R in (0, {MAX_TIME_STEP_FRACTION:g}] (this is {fraction:.3g} t_R of "
+                                f"d = {2 * r_min:.3g} m {pmat}, stiffness x{stiffness_scale:g}; docs/stability.md)")
         else:
             time_step = fraction * t_r
         e_pp = interactions.get(_pair(pmat, pmat), DEFAULT_INTERACTION).restitution
-        t_c = hertz_contact_time(r_min, pm.density, pm.youngs_modulus * stiffness_scale, pm.poisson_ratio)
+        t_c = _derived("contact time", lambda d, rho, e, s: hertz_contact_time(d / 2, rho, e * s, pm.poisson_ratio),
+                       contact)
         needed = min_steps_per_contact(e_pp)
         if t_c / time_step < needed:
             self.warnings.append(
@@ -1090,15 +1283,13 @@ class _Resolver:
         period = 1.0 / frequency
         if period < MIN_STEPS_PER_DRIVE_PERIOD * time_step:
             raise CaseError(dtab.key("frequency"), frequency,
-                            f"the drive period 1/f = {period:.3g} s must span at least {MIN_STEPS_PER_DRIVE_PERIOD} "
-                            f"DEM steps (dt = {time_step:.3g} s): must be ≤ {1 / (MIN_STEPS_PER_DRIVE_PERIOD * time_step):.4g} Hz")
-        if record_rate * time_step > 1.0:
-            raise CaseError(demtab.key("record_rate"), record_rate,
-                            f"must be ≤ 1/dem.time_step = {1 / time_step:.4g} Hz (cannot sample faster than the DEM steps)")
+                            f"must be ≤ {1 / (MIN_STEPS_PER_DRIVE_PERIOD * time_step):.4g} Hz: the drive period must "
+                            f"span at least {MIN_STEPS_PER_DRIVE_PERIOD} DEM steps of dt = {time_step:.3g} s")
+        run_step = self._check_record_rate(dtab, demtab, frequency, record_rate, time_step, t_r)
         if acoustic.method == "field":
             # k-Wave steps once per DEM sample; one DEM step lasts dt s^(2/5) of real contact time
             # (coupling.sound), and the k-Wave Courant number c dt / dx may not exceed 1
-            step = time_step * stiffness_scale ** 0.4
+            step = run_step * stiffness_scale ** 0.4
             min_dx = SOUND_SPEED_AIR * step
             if acoustic.grid_spacing < min_dx:
                 raise CaseError(atab.key("grid_spacing"), acoustic.grid_spacing,
@@ -1149,7 +1340,7 @@ class _Resolver:
             settle_tolerance=settle_tolerance,
             ke_phases=ke_phases,
         )
-        return Case(
+        case = Case(
             name=name,
             seed=seed,
             physics=physics,
@@ -1168,6 +1359,38 @@ class _Resolver:
             base_dir=self.base_dir,
             raw=self.data,
         )
+        size_key = ptab.key("packing" if has_packing else "count" if ptab.has("count") else "total_mass")
+        self._check_memory(case, {
+            "particles": (size_key, ptab.data.get(size_key[-1]), "use fewer particles"),
+            "neighbour grid": (ctab.key("inner_diameter"), inner_diameter, "use a smaller container or larger balls"),
+            "records": (dtab.key("analysis_periods"), analysis, "use fewer periods or a lower dem.record_rate"),
+            "sound": (atab.key("segment"), acoustic.segment, "use a shorter segment or a lower acoustic.f_max"),
+            "sound field": (atab.key("grid_spacing"), acoustic.grid_spacing, "use a coarser grid")})
+        return self._with_cost_warning(case)
+
+    @staticmethod
+    def _check_memory(case: Case, keys):
+        """Refuse a run whose estimated memory exceeds the cap, naming the key of its largest part."""
+        mem = case.memory_estimate()
+        if mem["total"] <= mem["cap"]:
+            return
+        part, size = max(mem["parts"].items(), key=lambda kv: kv[1])
+        key, value, advice = keys[part]
+        gib = 2.0**30
+        raise CaseError(key, value,
+                        f"the run would need ≈ {mem['total'] / gib:.3g} GiB ({part}: {size / gib:.3g} GiB), above "
+                        f"the {mem['cap'] / gib:g} GiB cap (coupling.case.MEMORY_CAP_BYTES): {advice}")
+
+    def _with_cost_warning(self, case: Case) -> Case:
+        cost = case.cost_estimate()
+        seconds = cost["estimated_seconds_shaken"]
+        if not seconds > COST_WARNING_SECONDS:
+            return case
+        self.warnings.append(
+            f"the DEM alone is estimated at {_long_duration(seconds)} (a shaken bed) to "
+            f"{_long_duration(cost['estimated_seconds'])} (a dense one) on one core: {cost['particle_steps']:.3g} "
+            "particle-steps; fewer particles, periods or a coarser fidelity would shorten it")
+        return replace(case, warnings=tuple(self.warnings))
 
     # ---------------------------------------------------------------------------------
     def _case(self):
@@ -1304,6 +1527,83 @@ class _Resolver:
         if any(b <= a for a, b in zip(out, out[1:])):
             raise CaseError(tab.key("band_edges"), edges, "must be strictly increasing (Hz)")
         return tuple(out)
+
+    def _container_mass(self, ctab, given, wm, inner_radius, inner_height, wall, lid) -> float:
+        if given is not MISSING:
+            return given
+
+        def from_geometry(rho):
+            r_out = inner_radius + wall
+            wall_volume = math.pi * (r_out * r_out - inner_radius * inner_radius) * inner_height
+            disc_volume = math.pi * r_out * r_out * wall
+            return rho * (wall_volume + disc_volume * (2 if lid else 1))
+
+        mass = _derived("container mass", from_geometry,
+                        [(("materials", wm.name, "density"), wm.density, TYPICAL["density"])])
+        if mass > MAX_CONTAINER_MASS:
+            raise CaseError(("materials", wm.name, "density"), wm.density,
+                            f"makes the container {mass:.3g} kg (from its geometry), above the {MAX_CONTAINER_MASS:g} kg "
+                            "bound of container.mass: give container.mass, or a physical density")
+        return mass
+
+    @staticmethod
+    def _gamma_of(dtab, amplitude, omega, gravity) -> float:
+        """Γ of a drive given by its stroke; the stroke's peak acceleration is bounded like Γ."""
+        peak = amplitude * omega * omega
+        limit = MAX_GAMMA * (gravity if gravity > 0 else DEFAULT_GRAVITY)
+        if not peak <= limit:
+            if gravity > 0:
+                what, bound = f"Γ = A ω²/g = {peak / gravity:.3g}", f"Γ ≤ {MAX_GAMMA:g}"
+            else:
+                what, bound = f"A ω² = {peak:.3g} m/s²", f"Γ ≤ {MAX_GAMMA:g} in g = {DEFAULT_GRAVITY:g} m/s²"
+            raise CaseError(dtab.key("amplitude"), amplitude,
+                            f"gives {what}: must be ≤ {limit / (omega * omega):.3g} m at f = "
+                            f"{omega / (2 * math.pi):g} Hz ({bound})")
+        return peak / gravity if gravity > 0 else math.inf
+
+    def _check_record_rate(self, dtab, demtab, frequency, record_rate, time_step, t_r) -> float:
+        """Refuse a record rate that does not resolve the drive, or whose whole number of steps per
+        record interval lengthens the run's step beyond the hard bound; returns that step."""
+        given = demtab.has("record_rate")
+        low, high = MIN_SAMPLES_PER_PERIOD * frequency, 1.0 / time_step
+        if given and not low <= record_rate <= high:
+            raise CaseError(demtab.key("record_rate"), record_rate,
+                            f"must be in [{low:.6g}, {high:.6g}] Hz: ≥ {MIN_SAMPLES_PER_PERIOD} samples per drive "
+                            f"period (f = {frequency:g} Hz) and ≤ one per DEM step (dt = {time_step:.3g} s)")
+        if not given and record_rate > high:
+            raise CaseError(dtab.key("frequency"), frequency,
+                            f"must be ≤ {high / RECORD_SAMPLES_PER_PERIOD:.4g} Hz with the default dem.record_rate = "
+                            f"{RECORD_SAMPLES_PER_PERIOD} f (≤ 1/dt); up to {high / MIN_STEPS_PER_DRIVE_PERIOD:.4g} Hz "
+                            f"with dem.record_rate in [{MIN_SAMPLES_PER_PERIOD} f, 1/dt]")
+        step, samples, every = run_time_step(frequency, record_rate, time_step)
+        key, value = (demtab.key("record_rate"), record_rate) if given else (dtab.key("frequency"), frequency)
+        limit = (1.0 + MAX_STEP_ROUNDING) * MAX_TIME_STEP_FRACTION
+        if samples * every < MIN_STEPS_PER_DRIVE_PERIOD or step > limit * t_r:
+            better = _workable_record_rate(frequency, time_step, limit * t_r)
+            hint = (f"try dem.record_rate = {better:.6g} Hz" if better is not None
+                    else "lower drive.frequency or the time step")
+            raise CaseError(key, value,
+                            f"the run's dt, fitted to {samples} records per period of {every} whole step(s), is "
+                            f"{step / t_r:.3g} t_R ({samples * every} steps per period); allowed: ≤ {limit:g} t_R, "
+                            f"≥ {MIN_STEPS_PER_DRIVE_PERIOD} steps; {hint}")
+        if step > (1.0 + MAX_STEP_ROUNDING) * time_step:
+            self.warnings.append(
+                f"dem.record_rate = {record_rate:.6g} Hz spans {every} DEM step(s) per record, so the run's step is "
+                f"{step:.3g} s = {step / t_r:.3g} t_R, {100 * (step / time_step - 1):.2g} % longer than asked: "
+                f"a record rate of 1/(20 dt) or less keeps it within {100 * MAX_STEP_ROUNDING:g} %")
+        return step
+
+    @staticmethod
+    def _f_max(tab: _Table, band_edges) -> float:
+        # a band above the records' top frequency has no energy to sum: its levels are undefined
+        if tab.has("f_max"):
+            return tab.number("f_max", gt=band_edges[-1], le=1e6)
+        f_max = 150e3
+        if band_edges[-1] >= f_max:
+            raise CaseError(tab.key("band_edges"), list(band_edges),
+                            f"edges must be < acoustic.f_max = {f_max:g} Hz (the top the records resolve; "
+                            "acoustic.f_max may be raised to 1e6 Hz)")
+        return f_max
 
     @staticmethod
     def _check_fits(key, diameter, inner_diameter, inner_height):

@@ -76,7 +76,9 @@ def _duration(seconds: float) -> str:
         return f"{seconds / 60:.3g} min"
     if seconds < 2 * 86400:
         return f"{seconds / 3600:.3g} h"
-    return f"{seconds / 86400:.3g} days"
+    if seconds < 365.25 * 86400:
+        return f"{seconds / 86400:.3g} days"
+    return f"{seconds / (365.25 * 86400):.3g} years"
 
 
 def _softening(scale: float) -> str:

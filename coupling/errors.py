@@ -5,8 +5,11 @@ text that says what is allowed; ``str(err)`` is a single readable line::
 
     drive.gamma = -1.0: must be > 0 (reduced acceleration A ω²/g)
 
-The CLI turns it into exit status 2. It subclasses :class:`ValueError` so that generic
-callers that catch ``ValueError`` keep working.
+The line is at most :data:`MAX_MESSAGE_CHARS` characters: values are shortened
+(:func:`format_value`), long keys and long explanations are cut with "…", so that a
+300-digit number or a pasted file never floods a terminal. The CLI turns it into exit
+status 2. It subclasses :class:`ValueError` so that generic callers that catch
+``ValueError`` keep working.
 """
 
 from __future__ import annotations
@@ -16,9 +19,11 @@ import math
 import re
 from pathlib import PurePath
 
-__all__ = ["CaseError", "CaseFileError", "MISSING", "format_key", "format_value"]
+__all__ = ["CaseError", "CaseFileError", "MISSING", "MAX_MESSAGE_CHARS", "cap_message", "format_key", "format_value"]
 
 _MAX_VALUE_CHARS = 80
+_MAX_KEY_CHARS = 120   # above the longest key a case can name with a quoted table name
+MAX_MESSAGE_CHARS = 200
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+\Z")  # \Z: "$" would let a trailing newline through
 
 
@@ -65,6 +70,11 @@ def _shorten(text: str, limit: int = _MAX_VALUE_CHARS) -> str:
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
+def cap_message(text: str) -> str:
+    """``text`` cut to :data:`MAX_MESSAGE_CHARS` characters (a "…" marks the cut)."""
+    return _shorten(text, MAX_MESSAGE_CHARS)
+
+
 def format_value(value) -> str:
     """A short, single-line, TOML-like rendering of a value for error messages."""
     if value is MISSING:
@@ -74,8 +84,12 @@ def format_value(value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
-        text = str(value) if abs(value) < 10**30 else f"{'-' if value < 0 else ''}(an integer of {len(str(abs(value)))} digits)"
-        return text
+        if abs(value) < 10**15:
+            return str(value)
+        try:
+            return f"{value:.6g}"
+        except OverflowError:  # beyond a float: say how long it is instead
+            return f"{'-' if value < 0 else ''}(an integer of {len(str(abs(value)))} digits)"
     if isinstance(value, float):
         if math.isnan(value):
             return "nan"
@@ -122,7 +136,7 @@ class CaseError(ValueError):
         super().__init__(self.key, value, self.allowed)
 
     def __str__(self) -> str:
-        return f"{self.key} = {format_value(self.value)}: {self.allowed}"
+        return cap_message(f"{_shorten(self.key, _MAX_KEY_CHARS)} = {format_value(self.value)}: {self.allowed}")
 
     def __reduce__(self):  # picklable (dask workers in sweeps)
         return (type(self), (self.key, self.value, self.allowed))
@@ -138,7 +152,7 @@ class CaseFileError(CaseError):
         super().__init__(str(path), MISSING, problem)
 
     def __str__(self) -> str:
-        return f"{self.key}: {self.allowed}"
+        return cap_message(f"{_shorten(self.key, _MAX_KEY_CHARS)}: {self.allowed}")
 
     def __reduce__(self):
         return (type(self), (self.key, self.allowed))

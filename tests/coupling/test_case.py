@@ -23,7 +23,7 @@ from coupling.case import (
     read_packing,
     resolve_case,
 )
-from coupling.errors import MISSING, CaseError, CaseFileError
+from coupling.errors import MAX_MESSAGE_CHARS, MISSING, CaseError, CaseFileError
 from coupling.materials import BUILTIN_MATERIALS, DEFAULT_INTERACTION, Interaction, Material
 
 REPO = Path(__file__).resolve().parents[2]
@@ -71,7 +71,7 @@ def expect_error(data, key, overrides=(), base_dir=None) -> CaseError:
     err = info.value
     assert err.key == key, str(err)
     assert key in str(err)
-    assert "\n" not in str(err)
+    assert "\n" not in str(err) and len(str(err)) <= MAX_MESSAGE_CHARS, str(err)
     return err
 
 
@@ -197,11 +197,33 @@ def test_dem_defaults():
     assert case.physics == ("dem",) and case.seed == 1 and case.source is None
 
 
-def test_device_choices():
-    for device in ("cpu", "cuda", "cuda:0", "cuda:3"):
+def test_device_choices(monkeypatch):
+    import coupling.case as case_module
+
+    monkeypatch.setattr(case_module, "_cuda_device_count", lambda: 2)
+    for device in ("cpu", "cuda", "cuda:0", "cuda:1"):
         assert resolve(state_e(), [f'dem.device="{device}"']).dem.device == device
+    err = expect_error(state_e(), "dem.device", ['dem.device="cuda:3"'])
+    assert "2 CUDA device(s)" in str(err) and '"cuda:1"' in str(err)
     for bad in ("gpu", "cuda:", "cuda:x", "CPU"):
         expect_error(state_e(), "dem.device", [f'dem.device="{bad}"'])
+    monkeypatch.setattr(case_module, "_cuda_device_count", lambda: 0)
+    err = expect_error(state_e(), "dem.device", ['dem.device="cuda"'])
+    assert "no CUDA device" in str(err) and '"cpu"' in str(err)
+    assert resolve(state_e(), ['dem.device="cpu"']).dem.device == "cpu"  # never asks Warp
+
+
+def test_cuda_device_is_looked_up_with_warp():
+    # the real count: where Warp finds no CUDA device a case naming one is refused before any
+    # compute (it used to pass check and fail in the run), where it finds one it resolves
+    import warp as wp
+    from coupling.case import _cuda_device_count
+
+    assert _cuda_device_count() == wp.get_cuda_device_count()
+    if _cuda_device_count() == 0:
+        expect_error(state_e(), "dem.device", ['dem.device="cuda"'])
+    else:
+        assert resolve(state_e(), ['dem.device="cuda"']).dem.device == "cuda"
 
 
 def test_container_mass_from_geometry():
@@ -486,8 +508,8 @@ def test_overfull_bed_says_why_with_numbers():
 
 def test_error_message_format():
     err = expect_error(state_e(), "drive.gamma", ["drive.gamma=-1.0"])
-    assert str(err) == "drive.gamma = -1.0: must be > 0 (reduced acceleration A ω²/g)"
-    assert err.value == -1.0 and "> 0" in err.allowed
+    assert str(err) == "drive.gamma = -1.0: must be in (0, 100] (reduced acceleration A ω²/g)"
+    assert err.value == -1.0 and "(0, 100]" in err.allowed
     assert isinstance(err, ValueError)
 
 
@@ -658,7 +680,7 @@ def test_mutated_case_loads_or_raises_case_error(muts):
     except CaseError as err:
         msg = str(err)
         assert err.key and err.key in msg
-        assert "\n" not in msg
+        assert "\n" not in msg and len(msg) <= MAX_MESSAGE_CHARS, msg
     else:
         assert isinstance(case, Case)
         json.dumps(case.to_dict(), allow_nan=False)
@@ -679,3 +701,157 @@ def test_a_drive_too_slow_to_vibrate_is_refused(f):
     # hypothesis found 1e-281 Hz: ω² underflowed to zero and A = Γ g / ω² divided by it
     err = expect_error(state_e(), "drive.frequency", [f"drive.frequency={f!r}"])
     assert "≥ 0.1" in err.allowed
+
+
+# ------------------------------------------------------------------ what check accepts must run --
+# Each of these passed check and then crashed, hung or wrote NaN in run (hardening issue, item 9).
+
+
+@pytest.mark.parametrize("override, key", [
+    # E² overflowed in the Hertz contact time (an OverflowError traceback)
+    ("materials.steel_304.youngs_modulus=1e300", "materials.steel_304.youngs_modulus"),
+    ("materials.steel_304.youngs_modulus=1e-300", "materials.steel_304.youngs_modulus"),
+    ("materials.steel_304.density=1e300", "materials.steel_304.density"),
+    ("materials.steel_304.density=1e-300", "materials.steel_304.density"),
+    ("dem.stiffness_scale=1e-300", "dem.stiffness_scale"),
+])
+def test_a_derived_quantity_that_overflows_names_the_key_that_caused_it(override, key):
+    err = expect_error(state_e(), key, ["particles.count=1000", override])
+    assert "overflow or vanish" in err.allowed and "finite number > 0" in err.allowed
+
+
+def test_a_container_mass_from_an_absurd_density_names_the_density():
+    err = expect_error(state_e(), "materials.pmma.density", ["materials.pmma.density=1e307"])
+    assert "9.82e+302 kg" in str(err) and "10000 kg" in str(err)
+
+
+@pytest.mark.parametrize("override, key, bound", [
+    ("container.inner_diameter=10.0", "container.inner_diameter", "(0, 1]"),
+    ("container.inner_height=1e308", "container.inner_height", "(0, 1]"),
+    ("container.wall_thickness=0.5", "container.wall_thickness", "(0, 0.1]"),
+    ("container.mass=1e300", "container.mass", "(0, 10000]"),
+    ("dem.settle_time=0", "dem.settle_time", "(0, 60]"),   # the settle ran no step and crashed
+    ("thermal.duration=1e9", "thermal.duration", "(0, 2.592e+06]"),
+    ("thermal.ambient_temperature=1e4", "thermal.ambient_temperature", "(0, 400]"),
+    ("thermal.time_step=1e-3", "thermal.time_step", "at most 1e+06 heat steps"),
+    ("drive.gamma=101", "drive.gamma", "(0, 100]"),
+    ("dem.gravity=1e4", "dem.gravity", "[0, 100]"),  # the settle lost balls and blamed the step
+])
+def test_inputs_that_size_a_run_have_finite_documented_bounds(override, key, bound):
+    err = expect_error(state_e(), key, [override])
+    assert bound in err.allowed
+
+
+def test_a_stroke_is_bounded_like_gamma():
+    # A = 1 cm at 100 Hz is Γ 403; with gravity off the peak acceleration has the same bound
+    err = expect_error(state_e(), "drive.amplitude", ["drive.amplitude=0.01"])
+    assert "Γ = A ω²/g = 403" in str(err) and "≤ 0.00248 m" in str(err)
+    err = expect_error(state_e(), "drive.amplitude", ["drive.amplitude=0.01", "dem.gravity=0"])
+    assert "A ω² = 3.95e+03 m/s²" in str(err)
+    assert resolve(state_e(), ["drive.amplitude=0.002"]).drive.gamma == pytest.approx(80.6, rel=1e-3)
+
+
+def test_memory_of_a_run_is_bounded_naming_its_largest_part():
+    # a metre-wide cup of half-millimetre balls: a neighbour grid of 1.8e3² x 1.8e3 cells
+    err = expect_error(state_e(), "container.inner_diameter",
+                       ["particles.count=10", "particles.diameter=5e-4", "container.inner_diameter=1.0",
+                        "container.inner_height=1.0", "container.wall_thickness=0.01", "container.mass=100.0"])
+    assert "neighbour grid" in str(err) and "16 GiB cap" in str(err)
+    err = expect_error(state_e(), "particles.count",
+                       ["particles.count=3000000", "container.inner_diameter=0.3", "container.inner_height=0.3"])
+    assert "particles" in str(err)
+    expect_error(state_e(), "drive.analysis_periods", ["drive.analysis_periods=1000000"])
+    expect_error(state_e(), "acoustic.segment", ['case.physics=["dem", "acoustic"]', "acoustic.segment=0.1"])
+    # the paper's own bed with sound is far below the cap
+    mem = resolve(state_e(), ['case.physics=["dem", "acoustic"]']).memory_estimate()
+    assert 0.1 * 2**30 < mem["total"] < 0.1 * mem["cap"]
+
+
+def test_band_edges_must_lie_below_the_top_the_records_resolve():
+    # a band above acoustic.f_max (default 150 kHz) had no energy: NaN levels in acoustic.nc
+    for edges in ("[20.0, 20e3, 200e3]", "[20.0, 150e3]"):
+        err = expect_error(state_e(), "acoustic.band_edges", [f"acoustic.band_edges={edges}"])
+        assert "< acoustic.f_max = 150000 Hz" in str(err)
+    err = expect_error(state_e(), "acoustic.f_max", ["acoustic.band_edges=[20.0, 200e3]", "acoustic.f_max=1e5"])
+    assert "(200000, 1e+06]" in str(err)
+    assert resolve(state_e(), ["acoustic.band_edges=[20.0, 200e3]", "acoustic.f_max=3e5"]).acoustic.f_max == 3e5
+
+
+def test_record_rate_must_resolve_the_drive():
+    # 2 samples per period put the drive on the Nyquist frequency: the impedance analysis failed
+    # after the whole DEM run ("harmonic 1 is at or above the Nyquist frequency")
+    for rate in (100.0, 200.0, 250.0):
+        err = expect_error(state_e(), "dem.record_rate", [f"dem.record_rate={rate}"])
+        assert "must be in [300, " in str(err)
+    assert resolve(state_e(), ["dem.record_rate=300.0"]).dem.record_rate == 300.0
+
+
+def test_drive_frequency_limit_is_the_one_that_applies():
+    # fast preset: dt = 5.3 us. With the default record rate 50 f the limit is 1/(50 dt) = 3756 Hz,
+    # not the 1/(20 dt) = 9389 Hz the message used to state while naming dem.record_rate
+    err = expect_error(state_e(), "drive.frequency", ['case.fidelity="fast"', "drive.frequency=5000"])
+    assert "≤ 3756 Hz with the default dem.record_rate" in str(err) and "up to 9389 Hz" in str(err)
+    err = expect_error(state_e(), "drive.frequency", ['case.fidelity="fast"', "drive.frequency=10000"])
+    assert "≤ 9389 Hz" in str(err)
+    # up to 9389 Hz with a record rate the drive period divides into whole steps
+    case = resolve(state_e(), ['case.fidelity="fast"', "drive.frequency=9000", "dem.record_rate=1.8e5"])
+    assert case.drive.frequency == 9000
+
+
+def test_the_step_the_run_takes_is_what_check_validated():
+    # the run fits whole steps into each record interval, lengthening dt: at 1 t_R, 2500 Hz and
+    # 20 records per period it ran at 1.88 t_R, where docs/stability.md finds energy created
+    from coupling.case import run_time_step
+    err = expect_error(state_e(), "dem.record_rate", ['case.fidelity="fast"', "dem.time_step_fraction=1",
+                                                      "drive.frequency=2500", "dem.record_rate=5e4"])
+    assert "1.88 t_R" in str(err) and "≤ 1.05 t_R" in str(err)
+    better = float(str(err).rsplit("dem.record_rate = ", 1)[1].split()[0])
+    case = resolve(state_e(), ['case.fidelity="fast"', "dem.time_step_fraction=1", "drive.frequency=2500",
+                               f"dem.record_rate={better}"])
+    step, samples, every = run_time_step(2500.0, better, case.dem.time_step)
+    assert step <= 1.05 * case.dem.rayleigh_time and samples * every >= 20
+
+
+@pytest.mark.parametrize("fidelity", ["fast", "standard"])
+def test_every_frequency_check_accepts_has_a_step_plan_within_the_bounds(fidelity):
+    from coupling.case import run_time_step
+    from coupling.dem_run import step_plan
+    accepted = 0
+    for f in (20.0, 100.0, 300.0, 700.0, 1000.0, 1500.0, 2000.0, 3000.0, 3700.0, 5000.0, 9000.0, 3e4, 1e5):
+        try:
+            case = resolve(state_e(), [f'case.fidelity="{fidelity}"', f"drive.frequency={f}"])
+        except CaseError as err:
+            assert err.key == "drive.frequency" and "\n" not in str(err)
+            continue
+        accepted += 1
+        plan = step_plan(case)
+        assert (plan["time_step"], plan["samples_per_period"], plan["record_every"]) == \
+            run_time_step(f, case.dem.record_rate, case.dem.time_step)
+        assert plan["time_step"] <= 1.05 * case.dem.rayleigh_time
+        assert plan["steps_per_period"] >= 20 and plan["samples_per_period"] >= 3
+        longer = plan["time_step"] > 1.05 * case.dem.time_step
+        assert longer == any("longer than asked" in w for w in case.warnings), (f, case.warnings)
+    assert accepted >= 8
+
+
+def test_a_cost_estimate_of_years_is_a_warning():
+    case = resolve(state_e(), ["dem.time_step_fraction=1e-6"])
+    cost = case.cost_estimate()
+    assert cost["estimated_seconds_shaken"] > 365 * 86400
+    assert any("years" in w and "particle-steps" in w for w in case.warnings)
+    assert not any("estimated at" in w for w in resolve(state_e()).warnings)
+
+
+@pytest.mark.parametrize("override", [
+    "particles.total_mass=1e300",
+    "particles.total_mass=1" + "0" * 300,
+    "particles.total_mass=1" + "0" * 299 + ".0",
+    "particles.count=1" + "0" * 300,
+    "drive.gammma" + "a" * 500 + "=1",
+    'case.name="' + "x" * 500 + '"',
+])
+def test_error_messages_stay_one_short_line(override):
+    with pytest.raises(CaseError) as info:
+        resolve(state_e(), [override])
+    msg = str(info.value)
+    assert "\n" not in msg and len(msg) <= MAX_MESSAGE_CHARS == 200, (len(msg), msg)

@@ -53,7 +53,7 @@ def test_check_with_fidelity_and_set():
 
 def test_check_bad_value_exits_2(tmp_path):
     proc = graindamp("check", STATE_E, "--set", "drive.gamma=-1")
-    assert_bad_case(proc, "drive.gamma", "-1", "> 0")
+    assert_bad_case(proc, "drive.gamma", "-1", "(0, 100]")
 
 
 def test_check_unknown_key_exits_2(tmp_path):
@@ -95,7 +95,7 @@ def fake_pipeline(monkeypatch):
 
     def run_case(case, out_dir):
         calls.append((case, out_dir))
-        if case.drive.gamma > 100:
+        if case.drive.gamma > 50:
             raise InstabilityError("kinetic energy blew up at t = 0.01 s")
         return Path(out_dir) / case.name
 
@@ -122,7 +122,7 @@ def test_run_default_out_dir(fake_pipeline):
 
 
 def test_run_instability_exits_3(fake_pipeline, capsys):
-    rc = cli.main(["run", str(QUICKSTART), "--set", "drive.gamma=500"])
+    rc = cli.main(["run", str(QUICKSTART), "--set", "drive.gamma=60"])
     assert rc == 3
     err = capsys.readouterr().err.splitlines()  # the case's warnings may come first
     assert any(line.startswith("unstable: kinetic energy blew up") for line in err)
@@ -175,3 +175,40 @@ def test_check_sweep_bad_point_exits_2(tmp_path):
 
 def test_check_sweep_refuses_overrides():
     assert_bad_case(graindamp("check", FIG6, "--set", "drive.gamma=2"), "--set", "[set]")
+
+
+# -- values that passed check and then crashed or hung run (hardening issue, item 9) ---------
+
+
+@pytest.mark.parametrize("override, needles", [
+    ("dem.settle_time=0", ["dem.settle_time = 0", "(0, 60]"]),
+    ("dem.record_rate=150", ["dem.record_rate = 150", "must be in [300, "]),
+    ("acoustic.band_edges=[20.0,20e3,200e3]", ["acoustic.band_edges", "< acoustic.f_max = 150000 Hz"]),
+    ("particles.total_mass=1e300", ["particles.total_mass = 1e+300", "particles"]),
+])
+def test_check_refuses_what_run_could_not_do(override, needles):
+    proc = graindamp("check", QUICKSTART, "--set", override)
+    assert_bad_case(proc, *needles)
+    assert len(proc.stderr.strip()) <= len("error: ") + 200
+
+
+def test_check_refuses_a_cuda_device_this_machine_lacks():
+    import warp as wp
+
+    from coupling.case import _cuda_device_count
+
+    proc = graindamp("check", QUICKSTART, "--set", 'dem.device="cuda"')
+    if _cuda_device_count() == 0:
+        # one line: Warp's banner and its missing-driver warning are held back
+        assert_bad_case(proc, "dem.device", "no CUDA device")
+    else:
+        assert proc.returncode == 0 and "device cuda" in proc.stdout and "Warp" not in proc.stdout
+        assert wp.get_cuda_device_count() > 0
+
+
+def test_check_warns_of_a_cost_of_years():
+    proc = graindamp("check", STATE_E, "--set", "dem.time_step_fraction=1e-6")
+    assert proc.returncode == 0, proc.stderr
+    warning = [line for line in proc.stdout.splitlines() if line.startswith("  - the DEM alone")]
+    assert len(warning) == 1 and "years" in warning[0]
+    assert "years" in next(line for line in proc.stdout.splitlines() if line.startswith("cost"))

@@ -239,7 +239,7 @@ def assert_bad_sweep(capsys, argv, *needles):
     ('base = "tiny.toml"\n[axes]\n"drive.gamma" = []\n', ['axes."drive.gamma"', "at least one"]),
     ('base = "tiny.toml"\n[axes]\n"drive.gamma" = 2.5\n', ['axes."drive.gamma"', "list"]),
     ('base = "tiny.toml"\n[axes]\n"drive.gamma" = [2, 2.0]\n', ['axes."drive.gamma"', "repeats"]),
-    ('base = "tiny.toml"\n[axes]\n"drive.gamma" = [2, -1]\n', ["drive.gamma = -1", "> 0", "tiny__gamma-1"]),
+    ('base = "tiny.toml"\n[axes]\n"drive.gamma" = [2, -1]\n', ["drive.gamma = -1", "(0, 100]", "tiny__gamma-1"]),
     ('base = "tiny.toml"\n[axes]\n"drive.frequncy" = [20]\n', ["drive.frequncy", "unknown key"]),
     ('base = "tiny.toml"\n[set]\n"case.fidelity" = "quick"\n[axes]\n"drive.gamma" = [2]\n', ["case.fidelity", "fast"]),
     ('base = "tiny.toml"\n[axes]\n"drive.gamma" = [2\n', ["s.toml", "invalid TOML"]),
