@@ -4,7 +4,8 @@ Warp prints a banner and a line per loaded module at INFO, and its native librar
 CUDA-driver warning to stderr when it finds no driver. A CPU run needs neither: the log level
 is WARNING from import on, and :func:`init` starts Warp with the process's stderr closed for
 the moment of start-up when the device asked for is the CPU. A CUDA run starts Warp as is,
-so a missing driver is still reported where it matters.
+so a missing driver is still reported where it matters; :func:`cuda_device_count` asks
+quietly, for a case check that must stay one line.
 """
 
 from __future__ import annotations
@@ -45,3 +46,9 @@ def init(device: str = "cpu") -> None:
             wp.init()
     else:
         wp.init()
+
+
+def cuda_device_count() -> int:
+    """CUDA devices Warp can use here; asking starts Warp quietly (a case check must stay one line)."""
+    init("cpu")
+    return int(wp.get_cuda_device_count())
