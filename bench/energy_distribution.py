@@ -23,7 +23,7 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from coupling.case import load_case  # noqa: E402
+from coupling.case.resolve import load_case  # noqa: E402
 from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
 
 CASES = {"a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_c_intermediate",
@@ -108,7 +108,7 @@ def fidelity_comparison(rows):
             f"higher fidelity's and its sound power level {min(dlw):+.2g} to {max(dlw):+.2g} dB off. The "
             "sound stage compresses softened impacts back to their Hertz durations (a single impact's band "
             "energies to 2 %, tests/coupling/test_sound.py) and keeps the loads of balls held against the "
-            "walls on the real clock (coupling.wall_events); compressing those loads too had put the fast "
+            "walls on the real clock (coupling.stages.wall_events); compressing those loads too had put the fast "
             "preset 7 dB high (docs/held_contacts.md). Use fast for a first look at the motion, the heat "
             "and the sound; quote standard fidelity's sound levels.", ""]
 
@@ -138,7 +138,7 @@ def write(rows):
         "thermal + acoustic, 2 h of heat. Fidelity and periods per row as given (the case files ask for "
         "standard with 20 + 20 periods, which takes hours per state here: see docs/performance.md).",
         "",
-        "Shares (definitions in `coupling/share.py` and in energy.nc's `share` attributes): paper view "
+        "Shares (definitions in `coupling/analysis/share.py` and in energy.nc's `share` attributes): paper view "
         "α_c = cot φ (eq. 19), α_a = Q_A/Q (eq. 28), α_h = Q_H/Q (eq. 36) with the paper's Q of eq. 38, "
         "α_o = 1 − the rest; ledger view: fractions of the true input work, collision + acoustic + other = 1, "
         "thermal = heat still stored after 2 h over the heat run's input (part of collision).",

@@ -44,7 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from coupling import checkpoint  # noqa: E402
-from coupling.case import load_case  # noqa: E402
+from coupling.case.resolve import load_case  # noqa: E402
 from coupling.pipeline import _heat_stage, recorded_case_matches, run_case  # noqa: E402
 
 OUT = ROOT / "out" / "fidelity"
@@ -207,8 +207,8 @@ def heat_rows(state, ref_result):
 
 def sound_rows(state, ref_result):
     """Sound knobs: the sound stage on the reference run's state, restored before every row."""
-    from coupling.sound import acoustic_dataset
-    from coupling.sound_field import field_windows
+    from coupling.stages.sound import acoustic_dataset
+    from coupling.stages.sound_field import field_windows
 
     dem, sound = ref_result.stages["dem"], ref_result.stages["sound"]
     sim = dem["sim"]
@@ -248,7 +248,7 @@ def main(argv=None):
                 seen.setdefault(key, row_id)
             rows[state] = res
             labels[state] = res["ref"]["state"]
-        saved = OUT / state / "stages.npz"  # data only (coupling.checkpoint): nothing read back runs code
+        saved = OUT / state / "stages.npz"  # data only (coupling.output.checkpoint): nothing read back runs code
         if args.part in ("all", "stages"):
             # heat and sound rows work on a standard-dt run held in memory (its DEM state and window)
             base = run_row(state, "base", ["dem.time_step_fraction=0.2"], keep=True)["result"]

@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 import xarray as xr  # noqa: E402
 
 from coupling import sweep as sweep_mod  # noqa: E402
-from coupling.report_figures import state_map_figure, sweep_share_figure  # noqa: E402
+from coupling.report.figures import state_map_figure, sweep_share_figure  # noqa: E402
 
 DOC = ROOT / "docs" / "fig6.md"
 
@@ -69,7 +69,7 @@ def _point_row(point, directory: Path) -> dict:
         lw = a.sound_power_level
         # both paths radiate into the room: their powers add
         row["L_W"] = float(10 * math.log10(sum(10 ** (float(v) / 10) for v in lw.values)))
-        # points run before coupling.wall_events compressed held wall contacts at softened stiffness
+        # points run before coupling.stages.wall_events compressed held wall contacts at softened stiffness
         row["sound_prefix"] = point.case.dem.stiffness_scale < 1 and "wall_held_contacts" not in a.attrs
     else:
         row["L_W"] = math.nan
@@ -190,7 +190,7 @@ def write_doc(sweep, out_dir: Path, rows: dict, missing: list[str], elapsed: flo
         "",
         "## The state map",
         "",
-        "Labels from `coupling/states.py`, whose thresholds were placed on the five states of "
+        "Labels from `coupling/analysis/states.py`, whose thresholds were placed on the five states of "
         "docs/vibration_states.md (fast preset, 10 + 10 periods); every other point here is a "
         "prediction. Bold: a label the paper's text contradicts.",
         "",
@@ -227,7 +227,7 @@ def write_doc(sweep, out_dir: Path, rows: dict, missing: list[str], elapsed: flo
                    f"{r['wall_time']:.0f} |")
     if stale:
         out += ["", f"† {len(stale)} point(s) ran before the sound stage kept held wall contacts off the compressed "
-                "clock (coupling.wall_events): at the fast preset their sound power level and acoustic share read "
+                "clock (coupling.stages.wall_events): at the fast preset their sound power level and acoustic share read "
                 "about 7 dB (5 times) high (docs/held_contacts.md). The motion, the other shares and the heat are "
                 "not affected."]
     out += ["", "Paper-view shares (α_c = cot φ, α_a and α_h against the paper's Q of eq. 38; "
@@ -269,7 +269,7 @@ def main():
         records.append(rec)
         rows[(float(p.case.drive.frequency), float(p.case.drive.gamma))] = _point_row(p, points_dir)
     if args.no_run:
-        from coupling.outputs import write_dataset
+        from coupling.output.files import write_dataset
         write_dataset(sweep_mod.combine(sweep, args.out, records), sweep.directory(args.out) / "sweep.nc")
     write_doc(sweep, Path(args.out), rows, missing, elapsed, args.workers, Path(args.doc))
 

@@ -3,12 +3,12 @@
 For each of the paper's states c, d, e this runs the fast preset (10 + 10 periods, DEM and
 sound only) once and records every particle-wall contact of the analysis window (key, wall
 patch, normal force per sound sample; cached in out/held_contacts/). The records are then
-replayed through the wall path of coupling.sound in several ways:
+replayed through the wall path of coupling.stages.sound in several ways:
 
 - `compress all`: the whole patch force compressed in time by c = s^(2/5), as the sound stage
-  did before coupling.wall_events;
+  did before coupling.stages.wall_events;
 - `held kept, factor F`: contacts longer than F Hertz times of a 1 cm/s impact kept on the real
-  clock (coupling.wall_events), with or without their landings compressed.
+  clock (coupling.stages.wall_events), with or without their landings compressed.
 
 Each is compared, as band power of the wall path, with the standard-fidelity run of the same
 state that bench/energy_distribution.py left in out/energy_distribution/. Writes
@@ -34,9 +34,9 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 from acoustic.sources import band_energies  # noqa: E402
-from coupling.case import load_case  # noqa: E402
-from coupling.sound import SoundRecorder, band_labels, held_contact_threshold  # noqa: E402
-from coupling.wall_events import WallImpactSeparator  # noqa: E402
+from coupling.case.resolve import load_case  # noqa: E402
+from coupling.stages.sound import SoundRecorder, band_labels, held_contact_threshold  # noqa: E402
+from coupling.stages.wall_events import WallImpactSeparator  # noqa: E402
 
 CASES = {"c": "state_c_intermediate", "d": "state_d_strong", "e": "state_e_gas_like"}
 OUT = ROOT / "out" / "held_contacts"
@@ -52,7 +52,7 @@ def fast_case(state):
 
 def record(state) -> dict:
     """The analysis window's particle-wall contacts of the fast run (cached by case identity)."""
-    from coupling.dem_run import run_dem, step_plan
+    from coupling.stages.dem import run_dem, step_plan
 
     case = fast_case(state)
     path, stamp = OUT / f"contacts_{state}.npz", OUT / f"contacts_{state}.json"
@@ -136,7 +136,7 @@ def main():
     ap.add_argument("--factors", default="1.5,3,5")
     args = ap.parse_args()
     factors = [float(x) for x in args.factors.split(",")]
-    variants = [("compress all (before coupling.wall_events)", None, False)]
+    variants = [("compress all (before coupling.stages.wall_events)", None, False)]
     variants += [(f"held kept, factor {f:g}, landings softened", f, False) for f in factors]
     variants += [(f"held kept, factor {f:g}, landings compressed" + (" (the default)" if f == 3 else ""), f, True)
                  for f in factors]
@@ -168,7 +168,7 @@ def main():
         "",
         f"Measured by `bench/held_contacts.py` on {_dt.date.today().isoformat()} (2-core CPU, no GPU) on the paper's "
         "bed (17,048 steel balls of 2 mm, 557 g, closed PMMA cup). Each row replays the same recorded contacts of one "
-        "fast-preset run through the wall path (plate model and stiffness roll-off of coupling.sound), a different way "
+        "fast-preset run through the wall path (plate model and stiffness roll-off of coupling.stages.sound), a different way "
         "each; figures are the band power against standard fidelity's run of the same state, in dB. The standard runs "
         "are short (5 + 10 periods for c and e, 2 + 3 for d: docs/energy_distribution.md), so each reference carries "
         "its own window's scatter.",
@@ -177,12 +177,12 @@ def main():
         "against a wall by the bed's weight and drive-rate load are no softening artefact; compressing them moves the "
         "drive harmonics up by 1/c = 6.3 with 6.3 times the amplitude, into the band where the walls radiate "
         "(tests/coupling/test_sound.py: a ball held on a shaken bottom came out 25 times its analytic audible energy). "
-        "coupling.wall_events keeps contacts longer than F Hertz times of a 1 cm/s impact on the real clock and "
+        "coupling.stages.wall_events keeps contacts longer than F Hertz times of a 1 cm/s impact on the real clock and "
         "compresses the rest; the landing that starts a held contact (its first peak above a straight loading ramp) "
         "can be compressed with the impacts.",
         "",
         *lines,
-        "The factor 3 with landings compressed is what coupling.sound uses (HELD_CONTACT_FACTOR). It was chosen on "
+        "The factor 3 with landings compressed is what coupling.stages.sound uses (HELD_CONTACT_FACTOR). It was chosen on "
         "states c and e; d was measured after. The spread between factors shows how much of a bed's wall sound comes "
         "from contacts lasting a few Hertz times, which neither clock describes exactly: fast-preset sound levels are "
         "an estimate to within a few dB, and standard fidelity is the answer to quote.",

@@ -7,7 +7,7 @@ Measures, on this machine, and writes docs/stability.md (every number in it come
 * A. binary impacts: the realised restitution of a head-on impact of two 2 mm steel balls
   against the requested e, over the time step (in Rayleigh times t_R), impact speed, contact
   softening and where the first touch falls between two steps. The error depends on e and on
-  the steps the contact lasts, t_c / dt, only; this sets the soft bound of coupling/case.py
+  the steps the contact lasts, t_c / dt, only; this sets the soft bound of coupling/case/resolve.py
   (MIN_STEPS_PER_CONTACT) and, with B, the hard one (MAX_TIME_STEP_FRACTION).
 * B. the energy ledger of vibrated beds over dt / t_R, at the fast and standard presets, past
   the hard bound too (validation lifted for these rows, marked "forced").
@@ -42,10 +42,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "stability"))
 
 from coupling import checkpoint  # noqa: E402
-import coupling.case as case_mod  # noqa: E402
-from coupling.case import (MAX_TIME_STEP_FRACTION, MIN_STEPS_PER_CONTACT, hertz_contact_time,  # noqa: E402
+import coupling.case.resolve as case_mod  # noqa: E402
+from coupling.case.resolve import (MAX_TIME_STEP_FRACTION, MIN_STEPS_PER_CONTACT, hertz_contact_time,  # noqa: E402
                            min_steps_per_contact, resolve_case)
-from coupling.errors import CaseError  # noqa: E402
+from coupling.case.errors import CaseError  # noqa: E402
 from dem.errors import InstabilityError  # noqa: E402
 from dem.model import Container, Drive, Elastic, Friction, build_model, rayleigh_time  # noqa: E402
 from stability_support import UNDEFINED, audit, burst_run  # noqa: E402
@@ -473,7 +473,7 @@ def write_doc(path, A, B, C, D, E, total, quick):
     soft = {e: steps_needed(A["points"], e) for e in A["es"]}
     at = {p[:4]: p[5] for p in A["points"]}
     get = lambda e, scale, v, fr: at.get((e, scale, v, fr), math.nan)
-    w(f"* **DEM time step, hard: dt ≤ {MAX_TIME_STEP_FRACTION:g} t_R** (`coupling.case.MAX_TIME_STEP_FRACTION`; "
+    w(f"* **DEM time step, hard: dt ≤ {MAX_TIME_STEP_FRACTION:g} t_R** (`coupling.case.resolve.MAX_TIME_STEP_FRACTION`; "
       "a larger `dem.time_step` or `dem.time_step_fraction` is refused, exit 2, naming the key, the value "
       f"and the range in Rayleigh times). Measured: {say('impacts', 'diverge', 'survived')}. The bound is 1 "
       "and not lower so that the paper's 1e-6 s (0.94 t_R of a 2 mm steel ball) stays reproducible.")
@@ -483,7 +483,7 @@ def write_doc(path, A, B, C, D, E, total, quick):
       "(printed on stderr by `graindamp run`, listed by `graindamp check`, kept in manifest.json under "
       "case.warnings). Lower restitution needs more steps: the dashpot's explicit update fails first.")
     w("")
-    w("  | e | steps needed (coupling/case.py) | measured: most steps that missed 5 % | measured: fewest steps above which all are within 5 % |")
+    w("  | e | steps needed (coupling/case/resolve.py) | measured: most steps that missed 5 % | measured: fewest steps above which all are within 5 % |")
     w("  |---|---|---|---|")
     for e in A["es"]:
         w(f"  | {e:g} | {min_steps_per_contact(e):.3g} | {soft[e][0]:.3g} | {soft[e][1]:.3g} |")
@@ -598,7 +598,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    saved = out / "results.npz"  # data only (coupling.checkpoint): nothing read back runs code
+    saved = out / "results.npz"  # data only (coupling.output.checkpoint): nothing read back runs code
     if args.render:
         results, why = checkpoint.read(saved, {}, {})
         if results is None:

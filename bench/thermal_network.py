@@ -6,7 +6,7 @@
    from thermal.conductance (overlaps −0.5 µm … 20 nm), mixing links for D_self = 1e-7 m²/s,
    wall links for balls near the side and bottom, particle–air links on the free surface,
    0.5 W of dissipation, natural convection and radiation on all outer faces.
-2. *Heat stage* (coupling.heat.run_heat): the paper's bed, 17 048 balls of 2 mm in the
+2. *Heat stage* (coupling.stages.heat.run_heat): the paper's bed, 17 048 balls of 2 mm in the
    Φ72 × 37.5 mm PMMA cup with its lid, a DEM-like window of K = 20 snapshots, 2 h at
    Δt = 10 s (BDF2), from the snapshots to thermal.nc and the energy.nc variables. The bed is
    a settled DEM bed of 17 048 balls from the DEM's bed cache when one is there (``--bed
@@ -120,7 +120,7 @@ def bench_network(coordination: float, dt: float, duration: float) -> dict:
 # ------------------------------------------------------------------ 2. heat stage
 
 def paper_case(duration: float, dt: float):
-    from coupling.case import resolve_case
+    from coupling.case.resolve import resolve_case
     return resolve_case({
         "case": {"name": "bench_heat", "seed": 1, "physics": ["dem", "thermal"], "fidelity": "fast"},
         "particles": {"material": "steel_304", "diameter": 2 * RADIUS, "count": N},
@@ -175,7 +175,7 @@ def find_bed(spec: str):
 
 
 def heat_window(x0: np.ndarray, stiffness_scale: float, k: int = 20, seed: int = 0):
-    from coupling.heat import HeatWindow
+    from coupling.stages.heat import HeatWindow
     rng = np.random.default_rng(seed)
     pos = x0[None] + np.cumsum(rng.normal(0.0, 2e-5, (k, N, 3)), axis=0) \
         + rng.normal(0.0, 3e-7, (k, N, 3))
@@ -195,7 +195,7 @@ def heat_window(x0: np.ndarray, stiffness_scale: float, k: int = 20, seed: int =
 
 
 def bench_heat_stage(bed: str, duration: float, dt: float) -> dict:
-    from coupling.heat import run_heat
+    from coupling.stages.heat import run_heat
     case = paper_case(duration, dt)
     x0, what = find_bed(bed)
     win = heat_window(x0, case.dem.stiffness_scale)
@@ -235,7 +235,7 @@ def report(net: dict, heat: dict, quick: bool) -> str:
         f"{os.cpu_count()} cores, Python {platform.python_version()}, SciPy {scipy.__version__}, {day}; "
         f"load average {net['load_average']:.2f} at the start (a shared machine: absolute times are noisy).",
         "",
-        "## Heat stage: `coupling.heat.run_heat` on the paper's bed",
+        "## Heat stage: `coupling.stages.heat.run_heat` on the paper's bed",
         "",
         f"{heat['particles']} balls of 2 mm in the Φ72 × 37.5 mm PMMA cup with lid; {heat['bed']}; "
         f"K = {heat['snapshots']} snapshots; {heat['duration_s'] / 3600:g} h at Δt = {heat['dt_s']:g} s "
@@ -268,7 +268,7 @@ def report(net: dict, heat: dict, quick: bool) -> str:
         f"| α_h paper / budget | {heat['alpha_h_paper']:.3f} / {heat['alpha_h_budget']:.3f} |",
         "",
         "The time stepping is one SuperLU solve per step with the factors of the nested-dissection "
-        "ordered system (`coupling.heat.OrderedThermalSolver`), plus a refactorisation when an outer "
+        "ordered system (`coupling.stages.heat.OrderedThermalSolver`), plus a refactorisation when an outer "
         "face's exchange coefficient drifts by more than 15 %.",
         "",
         "## Network solver alone: `thermal.solver.ThermalSolver`",

@@ -18,9 +18,9 @@ import time
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from coupling.case import load_case  # noqa: E402
+from coupling.case.resolve import load_case  # noqa: E402
 from coupling.pipeline import run_case  # noqa: E402
-from coupling.states import classify, state_metrics  # noqa: E402
+from coupling.analysis.states import classify, state_metrics  # noqa: E402
 
 CASES = {"a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_c_intermediate",
          "d": "state_d_strong", "e": "state_e_gas_like"}
@@ -69,7 +69,7 @@ def write_doc(rows, args):
              f"Measured by `bench/vibration_states.py --fidelity {args.fidelity} --transient {args.transient} "
              f"--analysis {args.analysis}`: 17,048 steel balls of 2 mm (557 g) in the paper's cup, "
              f"{time.strftime('%Y-%m-%d')}. The classifier and its thresholds are documented in "
-             "`coupling/states.py`.", "",
+             "`coupling/analysis/states.py`.", "",
              "| state | drive | paper | graindamp | P_in (W) | P_in eq. 15 (W) | loss factor | T_g / (Aω)² | flight fraction | lift / d | coordination | closure | wall time (s) |",
              "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for key, paper, label, m in rows:
@@ -80,7 +80,7 @@ def write_doc(rows, args):
     ok = all(p == g for _, p, g, _ in rows)
     lines += ["", f"All labels match the paper: {'yes' if ok else 'no'}.", "",
               "Reading the table:", "",
-              "- The classifier's thresholds were placed after these runs (see `coupling/states.py`), so "
+              "- The classifier's thresholds were placed after these runs (see `coupling/analysis/states.py`), so "
               "matching labels show the measured quantities separate the states, not yet that the "
               "thresholds predict new points.",
               "- `fast` softens contacts 100x. That lowers the bed's contact resonance to a few hundred Hz: "

@@ -29,9 +29,9 @@ import sys
 from pathlib import Path
 
 from coupling import interrupt
-from coupling.case import FIDELITY_CHOICES, Case, load_case
-from coupling.errors import CaseError
-from coupling.run_folder import OutputError, check_out_dir, io_line
+from coupling.case.resolve import FIDELITY_CHOICES, Case, load_case
+from coupling.case.errors import CaseError
+from coupling.output.run_folder import OutputError, check_out_dir, io_line
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
@@ -319,7 +319,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from coupling.report import NotAReportDirectory, make_report
+    from coupling.report.summary import NotAReportDirectory, make_report
 
     try:
         written = make_report(args.directory)

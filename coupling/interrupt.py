@@ -2,7 +2,7 @@
 
 :func:`handlers` installs the handlers (the CLI does, in its main thread: Python takes signals
 there only). A first signal records a stop request. Between :func:`defer` and :func:`undefer` (the DEM's drive,
-coupling.dem_run) nothing is raised: the DEM's state is only consistent between steps, so the
+coupling.stages.dem) nothing is raised: the DEM's state is only consistent between steps, so the
 drive looks at the request at the end of each drive period, writes its checkpoint there and
 raises :class:`Interrupted`. Anywhere else (settling, the heat and sound stages, writing the
 outputs, a sweep's main process) there is no state to save, and the handler raises

@@ -2,7 +2,7 @@
 
 Only the physics a case lists runs. This stage of the project runs the DEM and writes
 ``dem.nc``, ``energy.nc`` and ``manifest.json``; the heat and sound stages join here.
-A run owns its folder (coupling.run_folder): checked and locked before any compute, and
+A run owns its folder (coupling.output.run_folder): checked and locked before any compute, and
 cleared of an earlier run's files but its checkpoint (see :func:`run_case`).
 """
 
@@ -19,14 +19,14 @@ import time as _time
 import numpy as np
 import xarray as xr
 
-from coupling.dem_run import CHECKPOINT_NAME, energy_dataset, run_dem
-from coupling.figures import ke_profile_figure
+from coupling.stages.dem import CHECKPOINT_NAME, energy_dataset, run_dem
+from coupling.output.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
-from coupling.outputs import atomic_write, write_dataset, write_json
+from coupling.output.files import atomic_write, write_dataset, write_json
 from coupling.progress import Progress
-from coupling.states import classify, state_metrics
-from coupling.vibration import response_variables
-from coupling.vtu import has_container_field, write_container_vtu, write_particles_vtu
+from coupling.analysis.states import classify, state_metrics
+from coupling.analysis.vibration import response_variables
+from coupling.output.vtu import has_container_field, write_container_vtu, write_particles_vtu
 
 
 @dataclass
@@ -64,7 +64,7 @@ def _versions() -> dict:
 
 
 def _as_case(case):
-    from coupling.case import Case, load_case, resolve_case
+    from coupling.case.resolve import Case, load_case, resolve_case
     if isinstance(case, Case):
         return case
     if isinstance(case, dict):
@@ -83,7 +83,7 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
              checkpoint_every: float = 300.0) -> Result:
     """Run a case (a Case, a path to a TOML file, or a dict) and write its outputs.
 
-    The run owns DIR/<name>/ (coupling.run_folder). Before any compute it refuses a folder it
+    The run owns DIR/<name>/ (coupling.output.run_folder). Before any compute it refuses a folder it
     cannot use (an empty DIR, a file in the way, a symbolic link, no write permission, a
     read-only or full file system, a folder of files no run wrote) with an OutputError that
     names the path and the cause; it then locks the folder (DIR/<name>/.lock: a second run
@@ -94,7 +94,7 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
     resuming would only diverge again); a run killed or interrupted its checkpoint, if it got
     to one (and any outputs it had finished writing).
 
-    The DEM stage saves a checkpoint (DIR/<name>/checkpoint.npz, data only: coupling.checkpoint)
+    The DEM stage saves a checkpoint (DIR/<name>/checkpoint.npz, data only: coupling.output.checkpoint)
     every ``checkpoint_every`` seconds of wall time (at the end of a drive period; 170 MB for
     17k balls with sound, so not every minute), and at the end of the drive period in which
     SIGINT or SIGTERM came when the caller installed coupling.interrupt's handlers (the CLI
@@ -102,7 +102,8 @@ def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool 
     ``resume`` a run of the same resolved case continues from it and ends with the outputs of
     an uninterrupted run. It is removed once the run is done.
     """
-    from coupling import interrupt, run_folder
+    from coupling import interrupt
+    from coupling.output import run_folder
 
     case = _as_case(case)
     out = run_folder.prepare(out_dir, case.name)
@@ -134,8 +135,8 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
     try:
         sound = None
         if "acoustic" in case.physics:
-            from coupling.dem_run import step_plan
-            from coupling.sound import SoundRecorder
+            from coupling.stages.dem import step_plan
+            from coupling.stages.sound import SoundRecorder
             sound = SoundRecorder(case, step_plan(case)["time_step"])
         ckpt = out / CHECKPOINT_NAME
         dem = run_dem(case, progress=prog, on_forces=sound,
@@ -191,7 +192,7 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         heat_times["heat"] = _time.perf_counter() - t0
         cpu_stage["heat"] = _time.process_time() - c0
     if case.drive.frequency > 0:
-        from coupling.share import input_energy_paper, with_share
+        from coupling.analysis.share import input_energy_paper, with_share
         energy = with_share(energy, case, input_energy_paper(series, float(dem["model"].mass.sum()),
                                                              case.drive.frequency))
     t0 = _time.perf_counter()
@@ -229,8 +230,8 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
 
 
 def _heat_stage(case, dem, energy, progress):
-    """DEM window -> heat sources, links and hours of heat (coupling.heat)."""
-    from coupling.heat import HeatWindow, run_heat
+    """DEM window -> heat sources, links and hours of heat (coupling.stages.heat)."""
+    from coupling.stages.heat import HeatWindow, run_heat
 
     w = dem["window"]
     particle_power, wall_power = w.powers()
@@ -242,14 +243,14 @@ def _heat_stage(case, dem, energy, progress):
 
 
 def _sound_stage(case, dem, sound, energy, attrs, progress=None):
-    """Analysis-window source records -> band energies by path (coupling.sound)."""
-    from coupling.sound import acoustic_dataset
+    """Analysis-window source records -> band energies by path (coupling.stages.sound)."""
+    from coupling.stages.sound import acoustic_dataset
 
     sound.flush()
     window = float(energy.attrs["window_end"] - energy.attrs["window_start"])
     calibration = None
     if case.acoustic.method == "field":
-        from coupling.sound_field import field_windows
+        from coupling.stages.sound_field import field_windows
         calibration = field_windows(case, dem, progress=progress)
     return acoustic_dataset(case, sound, window, attrs, field=calibration)
 
@@ -257,7 +258,7 @@ def _sound_stage(case, dem, sound, energy, attrs, progress=None):
 def recorded_case_matches(stored: dict | None, case) -> bool:
     """Whether a manifest's recorded case is this case (``Case.identity``) on every key it
     recorded: keys the case gained since, at their defaults, do not make a finished run stale."""
-    from coupling.case import IDENTITY_IGNORED
+    from coupling.case.resolve import IDENTITY_IGNORED
 
     def same(a, b):
         if isinstance(a, dict) and isinstance(b, dict):

@@ -14,7 +14,7 @@ Keys in ``[set]`` and ``[axes]`` are dotted keys with the meaning of ``--set`` (
 pairs included: an axis over ``drive.amplitude`` drops the base case's ``drive.gamma``);
 unquoted dotted keys (nested tables) work too. :func:`load_sweep` validates the file and
 resolves every point's case before anything runs, so a bad value anywhere is one
-:class:`~coupling.errors.CaseError` (exit 2), never a failed point hours into a sweep. The
+:class:`~coupling.case.errors.CaseError` (exit 2), never a failed point hours into a sweep. The
 sweep file and its base are read only when they are regular files of at most
 :data:`MAX_TOML_BYTES` (dem.files): a base naming a FIFO, a device or a directory is refused.
 
@@ -86,9 +86,11 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling import interrupt, run_folder
-from coupling.case import Case, _is_safe_name, apply_overrides, resolve_case
-from coupling.errors import MISSING, CaseError, CaseFileError, format_key, format_value
+from coupling import interrupt
+
+from coupling.output import run_folder
+from coupling.case.resolve import Case, _is_safe_name, apply_overrides, resolve_case
+from coupling.case.errors import MISSING, CaseError, CaseFileError, format_key, format_value
 from dem.files import read_regular_file
 
 __all__ = ["Axis", "Point", "Sweep", "SweepResult", "is_sweep_file", "load_sweep", "run_sweep", "run_point", "combine"]
@@ -594,10 +596,10 @@ def run_sweep(sweep, out_dir="out", *, workers: int = 2, scheduler: str | None =
 
     Before any worker starts, the sweep folder is created and proven writable, and locked
     (``.sweep.lock``: a second sweep into it is refused) until sweep.nc is written: a
-    coupling.run_folder.OutputError otherwise. A SIGINT or SIGTERM in this process (with
+    coupling.output.run_folder.OutputError otherwise. A SIGINT or SIGTERM in this process (with
     coupling.interrupt's handlers installed) has the running points checkpoint and raises
     coupling.interrupt.Interrupted, with ``points`` naming those that left a checkpoint."""
-    from coupling.outputs import write_dataset
+    from coupling.output.files import write_dataset
 
     if not isinstance(sweep, Sweep):
         sweep = load_sweep(sweep)

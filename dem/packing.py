@@ -16,7 +16,7 @@ before it was quiescent is handed to the run that settled it (its report says so
 forgotten, so that a case with a longer budget or a stricter tolerance settles afresh.
 
 Packing files (:func:`load_packing`, :func:`read_packing`) are the one reader of beds given as
-CSV, used by both ``graindamp check`` (through coupling.case) and ``run``. The format:
+CSV, used by both ``graindamp check`` (through coupling.case.resolve) and ``run``. The format:
 
 - UTF-8 text; a byte-order mark at the start is allowed (spreadsheets write one).
 - Blank lines, and lines whose first character other than a space is ``#``, are skipped
@@ -32,7 +32,7 @@ CSV, used by both ``graindamp check`` (through coupling.case) and ``run``. The f
   radius (beds exported from a DEM code overlap by nanometres; half-overlapping balls would
   start the run with a large elastic energy that the ledger books as input).
 
-Where the balls are relative to the container is the caller's to check (coupling.case).
+Where the balls are relative to the container is the caller's to check (coupling.case.resolve).
 """
 
 from array import array

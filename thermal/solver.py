@@ -181,7 +181,7 @@ class ThermalSolver:
             raise ValueError(f"relinearise_tol = {relinearise_tol}: must be > 0")
         self.scheme = scheme
         # SuperLU column ordering; "NATURAL" when the caller has numbered the nodes with a
-        # fill-reducing order of its own (coupling.heat uses nested dissection)
+        # fill-reducing order of its own (coupling.stages.heat uses nested dissection)
         self.ordering = ordering
         self.relinearise_tol = float(relinearise_tol)
         self.ambient_temperature = float(ambient_temperature)

@@ -1,7 +1,7 @@
 """Effective conductivity of a settled DEM bed through the heat model's contact network.
 
 A settled packing of 2 mm steel balls in air, its links built by the heat stage
-(coupling.heat.pair_links: solid spot + gas gap with rarefaction, softened-stiffness
+(coupling.stages.heat.pair_links: solid spot + gas gap with rarefaction, softened-stiffness
 correction), bottom layer held at 1 K, top layer at 0: the steady heat flow over the core's
 temperature gradient is the bed's effective conductivity, which must fall in the band of the
 Zehner–Schlünder model for its porosity and k_s/k_f.
@@ -15,8 +15,8 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import spsolve
 
-from coupling.case import resolve_case
-from coupling.heat import HeatWindow, pair_links
+from coupling.case.resolve import resolve_case
+from coupling.stages.heat import HeatWindow, pair_links
 from dem.model import Container, Drive, Elastic, Friction, build_model, rayleigh_time
 from dem.packing import settled_bed
 from thermal.air import Air

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from coupling.case import (
+from coupling.case.resolve import (
     ASSUMED_PARTICLE_STEPS_PER_S,
     FIDELITY_PRESETS,
     Case,
@@ -25,8 +25,8 @@ from coupling.case import (
     read_packing,
     resolve_case,
 )
-from coupling.errors import MAX_MESSAGE_CHARS, MISSING, CaseError, CaseFileError
-from coupling.materials import BUILTIN_MATERIALS, DEFAULT_INTERACTION, Interaction, Material
+from coupling.case.errors import MAX_MESSAGE_CHARS, MISSING, CaseError, CaseFileError
+from coupling.case.materials import BUILTIN_MATERIALS, DEFAULT_INTERACTION, Interaction, Material
 
 REPO = Path(__file__).resolve().parents[2]
 G = 9.79  # default dem.gravity (paper)
@@ -200,7 +200,7 @@ def test_dem_defaults():
 
 
 def test_device_choices(monkeypatch):
-    import coupling.case as case_module
+    import coupling.case.resolve as case_module
 
     monkeypatch.setattr(case_module, "_cuda_device_count", lambda: 2)
     for device in ("cpu", "cuda", "cuda:0", "cuda:1"):
@@ -219,7 +219,7 @@ def test_cuda_device_is_looked_up_with_warp():
     # the real count: where Warp finds no CUDA device a case naming one is refused before any
     # compute (it used to pass check and fail in the run), where it finds one it resolves
     import warp as wp
-    from coupling.case import _cuda_device_count
+    from coupling.case.resolve import _cuda_device_count
 
     assert _cuda_device_count() == wp.get_cuda_device_count()
     if _cuda_device_count() == 0:
@@ -609,8 +609,8 @@ def test_packing_errors(tmp_path):
 
 
 def test_packing_comment_line_and_extra_column_agree_in_check_and_run(tmp_path):
-    """check (resolve_case) and run (coupling.dem_run.build) read a packing with one reader."""
-    from coupling.dem_run import build
+    """check (resolve_case) and run (coupling.stages.dem.build) read a packing with one reader."""
+    from coupling.stages.dem import build
     from dem.packing import read_packing as run_reader
 
     (tmp_path / "bed.csv").write_text("# exported bed, m\nid,x,y,z,radius\n1,0.0,0.0,0.001,0.001\n"
@@ -889,7 +889,7 @@ def test_drive_frequency_limit_is_the_one_that_applies():
 def test_the_step_the_run_takes_is_what_check_validated():
     # the run fits whole steps into each record interval, lengthening dt: at 1 t_R, 2500 Hz and
     # 20 records per period it ran at 1.88 t_R, where docs/stability.md finds energy created
-    from coupling.case import run_time_step
+    from coupling.case.resolve import run_time_step
     err = expect_error(state_e(), "dem.record_rate", ['case.fidelity="fast"', "dem.time_step_fraction=1",
                                                       "drive.frequency=2500", "dem.record_rate=5e4"])
     assert "1.88 t_R" in str(err) and "≤ 1.05 t_R" in str(err)
@@ -902,8 +902,8 @@ def test_the_step_the_run_takes_is_what_check_validated():
 
 @pytest.mark.parametrize("fidelity", ["fast", "standard"])
 def test_every_frequency_check_accepts_has_a_step_plan_within_the_bounds(fidelity):
-    from coupling.case import run_time_step
-    from coupling.dem_run import step_plan
+    from coupling.case.resolve import run_time_step
+    from coupling.stages.dem import step_plan
     accepted = 0
     for f in (20.0, 100.0, 300.0, 700.0, 1000.0, 1500.0, 2000.0, 3000.0, 3700.0, 5000.0, 9000.0, 3e4, 1e5):
         try:

@@ -1,4 +1,4 @@
-"""Checkpoints carry data, never code (coupling.checkpoint): what a file can and cannot make a run do."""
+"""Checkpoints carry data, never code (coupling.output.checkpoint): what a file can and cannot make a run do."""
 
 import json
 import math
@@ -14,8 +14,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from test_pipeline import small_case  # noqa: E402
 
-from coupling import checkpoint
-from coupling.case import resolve_case
+from coupling.output import checkpoint
+from coupling.case.resolve import resolve_case
 from coupling.pipeline import run_case
 
 

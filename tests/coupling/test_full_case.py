@@ -11,7 +11,7 @@ import xarray as xr
 sys.path.insert(0, str(Path(__file__).parent))
 from test_pipeline import small_case  # noqa: E402
 
-from coupling.case import resolve_case
+from coupling.case.resolve import resolve_case
 from coupling.pipeline import run_case
 
 
@@ -55,7 +55,7 @@ def test_shares_follow_their_definitions(full):
 
 
 def test_report_draws_the_run(full):
-    from coupling.report import make_report
+    from coupling.report.summary import make_report
     paths = make_report(full.directory)
     names = {Path(p).name for p in paths}
     assert {"summary.md", "summary.html", "shares.png", "sound_spectra.png"} <= names

@@ -1,4 +1,4 @@
-"""The heat stage (coupling.heat): DEM window → links, mixing, sources → hours of heat.
+"""The heat stage (coupling.stages.heat): DEM window → links, mixing, sources → hours of heat.
 
 Small synthetic windows (lattices of 63–64 balls of 2 mm in a 14 mm cup; two balls for the
 link averages) with a case resolved from a dict. Exact answers computed here: the solver's budget closes to rounding;
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from coupling.case import resolve_case
-from coupling.heat import (GAP_CUTOFF, HeatWindow, air_exposure, build_heat_model,
+from coupling.case.resolve import resolve_case
+from coupling.stages.heat import (GAP_CUTOFF, HeatWindow, air_exposure, build_heat_model,
                            fill_reducing_order, pair_links, run_heat, self_diffusion,
                            wall_contacts)
 from thermal.conductance import (effective_modulus, particle_particle_conductance,

@@ -1,4 +1,4 @@
-"""Virtual impedance head (coupling.impedance): power flow eq. 15/18/19 on signals with a known
+"""Virtual impedance head (coupling.analysis.impedance): power flow eq. 15/18/19 on signals with a known
 answer, a linear oscillator integrated through its transient, period doubling, steadiness.
 
 Expected values are computed here from the formulas (phasors, complex impedance), never copied
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from coupling.impedance import (
+from coupling.analysis.impedance import (
     PowerFlow,
     analyse_impedance_head,
     assess_steadiness,

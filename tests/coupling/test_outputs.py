@@ -6,7 +6,7 @@ import stat
 import pytest
 import xarray as xr
 
-from coupling.outputs import atomic_write, write_dataset, write_json
+from coupling.output.files import atomic_write, write_dataset, write_json
 
 
 @pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o027, 0o640), (0o077, 0o600)])

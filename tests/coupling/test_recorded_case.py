@@ -3,7 +3,7 @@
 import json
 from pathlib import Path
 
-from coupling.case import load_case
+from coupling.case.resolve import load_case
 from coupling.pipeline import recorded_case_matches
 
 QUICKSTART = Path(__file__).resolve().parents[2] / "cases" / "quickstart.toml"
@@ -37,7 +37,7 @@ def test_key_the_case_gained_since_does_not_make_it_stale():
 def test_checkpoint_resumes_from_a_copy_of_the_case_file(tmp_path):
     """Checkpoints use the same identity: a copy of the case file elsewhere resumes the run,
     another drive does not."""
-    from coupling.dem_run import load_checkpoint, write_checkpoint
+    from coupling.stages.dem import load_checkpoint, write_checkpoint
     copy = tmp_path / "elsewhere" / "quickstart.toml"
     copy.parent.mkdir()
     copy.write_text(QUICKSTART.read_text())

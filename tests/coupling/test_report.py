@@ -11,13 +11,13 @@ import pytest
 import xarray as xr
 from PIL import Image
 
-from coupling.camera import SideView, camera_strip, energy_norm
-from coupling.case import resolve_case
+from coupling.report.camera import SideView, camera_strip, energy_norm
+from coupling.case.resolve import resolve_case
 from coupling.cli import main
-from coupling.frames import FrameRecorder
+from coupling.record.frames import FrameRecorder
 from coupling.pipeline import run_case
-from coupling.report import make_report
-from coupling.report_figures import STATES, state_codes, thermal_is_nested
+from coupling.report.summary import make_report
+from coupling.report.figures import STATES, state_codes, thermal_is_nested
 
 R, H, T_WALL = 7.0e-3, 12.0e-3, 3.0e-3
 
@@ -338,7 +338,7 @@ def test_sweep_report_gives_the_state_map(tmp_path):
     with Image.open(written["state_map.png"]) as im:
         a = np.asarray(im.convert("RGB")).astype(int)
     # each of the five state colours and the no-result grey fill part of the map
-    from coupling.report_figures import MISSING_COLOUR, STATE_COLOURS
+    from coupling.report.figures import MISSING_COLOUR, STATE_COLOURS
     for hexc in STATE_COLOURS + [MISSING_COLOUR]:
         rgb = np.array([int(hexc[i:i + 2], 16) for i in (1, 3, 5)])
         assert (np.abs(a - rgb).max(axis=2) <= 3).mean() > 0.003, hexc

@@ -11,7 +11,7 @@ import xarray as xr
 sys.path.insert(0, str(Path(__file__).parent))
 from test_pipeline import small_case  # noqa: E402
 
-from coupling.case import resolve_case
+from coupling.case.resolve import resolve_case
 from coupling.pipeline import run_case
 from dem.simulation import Simulation
 
@@ -60,7 +60,7 @@ def test_killed_run_resumes_to_identical_outputs(tmp_path, monkeypatch):
 
 
 def test_a_checkpoint_of_another_case_is_not_used(tmp_path):
-    from coupling.dem_run import load_checkpoint, write_checkpoint
+    from coupling.stages.dem import load_checkpoint, write_checkpoint
     write_checkpoint(tmp_path / "c.npz", case(), {"phase": "analysis"})
     assert load_checkpoint(tmp_path / "c.npz", case())["phase"] == "analysis"
     other = case().with_overrides(["drive.gamma=2.5"])
@@ -78,7 +78,7 @@ def _rewrite_tree(path, edit):
 
 
 def test_a_checkpoint_of_another_format_is_not_used(tmp_path, caplog):
-    from coupling import dem_run
+    from coupling.stages import dem as dem_run
     path = tmp_path / "c.npz"
     dem_run.write_checkpoint(path, case(), {"phase": "analysis"})
     assert dem_run.load_checkpoint(path, case()) == {"phase": "analysis"}

@@ -1,5 +1,5 @@
 """The run folder: owned by its run (no stale files), locked, resumable after a kill or a
-signal, and every I/O problem one line with its own exit status (coupling.run_folder,
+signal, and every I/O problem one line with its own exit status (coupling.output.run_folder,
 coupling.interrupt, coupling.cli).
 
 The scenes are test_pipeline's 60-ball bed at a few drive periods: a run takes seconds, a
@@ -23,9 +23,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from coupling import cli, interrupt, run_folder
-from coupling.case import load_case, resolve_case
-from coupling.dem_run import CHECKPOINT_NAME, load_checkpoint
+from coupling import cli, interrupt
+
+from coupling.output import run_folder
+from coupling.case.resolve import load_case, resolve_case
+from coupling.stages.dem import CHECKPOINT_NAME, load_checkpoint
 from coupling.pipeline import run_case
 from dem.simulation import Simulation
 
@@ -411,7 +413,7 @@ def test_a_full_disk_while_writing_is_one_line(tmp_path, capsys, monkeypatch):
 
 def test_netcdf_reports_a_full_disk_without_errno(tmp_path, monkeypatch):
     # netCDF4 raises RuntimeError("NetCDF: HDF error") on a full disk (seen on a 200 kB tmpfs)
-    from coupling.outputs import write_dataset
+    from coupling.output.files import write_dataset
 
     def hdf_error(self, path, *args, **kw):
         raise RuntimeError("NetCDF: HDF error")

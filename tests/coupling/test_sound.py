@@ -1,4 +1,4 @@
-"""Sound sources from the DEM (coupling.sound) against independently computed answers."""
+"""Sound sources from the DEM (coupling.stages.sound) against independently computed answers."""
 
 import math
 
@@ -8,9 +8,9 @@ import xarray as xr
 
 from acoustic.fastpath import force_history_spectrum, plate_radiated_energy_spectrum
 from acoustic.sources import band_energies, collision_energy_spectrum, hertz_force_pulse, hertz_impact
-from coupling.case import resolve_case
-from coupling.dem_run import build
-from coupling.sound import SoundRecorder
+from coupling.case.resolve import resolve_case
+from coupling.stages.dem import build
+from coupling.stages.sound import SoundRecorder
 from dem.simulation import Simulation
 
 EDGES = (20.0, 20e3, 50e3)
@@ -83,7 +83,7 @@ def test_wall_path_is_the_plate_driven_by_the_impact_force(stiff):
     case, rec = stiff
     hz, freq, F = reference(case)
     plate = rec.plates[0]
-    from coupling.sound import stiffness_controlled, wall_mode_frequencies
+    from coupling.stages.sound import stiffness_controlled, wall_mode_frequencies
     f1 = wall_mode_frequencies(case)[0]
     # a clamped disc of the inner radius: 10.22 / (2 pi R^2) sqrt(B / m'')
     B = case.wall_material.youngs_modulus * 5e-3**3 / (12 * (1 - case.wall_material.poisson_ratio**2))
@@ -112,7 +112,7 @@ def test_softened_contacts_are_compressed_back_to_the_hertz_duration(stiff):
 
 
 def test_patches_sum_coherently_inside_and_incoherently_across():
-    from coupling.sound import WallPatches
+    from coupling.stages.sound import WallPatches
     wp_ = WallPatches(10e-3, 10e-3, 5e-3, lid=True)
     x = np.array([[1e-3, 1e-3, 1e-3], [1.5e-3, 1.2e-3, 1e-3], [-8e-3, -1e-3, 1e-3]])
     wf = np.zeros((3, 3, 3))
@@ -188,7 +188,7 @@ def held_reference(case, rec, t0):
     force = mass * (case.dem.gravity - d.amplitude * d.omega**2 * np.sin(d.omega * t))
     force = np.concatenate([force, np.zeros(-n % ns)]).reshape(-1, ns)
     f2 = (np.abs(np.fft.rfft(force, axis=1)) ** 2).sum(axis=0) * dt * dt
-    from coupling.sound import stiffness_controlled, wall_mode_frequencies
+    from coupling.stages.sound import stiffness_controlled, wall_mode_frequencies
     spec = plate_radiated_energy_spectrum(rec.freq, np.sqrt(f2), rec.plates[0])[0]
     return band_energies(rec.freq, spec * stiffness_controlled(rec.freq, wall_mode_frequencies(case)[0]), EDGES)
 

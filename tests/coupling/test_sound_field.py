@@ -1,4 +1,4 @@
-"""k-Wave windows in lockstep with the DEM (coupling.sound_field) against the analytic sum."""
+"""k-Wave windows in lockstep with the DEM (coupling.stages.sound_field) against the analytic sum."""
 
 import math
 
@@ -11,8 +11,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_sound import impact_case as sound_case  # noqa: E402
-from coupling.dem_run import build
-from coupling.sound_field import field_windows, outer_surface
+from coupling.stages.dem import build
+from coupling.stages.sound_field import field_windows, outer_surface
 from dem.simulation import Simulation
 
 

@@ -5,7 +5,7 @@ import os
 import psutil
 import pytest
 
-from coupling.errors import CaseError
+from coupling.case.errors import CaseError
 from coupling.sweep import _is_loopback, _local_cluster, forget_failed_client, scheduler_security
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from coupling.case import resolve_case
+from coupling.case.resolve import resolve_case
 from coupling.pipeline import run_case
 
 
@@ -48,7 +48,7 @@ def test_eq15_agrees_with_the_ledger_on_a_fluidised_bed(tmp_path):
 
 
 def test_solid_like_bed_is_labelled_solid_like(solid):
-    from coupling.states import classify, state_metrics
+    from coupling.analysis.states import classify, state_metrics
     m = state_metrics(solid.dem, solid.energy, resolve_case(bed(0.5, frequency=25.0)))
     # Γ < 1: never out of contact with the bottom, agitation far below the drive's scale
     assert m["flight_fraction"] == 0.0

@@ -1,4 +1,4 @@
-"""Softened wall contacts (coupling.wall_events): impacts compressed back to the Hertz clock,
+"""Softened wall contacts (coupling.stages.wall_events): impacts compressed back to the Hertz clock,
 held contacts kept on the real one, against hand-built force histories and a shaken ball."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from coupling.wall_events import WallImpactSeparator
+from coupling.stages.wall_events import WallImpactSeparator
 
 C = 0.01 ** 0.4  # the fast preset's compression
 
@@ -93,7 +93,7 @@ def test_compression_must_soften():
 
 
 def test_a_landing_that_stays_is_split_into_a_compressed_pulse_and_a_held_load():
-    from coupling.wall_events import split_landing
+    from coupling.stages.wall_events import split_landing
 
     # a ball lands (a half-sine peak of 3 N over 8 samples), rings down to its 1 N load and stays
     landing = [3.0 * math.sin(math.pi * (j + 1) / 9) for j in range(4)]

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from coupling import cli
-from coupling.case import resolve_case
-from coupling.errors import CaseError
+from coupling.case.resolve import resolve_case
+from coupling.case.errors import CaseError
 from dem.errors import InstabilityError
 
 from stability_support import audit, closure_tolerance, same_restitution, tiny_case

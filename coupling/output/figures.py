@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from coupling.outputs import atomic_write  # noqa: E402
+from coupling.output.files import atomic_write  # noqa: E402
 
 
 def save_figure(fig, path: Path):

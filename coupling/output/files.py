@@ -5,8 +5,8 @@ so a half-written file never looks complete (rename is atomic on POSIX file syst
 temporary keeps the target's suffix, since Pillow and Matplotlib pick the format from it.
 Results get the permissions the process's umask gives new files (0644 under the usual 022),
 so a group can read them; checkpoints, which only the run reads back, stay owner-only
-(coupling.checkpoint). A write that fails (no permission, a read-only or full disk) raises
-coupling.run_folder.OutputError naming the file it was writing, not the temporary.
+(coupling.output.checkpoint). A write that fails (no permission, a read-only or full disk) raises
+coupling.output.run_folder.OutputError naming the file it was writing, not the temporary.
 """
 
 import datetime
@@ -18,7 +18,7 @@ import shutil
 import sys
 import tempfile
 
-from coupling.run_folder import OutputError, cause
+from coupling.output.run_folder import OutputError, cause
 
 CONVENTIONS = "CF-1.10"
 REFERENCES = ("Exploring the collision, acoustic and thermal energy dissipation distribution of "

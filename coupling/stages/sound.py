@@ -29,7 +29,7 @@ which restores each pulse's Hertz duration and keeps its impulse: an isolated im
 has the spectrum of the real one. On the wall path only impacts are compressed: the loads of
 balls held against a wall (the bed's weight and drive-rate reaction) stay on the real clock,
 as compressing them would move the drive harmonics up by 1/c into the band where the walls
-radiate (coupling.wall_events). The particles path still compresses all of a ball's
+radiate (coupling.stages.wall_events). The particles path still compresses all of a ball's
 acceleration, its slow part included; it carries about 2e-6 of the radiated sound on the
 paper's states, through the wall's transmission loss.
 """
@@ -183,12 +183,12 @@ class SoundRecorder:
         self.segments = 0
         self.radius = None
         # softened contacts: wall impacts compressed, held contacts on the real clock
-        # (coupling.wall_events); the k-Wave windows pass False, as their sources are the
+        # (coupling.stages.wall_events); the k-Wave windows pass False, as their sources are the
         # compressed rows this recorder returns
         self.separator = None
         self.wall_duration = 0.0
         if separate_held and self.plan["compression"] < 1.0:
-            from coupling.wall_events import WallImpactSeparator
+            from coupling.stages.wall_events import WallImpactSeparator
             self.max_impact = held_contact_threshold(case)
             self.separator = WallImpactSeparator(
                 self.patches.count, self.plan["compression"],
@@ -319,7 +319,7 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
     """acoustic.nc: spectra, band energies and powers per path, L_W, microphone levels.
 
     ``window``: the analysis window the recorder covered (s). ``field``: optional dict of
-    per-band field/analytic ratios per path from the k-Wave windows (coupling.sound_field).
+    per-band field/analytic ratios per path from the k-Wave windows (coupling.stages.sound_field).
     """
     import xarray as xr
     from acoustic.power import P_REF_W

@@ -21,9 +21,11 @@ from dem.errors import InstabilityError
 from dem.model import Container, Drive, Elastic, Friction, build_model
 from dem.packing import read_packing, settled_bed
 
-from coupling import checkpoint, interrupt
-from coupling.frames import FrameRecorder
-from coupling.profiles import ProfileRecorder
+from coupling import interrupt
+
+from coupling.output import checkpoint
+from coupling.record.frames import FrameRecorder
+from coupling.record.profiles import ProfileRecorder
 
 MECHANISMS = ["normal_damping", "tangential_damping", "sliding", "rolling"]
 CONTACTS = ["particle_particle", "particle_wall"]
@@ -224,7 +226,7 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
             checkpoint_every: float = 300.0) -> dict:
     """Settle (or load) the bed, drive it, record the analysis window.
 
-    ``on_forces`` (e.g. coupling.sound.SoundRecorder) gets the contact forces every
+    ``on_forces`` (e.g. coupling.stages.sound.SoundRecorder) gets the contact forces every
     ``force_every`` steps of the analysis window.
     ``checkpoint``: a file the run's state is written to at the end of a drive period once
     ``checkpoint_every`` seconds of wall time have passed since the last one (0: every period).
@@ -348,9 +350,10 @@ def _case_key(case) -> str:
 
 # The layout of what a checkpoint holds (Simulation.state, the recorders, the sound recorder):
 # raise it whenever that layout changes, so that a run never resumes into objects of another
-# shape. 2: the sound recorder's wall-impact separator (coupling.wall_events). 3: the .npz
-# checkpoint of coupling.checkpoint, in place of a pickle.
-CHECKPOINT_FORMAT = 3
+# shape. 2: the sound recorder's wall-impact separator (coupling.stages.wall_events). 3: the .npz
+# checkpoint of coupling.output.checkpoint, in place of a pickle. 4: the recorders' classes are
+# stored under their modules' new names (coupling.record, coupling.stages).
+CHECKPOINT_FORMAT = 4
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
 
@@ -358,8 +361,8 @@ log = logging.getLogger("graindamp")
 def checkpoint_classes() -> dict:
     """The classes a checkpoint may hold, by the name it stores them under."""
     from acoustic.fastpath import Plate
-    from coupling.sound import SoundRecorder, WallPatches
-    from coupling.wall_events import WallImpactSeparator
+    from coupling.stages.sound import SoundRecorder, WallPatches
+    from coupling.stages.wall_events import WallImpactSeparator
     classes = (SeriesRecorder, WindowRecorder, ProfileRecorder, FrameRecorder,
                SoundRecorder, WallPatches, WallImpactSeparator, Plate)
     return {f"{c.__module__}.{c.__qualname__}": c for c in classes}
@@ -380,6 +383,6 @@ def load_checkpoint(path: Path | None, case):
 
 
 def write_checkpoint(path: Path, case, state: dict):
-    """Atomically, owner-only, under a unique temporary name (coupling.checkpoint)."""
+    """Atomically, owner-only, under a unique temporary name (coupling.output.checkpoint)."""
     checkpoint.write(path, {"format": CHECKPOINT_FORMAT, "case": _case_key(case)}, state,
                      checkpoint_classes())

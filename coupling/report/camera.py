@@ -1,6 +1,6 @@
 """The virtual twin of the paper's side-view high-speed camera (10 000 frames/s).
 
-Renders frames.nc (``coupling.frames``) as the camera saw the bed through the transparent
+Renders frames.nc (``coupling.record.frames``) as the camera saw the bed through the transparent
 PMMA wall: an orthographic view along +y onto the x-z plane, every sphere a disc of its
 true radius in data units, drawn far to near (painter's order by depth y, the camera at
 y = -inf), so the balls against the front wall hide those behind them as in the film.
@@ -30,7 +30,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from coupling.outputs import atomic_write  # noqa: E402
+from coupling.output.files import atomic_write  # noqa: E402
 
 CMAP = "viridis"
 STRIP_FRAMES = 8

@@ -1,4 +1,4 @@
-"""Figures of ``graindamp report`` (coupling.report): each takes Datasets, writes one PNG
+"""Figures of ``graindamp report`` (coupling.report.summary): each takes Datasets, writes one PNG
 atomically and returns its path. Energies in J, powers in W, shares as fractions of the
 input energy shown in per cent, temperatures in °C on the axes (K in the files)."""
 
@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from coupling.figures import save_figure  # noqa: E402
+from coupling.output.figures import save_figure  # noqa: E402
 
 FORM_COLOURS = {"collision": "tab:blue", "acoustic": "tab:orange", "thermal": "tab:red", "other": "tab:gray"}
 CONTACT_LABELS = {"particle_particle": "particle–particle", "particle_wall": "particle–wall"}
@@ -97,7 +97,7 @@ def thermal_is_nested(values: dict) -> bool:
     """Whether a view's thermal share is part of its collision share rather than beside it.
 
     The ledger view's collision, acoustic and other close to 1 on their own and its thermal
-    share is the part of collision still stored as heat (coupling/share.py); the paper's
+    share is the part of collision still stored as heat (coupling/analysis/share.py); the paper's
     four forms sum to 1 (α_o = 1 − the rest). Read from the numbers, not from the view name,
     so that a view defined either way is drawn truthfully."""
     rest = [values.get(f, np.nan) for f in ("collision", "acoustic", "other")]

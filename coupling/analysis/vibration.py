@@ -1,7 +1,7 @@
 """Vibration response of a run: the virtual impedance head applied to dem.nc.
 
 Turns the recorded container motion and bed force into the paper's power-flow numbers
-(``coupling.impedance``) and the variables energy.nc carries: ``input_power_eq15``,
+(``coupling.analysis.impedance``) and the variables energy.nc carries: ``input_power_eq15``,
 ``loss_factor``, ``dynamic_mass``, with the response period, the steadiness verdict and the
 comparison with the ledger's input power as attributes.
 
@@ -20,7 +20,7 @@ import warnings
 import numpy as np
 import xarray as xr
 
-from coupling.impedance import analyse_impedance_head, energy_balance_mismatch
+from coupling.analysis.impedance import analyse_impedance_head, energy_balance_mismatch
 
 
 def response_variables(series: xr.Dataset, *, container_mass: float, frequency: float,

@@ -12,7 +12,7 @@ silent. A sweep directory holds sweep.nc: the swept parameters as dimensions, th
 energy.nc variables and a string ``vibration_state`` per point.
 
 An input that exists but cannot be read (a corrupt or truncated NetCDF file, a manifest.json
-that is not a JSON object) is a coupling.run_folder.OutputError naming the file.
+that is not a JSON object) is a coupling.output.run_folder.OutputError naming the file.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ import numpy as np
 import xarray as xr
 
 from coupling import report_figures as rf
-from coupling.outputs import atomic_write
-from coupling.run_folder import OutputError
+from coupling.output.files import atomic_write
+from coupling.output.run_folder import OutputError
 
 REPORT_DIR = "report"
 
@@ -282,7 +282,7 @@ def _run_report(d: Path) -> list[Path]:
         figures.append((path.name, caption))
 
     if dem is not None and "ke_profile_translational" in dem:
-        from coupling.figures import ke_profile_figure
+        from coupling.output.figures import ke_profile_figure
         fig(ke_profile_figure(dem, out / "ke_profile.png", head),
             "kinetic energy per particle against height at the recorded phases (paper Fig. 2)")
     else:
@@ -327,7 +327,7 @@ def _run_report(d: Path) -> list[Path]:
     elif frames.sizes.get("frame", 0) == 0:
         skipped.append("camera: frames.nc holds no frames")
     else:
-        from coupling.camera import camera_gif, camera_strip, frame_rate
+        from coupling.report.camera import camera_gif, camera_strip, frame_rate
         rate = frame_rate(frames)
         fig(camera_gif(frames, out / "camera.gif", title=head),
             f"virtual side-view high-speed camera over one drive period ({frames.sizes['frame']} frames, "

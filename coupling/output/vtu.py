@@ -33,7 +33,7 @@ import meshio
 import numpy as np
 import xarray as xr
 
-from coupling.outputs import atomic_write
+from coupling.output.files import atomic_write
 
 SECTORS = 48
 

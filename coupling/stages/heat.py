@@ -4,7 +4,7 @@ Plain functions. The DEM gives a :class:`HeatWindow` (K position snapshots in th
 frame, the per-body heat it booked, the input power); :func:`build_heat_model` turns it into
 a :mod:`thermal` network (particles, one interior air node under a lid, the PMMA cup) and
 :func:`run_heat` integrates it for ``case.thermal.duration`` seconds and reads the virtual
-thermometers. This module is the only place that knows both the case (``coupling.case``)
+thermometers. This module is the only place that knows both the case (``coupling.case.resolve``)
 and the heat package; ``thermal`` itself sees arrays only.
 
 Choices, with their reasons
@@ -1021,5 +1021,5 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, sampler: _Sa
     thermal = xr.Dataset(variables, coords=coords,
                          attrs={k: v for k, v in attrs.items()
                                 if not k.endswith("_definition")} | {
-                             "description": "graindamp heat stage (coupling.heat)"})
+                             "description": "graindamp heat stage (coupling.stages.heat)"})
     return thermal, energy, attrs, ir

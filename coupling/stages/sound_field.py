@@ -43,7 +43,7 @@ from acoustic.plate import plate_sheet, surface_velocity
 from acoustic.sources import AIR
 from acoustic.stream import StepSources, run_field_streamed
 
-from coupling.sound import SoundRecorder, band_energies, sample_plan
+from coupling.stages.sound import SoundRecorder, band_energies, sample_plan
 
 PPW_MIN = 3.0  # points per wavelength the field is trusted to
 HIGH_PASS = 2.0e3  # Hz, corner of the high-pass on the ball sources (module doc)

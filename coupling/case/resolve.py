@@ -3,7 +3,7 @@
 A case file (TOML, see ``shared/CASES.md``) is turned into a frozen :class:`Case` tree by
 :func:`load_case` (from a file) or :func:`resolve_case` (from a dict, for tests and the Python
 API). Every problem is found here, before any compute, and raised as one
-:class:`~coupling.errors.CaseError` naming the dotted key, the value and what is allowed.
+:class:`~coupling.case.errors.CaseError` naming the dotted key, the value and what is allowed.
 
 Choices written down here (where CASES.md / PHYSICS.md are silent):
 
@@ -52,7 +52,7 @@ Whatever ``check`` accepts must run: nothing may overflow, exhaust memory or run
   the records' Nyquist frequency. With the default 50 f the drive frequency is then bounded by
   1/(50 dt), and the error on ``drive.frequency`` says so. The run fits a whole number of steps
   into each record interval, which lengthens its step (:func:`run_time_step`, the arithmetic of
-  coupling.dem_run.step_plan); that step must stay ≤ (1 + :data:`MAX_STEP_ROUNDING`) t_R with
+  coupling.stages.dem.step_plan); that step must stay ≤ (1 + :data:`MAX_STEP_ROUNDING`) t_R with
   at least 20 steps per period, and lengthening it by more than 5 % is a warning.
 - Acoustic band edges must lie below ``acoustic.f_max`` (given or the default 150 kHz).
 - ``dem.device = "cuda"`` or ``"cuda:N"`` needs that CUDA device (Warp is asked, only then).
@@ -70,9 +70,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 
-from coupling.errors import MISSING, CaseError, CaseFileError, cap_message, format_key, format_value
+from coupling.case.errors import MISSING, CaseError, CaseFileError, cap_message, format_key, format_value
 from dem.files import read_regular_file
-from coupling.materials import (
+from coupling.case.materials import (
     BUILTIN_MATERIALS,
     DEFAULT_INTERACTION,
     INTERACTION_FIELDS,
@@ -121,7 +121,7 @@ RESTITUTION_MAPPINGS = ("edem", "calibrated")
 #   softened contact resonance comes near the drive: a case warns (SOFT_CONTACT_MAX_FREQUENCY).
 #   On the paper's own 17k bed (docs/energy_distribution.md) its sound power level came out
 #   7 dB above standard's on states c, d, e while the sound stage compressed the held wall
-#   contacts with the impacts; with those kept on the real clock (coupling.wall_events) the
+#   contacts with the impacts; with those kept on the real clock (coupling.stages.wall_events) the
 #   wall path's audible power is within 2 dB on the recorded windows (docs/held_contacts.md). A
 #   case with acoustic still warns.
 # time_step_fraction: dt / t_Rayleigh; stiffness_scale: E_sim / E; skin: neighbour-list
@@ -204,7 +204,7 @@ MAX_AMBIENT_TEMPERATURE = 400.0     # K
 # The impedance analysis needs the drive frequency below the Nyquist frequency of the
 # records: with 2 samples per period it sits on it and the run fails after the DEM.
 MIN_SAMPLES_PER_PERIOD = 3
-# A run fits a whole number of DEM steps into each record interval (coupling.dem_run.step_plan),
+# A run fits a whole number of DEM steps into each record interval (coupling.stages.dem.step_plan),
 # which lengthens the step by up to 1 / (steps per record interval): 5 % with 20 steps. Beyond
 # that the case warns, and the lengthened step may not exceed the hard bound by more than this.
 MAX_STEP_ROUNDING = 0.05
@@ -214,7 +214,7 @@ MEMORY_CAP_BYTES = 16 * 2**30
 # A cost estimate (Case.cost_estimate) above a week, even for a shaken bed, is a warning.
 COST_WARNING_SECONDS = 7 * 86400.0
 # Bytes the run holds, counted from the arrays of dem.simulation, the recorders of
-# coupling.dem_run and coupling.sound, and acoustic.stream, rounded up:
+# coupling.stages.dem and coupling.stages.sound, and acoustic.stream, rounded up:
 MEMORY_PER_PARTICLE = 8192          # device state ~1.2 kB, ~7 pair slots of ~240 B, samples, frames
 MEMORY_PER_GRID_CELL = 8            # the neighbour grid's cell start and end
 MEMORY_PER_RECORD = 2048            # one row of the dem.nc series (a dict of small arrays)
@@ -222,8 +222,8 @@ MEMORY_PER_SOUND_VALUE = 36         # per particle and segment sample: float32 x
 MEMORY_PER_FIELD_CELL = 80          # k-Wave's ~12 float32 fields and FFT workspace
 # what a derived-quantity error suggests instead of a value that overflows (2 mm steel)
 TYPICAL = {"diameter": 2.0e-3, "density": 7800.0, "youngs_modulus": 2.06e11}
-SOUND_CFL = 0.3                     # coupling.sound.CFL
-FIELD_MARGIN = 3                    # coupling.sound_field.MARGIN
+SOUND_CFL = 0.3                     # coupling.stages.sound.CFL
+FIELD_MARGIN = 3                    # coupling.stages.sound_field.MARGIN
 
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9_.\-]+\Z")  # \Z: "$" would let a trailing newline through
 _DEVICE = re.compile(r"^(cpu|cuda|cuda:[0-9]+)\Z")
@@ -519,13 +519,13 @@ class Case:
             "records": (d.analysis_periods * samples + 1) * MEMORY_PER_RECORD,
         }
         if "acoustic" in self.physics:
-            sound_step = step * dem.stiffness_scale ** 0.4  # coupling.sound.sample_plan
+            sound_step = step * dem.stiffness_scale ** 0.4  # coupling.stages.sound.sample_plan
             target = 0.5 / a.f_max
             if a.method == "field":
                 target = min(target, SOUND_CFL * a.grid_spacing / SOUND_SPEED_AIR)
             dt = max(1, math.floor(target / sound_step + 1e-9)) * sound_step
             parts["sound"] = p.count * max(8, round(a.segment / dt)) * MEMORY_PER_SOUND_VALUE
-            if a.method == "field":  # coupling.sound_field.field_grid and acoustic.stream's surface record
+            if a.method == "field":  # coupling.stages.sound_field.field_grid and acoustic.stream's surface record
                 half = max(c.inner_radius + c.wall_thickness, 0.5 * c.inner_height + c.wall_thickness)
                 n = 2 * (a.pml_size + FIELD_MARGIN + math.ceil(half / a.grid_spacing) + 2)
                 nt = max(8, round(a.field_window / dt)) + math.ceil(0.9 * n * a.grid_spacing / (SOUND_SPEED_AIR * dt)) + 8
@@ -621,7 +621,7 @@ def hertz_contact_time(radius: float, density: float, youngs_modulus: float, poi
 
 def run_time_step(frequency: float, record_rate: float, time_step: float) -> tuple[float, int, int]:
     """The step a run takes, its records per drive period and DEM steps per record, as
-    coupling.dem_run.step_plan sets them: round(record_rate / f) records per period, each a whole
+    coupling.stages.dem.step_plan sets them: round(record_rate / f) records per period, each a whole
     number of steps no shorter than ``time_step`` (so the run's step is never shorter)."""
     period = 1.0 / frequency
     samples = max(1, int(round(record_rate * period)))
@@ -1236,7 +1236,7 @@ class _Resolver:
         run_step = self._check_record_rate(dtab, demtab, frequency, record_rate, time_step, t_r)
         if acoustic.method == "field":
             # k-Wave steps once per DEM sample; one DEM step lasts dt s^(2/5) of real contact time
-            # (coupling.sound), and the k-Wave Courant number c dt / dx may not exceed 1
+            # (coupling.stages.sound), and the k-Wave Courant number c dt / dx may not exceed 1
             step = run_step * stiffness_scale ** 0.4
             min_dx = SOUND_SPEED_AIR * step
             if acoustic.grid_spacing < min_dx:
@@ -1327,7 +1327,7 @@ class _Resolver:
         gib = 2.0**30
         raise CaseError(key, value,
                         f"the run would need ≈ {mem['total'] / gib:.3g} GiB ({part}: {size / gib:.3g} GiB), above "
-                        f"the {mem['cap'] / gib:g} GiB cap (coupling.case.MEMORY_CAP_BYTES): {advice}")
+                        f"the {mem['cap'] / gib:g} GiB cap (coupling.case.resolve.MEMORY_CAP_BYTES): {advice}")
 
     def _with_cost_warning(self, case: Case) -> Case:
         cost = case.cost_estimate()

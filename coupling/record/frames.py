@@ -1,10 +1,10 @@
 """Frames of one drive period: what the paper's high-speed camera films, as data.
 
-:class:`FrameRecorder` is a sample callback of the analysis window (``coupling.dem_run``).
+:class:`FrameRecorder` is a sample callback of the analysis window (``coupling.stages.dem``).
 It keeps about ``frames_per_period`` samples of the first drive period of the window:
 particle positions in the container frame (axis at x = y = 0, inner bottom at z = 0), lab-frame
 velocities, speeds and translational kinetic energies. ``dataset()`` is frames.nc;
-``coupling.camera`` renders it and ``coupling.vtu`` writes its last frame for ParaView.
+``coupling.report.camera`` renders it and ``coupling.output.vtu`` writes its last frame for ParaView.
 
 Frames are every ``stride``-th sample of the period, stride = round(samples per period /
 frames_per_period) but at least 1: a camera films at a steady rate, and the frame count is
@@ -13,7 +13,7 @@ the nearest that the record rate allows (50 samples per period and 40 requested 
 shows the same phase as the first frame, and a looped animation would repeat it.
 
 Velocities and kinetic energies are in the lab frame, as in the energy ledger and the
-kinetic-energy profiles (``coupling.profiles``): the paper's Fig. 2 energies, and what
+kinetic-energy profiles (``coupling.record.profiles``): the paper's Fig. 2 energies, and what
 dissipates in collisions, are lab-frame. Positions, velocities and energies are stored as
 float32: frames are for looking at (float32 resolves 4 nm in a 40 mm cup) and a 17 000-ball
 period of 40 frames takes 22 MB, not 44; the radii, the input of every length, stay float64.

@@ -1,0 +1,1 @@
+"""From recorded series to results: impedance head, steadiness, shares, vibration states."""

@@ -1,0 +1,1 @@
+"""Recorders that the DEM stage feeds sample by sample, each ending in ``dataset()``."""

@@ -1,0 +1,1 @@
+"""``graindamp report``: figures, camera, summary pages from existing outputs."""
