@@ -211,7 +211,7 @@ def sound_rows(state, ref_result):
     from coupling.stages.sound_field import field_windows
 
     dem, sound = ref_result.stages["dem"], ref_result.stages["sound"]
-    sim = dem["sim"]
+    sim = dem.sim
     start = sim.state()
     window = float(ref_result.energy.attrs["window_end"] - ref_result.energy.attrs["window_start"])
     out = {}
@@ -219,7 +219,7 @@ def sound_rows(state, ref_result):
         case = case_for(state, overrides)
         sim.restore(start)
         t0 = time.process_time()
-        calib = field_windows(case, dem) if case.acoustic.method == "field" else None
+        calib = field_windows(case, sim) if case.acoustic.method == "field" else None
         ds = acoustic_dataset(case, sound, window, {}, field=calib)
         cost = time.process_time() - t0
         out[row_id] = {"bands": ds.band_energy.values.copy(), "cost": cost}

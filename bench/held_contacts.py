@@ -59,7 +59,7 @@ def record(state) -> dict:
     ident = json.dumps(case.identity(), sort_keys=True, default=str)
     if path.is_file() and stamp.is_file() and stamp.read_text() == ident:
         return dict(np.load(path))
-    dt = step_plan(case)["time_step"]
+    dt = step_plan(case).time_step
     rec = SoundRecorder(case, dt, separate_held=False)
     keys, patches, forces, counts = [], [], [], []
 
@@ -72,9 +72,9 @@ def record(state) -> dict:
         return rec(f)
 
     t0 = time.process_time()
-    run_dem(case, on_forces=on_forces, force_every=rec.plan["every"])
+    run_dem(case, on_forces=on_forces, force_every=rec.plan.every)
     data = {"keys": np.concatenate(keys), "patch": np.concatenate(patches), "force": np.concatenate(forces),
-            "counts": np.array(counts), "dt_dem": dt, "every": rec.plan["every"], "cpu": time.process_time() - t0}
+            "counts": np.array(counts), "dt_dem": dt, "every": rec.plan.every, "cpu": time.process_time() - t0}
     OUT.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.npz")
     np.savez(tmp, **data)
@@ -88,7 +88,7 @@ def replay(state, data, factor=None, split_landings=True) -> tuple[np.ndarray, d
     case = fast_case(state)
     dt_dem, every = float(data["dt_dem"]), int(data["every"])
     rec = SoundRecorder(case, dt_dem, separate_held=False)
-    ns, c, n = rec.plan["segment_samples"], rec.plan["compression"], rec.patches.count
+    ns, c, n = rec.plan.segment_samples, rec.plan.compression, rec.patches.count
     counts, keys, patch, force = data["counts"], data["keys"], data["patch"], data["force"]
     offsets = np.concatenate([[0], np.cumsum(counts)])
     info = {}
@@ -106,10 +106,10 @@ def replay(state, data, factor=None, split_landings=True) -> tuple[np.ndarray, d
             a, b = offsets[k], offsets[k + 1]
             sep.push(keys[a:b], patch[a:b], force[a:b])
             for seg in sep.segments():
-                rec._add_wall(seg, ns * rec.plan["dt"])
+                rec._add_wall(seg, ns * rec.plan.dt)
         rest, valid = sep.finish()
         for j, seg in enumerate(rest):
-            rec._add_wall(seg, (valid if j == len(rest) - 1 else ns) * rec.plan["dt"])
+            rec._add_wall(seg, (valid if j == len(rest) - 1 else ns) * rec.plan.dt)
         info = {"impacts": sep.impacts, "held": sep.held_contacts}
     window = len(counts) * every * dt_dem
     energy = band_energies(rec.freq, rec.spectrum["wall"] * window / rec.wall_duration, case.acoustic.band_edges)

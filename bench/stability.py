@@ -100,13 +100,13 @@ def impact(e: float, v: float, dt: float, scale: float, phase: float) -> float:
         for _ in range(int(20 * t_c / dt) + 50):
             sim.step(record=True)
             s = sim.sample()
-            overlap = 2 * R - (s["x"][1, 0] - s["x"][0, 0])
+            overlap = 2 * R - (s.x[1, 0] - s.x[0, 0])
             touched |= overlap > 0
             if touched and overlap < 0:
                 sim.run(3)
                 sim.step(record=True)
                 s = sim.sample()
-                return float((s["v"][1, 0] - s["v"][0, 0]) / v)
+                return float((s.v[1, 0] - s.v[0, 0]) / v)
     except InstabilityError:
         pass
     return math.inf
@@ -303,9 +303,9 @@ def empty_engine_row():
     try:
         sim = Simulation(model, np.zeros((0, 3)))
         sim.run(10000, record_every=100, on_sample=samples.append)
-        finite = all(np.isfinite([s["kinetic_translational"], s["elastic"], s["potential"]]).all()
-                     and np.isfinite(s["ledger"]).all() for s in samples)
-        status, msg = "0 ok", f"{len(samples)} samples, all books zero: {all(not s['ledger'].any() for s in samples)}"
+        finite = all(np.isfinite([s.kinetic_translational, s.elastic, s.potential]).all()
+                     and np.isfinite(s.ledger).all() for s in samples)
+        status, msg = "0 ok", f"{len(samples)} samples, all books zero: {all(not s.ledger.any() for s in samples)}"
         nan = "none" if finite else "non-finite samples"
     except Exception as exc:
         status, msg, nan = "1 crashed", f"{type(exc).__name__}: {exc}", ""

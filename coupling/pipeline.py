@@ -8,7 +8,7 @@ cleared of an earlier run's files but its checkpoint (see :func:`run_case`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 import json
 import logging
 import platform
@@ -19,7 +19,8 @@ import time as _time
 import numpy as np
 import xarray as xr
 
-from coupling.stages.dem import CHECKPOINT_NAME, energy_dataset, run_dem
+from coupling.analysis.energy import energy_dataset
+from coupling.stages.dem import CHECKPOINT_NAME, run_dem
 from coupling.output.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
 from coupling.output.files import atomic_write, write_dataset, write_json
@@ -137,32 +138,32 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         if "acoustic" in case.physics:
             from coupling.stages.dem import step_plan
             from coupling.stages.sound import SoundRecorder
-            sound = SoundRecorder(case, step_plan(case)["time_step"])
+            sound = SoundRecorder(case, step_plan(case).time_step)
         ckpt = out / CHECKPOINT_NAME
         dem = run_dem(case, progress=prog, on_forces=sound,
-                      force_every=sound.plan["every"] if sound is not None else 0,
+                      force_every=sound.plan.every if sound is not None else 0,
                       checkpoint=ckpt, checkpoint_every=checkpoint_every)
-        sound = dem["on_forces"]
+        sound = dem.on_forces
     except InstabilityError as err:
         prog.close()
         (out / CHECKPOINT_NAME).unlink(missing_ok=True)  # resuming would only diverge again
         rec = getattr(err, "series", None)
         if rec is not None and rec.rows:
-            write_dataset(rec.dataset({**attrs, "status": "unstable"}), out / "dem.nc")
+            write_dataset(rec.dataset().assign_attrs({**attrs, "status": "unstable"}), out / "dem.nc")
         manifest.update(status="unstable", diagnosis=str(err),
                         wall_time={"total": _time.perf_counter() - wall0})
         write_json(manifest, out / "manifest.json")
         raise
     prog.close()
-    series = dem["recorder"].dataset({**attrs, "time_step": dem["plan"]["time_step"]})
-    series = xr.merge([series, dem["profiles"].dataset()], combine_attrs="override")
+    series = dem.series.dataset().assign_attrs({**attrs, "time_step": dem.plan.time_step})
+    series = xr.merge([series, dem.profiles.dataset()], combine_attrs="override")
     energy = energy_dataset(series, attrs)
     if case.drive.frequency > 0 and case.drive.analysis_periods >= 1:
-        plan = dem["plan"]
+        plan = dem.plan
         variables, vattrs = response_variables(
             series, container_mass=case.container.mass, frequency=case.drive.frequency,
-            samples_per_period=plan["samples_per_period"], gravity=case.dem.gravity,
-            bed_mass=float(dem["model"].mass.sum()), ledger_input_power=float(energy.input_power))
+            samples_per_period=plan.samples_per_period, gravity=case.dem.gravity,
+            bed_mass=float(dem.model.mass.sum()), ledger_input_power=float(energy.input_power))
         energy = energy.assign(variables)
         energy.attrs.update(vattrs)
         metrics = state_metrics(series, energy, case)
@@ -193,31 +194,31 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         cpu_stage["heat"] = _time.process_time() - c0
     if case.drive.frequency > 0:
         from coupling.analysis.share import input_energy_paper, with_share
-        energy = with_share(energy, case, input_energy_paper(series, float(dem["model"].mass.sum()),
+        energy = with_share(energy, case, input_energy_paper(series, float(dem.model.mass.sum()),
                                                              case.drive.frequency))
     t0 = _time.perf_counter()
     write_dataset(series, out / "dem.nc")
     write_dataset(energy, out / "energy.nc")
     ke_profile_figure(series, out / "ke_profile.png",
                       f"{case.name}: {case.drive.frequency:g} Hz, Γ = {case.drive.gamma:.3g}")
-    frames = dem["frames"].dataset()
+    frames = dem.frames.dataset()
     write_dataset(frames, out / "frames.nc")
     if frames.sizes["frame"]:
         write_particles_vtu(frames, out / "particles.vtu",
                             thermal=heat.thermal if "thermal" in case.physics else None)
-    times = dict(dem["times"], **heat_times, write=_time.perf_counter() - t0)
+    times = dict(dem.times, **heat_times, write=_time.perf_counter() - t0)
     cpu_times = dict(times.pop("cpu", {}), **cpu_stage)
     times["total"] = _time.perf_counter() - wall0
-    sim = dem["sim"]
+    sim = dem.sim
     manifest.update(
         status="ok",
         wall_time=times,
         cpu_time=cpu_times,
-        fidelity_knobs={**dem["plan"], "stiffness_scale": case.dem.stiffness_scale,
+        fidelity_knobs={**asdict(dem.plan), "stiffness_scale": case.dem.stiffness_scale,
                         "skin": case.dem.skin_length,
                         "restitution_mapping": case.dem.restitution_mapping},
-        settle=dem["settle"],
-        resumed_from_checkpoint=dem["resumed"],
+        settle=dem.settle,
+        resumed_from_checkpoint=dem.resumed,
         dem={"particles": sim.n, "steps": sim.step_count, "neighbour_rebuilds": sim.rebuilds,
              "device": str(sim.device), "threads": sim.threads},
         closure_relative=float(energy.closure_relative),
@@ -233,11 +234,10 @@ def _heat_stage(case, dem, energy, progress):
     """DEM window -> heat sources, links and hours of heat (coupling.stages.heat)."""
     from coupling.stages.heat import HeatWindow, run_heat
 
-    w = dem["window"]
-    particle_power, wall_power = w.powers()
-    window = HeatWindow(positions=np.stack(w.positions), times=np.array(w.times),
-                        radius=dem["model"].radius, particle_power=particle_power,
-                        wall_power=wall_power, input_power=float(energy.input_power),
+    w = dem.window.dataset()
+    window = HeatWindow(positions=w.position.values, times=w.snapshot_time.values,
+                        radius=dem.model.radius, particle_power=w.particle_power.values,
+                        wall_power=w.wall_power.values, input_power=float(energy.input_power),
                         stiffness_scale=case.dem.stiffness_scale)
     return run_heat(case, window, progress=progress, element_size=case.thermal.element_size)
 
@@ -251,7 +251,7 @@ def _sound_stage(case, dem, sound, energy, attrs, progress=None):
     calibration = None
     if case.acoustic.method == "field":
         from coupling.stages.sound_field import field_windows
-        calibration = field_windows(case, dem, progress=progress)
+        calibration = field_windows(case, dem.sim, progress=progress)
     return acoustic_dataset(case, sound, window, attrs, field=calibration)
 
 

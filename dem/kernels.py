@@ -18,18 +18,11 @@ mechanism. Elastic energies are state functions (Hertz and the tangential spring
 remains in the closure residual is the integrator's quadrature error on the Hertz force and
 the tangential spring's stiffness changes, which is what a user should see.
 
-Ledger columns (per particle, J, cumulative):
-  0..3: particle–particle normal damping, tangential damping, sliding, rolling
-  4..7: particle–wall normal damping, tangential damping, sliding, rolling
-  8:    input work of the container on the particles, ∫ F_wall→particle · v_container dt
-  9, 10: energy absorbed by particle–particle / particle–wall tangential springs through the
-         change of their stiffness with the overlap (Mindlin S_t ∝ sqrt(δ)); not a
-         dissipation, but a term of the energy balance
+Ledger columns (per particle, cumulative) are named in dem/ledger.py. The wall impulses
+(``WALL_IMPULSE``) are booked so that differences between records give the record-interval
+mean force, which does not alias impacts.
 
-  11..13: z impulse of the bottom, side and lid on the particles, ∫ F_z dt (N s): differences
-         between records give the record-interval mean force, which does not alias impacts
-
-The per-particle rows of columns 0..3 are the work done *on each particle* by the
+The per-particle rows of the particle–particle dissipation columns are the work done *on each particle* by the
 dissipative forces of its particle–particle contacts; their sum over particles is the total
 dissipation, but a single row depends on the frame (it is not the contact's dissipation
 attributed to that body, which the heat model needs and which is booked per contact).
@@ -44,13 +37,28 @@ wp.set_module_options({"enable_backward": False})
 
 from .contact import (damping_coefficient, hertz_energy, hertz_normal, normal_stiffness,
                       rotate_history, tangential_stiffness)
+from .ledger import (BOTTOM, EXCHANGE_PP, EXCHANGE_PW, IMPULSE_BOTTOM, IMPULSE_LID, IMPULSE_SIDE,
+                     INPUT_WORK, LID, NLEDGER, PP_NORMAL_DAMPING, PP_ROLLING, PP_SLIDING,
+                     PP_TANGENTIAL_DAMPING, PW_NORMAL_DAMPING, PW_ROLLING, PW_SLIDING,
+                     PW_TANGENTIAL_DAMPING, SIDE)
 
-NLEDGER = 14
-vec5d = wp.types.vector(length=5, dtype=wp.float64)
+# the ``record`` argument of both kernels: bits that say what a step writes for the host
+RECORD_SAMPLE = 1  # energies, synchronised velocities and the ledger of a full sample
+RECORD_FORCES = 2  # contact forces and positions only (dem.ForceSample)
+
 # per-pair record written by pair_forces and gathered by particle_update, one 128-byte row
-# per pair so that a gather touches two cache lines instead of one line in each of five arrays:
-#   0 F_ne, 1 F_nd, 2 rolling torque per unit radius mu_r F_n (EDEM type A), 3 slip,
-#   4 exchange, 5..7 n, 8..10 F_t = F_spring + F_dashpot, 11..13 F_dashpot, 14 a_i, 15 a_j
+# per pair so that a gather touches two cache lines instead of one line in each of five arrays;
+# the slots (a vector slot or the first of three):
+PAIR_F_NE = 0       # elastic normal force F_ne
+PAIR_F_ND = 1       # normal damping force F_nd
+PAIR_ROLL = 2       # rolling torque per unit radius mu_r F_n (EDEM type A)
+PAIR_SLIP = 3       # sliding dissipation of the step
+PAIR_EXCHANGE = 4   # spring stiffness exchange of the step
+PAIR_N = 5          # 5..7 contact normal n
+PAIR_F_T = 8        # 8..10 tangential force F_t = F_spring + F_dashpot
+PAIR_F_TD = 11      # 11..13 tangential dashpot force
+PAIR_ARM_I = 14     # lever arm a_i of the first body
+PAIR_ARM_J = 15     # lever arm a_j of the second body
 PAIR_REC = 16
 vec16d = wp.types.vector(length=PAIR_REC, dtype=wp.float64)
 ZERO = wp.constant(wp.float64(0.0))
@@ -163,22 +171,22 @@ def kick_ledger(hdt: wp.float64, v_mid: wp.vec3d, w_mid: wp.vec3d, e_roll: wp.fl
     """
     b = ledger_vec()
     v_rel = v_mid - v_wall
-    b[0] = -hdt * wp.dot(f_nd_pp, v_mid)
-    b[1] = -hdt * (wp.dot(f_td_pp, v_mid) + wp.dot(t_td_pp, w_mid))
-    b[3] = share_pp * e_roll
-    b[4] = -hdt * wp.dot(f_nd_pw, v_rel)
-    b[5] = -hdt * (wp.dot(f_td_pw, v_rel) + wp.dot(t_td_pw, w_mid))
-    b[7] = (ONE - share_pp) * e_roll
-    b[8] = hdt * wp.dot(f_wall, v_wall)
+    b[PP_NORMAL_DAMPING] = -hdt * wp.dot(f_nd_pp, v_mid)
+    b[PP_TANGENTIAL_DAMPING] = -hdt * (wp.dot(f_td_pp, v_mid) + wp.dot(t_td_pp, w_mid))
+    b[PP_ROLLING] = share_pp * e_roll
+    b[PW_NORMAL_DAMPING] = -hdt * wp.dot(f_nd_pw, v_rel)
+    b[PW_TANGENTIAL_DAMPING] = -hdt * (wp.dot(f_td_pw, v_rel) + wp.dot(t_td_pw, w_mid))
+    b[PW_ROLLING] = (ONE - share_pp) * e_roll
+    b[INPUT_WORK] = hdt * wp.dot(f_wall, v_wall)
     return b
 
 
 @wp.func
 def add_impulse(b: ledger_vec, hdt: wp.float64, fz_wall: wp.vec3d) -> ledger_vec:
-    """Book the z impulse of each wall over a half kick (columns 11..13)."""
-    b[11] = b[11] + hdt * fz_wall[0]
-    b[12] = b[12] + hdt * fz_wall[1]
-    b[13] = b[13] + hdt * fz_wall[2]
+    """Book the z impulse of each wall over a half kick (columns WALL_IMPULSE)."""
+    b[IMPULSE_BOTTOM] = b[IMPULSE_BOTTOM] + hdt * fz_wall[BOTTOM]
+    b[IMPULSE_SIDE] = b[IMPULSE_SIDE] + hdt * fz_wall[SIDE]
+    b[IMPULSE_LID] = b[IMPULSE_LID] + hdt * fz_wall[LID]
     return b
 
 
@@ -223,7 +231,7 @@ def step_kernels(heat: bool = False):
     @wp.kernel(enable_backward=False, module="unique")
     def pair_forces(offset: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
                     x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
-                    vp: wp.array(dtype=wp.vec3d), wp_: wp.array(dtype=wp.vec3d),
+                    v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                     radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                     law: Law, dt: wp.float64, record: int,
                     hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
@@ -244,7 +252,7 @@ def step_kernels(heat: bool = False):
             if p_on[p] != 0:
                 p_on[p] = 0
                 hist[p] = wp.vec4d()
-            if (record & 1) != 0:
+            if (record & RECORD_SAMPLE) != 0:
                 p_energy[p] = ZERO
             return
         p_on[p] = 1
@@ -256,9 +264,9 @@ def step_kernels(heat: bool = False):
         delta = rsum - dist
         ai = ri - HALF * delta
         aj = rj - HALF * delta
-        wsum_p = ai * wp_[i] + aj * wp_[j]
+        wsum_p = ai * w_star[i] + aj * w_star[j]
         wsum_h = ai * w[i] + aj * w[j]
-        v_pred = vp[i] - vp[j] - wp.cross(wsum_p, n)
+        v_pred = v_star[i] - v_star[j] - wp.cross(wsum_p, n)
         v_half = v[i] - v[j] - wp.cross(wsum_h, n)
         r_eff = ri * rj / rsum
         mi = mass[i]
@@ -268,9 +276,10 @@ def step_kernels(heat: bool = False):
         hist[p] = c.spring
         ft = c.f_ts + c.f_td
         td = c.f_td
+        # in PAIR_* slot order
         p_f[p] = vec16d(c.f_ne, c.f_nd, law.mu_r * (c.f_ne + c.f_nd), c.slip, c.exchange,
                         n[0], n[1], n[2], ft[0], ft[1], ft[2], td[0], td[1], td[2], ai, aj)
-        if (record & 1) != 0:
+        if (record & RECORD_SAMPLE) != 0:
             p_energy[p] = contact_energy(delta, r_eff, law, c.spring)
         if wp.static(heat):
             # this step's dissipation at the contact, frame-independent and >= 0 but for the
@@ -278,13 +287,13 @@ def step_kernels(heat: bool = False):
             # rolling resistance of both bodies (EDEM type A)
             vn = wp.dot(v_pred, n)
             q = -(c.f_nd * vn + wp.dot(c.f_td, v_pred - vn * n)) * dt + c.slip
-            q += law.mu_r * (c.f_ne + c.f_nd) * (ri * wp.length(wp_[i]) + rj * wp.length(wp_[j])) * dt
+            q += law.mu_r * (c.f_ne + c.f_nd) * (ri * wp.length(w_star[i]) + rj * wp.length(w_star[j])) * dt
             p_heat[p] = q
 
     @wp.kernel(enable_backward=False, module="unique")
     def particle_update(offset: int,
                         x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
-                        vp: wp.array(dtype=wp.vec3d), wp_: wp.array(dtype=wp.vec3d),
+                        v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                         radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                         pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
                         j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=vec16d),
@@ -340,35 +349,35 @@ def step_kernels(heat: bool = False):
             for p in range(pair_start[i], pair_start[i + 1]):
                 if p_on[p] != 0:
                     f = p_f[p]
-                    arm = f[14]
-                    s = f[0] + f[1]
-                    ftx = f[8]
-                    fty = f[9]
-                    ftz = f[10]
-                    tdx = f[11]
-                    tdy = f[12]
-                    tdz = f[13]
-                    nx = f[5]
-                    ny = f[6]
-                    nz = f[7]
+                    arm = f[PAIR_ARM_I]
+                    s = f[PAIR_F_NE] + f[PAIR_F_ND]
+                    ftx = f[PAIR_F_T]
+                    fty = f[PAIR_F_T + 1]
+                    ftz = f[PAIR_F_T + 2]
+                    tdx = f[PAIR_F_TD]
+                    tdy = f[PAIR_F_TD + 1]
+                    tdz = f[PAIR_F_TD + 2]
+                    nx = f[PAIR_N]
+                    ny = f[PAIR_N + 1]
+                    nz = f[PAIR_N + 2]
                     fx += s * nx + ftx
                     fy += s * ny + fty
                     fz += s * nz + ftz
                     tx -= arm * (ny * ftz - nz * fty)
                     ty -= arm * (nz * ftx - nx * ftz)
                     tz -= arm * (nx * fty - ny * ftx)
-                    ndx += f[1] * nx
-                    ndy += f[1] * ny
-                    ndz += f[1] * nz
+                    ndx += f[PAIR_F_ND] * nx
+                    ndy += f[PAIR_F_ND] * ny
+                    ndz += f[PAIR_F_ND] * nz
                     tdsx += tdx
                     tdsy += tdy
                     tdsz += tdz
                     ttx -= arm * (ny * tdz - nz * tdy)
                     tty -= arm * (nz * tdx - nx * tdz)
                     ttz -= arm * (nx * tdy - ny * tdx)
-                    roll_pp += f[2]
-                    slip_pp += HALF * f[3]
-                    exch_pp += HALF * f[4]
+                    roll_pp += f[PAIR_ROLL]
+                    slip_pp += HALF * f[PAIR_SLIP]
+                    exch_pp += HALF * f[PAIR_EXCHANGE]
                     if wp.static(heat):
                         q_p += heat_share_pp * p_heat[p]
             # --- as second body: the force on j is minus the force on i, the arm is a_j
@@ -376,35 +385,35 @@ def step_kernels(heat: bool = False):
                 q = j_pairs[k]
                 if p_on[q] != 0:
                     f = p_f[q]
-                    arm = f[15]
-                    s = f[0] + f[1]
-                    ftx = f[8]
-                    fty = f[9]
-                    ftz = f[10]
-                    tdx = f[11]
-                    tdy = f[12]
-                    tdz = f[13]
-                    nx = f[5]
-                    ny = f[6]
-                    nz = f[7]
+                    arm = f[PAIR_ARM_J]
+                    s = f[PAIR_F_NE] + f[PAIR_F_ND]
+                    ftx = f[PAIR_F_T]
+                    fty = f[PAIR_F_T + 1]
+                    ftz = f[PAIR_F_T + 2]
+                    tdx = f[PAIR_F_TD]
+                    tdy = f[PAIR_F_TD + 1]
+                    tdz = f[PAIR_F_TD + 2]
+                    nx = f[PAIR_N]
+                    ny = f[PAIR_N + 1]
+                    nz = f[PAIR_N + 2]
                     fx -= s * nx + ftx
                     fy -= s * ny + fty
                     fz -= s * nz + ftz
                     tx -= arm * (ny * ftz - nz * fty)
                     ty -= arm * (nz * ftx - nx * ftz)
                     tz -= arm * (nx * fty - ny * ftx)
-                    ndx -= f[1] * nx
-                    ndy -= f[1] * ny
-                    ndz -= f[1] * nz
+                    ndx -= f[PAIR_F_ND] * nx
+                    ndy -= f[PAIR_F_ND] * ny
+                    ndz -= f[PAIR_F_ND] * nz
                     tdsx -= tdx
                     tdsy -= tdy
                     tdsz -= tdz
                     ttx -= arm * (ny * tdz - nz * tdy)
                     tty -= arm * (nz * tdx - nx * tdz)
                     ttz -= arm * (nx * tdy - ny * tdx)
-                    roll_pp += f[2]
-                    slip_pp += HALF * f[3]
-                    exch_pp += HALF * f[4]
+                    roll_pp += f[PAIR_ROLL]
+                    slip_pp += HALF * f[PAIR_SLIP]
+                    exch_pp += HALF * f[PAIR_EXCHANGE]
                     if wp.static(heat):
                         q_p += (ONE - heat_share_pp) * p_heat[q]
         force = wp.vec3d(fx, fy, fz)
@@ -413,7 +422,7 @@ def step_kernels(heat: bool = False):
         f_td_pp = wp.vec3d(tdsx, tdsy, tdsz)
         t_td_pp = wp.vec3d(ttx, tty, ttz)
 
-        # --- walls: 0 bottom, 1 side, 2 lid; n points from the wall into the particle
+        # --- walls in dem.ledger.WALLS order; n points from the wall into the particle
         f_nd_pw = zero3
         f_td_pw = zero3
         t_td_pw = zero3
@@ -443,9 +452,9 @@ def step_kernels(heat: bool = False):
                 delta = ZERO
                 n = ez
                 r_eff = ri
-                if wall == 0:
+                if wall == BOTTOM:
                     delta = d_bot
-                elif wall == 1:
+                elif wall == SIDE:
                     delta = d_side
                     if rxy > ZERO:
                         n = wp.vec3d(-xi[0] / rxy, -xi[1] / rxy, ZERO)
@@ -458,7 +467,7 @@ def step_kernels(heat: bool = False):
                 fw = zero3
                 if delta > ZERO:
                     arm = ri - delta
-                    v_pred = vp[i] - arm * wp.cross(wp_[i], n) - vw_pred
+                    v_pred = v_star[i] - arm * wp.cross(w_star[i], n) - vw_pred
                     v_half = v[i] - arm * wp.cross(w[i], n) - vw_half
                     c = contact_law(delta, n, v_pred, v_half, whist[i, wall], r_eff, mi, law, dt)
                     whist[i, wall] = c.spring
@@ -475,10 +484,10 @@ def step_kernels(heat: bool = False):
                     if wp.static(heat):
                         vn_w = wp.dot(v_pred, n)
                         q_w = -(c.f_nd * vn_w + wp.dot(c.f_td, v_pred - vn_w * n)) * dt + c.slip
-                        q_w += law.mu_r * (c.f_ne + c.f_nd) * ri * wp.length(wp_[i]) * dt
+                        q_w += law.mu_r * (c.f_ne + c.f_nd) * ri * wp.length(w_star[i]) * dt
                         q_p += heat_share_pw * q_w
                         heat_wall[i, wall] = heat_wall[i, wall] + (ONE - heat_share_pw) * q_w
-                    if (record & 1) != 0:
+                    if (record & RECORD_SAMPLE) != 0:
                         e_w += contact_energy(delta, r_eff, law, c.spring)
                 elif (mask & (1 << wall)) != 0:
                     whist[i, wall] = wp.vec4d()
@@ -521,16 +530,16 @@ def step_kernels(heat: bool = False):
             om = om_c
         if booked:
             # sliding happens at the force evaluation, i.e. at t_k
-            book[2] = book[2] + slip_pp
-            book[6] = book[6] + slip_pw
-            book[9] = book[9] + exch_pp
-            book[10] = book[10] + exch_pw
-        if booked or (record & 1) != 0:
+            book[PP_SLIDING] = book[PP_SLIDING] + slip_pp
+            book[PW_SLIDING] = book[PW_SLIDING] + slip_pw
+            book[EXCHANGE_PP] = book[EXCHANGE_PP] + exch_pp
+            book[EXCHANGE_PW] = book[EXCHANGE_PW] + exch_pw
+        if booked or (record & RECORD_SAMPLE) != 0:
             book = ledger[i] + book
         if record != 0:
             x_sync[i] = xi
             f_contact[i] = force
-        if (record & 1) != 0:
+        if (record & RECORD_SAMPLE) != 0:
             v_sync[i] = vi
             w_sync[i] = om
             e_wall[i] = e_w
@@ -550,8 +559,8 @@ def step_kernels(heat: bool = False):
         x[i] = xn
         v[i] = vi
         w[i] = om
-        vp[i] = vi + dv
-        wp_[i] = roll_down(om + dw_t, dw_roll)
+        v_star[i] = vi + dv
+        w_star[i] = roll_down(om + dw_t, dw_roll)
         disp = wp.length(xn - x_build[i]) + lookahead * wp.length(vi)
         if disp > half_skin:
             rebuild[0] = 1

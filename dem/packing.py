@@ -143,7 +143,7 @@ def settle(model: Model, positions: np.ndarray, *, tolerance: float = 1e-5, max_
             sim.run(chunk - 1)
             sim.step(record=True)
             s = sim.sample()
-            ke = s["kinetic_translational"] + s["kinetic_rotational"]
+            ke = s.kinetic_translational + s.kinetic_rotational
             ratio = ke / max(sim.n, 1) / scale
             if progress is not None:
                 progress(phase, sim.time, ratio)
@@ -151,7 +151,7 @@ def settle(model: Model, positions: np.ndarray, *, tolerance: float = 1e-5, max_
                 break
             if quench:
                 sim.quench()
-        x = s["x"]
+        x = s.x
         report[phase] = {"time": sim.time, "ke_ratio": ratio, "steps": sim.step_count}
     report["quiescent"] = bool(report["stiff"]["ke_ratio"] < tolerance)
     return x, report

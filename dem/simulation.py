@@ -4,8 +4,9 @@
 contact histories, per-particle ledger). ``step`` advances it; ``sample`` returns the
 synchronised state of the last recorded step as NumPy arrays, and raises InstabilityError
 when that state is non-finite, a particle has tunnelled through a wall, or particles have
-been thrown out of an open top for good (above ``escape_height``). Recorders (``records.py``) read
-samples at their own rate; the loop does not know which exist.
+been thrown out of an open top for good (above ``escape_height``). Recorders read samples
+(``dem.Sample``) and force records (``dem.ForceSample``) at their own rate; the loop does not
+know which exist.
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -22,6 +23,7 @@ from . import neighbors as NB
 from . import warp_init
 from .errors import InstabilityError
 from .model import Model
+from .samples import ForceSample, Sample
 
 # the "few diameters" above the free-flight apex at which a ball over an open top has escaped
 ESCAPE_DIAMETERS = 5.0
@@ -54,7 +56,7 @@ class Simulation:
         dev = self.device
         arr = lambda a, dt=wp.vec3d: wp.array(np.ascontiguousarray(a), dtype=dt, device=dev)
         self.x, self.v, self.w = arr(pos), arr(vel), arr(spin)
-        self.vp, self.wp = arr(vel), arr(spin)
+        self.v_pred, self.w_pred = arr(vel), arr(spin)  # predicted v*, ω* of the next force evaluation
         self.radius = arr(model.radius, wp.float64)
         self.mass = arr(model.mass, wp.float64)
         self.ids = arr(np.arange(n, dtype=np.int32), wp.int32)
@@ -203,7 +205,7 @@ class Simulation:
 
     def _permute(self, perm):
         n, dev = self.n, self.device
-        for name in ("x", "v", "w", "vp", "wp"):
+        for name in ("x", "v", "w", "v_pred", "w_pred"):
             src = getattr(self, name)
             dst = wp.empty_like(src)
             wp.launch(NB.gather_vec3, n, inputs=[src, perm, dst], device=dev)
@@ -246,11 +248,11 @@ class Simulation:
             return self._cmds
         m, dt = self.model, self.dt
         pair_inputs = [
-            self.pair_i, self.pair_j, self.x, self.v, self.w, self.vp, self.wp, self.radius,
+            self.pair_i, self.pair_j, self.x, self.v, self.w, self.v_pred, self.w_pred, self.radius,
             self.mass, self.pp_law, dt, 0, self.hist, self.p_f, self.p_energy, self.p_on,
             self.p_heat, self.touched]
         particle_inputs = [
-            self.x, self.v, self.w, self.vp, self.wp, self.radius, self.mass, self.pair_start,
+            self.x, self.v, self.w, self.v_pred, self.w_pred, self.radius, self.mass, self.pair_start,
             self.j_start, self.j_pairs, self.p_f, self.p_on,
             self.walls, self.pw_law, self.whist, self.wmask, m.gravity, dt, self.first, 0, self.x_build,
             0.5 * m.skin, (self.check_every - 1) * dt, self.rebuild_flag, self.ledger,
@@ -281,8 +283,8 @@ class Simulation:
         """Advance one time step; with ``record`` the synchronised state is kept for ``sample``.
 
         ``on_forces(forces)`` is called with this step's contact forces (see ``_forces``): the
-        kernels then write forces and positions only (record flag bit 2), not the energies and
-        the synchronised velocities of a full sample (bit 1), so sampling forces at an
+        kernels then write forces and positions only (kernels.RECORD_FORCES), not the energies and
+        the synchronised velocities of a full sample (RECORD_SAMPLE), so sampling forces at an
         acoustic rate costs little.
         """
         m, dt = self.model, self.dt
@@ -291,7 +293,7 @@ class Simulation:
         self.walls.z_bottom = d.position(t)
         self.walls.v_wall = d.velocity(t)
         self.walls.v_half = (d.position(t) - d.position(t - dt)) / dt
-        rec = int(record) | (2 if on_forces is not None else 0)
+        rec = (K.RECORD_SAMPLE if record else 0) | (K.RECORD_FORCES if on_forces is not None else 0)
         pair_cmds, particle_cmds = self._commands()
         for c in pair_cmds:
             c.set_param_by_name("record", rec)
@@ -332,30 +334,19 @@ class Simulation:
             if rec and on_sample is not None:
                 on_sample(self.sample())
 
-    def _forces(self, t: float) -> dict:
-        """Contact forces at the force evaluation of time t, in the internal (cell-sorted) order.
-
-        The arrays are views of buffers the next step overwrites: use them at once. Order does
-        not matter to what they feed (sums per grid cell or wall patch).
-        """
-        return {
-            "time": t,
-            "container_z": self.model.drive.position(t),
-            "x": self.x_sync.numpy(),                 # (N, 3) lab frame, m
-            "force": self.f_contact.numpy(),          # (N, 3) total contact force on each particle, N
-            "wall_force": self.f_wall.numpy(),        # (N, 3 walls, 3) force of each wall on each particle, N
-            "radius": self.radius.numpy(),
-            "mass": self.mass.numpy(),
-            "ids": self.ids.numpy(),                  # original index of each row
-        }
+    def _forces(self, t: float) -> ForceSample:
+        """Contact forces at the force evaluation of time t (views: see ForceSample)."""
+        return ForceSample(time=t, container_z=self.model.drive.position(t), x=self.x_sync.numpy(),
+                           force=self.f_contact.numpy(), wall_force=self.f_wall.numpy(),
+                           radius=self.radius.numpy(), mass=self.mass.numpy(), ids=self.ids.numpy())
 
     def quench(self):
         """Set all velocities and spins to zero (packing preparation only: not physical)."""
-        for a in (self.v, self.w, self.vp, self.wp):
+        for a in (self.v, self.w, self.v_pred, self.w_pred):
             a.zero_()
 
     # ------------------------------------------------------------ sampling
-    def sample(self) -> dict:
+    def sample(self) -> Sample:
         """Synchronised state of the last recorded step, in original particle order."""
         if self._synced_step < 0:
             raise RuntimeError("no recorded step yet: call step(record=True) first")
@@ -363,7 +354,7 @@ class Simulation:
             self._sample = self._take_sample()
         return self._sample
 
-    def _take_sample(self) -> dict:
+    def _take_sample(self) -> Sample:
         m = self.model
         t = self.t0 + self._synced_step * self.dt
         order = np.argsort(self.ids.numpy())
@@ -376,31 +367,26 @@ class Simulation:
         f_wall = self.f_wall.numpy()[order]  # (N, 3 walls, 3) force of each wall on each particle
         e_pairs = float(self.p_energy.numpy()[: self.npairs].sum())
         n_contacts = int(self.p_on.numpy()[: self.npairs].sum())
-        s = {
-            "time": t,
-            "container_z": m.drive.position(t),
-            "container_v": m.drive.velocity(t),
-            "container_a": m.drive.acceleration(t),
-            "x": x, "v": v, "w": w,
-            "kinetic_translational": 0.5 * float(np.sum(mass * np.einsum("ij,ij->i", v, v))),
-            "kinetic_rotational": 0.5 * float(np.sum(inertia * np.einsum("ij,ij->i", w, w))),
-            "potential": float(np.sum(mass * m.gravity * x[:, 2])),
-            "elastic": e_pairs + float(self.e_wall.numpy().sum()),
-            # per-particle rows: work of the dissipative forces on each particle (frame-dependent;
-            # see dem/kernels.py); only their sum over particles is a dissipation
-            "ledger_particle": ledger,
-            "ledger": ledger.sum(axis=0),
-            "wall_force_on_particles": f_wall,
-            "bed_force": -f_wall.sum(axis=(0, 1)),
-            "bed_force_by_wall": -f_wall.sum(axis=0),
-            "pp_contacts": n_contacts,
-            "pw_contacts": int((np.abs(f_wall).sum(axis=2) > 0).sum()),
-        }
-        if self.heat:
-            # cumulative heat booked to each particle, and to the wall at each particle's
-            # contacts (bottom, side, lid), J, booked at each force evaluation like sliding
-            s["heat_particle"] = self.heat_particle.numpy()[order]
-            s["heat_wall"] = self.heat_wall.numpy()[order]
+        s = Sample(
+            time=t,
+            container_z=m.drive.position(t),
+            container_v=m.drive.velocity(t),
+            container_a=m.drive.acceleration(t),
+            x=x, v=v, w=w,
+            kinetic_translational=0.5 * float(np.sum(mass * np.einsum("ij,ij->i", v, v))),
+            kinetic_rotational=0.5 * float(np.sum(inertia * np.einsum("ij,ij->i", w, w))),
+            potential=float(np.sum(mass * m.gravity * x[:, 2])),
+            elastic=e_pairs + float(self.e_wall.numpy().sum()),
+            ledger_particle=ledger,
+            ledger=ledger.sum(axis=0),
+            wall_force_on_particles=f_wall,
+            bed_force=-f_wall.sum(axis=(0, 1)),
+            bed_force_by_wall=-f_wall.sum(axis=0),
+            pp_contacts=n_contacts,
+            pw_contacts=int((np.abs(f_wall).sum(axis=2) > 0).sum()),
+            heat_particle=self.heat_particle.numpy()[order] if self.heat else None,
+            heat_wall=self.heat_wall.numpy()[order] if self.heat else None,
+        )
         self._check(s)
         return s
 
@@ -409,23 +395,23 @@ class Simulation:
 
         Reads the sample only, so a run that passes its checks steps exactly as without them.
         """
-        x, v = s["x"], s["v"]
+        x, v = s.x, s.v
         bad = ~np.isfinite(x).all(axis=1) | ~np.isfinite(v).all(axis=1)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise InstabilityError(
-                f"non-finite state of particle {i} at t = {s['time']:.6g} s (step {self._synced_step}); "
+                f"non-finite state of particle {i} at t = {s.time:.6g} s (step {self._synced_step}); "
                 f"the time step {self.dt:.3g} s is probably too large for the contact stiffness",
-                time=s["time"], step=self._synced_step)
+                time=s.time, step=self._synced_step)
         self._check_walls(s)
         self._check_open_top(s)
 
     def _check_walls(self, s):
         """A particle more than one radius through a wall has tunnelled: a numerical failure."""
-        x, v = s["x"], s["v"]
+        x, v = s.x, s.v
         c = self.model.container
         r = np.hypot(x[:, 0], x[:, 1])
-        zrel = x[:, 2] - s["container_z"]
+        zrel = x[:, 2] - s.container_z
         tol = self.model.radius
         through = {"bottom": zrel < -tol, "side": r > c.inner_radius + tol}
         if c.lid:
@@ -437,11 +423,11 @@ class Simulation:
         where = ", ".join(f"{int(m.sum())} through the {wall}" for wall, m in through.items() if m.any())
         d = self.model.drive
         raise InstabilityError(
-            f"{int(out.sum())} of {self.n} particles left the container ({where}) at t = {s['time']:.6g} s "
+            f"{int(out.sum())} of {self.n} particles left the container ({where}) at t = {s.time:.6g} s "
             f"(step {self._synced_step}): particle {i} at position {x[i].tolist()} m, speed "
             f"{float(np.linalg.norm(v[i])):.3g} m/s (container peak speed {d.amplitude * d.omega:.3g} m/s); "
             f"contacts are too soft or the time step too large (dt = {self.dt:.3g} s)",
-            time=s["time"], step=self._synced_step)
+            time=s.time, step=self._synced_step)
 
     def escape_height(self) -> float:
         """Height above the container's bottom beyond which a particle over an open top has left
@@ -464,8 +450,8 @@ class Simulation:
         d = m.drive
         if m.container.lid or self.n == 0 or d.amplitude * d.omega == 0:
             return
-        x, v = s["x"], s["v"]
-        zrel = x[:, 2] - s["container_z"]
+        x, v = s.x, s.v
+        zrel = x[:, 2] - s.container_z
         reach = self.escape_height()
         gone = zrel > reach
         if m.gravity <= 0:
@@ -475,12 +461,12 @@ class Simulation:
         i = int(np.argmax(np.where(gone, zrel, -np.inf)))
         rim = m.container.inner_height
         raise InstabilityError(
-            f"{int(gone.sum())} of {self.n} particles left the open top of the container by t = {s['time']:.6g} s "
+            f"{int(gone.sum())} of {self.n} particles left the open top of the container by t = {s.time:.6g} s "
             f"(step {self._synced_step}): the highest, particle {i}, is {zrel[i] - rim:.3g} m above the rim at "
             f"{v[i, 2]:+.3g} m/s, beyond the {reach - rim:.3g} m a ball thrown at the container's peak speed "
             f"A ω = {d.amplitude * d.omega:.3g} m/s reaches ((A ω)²/2g + 2A + {ESCAPE_DIAMETERS:g} d); "
             "the drive throws balls out of the open cup: close the lid or drive it more gently",
-            time=s["time"], step=self._synced_step)
+            time=s.time, step=self._synced_step)
 
 
 @wp.kernel

@@ -63,7 +63,7 @@ class FrameRecorder:
     def __call__(self, s) -> None:
         if self._done:
             return
-        t = float(s["time"])
+        t = float(s.time)
         if t + self._tol < self.t0:
             return
         if self._first is None:
@@ -79,13 +79,13 @@ class FrameRecorder:
                 self.stride = max(1, int(round(self.period / (self._interval * self.n_target))))
             if int(round((t - self._first) / self._interval)) % self.stride:
                 return
-        zc = float(s["container_z"])
-        x = np.array(s["x"], dtype=np.float64)
+        zc = float(s.container_z)
+        x = np.array(s.x, dtype=np.float64)
         x[:, 2] -= zc
         self.times.append(t)
         self.container_z.append(zc)
         self.x.append(x.astype(np.float32))
-        self.v.append(np.asarray(s["v"], dtype=np.float32))
+        self.v.append(np.asarray(s.v, dtype=np.float32))
 
     def dataset(self) -> xr.Dataset:
         """frames.nc: dims frame, particle, component; SI units in ``units`` attributes."""

@@ -36,20 +36,20 @@ class ProfileRecorder:
         self.times = []
 
     def __call__(self, s):
-        v = s["v"]
+        v = s.v
         dv = v - (self.mass[:, None] * v).sum(0) / self.mass.sum()
         self.t_gran.append(float(np.einsum("ij,ij->", dv, dv)) / (3.0 * v.shape[0]) if v.size else 0.0)
-        self.times.append(s["time"])
+        self.times.append(s.time)
         if not self.spp:
             return
-        k = int(round((s["time"] - self.t0) * self.f * self.spp)) % self.spp
+        k = int(round((s.time - self.t0) * self.f * self.spp)) % self.spp
         if k not in self.slots:
             return
         p = self.slots[k]
-        h = s["x"][:, 2] - s["container_z"]
+        h = s.x[:, 2] - s.container_z
         b = np.clip(np.searchsorted(self.edges, h, side="right") - 1, 0, self.edges.size - 2)
         ket = 0.5 * self.mass * np.einsum("ij,ij->i", v, v)
-        ker = 0.5 * self.inertia * np.einsum("ij,ij->i", s["w"], s["w"])
+        ker = 0.5 * self.inertia * np.einsum("ij,ij->i", s.w, s.w)
         np.add.at(self.ke_t[p], b, ket)
         np.add.at(self.ke_r[p], b, ker)
         np.add.at(self.count[p], b, 1.0)

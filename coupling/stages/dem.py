@@ -8,17 +8,18 @@ as the power-flow method (PHYSICS §4) needs.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import logging
 import math
 import os
 from pathlib import Path
 import time as _time
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from dem.errors import InstabilityError
-from dem.model import Container, Drive, Elastic, Friction, build_model
+from dem.model import Container, Drive, Elastic, Friction, Model, build_model
 from dem.packing import read_packing, settled_bed
 
 from coupling import interrupt
@@ -26,10 +27,11 @@ from coupling import interrupt
 from coupling.output import checkpoint
 from coupling.record.frames import FrameRecorder
 from coupling.record.profiles import ProfileRecorder
+from coupling.record.series import SeriesRecorder
+from coupling.record.window import WindowRecorder
 
-MECHANISMS = ["normal_damping", "tangential_damping", "sliding", "rolling"]
-CONTACTS = ["particle_particle", "particle_wall"]
-WALLS = ["bottom", "side", "lid"]
+if TYPE_CHECKING:  # dem.simulation imports Warp, which run_dem imports only when it runs
+    from dem.simulation import Simulation
 
 
 def cache_dir() -> Path:
@@ -37,7 +39,34 @@ def cache_dir() -> Path:
     return Path(os.environ.get("GRAINDAMP_CACHE", Path.home() / ".cache" / "graindamp")) / "beds"
 
 
-def step_plan(case) -> dict:
+@dataclass(frozen=True)
+class StepPlan:
+    """How the DEM steps a case: the step, and the steps and records per drive period."""
+
+    time_step: float          # s, never above the requested dem.time_step
+    record_every: int         # steps between records
+    steps_per_period: int     # steps per drive period (0 without a drive)
+    samples_per_period: int   # records per drive period (0 without a drive)
+
+
+@dataclass(frozen=True)
+class DemRun:
+    """What the DEM stage hands the later stages: the run and its recorders, at the window's end."""
+
+    sim: Simulation           # ready to run on (the sound field windows do)
+    model: Model
+    series: SeriesRecorder    # dem.nc
+    profiles: ProfileRecorder
+    window: WindowRecorder    # snapshots and heat rates for the heat stage
+    frames: FrameRecorder     # frames.nc
+    on_forces: object         # the force callback (e.g. a SoundRecorder), as restored from a checkpoint
+    times: dict               # wall time per stage (s), and "cpu": process time per stage (s)
+    plan: StepPlan
+    settle: dict              # the settle report (dem.packing.settled_bed), or the packing file read
+    resumed: bool             # whether the run continued from a checkpoint
+
+
+def step_plan(case) -> StepPlan:
     """Time step, record interval and step counts for the case (dt never exceeds the request)."""
     d = case.drive
     dt_req = case.dem.time_step
@@ -49,8 +78,7 @@ def step_plan(case) -> dict:
     else:
         every = max(1, int(round(1.0 / (case.dem.record_rate * dt_req))))
         dt, per_period, samples = dt_req, 0, 0
-    return {"time_step": dt, "record_every": every, "steps_per_period": per_period,
-            "samples_per_period": samples}
+    return StepPlan(time_step=dt, record_every=every, steps_per_period=per_period, samples_per_period=samples)
 
 
 def build(case, time_step: float):
@@ -78,152 +106,8 @@ def build(case, time_step: float):
     return model, positions
 
 
-class SeriesRecorder:
-    """Collects samples of the analysis window; ``dataset()`` turns them into dem.nc."""
-
-    def __init__(self):
-        self.rows = []
-
-    def __call__(self, s):
-        self.rows.append({
-            "time": s["time"], "z": s["container_z"], "v": s["container_v"], "a": s["container_a"],
-            "bed_force": s["bed_force"], "bed_force_by_wall": s["bed_force_by_wall"],
-            "ke_t": s["kinetic_translational"], "ke_r": s["kinetic_rotational"],
-            "pe": s["potential"], "el": s["elastic"], "ledger": s["ledger"],
-            "pp": s["pp_contacts"], "pw": s["pw_contacts"],
-        })
-
-    @staticmethod
-    def _interval_mean(t, impulse_on_particles):
-        """Force of the bed on each wall, z: minus the particles' impulse over each interval."""
-        out = np.full(impulse_on_particles.shape, np.nan)
-        if len(t) > 1:
-            out[1:] = -np.diff(impulse_on_particles, axis=0) / np.diff(t)[:, None]
-        return out
-
-    def dataset(self, attrs: dict) -> xr.Dataset:
-        r = self.rows
-        col = lambda k: np.array([row[k] for row in r])
-        t = col("time")
-        led = col("ledger").reshape(len(r), -1) if r else np.zeros((0, 14))
-        diss = led[:, :8].reshape(-1, 2, 4).transpose(0, 2, 1) if r else np.zeros((0, 4, 2))
-        var = lambda data, dims, units, name: (dims, data, {"units": units, "long_name": name})
-        ds = xr.Dataset(
-            {
-                "container_z": var(col("z"), ("time",), "m", "container displacement z_c(t)"),
-                "container_v": var(col("v"), ("time",), "m s-1", "container velocity"),
-                "container_a": var(col("a"), ("time",), "m s-2", "container acceleration"),
-                "bed_force": var(col("bed_force").reshape(-1, 3), ("time", "component"), "N",
-                                 "force of the bed on the container (all walls)"),
-                "bed_force_by_wall": var(col("bed_force_by_wall").reshape(-1, 3, 3),
-                                         ("time", "wall", "component"), "N", "force of the bed on each wall"),
-                "kinetic_energy_translational": var(col("ke_t"), ("time",), "J", "translational kinetic energy"),
-                "kinetic_energy_rotational": var(col("ke_r"), ("time",), "J", "rotational kinetic energy"),
-                "potential_energy": var(col("pe"), ("time",), "J", "gravitational potential energy, m g z"),
-                "elastic_energy": var(col("el"), ("time",), "J", "elastic energy in contacts (normal + tangential)"),
-                "dissipation_cumulative": var(diss, ("time", "mechanism", "contact"), "J",
-                                              "cumulative dissipation since the start of the drive"),
-                "input_work_cumulative": var(led[:, 8], ("time",), "J",
-                                             "cumulative work of the container on the bed"),
-                "bed_force_mean": var(self._interval_mean(t, led[:, 11:14]), ("time", "wall"), "N",
-                                      "z force of the bed on each wall averaged over the record interval "
-                                      "ending at this sample (impulse / interval; NaN at the first sample)"),
-                "spring_exchange_cumulative": var(led[:, 9:11], ("time", "contact"), "J",
-                                                  "cumulative energy absorbed by tangential springs through "
-                                                  "the change of their stiffness with the overlap"),
-                "contacts": var(np.stack([col("pp"), col("pw")], axis=-1).reshape(-1, 2),
-                                ("time", "contact"), "1", "number of contacts"),
-            },
-            coords={"time": ("time", t, {"units": "s"}), "mechanism": MECHANISMS, "contact": CONTACTS,
-                    "wall": WALLS, "component": ["x", "y", "z"]},
-            attrs=attrs,
-        )
-        return ds
-
-
-class WindowRecorder:
-    """Snapshots for the heat stage: positions in the container frame at about ``count``
-    evenly spaced samples of the window, and the per-body heat booked at its ends."""
-
-    def __init__(self, total_samples: int, count: int = 20):
-        self.every = max(1, total_samples // max(count - 1, 1))
-        self.k = 0
-        self.positions, self.times = [], []
-        self.first = self.last = None
-
-    def __call__(self, s):
-        if "heat_particle" not in s:
-            return
-        if self.k % self.every == 0:
-            x = s["x"].copy()
-            x[:, 2] -= s["container_z"]
-            self.positions.append(x)
-            self.times.append(s["time"])
-        self.k += 1
-        book = (s["time"], s["heat_particle"], s["heat_wall"])
-        if self.first is None:
-            self.first = book
-        self.last = book
-
-    def powers(self):
-        """Mean heat rate per particle (W) and to the wall at each particle's contacts (N, 3)."""
-        (t0, p0, w0), (t1, p1, w1) = self.first, self.last
-        return (p1 - p0) / (t1 - t0), (w1 - w0) / (t1 - t0)
-
-
-def energy_dataset(series: xr.Dataset, attrs: dict) -> xr.Dataset:
-    """energy.nc: the energy books of the analysis window (first to last sample)."""
-    s = series
-    first, last = s.isel(time=0), s.isel(time=-1)
-    duration = float(last.time - first.time)
-    stored = lambda x: float(x.kinetic_energy_translational + x.kinetic_energy_rotational
-                             + x.potential_energy + x.elastic_energy)
-    w_in = float(last.input_work_cumulative - first.input_work_cumulative)
-    diss = last.dissipation_cumulative - first.dissipation_cumulative
-    d_stored = stored(last) - stored(first)
-    exchange = last.spring_exchange_cumulative - first.spring_exchange_cumulative
-    residual = w_in - d_stored - float(diss.sum()) - float(exchange.sum())
-    # below Γ = 1 the bed rides with the container and W_in over whole periods is a tiny
-    # part (2e-4 at Γ 0.1) of the work it takes in and gives back each period, so
-    # residual / W_in says nothing about the books; the work moved (as sampled) does
-    throughput = float(np.abs(np.diff(s.input_work_cumulative.values)).sum())
-    # time-domain <f v>: over whole periods only the bed's reaction does net work on the
-    # sinusoidal container motion; the container pushes the bed with -bed_force
-    fv = -s.bed_force.sel(component="z") * s.container_v
-    fv_mean = float(fv.isel(time=slice(0, -1)).mean()) if s.sizes["time"] > 1 else float("nan")
-    a = lambda units, name, **kw: {"units": units, "long_name": name, **kw}
-    ds = xr.Dataset(
-        {
-            "input_work": ((), w_in, a("J", "work of the container on the bed over the analysis window")),
-            "input_power": ((), w_in / duration if duration > 0 else float("nan"),
-                            a("W", "mean input power, input_work / window duration (equals the time-domain <f v>)")),
-            "input_power_sampled": ((), fv_mean, a("W", "-<F_bed→container,z v_c> averaged over the recorded samples "
-                                                   "(a check on input_power; differs by sampling error)")),
-            "dissipation": (("mechanism", "contact"), diss.values,
-                            a("J", "energy dissipated over the analysis window")),
-            "stored_energy_change": ((), d_stored, a("J", "change of kinetic + potential + elastic energy")),
-            "spring_stiffness_exchange": (("contact",), exchange.values,
-                                          a("J", "energy absorbed (negative: released) by the Mindlin tangential "
-                                            "springs when their stiffness changes with the normal overlap; a "
-                                            "model term of the balance, not a dissipation")),
-            "closure_residual": ((), residual, a("J", "input_work - stored_energy_change - total dissipation "
-                                                 "- spring_stiffness_exchange")),
-            "closure_relative": ((), residual / w_in if w_in else float("nan"),
-                                 a("1", "closure_residual / input_work")),
-            "input_work_throughput": ((), throughput, a("J", "sum over the record intervals of |work of the "
-                                                        "container on the bed|: the energy moved in and out")),
-            "closure_relative_throughput": ((), residual / throughput if throughput else float("nan"),
-                                            a("1", "closure_residual / input_work_throughput (meaningful also "
-                                              "when input_work is ~0, as below Γ = 1)")),
-        },
-        coords={"mechanism": MECHANISMS, "contact": CONTACTS},
-        attrs={**attrs, "window_start": float(first.time), "window_end": float(last.time)},
-    )
-    return ds
-
-
 def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoint: Path | None = None,
-            checkpoint_every: float = 300.0) -> dict:
+            checkpoint_every: float = 300.0) -> DemRun:
     """Settle (or load) the bed, drive it, record the analysis window.
 
     ``on_forces`` (e.g. coupling.stages.sound.SoundRecorder) gets the contact forces every
@@ -232,15 +116,15 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
     ``checkpoint_every`` seconds of wall time have passed since the last one (0: every period).
     If it holds the state of this same case, the run continues from there and ends with the
     outputs an uninterrupted run gives (the DEM restores bit for bit).
-    Returns the Simulation, the dem.nc Dataset, timing per stage and the settle report. On an
+    Returns a DemRun. On an
     instability the partial series is attached to the raised InstabilityError as ``.series``.
     """
     from dem.simulation import Simulation
 
     plan = step_plan(case)
-    model, positions = build(case, plan["time_step"])
+    model, positions = build(case, plan.time_step)
     d = case.drive
-    spp, every = plan["steps_per_period"], plan["record_every"]
+    spp, every = plan.steps_per_period, plan.record_every
     saved = load_checkpoint(checkpoint, case)
     if saved is not None:
         sim = Simulation(model, saved["sim"]["arrays"]["x"])
@@ -310,8 +194,8 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
                 profiles=ProfileRecorder(mass=model.mass, radius=model.radius, inertia=model.inertia,
                                          height=c.inner_height, diameter=case.particles.diameter,
                                          frequency=d.frequency, t_start=sim.time,
-                                         samples_per_period=plan["samples_per_period"], phases=case.dem.ke_phases),
-                window=WindowRecorder(d.analysis_periods * plan["samples_per_period"] + 1),
+                                         samples_per_period=plan.samples_per_period, phases=case.dem.ke_phases),
+                window=WindowRecorder(d.analysis_periods * plan.samples_per_period + 1),
                 frames=FrameRecorder(frequency=d.frequency, t_start=sim.time, mass=model.mass, radius=model.radius,
                                      container={"inner_radius": c.inner_radius, "inner_height": c.inner_height,
                                                 "wall_thickness": c.wall_thickness, "lid": c.lid}))
@@ -338,9 +222,9 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
         interrupt.undefer()
     if interrupt.requested() is not None:  # a signal in the closing step: the last checkpoint stands
         raise interrupt.Interrupted(interrupt.requested(), checkpoint)
-    return {"sim": sim, "model": model, "recorder": recorders["series"], "profiles": recorders["profiles"],
-            "window": recorders["window"], "frames": recorders["frames"], "on_forces": on_forces,
-            "times": times, "plan": plan, "settle": settle_report, "resumed": saved is not None}
+    return DemRun(sim=sim, model=model, series=recorders["series"], profiles=recorders["profiles"],
+                  window=recorders["window"], frames=recorders["frames"], on_forces=on_forces,
+                  times=times, plan=plan, settle=settle_report, resumed=saved is not None)
 
 
 def _case_key(case) -> str:
@@ -352,8 +236,10 @@ def _case_key(case) -> str:
 # raise it whenever that layout changes, so that a run never resumes into objects of another
 # shape. 2: the sound recorder's wall-impact separator (coupling.stages.wall_events). 3: the .npz
 # checkpoint of coupling.output.checkpoint, in place of a pickle. 4: the recorders' classes are
-# stored under their modules' new names (coupling.record, coupling.stages).
-CHECKPOINT_FORMAT = 4
+# stored under their modules' new names (coupling.record, coupling.stages). 5: the series and
+# window recorders moved to coupling.record, the sound recorder's plan is a SoundPlan, and the
+# Simulation's predicted velocities and spins are stored as v_pred, w_pred.
+CHECKPOINT_FORMAT = 5
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
 
@@ -361,10 +247,10 @@ log = logging.getLogger("graindamp")
 def checkpoint_classes() -> dict:
     """The classes a checkpoint may hold, by the name it stores them under."""
     from acoustic.fastpath import Plate
-    from coupling.stages.sound import SoundRecorder, WallPatches
+    from coupling.stages.sound import SoundPlan, SoundRecorder, WallPatches
     from coupling.stages.wall_events import WallImpactSeparator
     classes = (SeriesRecorder, WindowRecorder, ProfileRecorder, FrameRecorder,
-               SoundRecorder, WallPatches, WallImpactSeparator, Plate)
+               SoundRecorder, SoundPlan, WallPatches, WallImpactSeparator, Plate)
     return {f"{c.__module__}.{c.__qualname__}": c for c in classes}
 
 

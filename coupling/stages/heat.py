@@ -126,6 +126,7 @@ import numpy as np
 import xarray as xr
 from scipy.spatial import cKDTree
 
+from dem.ledger import BOTTOM, LID, SIDE, WALLS
 from thermal.air import Air
 from thermal.conductance import (effective_modulus,
                                  particle_air_conductance, particle_particle_conductance,
@@ -167,7 +168,7 @@ HEAD_SPACE_NUSSELT = 1.0            # still air in the head space (Ra < 1708), s
 AIR_FACE_SEGMENTS = 16              # rings on the lid, bands on the wetted side wall
 RELINEARISE_TOL = 0.15              # solver default 0.05: same T to 4e-8 K, half the factorisations
 MIN_EXPOSURE = 1e-6                 # exposures below this get no air link
-WALL_FACES = ("bottom", "side", "lid")     # order of HeatWindow.wall_power's columns
+WALL_FACES = WALLS                         # order of HeatWindow.wall_power's columns (the DEM's)
 
 
 def _f64(x) -> np.ndarray:
@@ -370,9 +371,9 @@ def _wall_overlaps(x: np.ndarray, radius: np.ndarray, case) -> np.ndarray:
     c = case.container
     rr = np.hypot(x[:, 0], x[:, 1])
     out = np.empty((x.shape[0], 3))
-    out[:, 0] = radius - x[:, 2]
-    out[:, 1] = rr + radius - c.inner_radius
-    out[:, 2] = x[:, 2] + radius - c.inner_height if c.lid else -np.inf
+    out[:, BOTTOM] = radius - x[:, 2]
+    out[:, SIDE] = rr + radius - c.inner_radius
+    out[:, LID] = x[:, 2] + radius - c.inner_height if c.lid else -np.inf
     return out
 
 
@@ -404,7 +405,7 @@ def wall_contacts(window: HeatWindow, case, *, gap_cutoff: float = GAP_CUTOFF,
         h = cc.total
         rr = np.minimum(np.hypot(x[p, 0], x[p, 1]), c.inner_radius)
         zz = np.clip(x[p, 2], 0.0, c.inner_height)
-        coord = np.where(f == 1, zz, rr)          # along the face: z on the side, r otherwise
+        coord = np.where(f == SIDE, zz, rr)       # along the face: z on the side, r otherwise
         np.add.at(h_s, (p, f), cc.solid)
         np.add.at(h_g, (p, f), cc.gas)
         np.add.at(wr, (p, f), h * coord)
@@ -413,8 +414,8 @@ def wall_contacts(window: HeatWindow, case, *, gap_cutoff: float = GAP_CUTOFF,
     p, f = np.nonzero(frac > 0.0)
     tot = h_s[p, f] + h_g[p, f]
     coord = np.where(tot > 0.0, wr[p, f] / np.where(tot > 0.0, tot, 1.0), 0.0)
-    r = np.where(f == 1, c.inner_radius, coord)
-    z = np.where(f == 0, 0.0, np.where(f == 1, coord, c.inner_height))
+    r = np.where(f == SIDE, c.inner_radius, coord)
+    z = np.where(f == BOTTOM, 0.0, np.where(f == SIDE, coord, c.inner_height))
     return WallContacts(particle=p.astype(np.int64), face=f.astype(np.int64), r=r, z=z,
                         conductance=tot / kk, solid=h_s[p, f] / kk, gas=h_g[p, f] / kk,
                         fraction=frac[p, f], touching=touching)
@@ -641,18 +642,23 @@ def _container(case, element_size: float, wall_elements: int) -> ContainerModel:
 def _wall_source(case, window: HeatWindow, container: ContainerModel) -> np.ndarray:
     c = case.container
     w = window.wall_power
-    if not c.lid and np.any(w[:, 2] != 0.0):
+    if not c.lid and np.any(w[:, LID] != 0.0):
         raise ValueError("HeatWindow.wall_power[:, 2] (lid): must be 0 when container.lid = false")
     xm = window.mean_positions
     rr = np.minimum(np.hypot(xm[:, 0], xm[:, 1]), c.inner_radius)
     zz = np.clip(xm[:, 2], 0.0, c.inner_height)
-    pts_r = [rr, np.full(window.n, c.inner_radius), rr]
-    pts_z = [np.zeros(window.n), zz, np.full(window.n, c.inner_height)]
+    # the DEM books heat per wall (dem.ledger.WALLS); the container model takes points (r, z)
+    # and finds its own face (thermal.container.INNER_FACES, another order): each DEM wall's
+    # points lie on the face of the same name
+    points = {BOTTOM: (rr, np.zeros(window.n)),                  # inner_bottom
+              SIDE: (np.full(window.n, c.inner_radius), zz),     # inner_side
+              LID: (rr, np.full(window.n, c.inner_height))}      # inner_lid
     load = np.zeros(container.n)
-    for f in range(3):
+    for f in sorted(points):  # in WALLS order: the floating-point sum depends on it
+        pts_r, pts_z = points[f]
         nz = np.nonzero(w[:, f])[0]
         if nz.size:
-            load += container.point_load(pts_r[f][nz], pts_z[f][nz], w[nz, f])
+            load += container.point_load(pts_r[nz], pts_z[nz], w[nz, f])
     return load
 
 

@@ -36,6 +36,7 @@ paper's states, through the wall's transmission loss.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 
 import numpy as np
@@ -44,9 +45,9 @@ import scipy.fft
 from acoustic.fastpath import Plate, plate_radiated_energy_spectrum, transmitted_energy_spectrum
 from acoustic.plate import infinite_plate_radiated_energy_spectrum
 from acoustic.sources import AIR, sphere_radiation_resistance, band_energies
+from dem.ledger import WALLS
 
 PATHS = ["particles", "wall"]
-WALLS = ["bottom", "side", "lid"]
 # diffuse-field absorption of the PMMA walls seen from inside (an open lid lets out the
 # share A_open / (A_open + alpha S_walls) of the interior sound)
 WALL_ABSORPTION = 0.02
@@ -58,7 +59,18 @@ def band_labels(edges) -> list[str]:
     return [f"<{e[0]} Hz"] + [f"{a}-{b} Hz" for a, b in zip(e[:-1], e[1:])] + [f">{e[-1]} Hz"]
 
 
-def sample_plan(case, dem_time_step: float) -> dict:
+@dataclass(frozen=True)
+class SoundPlan:
+    """How the DEM feeds the sound record: force samples, their interval and the segments."""
+
+    every: int              # DEM steps between force samples
+    dt: float               # s, sample interval on the real clock (DEM time / compression)
+    compression: float      # real time per DEM time, stiffness_scale ** 0.4 (1 at real stiffness)
+    f_nyquist: float        # Hz, 0.5 / dt
+    segment_samples: int    # samples per transformed segment
+
+
+def sample_plan(case, dem_time_step: float) -> SoundPlan:
     """DEM steps between acoustic samples and the (real-time) sample interval.
 
     The sample interval resolves acoustic.f_max and, for the field method, also satisfies the
@@ -71,8 +83,8 @@ def sample_plan(case, dem_time_step: float) -> dict:
         target = min(target, CFL * a.grid_spacing / AIR.c)
     every = max(1, int(math.floor(target / (dem_time_step * c) + 1e-9)))
     dt = every * dem_time_step * c
-    return {"every": every, "dt": dt, "compression": c, "f_nyquist": 0.5 / dt,
-            "segment_samples": max(8, int(round(a.segment / dt)))}
+    return SoundPlan(every=every, dt=dt, compression=c, f_nyquist=0.5 / dt,
+                     segment_samples=max(8, int(round(a.segment / dt))))
 
 
 class WallPatches:
@@ -170,15 +182,15 @@ class SoundRecorder:
         c = case.container
         self.patches = WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, c.lid)
         self.plates = self.patches.plates(case.wall_material, c.wall_thickness, case.acoustic.wall_loss_factor)
-        ns = self.plan["segment_samples"]
+        ns = self.plan.segment_samples
         self.accel = None  # (segment samples, N, 3), allocated at the first sample
         self.patch_force = np.zeros((ns, self.patches.count))
         self.k = 0
-        self.freq = np.fft.rfftfreq(ns, self.plan["dt"])
+        self.freq = np.fft.rfftfreq(ns, self.plan.dt)
         self.particles = np.zeros_like(self.freq)  # dE/df of the balls' dipoles, J/Hz
         self.wall_model = case.acoustic.wall_model
         self.mode_frequency = wall_mode_frequencies(case)
-        self.wall_f2 = np.zeros((3, self.freq.size))  # sum over patches and segments of |F(ω)|², N² s²
+        self.wall_f2 = np.zeros((len(WALLS), self.freq.size))  # sum over patches and segments of |F(ω)|², N² s²
         self.duration = 0.0
         self.segments = 0
         self.radius = None
@@ -187,30 +199,30 @@ class SoundRecorder:
         # compressed rows this recorder returns
         self.separator = None
         self.wall_duration = 0.0
-        if separate_held and self.plan["compression"] < 1.0:
+        if separate_held and self.plan.compression < 1.0:
             from coupling.stages.wall_events import WallImpactSeparator
             self.max_impact = held_contact_threshold(case)
             self.separator = WallImpactSeparator(
-                self.patches.count, self.plan["compression"],
-                max_samples=math.ceil(self.max_impact / (self.plan["every"] * dem_time_step)),
+                self.patches.count, self.plan.compression,
+                max_samples=math.ceil(self.max_impact / (self.plan.every * dem_time_step)),
                 segment_samples=ns)
 
     def __call__(self, f):
         """Add one force sample; returns its wall-patch normal forces (N, time-compressed)."""
-        c = self.plan["compression"]
-        ids = f["ids"]
+        c = self.plan.compression
+        ids = f.ids
         if self.radius is None:
             self.radius = np.empty(ids.size)
-            self.radius[ids] = f["radius"]
+            self.radius[ids] = f.radius
             self.accel = np.zeros((self.patch_force.shape[0], ids.size, 3), dtype=np.float32)
-        self.accel[self.k, ids] = f["force"] / (f["mass"][:, None] * c)
+        self.accel[self.k, ids] = f.force / (f.mass[:, None] * c)
         keys, patch, fn = self.wall_contacts(f)
         row = np.bincount(patch, weights=fn / c, minlength=self.patches.count)
         self.patch_force[self.k] = row
         if self.separator is not None:
             self.separator.push(keys, patch, fn)
             for seg in self.separator.segments():
-                self._add_wall(seg, seg.shape[0] * self.plan["dt"])
+                self._add_wall(seg, seg.shape[0] * self.plan.dt)
         self.k += 1
         if self.k == self.accel.shape[0]:
             self._transform()
@@ -219,16 +231,16 @@ class SoundRecorder:
     def wall_contacts(self, f):
         """The sample's particle-wall contacts with a non-zero normal force: keys (particle id x 3
         + wall: bottom, side, lid), wall patches and normal forces (N, as the DEM felt them)."""
-        wf = f["wall_force"]
+        wf = f.wall_force
         touching = np.flatnonzero(wf.reshape(len(wf), -1).any(axis=1))  # few: the bed's boundary
-        fn, patch = self.patches.normal_forces(f["x"][touching], f["container_z"], wf[touching])
+        fn, patch = self.patches.normal_forces(f.x[touching], f.container_z, wf[touching])
         on = fn != 0.0
-        return (f["ids"][touching][:, None] * 3 + np.arange(3))[on], patch[on], fn[on]
+        return (f.ids[touching][:, None] * 3 + np.arange(3))[on], patch[on], fn[on]
 
     def _add_wall(self, patch_force, covered: float):
         """Add one segment of patch forces (output samples, patches) that covers ``covered``
         seconds of the window (DEM time)."""
-        dt = self.plan["dt"]
+        dt = self.plan.dt
         f2 = np.abs(np.fft.rfft(patch_force, axis=0)) ** 2 * dt * dt
         for wall in range(3):
             self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
@@ -240,13 +252,13 @@ class SoundRecorder:
         if self.separator is not None:
             segments, valid = self.separator.finish()
             for j, seg in enumerate(segments):
-                self._add_wall(seg, (valid if j == len(segments) - 1 else seg.shape[0]) * self.plan["dt"])
+                self._add_wall(seg, (valid if j == len(segments) - 1 else seg.shape[0]) * self.plan.dt)
 
     def _transform(self):
         """Transform the samples held (zero-padded to a full segment) and add their spectra."""
         if self.k == 0 or self.accel is None:
             return
-        dt = self.plan["dt"]
+        dt = self.plan.dt
         self.accel[self.k:] = 0.0
         self.patch_force[self.k:] = 0.0
         w = 2 * math.pi * self.freq
@@ -258,7 +270,7 @@ class SoundRecorder:
         for g, a in enumerate(radii):
             r_rad = sphere_radiation_resistance(w, a, AIR)
             self.particles += 2.0 * r_rad * inv_w2 * a2[:, group == g].sum(axis=1)
-        covered = self.k * self.plan["every"] * self.dem_dt  # the compressed record holds this much DEM time
+        covered = self.k * self.plan.every * self.dem_dt  # the compressed record holds this much DEM time
         self.duration += covered
         if self.separator is None:
             self._add_wall(self.patch_force, covered)
@@ -395,8 +407,8 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
         } | extra,
         coords={"frequency": ("frequency", freq, {"units": "Hz"}), "band": labels, "path": PATHS, **mic_coords},
         attrs={**attrs, "band_edges": np.array(edges), "particles_to_outside": how,
-               "sample_interval": rec.plan["dt"], "dem_steps_per_sample": rec.plan["every"],
-               "time_compression": rec.plan["compression"], "f_nyquist": rec.plan["f_nyquist"],
+               "sample_interval": rec.plan.dt, "dem_steps_per_sample": rec.plan.every,
+               "time_compression": rec.plan.compression, "f_nyquist": rec.plan.f_nyquist,
                "segments": rec.segments, "window": window,
                "wall_held_contacts": ("none: contacts are not softened" if rec.separator is None else
                                       f"particle-wall contacts longer than {rec.max_impact:.3g} s of DEM time are held "

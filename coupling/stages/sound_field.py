@@ -34,6 +34,7 @@ being reflected; bending waves do not cross between bottom, side and lid.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -44,6 +45,9 @@ from acoustic.sources import AIR
 from acoustic.stream import StepSources, run_field_streamed
 
 from coupling.stages.sound import SoundRecorder, band_energies, sample_plan
+
+if TYPE_CHECKING:  # dem.simulation imports Warp; the type alone needs none of it
+    from dem.simulation import Simulation
 
 PPW_MIN = 3.0  # points per wavelength the field is trusted to
 HIGH_PASS = 2.0e3  # Hz, corner of the high-pass on the ball sources (module doc)
@@ -129,12 +133,12 @@ def mic_exposures(result, points, edges, f_top) -> np.ndarray:
     return spectrum_band_energies(freq, P, edges)
 
 
-def field_windows(case, dem: dict, progress=None) -> dict:
-    """Per-band field/analytic ratios (path, band) from k-Wave windows after the analysis window."""
+def field_windows(case, sim: Simulation, progress=None) -> dict:
+    """Per-band field/analytic ratios (path, band) from k-Wave windows after the analysis window,
+    run on from ``sim`` (the DEM stage's Simulation, at the window's end)."""
     a, c = case.acoustic, case.container
-    sim = dem["sim"]
     plan = sample_plan(case, sim.dt)
-    dt, every, comp = plan["dt"], plan["every"], plan["compression"]
+    dt, every, comp = plan.dt, plan.every, plan.compression
     n_samples = max(8, int(round(a.field_window / dt)))
     probe = field_grid(case, dt, 1)
     reach = math.sqrt(3) * (probe.surface_hi - probe.center) * probe.dx
@@ -172,9 +176,9 @@ def field_windows(case, dem: dict, progress=None) -> dict:
 
         def collect(f):
             patch_series.append(rec(f))
-            r = f["radius"]
-            ids = f["ids"]
-            accel = f["force"] / f["mass"][:, None]
+            r = f.radius
+            ids = f.ids
+            accel = f.force / f.mass[:, None]
             accel[:, 2] -= case.dem.gravity  # a ball at rest pushes nothing into the air
             a_t = np.empty_like(accel)
             a_t[ids] = accel / comp
@@ -186,7 +190,7 @@ def field_windows(case, dem: dict, progress=None) -> dict:
             y = alpha * (hp["y"] + a_t - hp["x"])
             hp["x"], hp["y"] = a_t, y
             dipole = (2 * math.pi * rho0 * r**3)[:, None] * y[ids]
-            rel = f["x"] - centre
+            rel = f.x - centre
             idx = np.rint(rel / grid.dx).astype(int) + grid.center
             return StepSources(np.ravel_multi_index(tuple(idx.T), (grid.n,) * 3), force=dipole)
 

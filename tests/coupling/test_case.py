@@ -913,11 +913,11 @@ def test_every_frequency_check_accepts_has_a_step_plan_within_the_bounds(fidelit
             continue
         accepted += 1
         plan = step_plan(case)
-        assert (plan["time_step"], plan["samples_per_period"], plan["record_every"]) == \
+        assert (plan.time_step, plan.samples_per_period, plan.record_every) == \
             run_time_step(f, case.dem.record_rate, case.dem.time_step)
-        assert plan["time_step"] <= 1.05 * case.dem.rayleigh_time
-        assert plan["steps_per_period"] >= 20 and plan["samples_per_period"] >= 3
-        longer = plan["time_step"] > 1.05 * case.dem.time_step
+        assert plan.time_step <= 1.05 * case.dem.rayleigh_time
+        assert plan.steps_per_period >= 20 and plan.samples_per_period >= 3
+        longer = plan.time_step > 1.05 * case.dem.time_step
         assert longer == any("longer than asked" in w for w in case.warnings), (f, case.warnings)
     assert accepted >= 8
 

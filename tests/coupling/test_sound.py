@@ -43,7 +43,7 @@ def record_impact(scale, v=1.0):
     model, _ = build(case, dt)
     sim = Simulation(model, np.array([[0.0, 0.0, 1e-3 + 20 * v * dt]]), velocities=np.array([[0.0, 0.0, -v]]))
     rec = SoundRecorder(case, dt)
-    sim.run(int(1.5 * hz.t_c / dt) + 40, force_every=rec.plan["every"], on_forces=rec)
+    sim.run(int(1.5 * hz.t_c / dt) + 40, force_every=rec.plan.every, on_forces=rec)
     rec.flush()
     return case, rec
 
@@ -102,7 +102,7 @@ def test_wall_path_is_the_plate_driven_by_the_impact_force(stiff):
 def test_softened_contacts_are_compressed_back_to_the_hertz_duration(stiff):
     _, rec1 = stiff
     _, rec_soft = record_impact(0.01)
-    assert rec_soft.plan["compression"] == pytest.approx(0.01 ** 0.4)
+    assert rec_soft.plan.compression == pytest.approx(0.01 ** 0.4)
     e1 = band_energies(rec1.freq, rec1.spectrum["particles"], EDGES)
     es = band_energies(rec_soft.freq, rec_soft.spectrum["particles"], EDGES)
     np.testing.assert_allclose(es[1:], e1[1:], rtol=0.02)
@@ -173,7 +173,7 @@ def record_held(scale, separate_held=True):
     sim.run(int(round(0.01 / dt)))  # one period: the landing on the bottom rings down
     rec = SoundRecorder(case, dt, separate_held=separate_held)
     t0 = sim.time
-    sim.run(int(round(0.02 / dt)), force_every=rec.plan["every"], on_forces=rec)
+    sim.run(int(round(0.02 / dt)), force_every=rec.plan.every, on_forces=rec)
     rec.flush()
     return case, rec, t0
 
@@ -182,7 +182,7 @@ def held_reference(case, rec, t0):
     """The plate driven by m (g + z_c''), sampled on the recorder's clock and segments."""
     d = case.drive
     mass = case.particle_material.density * 4 / 3 * math.pi * 1e-9
-    dt, ns = rec.plan["dt"], rec.plan["segment_samples"]
+    dt, ns = rec.plan.dt, rec.plan.segment_samples
     n = int(round(rec.wall_duration / dt))  # the samples the recorder held, in its segments
     t = t0 + np.arange(n) * dt
     force = mass * (case.dem.gravity - d.amplitude * d.omega**2 * np.sin(d.omega * t))

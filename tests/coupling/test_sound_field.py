@@ -31,7 +31,7 @@ def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
     model, _ = build(case, dt)
     # the ball touches the bottom 30 µs into the window, well before its end
     sim = Simulation(model, np.array([[0.0, 0.0, 1e-3 + 3e-5]]), velocities=np.array([[0.0, 0.0, -1.0]]))
-    out = field_windows(case, {"sim": sim})
+    out = field_windows(case, sim)
     ratio, e_field, e_ana = out["ratio"], out["field_energy"], out["analytic_energy"]
     assert e_ana[0, 1] > 0 and e_field[0, 1] > 0
     # audible band: the grid resolves it many times over; the point dipole 2 pi rho a^3 A is the

@@ -73,12 +73,12 @@ def impact(kind: str, e: float, v: float, dt: float, mapping: str = "calibrated"
         sim.step(record=True)
         s = sim.sample()
         if kind == "pp":
-            d = 2 * R - (s["x"][1, 0] - s["x"][0, 0])
-            w = s["v"][0, 0] - s["v"][1, 0]  # approach speed along the line of centres
+            d = 2 * R - (s.x[1, 0] - s.x[0, 0])
+            w = s.v[0, 0] - s.v[1, 0]  # approach speed along the line of centres
         else:
-            d = R - (s["x"][0, 2] - s["container_z"])
-            w = -s["v"][0, 2]
-        times.append(s["time"])
+            d = R - (s.x[0, 2] - s.container_z)
+            w = -s.v[0, 2]
+        times.append(s.time)
         overlap.append(d)
         vrel.append(w)
         if len(overlap) > 3 and overlap[-1] < 0 and overlap[-2] < 0 and max(overlap) > 0:

@@ -36,12 +36,12 @@ def test_free_flight_is_exact_and_books_nothing():
     sim.run(n)
     sim.step(record=True)
     s = sim.sample()
-    t = s["time"]
+    t = s.time
     expected = x0 + v0 * t - 0.5 * G * t**2 * np.array([0.0, 0.0, 1.0])
-    assert np.allclose(s["x"], expected, rtol=0, atol=1e-15)
-    assert np.array_equal(s["w"], w0)
-    assert not np.any(s["ledger_particle"])
-    assert s["pp_contacts"] == 0 and s["pw_contacts"] == 0
+    assert np.allclose(s.x, expected, rtol=0, atol=1e-15)
+    assert np.array_equal(s.w, w0)
+    assert not np.any(s.ledger_particle)
+    assert s.pp_contacts == 0 and s.pw_contacts == 0
 
 
 def collision(record_every):
@@ -51,7 +51,7 @@ def collision(record_every):
     sim = Simulation(model(3), x, u)
     out = []
     sim.run(2101, record_every, on_sample=lambda s: out.append(s))
-    return {k: out[-1][k] for k in ("time", "x", "v", "w", "ledger_particle", "elastic")}, out
+    return {k: getattr(out[-1], k) for k in ("time", "x", "v", "w", "ledger_particle", "elastic")}, out
 
 
 def test_recording_rate_does_not_change_the_dynamics():
@@ -61,7 +61,7 @@ def test_recording_rate_does_not_change_the_dynamics():
     for k in ("x", "v", "w", "ledger_particle"):
         assert np.array_equal(every[k], sparse[k]), k
     # and the balls did collide in the window: dissipation booked, the free ball booked nothing
-    assert max(s["pp_contacts"] for s in samples) == 1
+    assert max(s.pp_contacts for s in samples) == 1
     assert every["ledger_particle"][:2, :4].sum() > 0
     assert not np.any(every["ledger_particle"][2])
 

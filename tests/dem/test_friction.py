@@ -59,15 +59,15 @@ def oblique_impact(tan_theta: float, e: float, v_n: float = 0.5) -> dict:
     for _ in range(int(2.0 * tc / dt) + 20):
         sim.step(record=True)
         s = sim.sample()
-        f = s["wall_force_on_particles"][0, 0]
+        f = s.wall_force_on_particles[0, 0]
         if f[2] > 0.0:
             ratio = max(ratio, math.hypot(f[0], f[1]) / f[2])
-    assert s["pw_contacts"] == 0 and s["v"][0, 2] > 0, "the sphere has not left the wall"
+    assert s.pw_contacts == 0 and s.v[0, 2] > 0, "the sphere has not left the wall"
     return {"first": first, "last": s, "v_t0": v_t, "max_ft_over_fn": ratio}
 
 
 def mechanical_energy(s: dict) -> float:
-    return s["kinetic_translational"] + s["kinetic_rotational"] + s["potential"] + s["elastic"]
+    return s.kinetic_translational + s.kinetic_rotational + s.potential + s.elastic
 
 
 # tan θ = 5 against the sliding-throughout threshold 3.5 μ (1 + e) = 1.58 (e = 0.5) and 2.02
@@ -83,16 +83,16 @@ def test_sliding_impact_matches_rigid_body_impulse(e):
     s = r["last"]
     dv_t = MU_S * (1 + e) * v_n
     spin = 5.0 * dv_t / (2.0 * R)
-    measured_dv = r["v_t0"] - s["v"][0, 0]
-    print(f"e={e}: Δv_t {measured_dv:.5f} (rigid {dv_t:.5f}), ω_y {s['w'][0, 1]:.3f} "
+    measured_dv = r["v_t0"] - s.v[0, 0]
+    print(f"e={e}: Δv_t {measured_dv:.5f} (rigid {dv_t:.5f}), ω_y {s.w[0, 1]:.3f} "
           f"(rigid {spin:.3f}) rad/s, max |F_t|/F_n {r['max_ft_over_fn']:.3f}")
     # rtol=0.02 on the *change* Δv_t (stricter than on the rebound v_t = v_t0 − Δv_t): the
     # impulse ratio is μ_s exactly if the contact slides throughout; compliance adds stick
     # phases of a few steps at touch-down and lift-off
     assert measured_dv == pytest.approx(dv_t, rel=0.02)
     # rtol=0.02: plus the lever arm R − δ instead of R (δ_max/R = 0.7 % at 0.5 m/s on PMMA)
-    assert s["w"][0, 1] == pytest.approx(spin, rel=0.02)
-    assert s["v"][0, 2] == pytest.approx(e * v_n, rel=1e-3)  # calibrated e, dt = t_c/300
+    assert s.w[0, 1] == pytest.approx(spin, rel=0.02)
+    assert s.v[0, 2] == pytest.approx(e * v_n, rel=1e-3)  # calibrated e, dt = t_c/300
 
 
 @pytest.mark.parametrize("e", [0.92, 0.5])
@@ -114,7 +114,7 @@ def test_sticking_impact_loses_less_tangential_speed_than_sliding():
     than pure sliding would; pure sliding would here reverse v_t)."""
     v_n = 0.5
     r = oblique_impact(STICK_TAN, STICK_E, v_n)
-    v_t = r["last"]["v"][0, 0]
+    v_t = r["last"].v[0, 0]
     dv_sliding = MU_S * (1 + STICK_E) * v_n
     print(f"stick: v_t0 {r['v_t0']:.4f}, rebound v_t {v_t:.5f}, pure-sliding rebound "
           f"{r['v_t0'] - dv_sliding:.4f}, rigid rolling 5/7 v_t0 = {5 / 7 * r['v_t0']:.4f}")
@@ -126,10 +126,10 @@ def test_sticking_impact_ledger_closes():
     a, b = r["first"], r["last"]
     lost = mechanical_energy(a) - mechanical_energy(b)
     # dissipation plus the spring-stiffness exchange (ledger columns 9, 10)
-    booked = float(np.sum(b["ledger"][:8] - a["ledger"][:8]) + np.sum(b["ledger"][9:11] - a["ledger"][9:11]))
+    booked = float(np.sum(b.ledger[:8] - a.ledger[:8]) + np.sum(b.ledger[9:11] - a.ledger[9:11]))
     residual = lost - booked  # no input work: the container is at rest
     print(f"stick: energy lost {lost:.4e} J, booked {booked:.4e} J, residual/E0 "
-          f"{residual / mechanical_energy(a):+.2e}, ledger {b['ledger'][:8]}")
+          f"{residual / mechanical_energy(a):+.2e}, ledger {b.ledger[:8]}")
     # 1e-3 of the impact energy: PHYSICS §3's healthy-run bound; at dt = t_c/300 the
     # integrator's own share (Hertz quadrature) is ~1e-5
     assert abs(residual) <= 1e-3 * mechanical_energy(a)
@@ -139,8 +139,8 @@ def test_sticking_impact_ledger_closes():
 def test_impact_dissipation_by_mechanism_is_non_negative(tan_theta, e):
     """PHYSICS §3: each mechanism accumulates non-negative work (D_slip = |F_cap| |slip|)."""
     b = oblique_impact(tan_theta, e)["last"]
-    print(f"tanθ={tan_theta} e={e}: ledger {b['ledger'][:8]}")
-    assert (b["ledger"][:8] >= 0.0).all()
+    print(f"tanθ={tan_theta} e={e}: ledger {b.ledger[:8]}")
+    assert (b.ledger[:8] >= 0.0).all()
 
 
 def test_rolling_sphere_decelerates_at_rolling_friction_rate():
@@ -158,9 +158,9 @@ def test_rolling_sphere_decelerates_at_rolling_friction_rate():
     t, v, w = [], [], []
 
     def keep(s):
-        t.append(s["time"])
-        v.append(s["v"][0].copy())
-        w.append(s["w"][0].copy())
+        t.append(s.time)
+        v.append(s.v[0].copy())
+        w.append(s.w[0].copy())
 
     sim.run(int(1.15 * t_stop / dt), record_every=5, on_sample=keep)
     t, v, w = np.array(t), np.array(v), np.array(w)

@@ -32,8 +32,8 @@ def impact(common_speed=0.0, heat=True, share_pw=0.93):
 
 def test_pair_heat_is_split_evenly_and_matches_the_ledger():
     s = impact()
-    q = s["heat_particle"]
-    ledger_pp = s["ledger"][:4].sum()
+    q = s.heat_particle
+    ledger_pp = s.ledger[:4].sum()
     assert q.sum() > 0
     # equal materials: half each (share 0.5)
     assert q[0] == pytest.approx(q[1], rel=1e-12)
@@ -45,7 +45,7 @@ def test_pair_heat_is_split_evenly_and_matches_the_ledger():
 def test_pair_heat_does_not_depend_on_the_frame():
     a, b = impact(0.0), impact(2.0)
     # the bodies' common motion changes nothing but rounding
-    np.testing.assert_allclose(a["heat_particle"], b["heat_particle"], rtol=1e-9)
+    np.testing.assert_allclose(a.heat_particle, b.heat_particle, rtol=1e-9)
 
 
 def test_wall_heat_share():
@@ -56,15 +56,15 @@ def test_wall_heat_share():
     sim.run(4000)
     sim.step(record=True)
     s = sim.sample()
-    q_p, q_w = s["heat_particle"][0], s["heat_wall"][0]
+    q_p, q_w = s.heat_particle[0], s.heat_wall[0]
     total = q_p + q_w.sum()
     assert q_w[1] == 0 and q_w[2] == 0  # only the bottom was touched
     assert q_p / total == pytest.approx(0.93, rel=1e-12)
-    assert total == pytest.approx(s["ledger"][4:8].sum(), rel=5e-3)
+    assert total == pytest.approx(s.ledger[4:8].sum(), rel=5e-3)
 
 
 def test_heat_booking_changes_nothing_else():
     on, off = impact(heat=True), impact(heat=False)
-    assert "heat_particle" not in off
+    assert off.heat_particle is None and off.heat_wall is None
     for key in ("x", "v", "w", "ledger"):
-        np.testing.assert_array_equal(on[key], off[key], err_msg=key)
+        np.testing.assert_array_equal(getattr(on, key), getattr(off, key), err_msg=key)

@@ -50,13 +50,13 @@ def lattice(count: int, container: Container, gap: float = 0.1e-3) -> np.ndarray
 
 def total_energy(s: dict) -> float:
     """Stored energies plus everything dissipated so far, plus the spring-stiffness exchange."""
-    return (s["kinetic_translational"] + s["kinetic_rotational"] + s["potential"] + s["elastic"]
-            + float(np.sum(s["ledger"][:8])) + float(np.sum(s["ledger"][9:11])))
+    return (s.kinetic_translational + s.kinetic_rotational + s.potential + s.elastic
+            + float(np.sum(s.ledger[:8])) + float(np.sum(s.ledger[9:11])))
 
 
 def closure(a: dict, b: dict) -> tuple[float, float]:
     """(ΔW_in, residual) between two samples."""
-    d_in = float(b["ledger"][8] - a["ledger"][8])
+    d_in = float(b.ledger[8] - a.ledger[8])
     return d_in, d_in - (total_energy(b) - total_energy(a))
 
 
@@ -98,10 +98,10 @@ def vibrated_window() -> tuple[dict, dict]:
 def test_vibrated_bed_ledger_closes():
     a, b = vibrated_window()
     d_in, residual = closure(a, b)
-    print(f"vibrated bed: ΔW_in {d_in:.4e} J over {b['time'] - a['time']:.4f} s, residual "
+    print(f"vibrated bed: ΔW_in {d_in:.4e} J over {b.time - a.time:.4f} s, residual "
           f"{residual:+.3e} J, ratio {residual / d_in:+.2e}; ΔD by column "
-          f"{np.array2string(b['ledger'][:8] - a['ledger'][:8], precision=3)}; "
-          f"pp/pw contacts {b['pp_contacts']}/{b['pw_contacts']}")
+          f"{np.array2string(b.ledger[:8] - a.ledger[:8], precision=3)}; "
+          f"pp/pw contacts {b.pp_contacts}/{b.pw_contacts}")
     assert d_in > 0.0, "a driven bed takes energy in over two periods"
     # PHYSICS §3 healthy-run bound
     assert abs(residual) <= 1e-3 * d_in
@@ -109,7 +109,7 @@ def test_vibrated_bed_ledger_closes():
 
 def test_vibrated_bed_dissipation_is_non_negative_by_mechanism():
     _, b = vibrated_window()
-    total = b["ledger"][:8]
+    total = b.ledger[:8]
     print(f"vibrated bed cumulative ledger {total}")
     # every mechanism books non-negative work in total (PHYSICS §3). Per-particle rows are
     # the work on each body, which depends on the frame; the heat model's per-body split
@@ -126,11 +126,11 @@ def test_run_is_deterministic():
         sim.step(record=True)
         out.append((sim.sample(), sim.rebuilds))
     (s1, r1), (s2, r2) = out
-    assert s1["ledger"][0] > 0 and s1["ledger"][4] > 0 and r1 > 1, \
+    assert s1.ledger[0] > 0 and s1.ledger[4] > 0 and r1 > 1, \
         "the check needs particle and wall contacts and list rebuilds"
     assert r1 == r2
     for key in ("x", "v", "w", "ledger_particle", "wall_force_on_particles"):
-        assert np.array_equal(s1[key], s2[key]), key
+        assert np.array_equal(getattr(s1, key), getattr(s2, key)), key
 
 
 def test_two_threads_give_identical_bits():
@@ -157,9 +157,9 @@ def test_two_threads_give_identical_bits():
         sim.step(record=True)
         out.append((sim.sample(), sim.npairs))
     (s1, p1), (s2, p2) = out
-    assert len(x) >= 2048 and p1 >= 2048 and s1["pp_contacts"] > 0
+    assert len(x) >= 2048 and p1 >= 2048 and s1.pp_contacts > 0
     for key in ("x", "v", "w", "ledger_particle", "wall_force_on_particles"):
-        assert np.array_equal(s1[key], s2[key]), key
+        assert np.array_equal(getattr(s1, key), getattr(s2, key)), key
 
 
 # ---------------------------------------------------------------- settled bed
@@ -177,8 +177,8 @@ def test_settled_bed_weighs_its_weight():
     forces, by_wall = [], []
 
     def keep(s):
-        forces.append(s["bed_force"][2])
-        by_wall.append(s["bed_force_by_wall"][:, 2])
+        forces.append(s.bed_force[2])
+        by_wall.append(s.bed_force_by_wall[:, 2])
 
     sim.run(int(5e-3 / dt), record_every=10, on_sample=keep)
     weight = n * MASS * G
@@ -211,17 +211,17 @@ def test_sliding_dissipation_equals_friction_work(dt):
     sim.run(int(2e-3 / dt) - 1)
     sim.step(record=True)
     b = sim.sample()
-    mech = lambda s: (s["kinetic_translational"] + s["kinetic_rotational"] + s["potential"]
-                      + s["elastic"])
+    mech = lambda s: (s.kinetic_translational + s.kinetic_rotational + s.potential
+                      + s.elastic)
     lost = mech(a) - mech(b)
     # slip distance = ∫ (v_x − R ω_y) dt; both change linearly while sliding (constant force)
-    T = b["time"] - a["time"]
-    slip = (0.5 * (a["v"][0, 0] + b["v"][0, 0]) - R * 0.5 * (a["w"][0, 1] + b["w"][0, 1])) * T
+    T = b.time - a.time
+    slip = (0.5 * (a.v[0, 0] + b.v[0, 0]) - R * 0.5 * (a.w[0, 1] + b.w[0, 1])) * T
     work = mu * MASS * G * slip
-    booked = float(np.sum(b["ledger"][:8] - a["ledger"][:8]))
+    booked = float(np.sum(b.ledger[:8] - a.ledger[:8]))
     print(f"sliding dt={dt:g}: energy lost {lost:.5e} J, μ m g·slip {work:.5e} J, booked "
           f"{booked:.5e} J (booked/lost {booked / lost:.4f})")
-    assert b["pw_contacts"] == 1 and b["v"][0, 0] - R * b["w"][0, 1] > 0, "still sliding"
+    assert b.pw_contacts == 1 and b.v[0, 0] - R * b.w[0, 1] > 0, "still sliding"
     # rtol=1e-3: the friction force is constant (μ m g), so the mechanics is exact to rounding
     assert lost == pytest.approx(work, rel=1e-3)
     # rtol=1e-3: PHYSICS §3 closure bound

@@ -213,7 +213,7 @@ def test_the_escape_check_leaves_the_trajectory_bit_identical():
         if skip_checks:
             sim._check = lambda s: None
         sim.run(3000, record_every=50, on_sample=lambda s: None)
-        return sim.sample()["x"]
+        return sim.sample().x
 
     assert np.array_equal(final(False), final(True))
 
@@ -340,6 +340,6 @@ def test_empty_container_is_refused_and_the_engine_runs_empty(tmp_path, capsys):
     sim.run(2000, record_every=100, on_sample=samples.append)
     assert len(samples) == 20 and sim.time == pytest.approx(2e-3)
     for s in samples:
-        assert s["kinetic_translational"] == 0.0 and s["elastic"] == 0.0 and s["pp_contacts"] == 0
-        assert np.all(s["ledger"] == 0.0) and np.all(s["bed_force"] == 0.0)
-        assert np.isfinite([s["container_z"], s["container_v"], s["container_a"]]).all()
+        assert s.kinetic_translational == 0.0 and s.elastic == 0.0 and s.pp_contacts == 0
+        assert np.all(s.ledger == 0.0) and np.all(s.bed_force == 0.0)
+        assert np.isfinite([s.container_z, s.container_v, s.container_a]).all()
