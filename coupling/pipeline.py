@@ -1,13 +1,26 @@
-"""The pipeline behind ``graindamp run``: case → DEM → outputs in DIR/<case.name>/.
+"""The pipeline behind ``graindamp run``: the order of the stages, and the manifest.
 
-Only the physics a case lists runs. This stage of the project runs the DEM and writes
-``dem.nc``, ``energy.nc`` and ``manifest.json``; the heat and sound stages join here.
-A run owns its folder (coupling.output.run_folder): checked and locked before any compute, and
-cleared of an earlier run's files but its checkpoint (see :func:`run_case`).
+A run of a case owns its folder DIR/<case.name>/ (coupling.output.run_folder: checked and
+locked before any compute, cleared of an earlier run's files but its checkpoint). In it:
+
+1. the DEM stage (coupling.stages.dem): settle or load the bed, drive it, record the analysis
+   window; it feeds the sound recorder when the case lists acoustics, and checkpoints;
+2. the sound stage (coupling.stages.sound, and its k-Wave windows in .sound_field, which step
+   the DEM on from where the window ended) writes acoustic.nc;
+3. the heat stage (coupling.stages.heat) writes thermal.nc, container.vtu and the IR image;
+4. energy.nc (coupling.analysis.energy.energy_file) joins the DEM's books with the two stages;
+5. dem.nc, frames.nc, particles.vtu and the KE profile figure, and manifest.json last: a run
+   folder with status "ok" in its manifest is complete.
+
+Each output file's schema has one home: dem.nc coupling.record.series (+ .profiles),
+energy.nc coupling.analysis.energy, acoustic.nc coupling.stages.sound, thermal.nc
+coupling.stages.heat, frames.nc coupling.record.frames, the VTU files coupling.output.vtu;
+the manifest is written here.
 """
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import asdict, dataclass, field
 import json
 import logging
@@ -19,14 +32,12 @@ import time as _time
 import numpy as np
 import xarray as xr
 
-from coupling.analysis.energy import energy_dataset
+from coupling.analysis.energy import energy_dataset, energy_file
 from coupling.stages.dem import CHECKPOINT_NAME, run_dem
 from coupling.output.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
 from coupling.output.files import atomic_write, write_dataset, write_json
 from coupling.progress import Progress
-from coupling.analysis.states import classify, state_metrics
-from coupling.analysis.vibration import response_variables
 from coupling.output.vtu import has_container_field, write_container_vtu, write_particles_vtu
 
 
@@ -155,79 +166,68 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         write_json(manifest, out / "manifest.json")
         raise
     prog.close()
-    series = dem.series.dataset().assign_attrs({**attrs, "time_step": dem.plan.time_step})
-    series = xr.merge([series, dem.profiles.dataset()], combine_attrs="override")
-    energy = energy_dataset(series, attrs)
-    if case.drive.frequency > 0 and case.drive.analysis_periods >= 1:
-        plan = dem.plan
-        variables, vattrs = response_variables(
-            series, container_mass=case.container.mass, frequency=case.drive.frequency,
-            samples_per_period=plan.samples_per_period, gravity=case.dem.gravity,
-            bed_mass=float(dem.model.mass.sum()), ledger_input_power=float(energy.input_power))
-        energy = energy.assign(variables)
-        energy.attrs.update(vattrs)
-        metrics = state_metrics(series, energy, case)
-        energy.attrs["vibration_state"] = classify(metrics)
-        energy.attrs.update({f"state_{k}": v for k, v in metrics.items() if k not in ("frequency", "gamma")})
-    heat_times, cpu_stage = {}, {}
+    dem_steps = dem.sim.step_count  # the sound field's windows step the DEM on: not the DEM stage's
+    series = xr.merge([dem.series.dataset().assign_attrs({**attrs, "time_step": dem.plan.time_step}),
+                       dem.profiles.dataset()], combine_attrs="override")
+    books = energy_dataset(series, attrs)
+    wall, cpu = dict(dem.times), dict(dem.times.get("cpu", {}))
+    acoustic = heat = None
     if sound is not None:
-        t0, c0 = _time.perf_counter(), _time.process_time()
-        acoustic = _sound_stage(case, dem, sound, energy, attrs, prog)
-        write_dataset(acoustic, out / "acoustic.nc")
-        energy = energy.assign(acoustic_energy=(("band", "path"), acoustic.band_energy.values, {
-            "units": "J", "long_name": "sound radiated to the room over the analysis window, by band and path",
-            "method": acoustic.attrs["method"]})).assign_coords(band=acoustic.band.values, path=acoustic.path.values)
-        heat_times["acoustic"] = _time.perf_counter() - t0
-        cpu_stage["acoustic"] = _time.process_time() - c0
+        with _timed("acoustic", wall, cpu):
+            acoustic = _sound_stage(case, dem, sound, books, attrs, prog)
+            write_dataset(acoustic, out / "acoustic.nc")
     if "thermal" in case.physics:
-        t0, c0 = _time.perf_counter(), _time.process_time()
-        heat = _heat_stage(case, dem, energy, prog)
-        write_dataset(heat.thermal, out / "thermal.nc")
-        if has_container_field(heat.thermal):
-            write_container_vtu(heat.thermal, out / "container.vtu")
-        atomic_write(out / "ir_outer_surface.png", lambda tmp: save_ir_png(
-            heat.ir_image, tmp, f"{case.name}: outer surface after {case.thermal.duration:g} s"))
-        energy = xr.merge([energy, heat.energy_dataset()], combine_attrs="override")
-        energy.attrs.update({f"heat_{k}": v for k, v in heat.attrs.items()
-                             if isinstance(v, (int, float, str)) and not isinstance(v, bool)})
-        heat_times["heat"] = _time.perf_counter() - t0
-        cpu_stage["heat"] = _time.process_time() - c0
-    if case.drive.frequency > 0:
-        from coupling.analysis.share import input_energy_paper, with_share
-        energy = with_share(energy, case, input_energy_paper(series, float(dem.model.mass.sum()),
-                                                             case.drive.frequency))
-    t0 = _time.perf_counter()
-    write_dataset(series, out / "dem.nc")
-    write_dataset(energy, out / "energy.nc")
-    ke_profile_figure(series, out / "ke_profile.png",
-                      f"{case.name}: {case.drive.frequency:g} Hz, Γ = {case.drive.gamma:.3g}")
-    frames = dem.frames.dataset()
-    write_dataset(frames, out / "frames.nc")
-    if frames.sizes["frame"]:
-        write_particles_vtu(frames, out / "particles.vtu",
-                            thermal=heat.thermal if "thermal" in case.physics else None)
-    times = dict(dem.times, **heat_times, write=_time.perf_counter() - t0)
-    cpu_times = dict(times.pop("cpu", {}), **cpu_stage)
-    times["total"] = _time.perf_counter() - wall0
+        with _timed("heat", wall, cpu):
+            heat = _heat_stage(case, dem, books, prog)
+            _write_heat_outputs(case, heat, out)
+    energy = energy_file(books, series, case, bed_mass=float(dem.model.mass.sum()),
+                         samples_per_period=dem.plan.samples_per_period, acoustic=acoustic, heat=heat)
+    with _timed("write", wall, cpu):
+        write_dataset(series, out / "dem.nc")
+        write_dataset(energy, out / "energy.nc")
+        ke_profile_figure(series, out / "ke_profile.png",
+                          f"{case.name}: {case.drive.frequency:g} Hz, Γ = {case.drive.gamma:.3g}")
+        frames = dem.frames.dataset()
+        write_dataset(frames, out / "frames.nc")
+        if frames.sizes["frame"]:
+            write_particles_vtu(frames, out / "particles.vtu", thermal=None if heat is None else heat.thermal)
+    wall.pop("cpu", None)
+    wall["total"] = _time.perf_counter() - wall0
     sim = dem.sim
     manifest.update(
         status="ok",
-        wall_time=times,
-        cpu_time=cpu_times,
+        wall_time=wall,
+        cpu_time=cpu,
         fidelity_knobs={**asdict(dem.plan), "stiffness_scale": case.dem.stiffness_scale,
                         "skin": case.dem.skin_length,
                         "restitution_mapping": case.dem.restitution_mapping},
         settle=dem.settle,
         resumed_from_checkpoint=dem.resumed,
-        dem={"particles": sim.n, "steps": sim.step_count, "neighbour_rebuilds": sim.rebuilds,
-             "device": str(sim.device), "threads": sim.threads},
+        dem={"particles": sim.n, "steps": dem_steps, "sound_field_steps": sim.step_count - dem_steps,
+             "neighbour_rebuilds": sim.rebuilds, "device": str(sim.device), "threads": sim.threads},
         closure_relative=float(energy.closure_relative),
     )
     write_json(manifest, out / "manifest.json")
-    ckpt.unlink(missing_ok=True)
-    return Result(out, series, energy, manifest, acoustic=acoustic if sound is not None else None,
-                  thermal=heat.thermal if "thermal" in case.physics else None, frames=frames,
-                  stages={"dem": dem, "sound": sound})
+    (out / CHECKPOINT_NAME).unlink(missing_ok=True)
+    return Result(out, series, energy, manifest, acoustic=acoustic, thermal=None if heat is None else heat.thermal,
+                  frames=frames, stages={"dem": dem, "sound": sound})
+
+
+@contextlib.contextmanager
+def _timed(stage: str, wall: dict, cpu: dict):
+    """Wall and process time of one stage, into the manifest's wall_time and cpu_time."""
+    t0, c0 = _time.perf_counter(), _time.process_time()
+    yield
+    wall[stage] = _time.perf_counter() - t0
+    cpu[stage] = _time.process_time() - c0
+
+
+def _write_heat_outputs(case, heat, out: Path):
+    write_dataset(heat.thermal, out / "thermal.nc")
+    if has_container_field(heat.thermal):
+        write_container_vtu(heat.thermal, out / "container.vtu")
+    atomic_write(out / "ir_outer_surface.png", lambda tmp: save_ir_png(
+        heat.ir_image, tmp, f"{case.name}: outer surface after {case.thermal.duration:g} s"))
 
 
 def _heat_stage(case, dem, energy, progress):

@@ -1,10 +1,22 @@
-"""energy.nc: the energy books of the DEM's analysis window, from dem.nc (coupling.record.series)."""
+"""energy.nc, the one home of its schema: what a run's energy went where, from every stage.
+
+:func:`energy_dataset` books the DEM's analysis window (input work, dissipation by mechanism
+and contact, stored energy, spring exchange, closure) from dem.nc's series; the sound and heat
+stages read it (window bounds, input power). :func:`energy_file` then assembles the file in a
+fixed order: the books, the impedance-head response and the vibration state
+(coupling.analysis.vibration, .states), the sound radiated by band and path (from
+acoustic.nc), the heat terms (from the heat stage), and the shares in both views
+(coupling.analysis.share). A new energy.nc variable goes into one of these steps here.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import xarray as xr
 
+from coupling.analysis.share import input_energy_paper, with_share
+from coupling.analysis.states import classify, state_metrics
+from coupling.analysis.vibration import response_variables
 from dem.ledger import CONTACTS, MECHANISMS
 
 
@@ -57,3 +69,49 @@ def energy_dataset(series: xr.Dataset, attrs: dict) -> xr.Dataset:
         attrs={**attrs, "window_start": float(first.time), "window_end": float(last.time)},
     )
     return ds
+
+
+def with_response(energy: xr.Dataset, series: xr.Dataset, case, *, bed_mass: float,
+                  samples_per_period: int) -> xr.Dataset:
+    """The impedance head's response (paper eqs. 15-19), steadiness and the vibration state."""
+    variables, attrs = response_variables(
+        series, container_mass=case.container.mass, frequency=case.drive.frequency,
+        samples_per_period=samples_per_period, gravity=case.dem.gravity,
+        bed_mass=bed_mass, ledger_input_power=float(energy.input_power))
+    energy = energy.assign(variables)
+    energy.attrs.update(attrs)
+    metrics = state_metrics(series, energy, case)
+    energy.attrs["vibration_state"] = classify(metrics)
+    energy.attrs.update({f"state_{k}": v for k, v in metrics.items() if k not in ("frequency", "gamma")})
+    return energy
+
+
+def with_sound(energy: xr.Dataset, acoustic: xr.Dataset) -> xr.Dataset:
+    """The sound radiated to the room over the window, by band and path (from acoustic.nc)."""
+    return energy.assign(acoustic_energy=(("band", "path"), acoustic.band_energy.values, {
+        "units": "J", "long_name": "sound radiated to the room over the analysis window, by band and path",
+        "method": acoustic.attrs["method"]})).assign_coords(band=acoustic.band.values, path=acoustic.path.values)
+
+
+def with_heat(energy: xr.Dataset, heat) -> xr.Dataset:
+    """The heat stage's terms (coupling.stages.heat.HeatResult) and its scalar settings."""
+    energy = xr.merge([energy, heat.energy_dataset()], combine_attrs="override")
+    energy.attrs.update({f"heat_{k}": v for k, v in heat.attrs.items()
+                         if isinstance(v, (int, float, str)) and not isinstance(v, bool)})
+    return energy
+
+
+def energy_file(books: xr.Dataset, series: xr.Dataset, case, *, bed_mass: float, samples_per_period: int,
+                acoustic: xr.Dataset | None = None, heat=None) -> xr.Dataset:
+    """energy.nc from the DEM's books and whichever of the sound and heat stages ran."""
+    energy = books
+    driven = case.drive.frequency > 0
+    if driven and case.drive.analysis_periods >= 1:
+        energy = with_response(energy, series, case, bed_mass=bed_mass, samples_per_period=samples_per_period)
+    if acoustic is not None:
+        energy = with_sound(energy, acoustic)
+    if heat is not None:
+        energy = with_heat(energy, heat)
+    if driven:
+        energy = with_share(energy, case, input_energy_paper(series, bed_mass, case.drive.frequency))
+    return energy
