@@ -23,7 +23,7 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from coupling.case.resolve import load_case  # noqa: E402
+from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
 
 CASES = {"a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_c_intermediate",

@@ -34,7 +34,7 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 from acoustic.sources import band_energies  # noqa: E402
-from coupling.case.resolve import load_case  # noqa: E402
+from coupling.case import load_case  # noqa: E402
 from coupling.stages.sound import SoundRecorder, band_labels, held_contact_threshold  # noqa: E402
 from coupling.stages.wall_events import WallImpactSeparator  # noqa: E402
 

@@ -267,7 +267,7 @@ def render(directory: Path, meta: dict) -> str:
 
 
 def run(out: Path) -> tuple[Path, float]:
-    from coupling.case.resolve import resolve_case
+    from coupling.case import resolve_case
     from coupling.pipeline import run_case
     t0 = time.perf_counter()
     r = run_case(resolve_case(CASE), out, progress=False)

@@ -30,7 +30,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from coupling.case.resolve import load_case  # noqa: E402
+from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import run_case  # noqa: E402
 
 OUT = ROOT / "out" / "performance"

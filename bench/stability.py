@@ -43,7 +43,7 @@ sys.path.insert(0, str(ROOT / "tests" / "stability"))
 
 from coupling import checkpoint  # noqa: E402
 import coupling.case.resolve as case_mod  # noqa: E402
-from coupling.case.resolve import (MAX_TIME_STEP_FRACTION, MIN_STEPS_PER_CONTACT, hertz_contact_time,  # noqa: E402
+from coupling.case import (MAX_TIME_STEP_FRACTION, MIN_STEPS_PER_CONTACT, hertz_contact_time,  # noqa: E402
                            min_steps_per_contact, resolve_case)
 from coupling.case.errors import CaseError  # noqa: E402
 from dem.errors import InstabilityError  # noqa: E402

@@ -120,7 +120,7 @@ def bench_network(coordination: float, dt: float, duration: float) -> dict:
 # ------------------------------------------------------------------ 2. heat stage
 
 def paper_case(duration: float, dt: float):
-    from coupling.case.resolve import resolve_case
+    from coupling.case import resolve_case
     return resolve_case({
         "case": {"name": "bench_heat", "seed": 1, "physics": ["dem", "thermal"], "fidelity": "fast"},
         "particles": {"material": "steel_304", "diameter": 2 * RADIUS, "count": N},

@@ -18,7 +18,7 @@ import time
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from coupling.case.resolve import load_case  # noqa: E402
+from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import run_case  # noqa: E402
 from coupling.analysis.states import classify, state_metrics  # noqa: E402
 

@@ -29,7 +29,7 @@ import sys
 from pathlib import Path
 
 from coupling import interrupt
-from coupling.case.resolve import FIDELITY_CHOICES, Case, load_case
+from coupling.case import FIDELITY_CHOICES, Case, load_case
 from coupling.case.errors import CaseError
 from coupling.output.run_folder import OutputError, check_out_dir, io_line
 

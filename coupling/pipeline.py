@@ -64,7 +64,7 @@ def _versions() -> dict:
 
 
 def _as_case(case):
-    from coupling.case.resolve import Case, load_case, resolve_case
+    from coupling.case import Case, load_case, resolve_case
     if isinstance(case, Case):
         return case
     if isinstance(case, dict):
@@ -258,7 +258,7 @@ def _sound_stage(case, dem, sound, energy, attrs, progress=None):
 def recorded_case_matches(stored: dict | None, case) -> bool:
     """Whether a manifest's recorded case is this case (``Case.identity``) on every key it
     recorded: keys the case gained since, at their defaults, do not make a finished run stale."""
-    from coupling.case.resolve import IDENTITY_IGNORED
+    from coupling.case import IDENTITY_IGNORED
 
     def same(a, b):
         if isinstance(a, dict) and isinstance(b, dict):

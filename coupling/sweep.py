@@ -89,7 +89,7 @@ import numpy as np
 from coupling import interrupt
 
 from coupling.output import run_folder
-from coupling.case.resolve import Case, _is_safe_name, apply_overrides, resolve_case
+from coupling.case import Case, is_safe_name, apply_overrides, resolve_case
 from coupling.case.errors import MISSING, CaseError, CaseFileError, format_key, format_value
 from dem.files import read_regular_file
 
@@ -286,7 +286,7 @@ def load_sweep(path) -> Sweep:
     if not base.exists():  # a stat, which opens nothing; what exists is vetted when it is read
         raise CaseError("base", base_text, f"no such case file ({base})")
     name = data.get("name", path.stem)
-    if not isinstance(name, str) or not _is_safe_name(name):
+    if not isinstance(name, str) or not is_safe_name(name):
         raise CaseError("name", name, "must be a string of letters, digits, _ - . (at most 100 characters)")
 
     settings_table = data.get("set", {})

@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from coupling.case.resolve import Case, load_case, resolve_case
+from coupling.case import Case, load_case, resolve_case
 from coupling.case.errors import CaseError
 from coupling.pipeline import Result, load_result
 from coupling.pipeline import run_case as _run_case

@@ -15,7 +15,7 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import spsolve
 
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.stages.heat import HeatWindow, pair_links
 from dem.model import Container, Drive, Elastic, Friction, build_model, rayleigh_time
 from dem.packing import settled_bed

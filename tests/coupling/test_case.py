@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from coupling.case.resolve import (
+from coupling.case import (
     ASSUMED_PARTICLE_STEPS_PER_S,
     FIDELITY_PRESETS,
     Case,
@@ -202,14 +202,14 @@ def test_dem_defaults():
 def test_device_choices(monkeypatch):
     import coupling.case.resolve as case_module
 
-    monkeypatch.setattr(case_module, "_cuda_device_count", lambda: 2)
+    monkeypatch.setattr(case_module, "cuda_device_count", lambda: 2)
     for device in ("cpu", "cuda", "cuda:0", "cuda:1"):
         assert resolve(state_e(), [f'dem.device="{device}"']).dem.device == device
     err = expect_error(state_e(), "dem.device", ['dem.device="cuda:3"'])
     assert "2 CUDA device(s)" in str(err) and '"cuda:1"' in str(err)
     for bad in ("gpu", "cuda:", "cuda:x", "CPU"):
         expect_error(state_e(), "dem.device", [f'dem.device="{bad}"'])
-    monkeypatch.setattr(case_module, "_cuda_device_count", lambda: 0)
+    monkeypatch.setattr(case_module, "cuda_device_count", lambda: 0)
     err = expect_error(state_e(), "dem.device", ['dem.device="cuda"'])
     assert "no CUDA device" in str(err) and '"cpu"' in str(err)
     assert resolve(state_e(), ['dem.device="cpu"']).dem.device == "cpu"  # never asks Warp
@@ -219,10 +219,10 @@ def test_cuda_device_is_looked_up_with_warp():
     # the real count: where Warp finds no CUDA device a case naming one is refused before any
     # compute (it used to pass check and fail in the run), where it finds one it resolves
     import warp as wp
-    from coupling.case.resolve import _cuda_device_count
+    from coupling.case import cuda_device_count
 
-    assert _cuda_device_count() == wp.get_cuda_device_count()
-    if _cuda_device_count() == 0:
+    assert cuda_device_count() == wp.get_cuda_device_count()
+    if cuda_device_count() == 0:
         expect_error(state_e(), "dem.device", ['dem.device="cuda"'])
     else:
         assert resolve(state_e(), ['dem.device="cuda"']).dem.device == "cuda"
@@ -889,7 +889,7 @@ def test_drive_frequency_limit_is_the_one_that_applies():
 def test_the_step_the_run_takes_is_what_check_validated():
     # the run fits whole steps into each record interval, lengthening dt: at 1 t_R, 2500 Hz and
     # 20 records per period it ran at 1.88 t_R, where docs/stability.md finds energy created
-    from coupling.case.resolve import run_time_step
+    from coupling.case import run_time_step
     err = expect_error(state_e(), "dem.record_rate", ['case.fidelity="fast"', "dem.time_step_fraction=1",
                                                       "drive.frequency=2500", "dem.record_rate=5e4"])
     assert "1.88 t_R" in str(err) and "≤ 1.05 t_R" in str(err)
@@ -902,7 +902,7 @@ def test_the_step_the_run_takes_is_what_check_validated():
 
 @pytest.mark.parametrize("fidelity", ["fast", "standard"])
 def test_every_frequency_check_accepts_has_a_step_plan_within_the_bounds(fidelity):
-    from coupling.case.resolve import run_time_step
+    from coupling.case import run_time_step
     from coupling.stages.dem import step_plan
     accepted = 0
     for f in (20.0, 100.0, 300.0, 700.0, 1000.0, 1500.0, 2000.0, 3000.0, 3700.0, 5000.0, 9000.0, 3e4, 1e5):

@@ -15,7 +15,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from test_pipeline import small_case  # noqa: E402
 
 from coupling.output import checkpoint
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.pipeline import run_case
 
 

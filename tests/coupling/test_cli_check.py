@@ -152,7 +152,7 @@ FIG6 = REPO / "cases" / "fig6_sweep.toml"
 
 
 def test_check_sweep_lists_every_point_and_sums_their_cost(capsys):
-    from coupling.case.resolve import load_case
+    from coupling.case import load_case
 
     assert cli.main(["check", str(FIG6)]) == 0
     out = capsys.readouterr().out
@@ -220,10 +220,10 @@ def test_check_refuses_what_run_could_not_do(override, needles):
 def test_check_refuses_a_cuda_device_this_machine_lacks():
     import warp as wp
 
-    from coupling.case.resolve import _cuda_device_count
+    from coupling.case import cuda_device_count
 
     proc = graindamp("check", QUICKSTART, "--set", 'dem.device="cuda"')
-    if _cuda_device_count() == 0:
+    if cuda_device_count() == 0:
         # one line: Warp's banner and its missing-driver warning are held back
         assert_bad_case(proc, "dem.device", "no CUDA device")
     else:

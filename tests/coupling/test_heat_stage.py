@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.stages.heat import (GAP_CUTOFF, HeatWindow, air_exposure, build_heat_model,
                            fill_reducing_order, pair_links, run_heat, self_diffusion,
                            wall_contacts)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.pipeline import load_result, run_case
 
 

@@ -3,7 +3,7 @@
 import json
 from pathlib import Path
 
-from coupling.case.resolve import load_case
+from coupling.case import load_case
 from coupling.pipeline import recorded_case_matches
 
 QUICKSTART = Path(__file__).resolve().parents[2] / "cases" / "quickstart.toml"

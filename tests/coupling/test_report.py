@@ -12,7 +12,7 @@ import xarray as xr
 from PIL import Image
 
 from coupling.report.camera import SideView, camera_strip, energy_norm
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.cli import main
 from coupling.record.frames import FrameRecorder
 from coupling.pipeline import run_case

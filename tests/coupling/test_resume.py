@@ -11,7 +11,7 @@ import xarray as xr
 sys.path.insert(0, str(Path(__file__).parent))
 from test_pipeline import small_case  # noqa: E402
 
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.pipeline import run_case
 from dem.simulation import Simulation
 

@@ -26,7 +26,7 @@ import xarray as xr
 from coupling import cli, interrupt
 
 from coupling.output import run_folder
-from coupling.case.resolve import load_case, resolve_case
+from coupling.case import load_case, resolve_case
 from coupling.stages.dem import CHECKPOINT_NAME, load_checkpoint
 from coupling.pipeline import run_case
 from dem.simulation import Simulation

@@ -8,7 +8,7 @@ import xarray as xr
 
 from acoustic.fastpath import force_history_spectrum, plate_radiated_energy_spectrum
 from acoustic.sources import band_energies, collision_energy_spectrum, hertz_force_pulse, hertz_impact
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.stages.dem import build
 from coupling.stages.sound import SoundRecorder
 from dem.simulation import Simulation

@@ -9,7 +9,7 @@ import select
 import subprocess
 import sys
 
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.pipeline import run_case
 
 from tests.coupling.test_pipeline import small_case

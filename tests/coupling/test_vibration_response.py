@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.pipeline import run_case
 
 

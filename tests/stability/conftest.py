@@ -6,7 +6,7 @@ import pytest
 @pytest.fixture
 def run(tmp_path):
     """Run a case dict through the pipeline into tmp_path; returns the Result."""
-    from coupling.case.resolve import resolve_case
+    from coupling.case import resolve_case
     from coupling.pipeline import run_case
 
     def go(case: dict):

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from coupling import cli
-from coupling.case.resolve import resolve_case
+from coupling.case import resolve_case
 from coupling.case.errors import CaseError
 from dem.errors import InstabilityError
 
