@@ -182,7 +182,7 @@ _TABLE = (
     Key("thermal", "ambient_temperature", "float", "room temperature", "K", default=293.15, gt=0,
         le=MAX_AMBIENT_TEMPERATURE),
     Key("thermal", "time_step", "float", "heat-model time step", "s", default=10.0, gt=0,
-        default_text="10; ≤ duration, at most 1e6 steps"),
+        default_text="≤ duration, at most 1e6 steps"),
     Key("thermal", "element_size", "float", "container FEM element size", "m", default=2.0e-3, ge=2.5e-4, le=2.0e-2),
 
     Key("acoustic", "band_edges", "list", "band edges, Hz, strictly increasing", default=(20.0, 20.0e3, 50.0e3)),
@@ -190,7 +190,7 @@ _TABLE = (
         "analytic (incoherent sum, no field solve) | field (k-Wave windows calibrate the analytic sum)",
         choices=ACOUSTIC_METHODS, default_text=_PRESET),
     Key("acoustic", "f_max", "float", "highest frequency resolved by the source records", "Hz", le=1e6,
-        default=DEFAULT_F_MAX, default_text="150000; above the top band edge"),
+        default=DEFAULT_F_MAX, default_text="must lie above the top band edge"),
     Key("acoustic", "segment", "float", "length of the spectral segments the source records are cut into", "s",
         default=1e-3, ge=1e-4, le=0.1),
     Key("acoustic", "grid_spacing", "float", "k-Wave grid spacing", "m", ge=2.5e-4, le=1e-2, default_text=_PRESET),
