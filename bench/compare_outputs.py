@@ -4,8 +4,9 @@
 
 Walks both folders. NetCDF files are compared variable by variable (values bit for bit,
 NaN equal to NaN, dtypes, dimensions, coordinates and attributes); ``manifest.json`` key by
-key, leaving out what differs between any two runs (wall and CPU times, versions, the
-history line); every other file byte for byte. Prints one line per file and a verdict, and
+key, leaving out what differs between any two runs (wall and CPU times, stage timings,
+versions, the history line, whether the bed came from the cache); every other file byte for
+byte, hidden files (a run's lock) left out. Prints one line per file and a verdict, and
 exits 0 only when every file of both folders matches. Used to show that a refactoring left
 results unchanged, and to check a resumed run against an uninterrupted one.
 """
@@ -15,13 +16,16 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+import re
 import sys
 
 import numpy as np
 import xarray as xr
 
 # manifest keys and global attributes that describe the run, not its result
-VOLATILE = {"wall_time", "cpu_time", "versions", "history", "date_created", "resumed_from_checkpoint"}
+VOLATILE = {"wall_time", "cpu_time", "versions", "history", "date_created", "resumed_from_checkpoint", "cached"}
+# attributes that time a stage (e.g. energy.nc's heat_time_solve_s)
+TIMING = re.compile(r"(^|_)time_\w*_s$")
 
 
 def _same_array(a, b) -> bool:
@@ -44,6 +48,8 @@ def _same_value(x, y) -> bool:
 def _same_attrs(a: dict, b: dict, ignore: set) -> list[str]:
     out = []
     for k in sorted((set(a) | set(b)) - ignore):
+        if TIMING.search(k):
+            continue
         if k not in a or k not in b:
             out.append(f"attribute {k} only in {'new' if k in b else 'old'}")
         elif not _same_value(a[k], b[k]):
@@ -92,8 +98,9 @@ def compare_manifest(old: Path, new: Path, ignore: set) -> list[str]:
 
 def compare(old: Path, new: Path, ignore: set) -> tuple[int, int]:
     """Print one line per file; return (files compared, files differing)."""
-    names = sorted({p.relative_to(old) for p in old.rglob("*") if p.is_file()}
-                   | {p.relative_to(new) for p in new.rglob("*") if p.is_file()})
+    # hidden files (a run folder's .lock) belong to the run, not to its results
+    names = sorted({p.relative_to(old) for p in old.rglob("*") if p.is_file() and not p.name.startswith(".")}
+                   | {p.relative_to(new) for p in new.rglob("*") if p.is_file() and not p.name.startswith(".")})
     bad = 0
     for rel in names:
         a, b = old / rel, new / rel
