@@ -113,5 +113,6 @@ def test_doc_lists_every_energy_variable_of_a_dem_run(result):
 
 def test_doc_has_a_section_for_every_file_a_dem_run_writes(result):
     text = DOC.read_text()
-    for f in sorted(p.name for p in result.directory.iterdir() if p.is_file()):
+    # a run's .lock is no output
+    for f in sorted(p.name for p in result.directory.iterdir() if p.is_file() and not p.name.startswith(".")):
         assert f"\n## {f}\n" in text, f

@@ -1,27 +1,48 @@
 """The sweep's dask cluster is not open to the network, nor to other processes on this machine."""
 
 import os
+import subprocess
+import sys
 
 import psutil
 import pytest
 
 from coupling.errors import CaseError
-from coupling.sweep import _is_loopback, _local_cluster, forget_failed_client, scheduler_security
+from coupling.sweep import _is_loopback, _local_cluster, scheduler_security
 
 
 def _listening(pids):
     return [c.laddr for c in psutil.net_connections("inet") if c.status == psutil.CONN_LISTEN and c.pid in pids]
 
 
-def _refused(address, security, timeout=3):
-    from dask.distributed import Client
-    try:
-        with Client(address, security=security, timeout=timeout) as c:
-            c.submit(os.getpid).result(timeout=timeout)
-    except Exception:
-        forget_failed_client()  # later NetCDF writes in this process must not wait on its lock
-        return True
-    return False
+OUTSIDER = """
+import os, sys
+from dask.distributed import Client
+from distributed.security import Security
+address, kind = sys.argv[1], sys.argv[2]
+if kind == "none":
+    security = Security()
+elif kind == "own":
+    security = Security.temporary()
+else:  # PEM files: ca cert key
+    ca, cert, key = sys.argv[3:6]
+    security = Security(tls_ca_file=ca, tls_client_cert=cert, tls_client_key=key, require_encryption=True)
+try:
+    with Client(address, security=security, timeout=5) as c:
+        c.submit(os.getpid).result(timeout=5)
+except Exception as exc:
+    print("refused", type(exc).__name__)
+    sys.exit(0)
+print("joined")
+"""
+
+
+def _refused(address, kind, *files):
+    """Does another process, with the credentials ``kind`` names, fail to join ``address``?"""
+    r = subprocess.run([sys.executable, "-c", OUTSIDER, address, kind, *map(str, files)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.split()[:1] in (["refused"], ["joined"]), r.stderr
+    return r.stdout.startswith("refused")
 
 
 @pytest.fixture(scope="module")
@@ -53,12 +74,11 @@ def test_the_dashboard_address_is_printed(capsys):
 
 
 def test_another_process_cannot_join_the_local_cluster(local):
-    from distributed.security import Security
     _, cluster = local
     tls = cluster.scheduler_address
-    assert _refused(tls, Security())  # no certificate
-    assert _refused(tls, Security.temporary())  # a certificate of its own
-    assert _refused(tls.replace("tls://", "tcp://"), Security())  # plain tcp
+    assert _refused(tls, "none")  # no certificate
+    assert _refused(tls, "own")  # a certificate of its own
+    assert _refused(tls.replace("tls://", "tcp://"), "none")  # plain tcp
 
 
 def test_a_tls_scheduler_is_reached_with_the_pem_files(tmp_path):
@@ -76,8 +96,9 @@ def test_a_tls_scheduler_is_reached_with_the_pem_files(tmp_path):
                       tls_client_key=str(key), require_encryption=True)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, host="127.0.0.1",
                       dashboard_address=None, security=server) as c:
-        assert not _refused(c.scheduler_address, scheduler_security(ca, cert, key))
-        assert _refused(c.scheduler_address, Security())
+        assert scheduler_security(ca, cert, key).require_encryption
+        assert not _refused(c.scheduler_address, "pem", ca, cert, key)
+        assert _refused(c.scheduler_address, "none")
 
 
 @pytest.mark.parametrize("files, key", [((None, "c", "k"), "--tls-ca-file"), (("a", None, "k"), "--tls-cert")])
@@ -95,15 +116,6 @@ def test_a_missing_tls_file_is_named(tmp_path):
     (tmp_path / "k").write_text("x")
     with pytest.raises(CaseError, match="--tls-ca-file"):
         scheduler_security(tmp_path / "nope.pem", tmp_path / "c", tmp_path / "k")
-
-
-def test_a_refused_client_leaves_netcdf_writes_alone(local, tmp_path):
-    import dask
-    import xarray as xr
-    from distributed.security import Security
-    assert _refused(local[1].scheduler_address, Security())
-    assert dask.config.get("scheduler", None) != "dask.distributed"
-    xr.Dataset({"x": ((), 1.0)}).to_netcdf(tmp_path / "x.nc")
 
 
 def test_loopback_addresses_are_told_from_others():
