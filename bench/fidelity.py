@@ -43,7 +43,7 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from coupling import checkpoint  # noqa: E402
+from coupling.output import checkpoint  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import _heat_stage, recorded_case_matches, run_case  # noqa: E402
 

@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "stability"))
 
-from coupling import checkpoint  # noqa: E402
+from coupling.output import checkpoint  # noqa: E402
 import coupling.case.resolve as case_mod  # noqa: E402
 from coupling.case import (MAX_TIME_STEP_FRACTION, MIN_STEPS_PER_CONTACT, hertz_contact_time,  # noqa: E402
                            min_steps_per_contact, resolve_case)
