@@ -45,7 +45,7 @@ sys.path.insert(0, str(ROOT))
 
 from coupling.output import checkpoint  # noqa: E402
 from coupling.case import load_case  # noqa: E402
-from coupling.pipeline import _heat_stage, recorded_case_matches, run_case  # noqa: E402
+from coupling.pipeline import heat_stage, recorded_case_matches, run_case  # noqa: E402
 
 OUT = ROOT / "out" / "fidelity"
 DOC = ROOT / "docs" / "fidelity.md"
@@ -197,7 +197,7 @@ def heat_rows(state, ref_result):
     for row_id, knob, setting, overrides, ref in HEAT_ROWS:
         case = case_for(state, overrides)
         t0 = time.process_time()
-        heat = _heat_stage(case, dem, ref_result.energy, None)
+        heat = heat_stage(case, dem, ref_result.energy, None)
         cost = time.process_time() - t0
         e = heat.energy_dataset()
         out[row_id] = {"heat_stored": float(e.heat_stored), "cost": cost}

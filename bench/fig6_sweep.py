@@ -261,10 +261,10 @@ def main():
     points_dir = sweep.points_dir(args.out)
     rows, missing, records = {}, [], []
     for p in sweep.points:
-        rec = sweep_mod._done_record(p, points_dir / p.name)
+        rec = sweep_mod.done_record(p, points_dir / p.name)
         if rec is None:
             missing.append(p.name.split("__", 1)[-1])
-            records.append(sweep_mod._record(p.name, "failed", "not run yet", ran=False))
+            records.append(sweep_mod.point_record(p.name, "failed", "not run yet", ran=False))
             continue
         records.append(rec)
         rows[(float(p.case.drive.frequency), float(p.case.drive.gamma))] = _point_row(p, points_dir)

@@ -174,11 +174,11 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
     acoustic = heat = None
     if sound is not None:
         with _timed("acoustic", wall, cpu):
-            acoustic = _sound_stage(case, dem, sound, books, attrs, prog)
+            acoustic = sound_stage(case, dem, sound, books, attrs, prog)
             write_dataset(acoustic, out / "acoustic.nc")
     if "thermal" in case.physics:
         with _timed("heat", wall, cpu):
-            heat = _heat_stage(case, dem, books, prog)
+            heat = heat_stage(case, dem, books, prog)
             _write_heat_outputs(case, heat, out)
     energy = energy_file(books, series, case, bed_mass=float(dem.model.mass.sum()),
                          samples_per_period=dem.plan.samples_per_period, acoustic=acoustic, heat=heat)
@@ -230,7 +230,7 @@ def _write_heat_outputs(case, heat, out: Path):
         heat.ir_image, tmp, f"{case.name}: outer surface after {case.thermal.duration:g} s"))
 
 
-def _heat_stage(case, dem, energy, progress):
+def heat_stage(case, dem, energy, progress):
     """DEM window -> heat sources, links and hours of heat (coupling.stages.heat)."""
     from coupling.stages.heat import HeatWindow, run_heat
 
@@ -242,7 +242,7 @@ def _heat_stage(case, dem, energy, progress):
     return run_heat(case, window, progress=progress, element_size=case.thermal.element_size)
 
 
-def _sound_stage(case, dem, sound, energy, attrs, progress=None):
+def sound_stage(case, dem, sound, energy, attrs, progress=None):
     """Analysis-window source records -> band energies by path (coupling.stages.sound)."""
     from coupling.stages.sound import acoustic_dataset
 

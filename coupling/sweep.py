@@ -349,7 +349,7 @@ def load_sweep(path) -> Sweep:
 # --------------------------------------------------------------------------------------
 
 
-def _record(name, status, message="", wall_time=math.nan, ran=True) -> dict:
+def point_record(name, status, message="", wall_time=math.nan, ran=True) -> dict:
     return {"name": name, "status": status, "message": message, "wall_time": wall_time, "ran": ran}
 
 
@@ -395,7 +395,7 @@ def run_point(case: Case, points_dir: str, checkpoint_every: float | None = None
 
     if interrupt.requested() is not None or (Path(points_dir) / STOPPING).exists():
         # the sweep is stopping: leave the point to the next one
-        return _record(case.name, "interrupted", "not started: the sweep was stopping", ran=False)
+        return point_record(case.name, "interrupted", "not started: the sweep was stopping", ran=False)
     kwargs = {} if checkpoint_every is None else {"checkpoint_every": checkpoint_every}
     t0 = _time.perf_counter()
     _worker["running"] += 1
@@ -406,17 +406,17 @@ def run_point(case: Case, points_dir: str, checkpoint_every: float | None = None
         if _worker["terminated"]:
             os._exit(exc.exit_status)  # the checkpoint is on disk; the point runs again elsewhere
         where = f"checkpoint in {exc.checkpoint}" if exc.checkpoint else "no checkpoint yet"
-        return _record(case.name, "interrupted", f"{exc.signal_name}: {where}", _time.perf_counter() - t0)
+        return point_record(case.name, "interrupted", f"{exc.signal_name}: {where}", _time.perf_counter() - t0)
     except InstabilityError as exc:
-        return _record(case.name, "unstable", str(exc), _time.perf_counter() - t0)
+        return point_record(case.name, "unstable", str(exc), _time.perf_counter() - t0)
     except Exception as exc:  # a failing point must not stop the sweep
-        return _record(case.name, "failed", f"{type(exc).__name__}: {exc}", _time.perf_counter() - t0)
+        return point_record(case.name, "failed", f"{type(exc).__name__}: {exc}", _time.perf_counter() - t0)
     finally:
         _worker["running"] -= 1
-    return _record(case.name, "ok", "", float(result.manifest["wall_time"]["total"]))
+    return point_record(case.name, "ok", "", float(result.manifest["wall_time"]["total"]))
 
 
-def _done_record(point: Point, directory: Path) -> dict | None:
+def done_record(point: Point, directory: Path) -> dict | None:
     from coupling.pipeline import recorded_case_matches
 
     try:
@@ -428,7 +428,7 @@ def _done_record(point: Point, directory: Path) -> dict | None:
             or not recorded_case_matches(manifest.get("case"), point.case)):
         return None
     wall = (manifest.get("wall_time") or {}).get("total", math.nan)
-    return _record(point.name, "ok", "", float(wall), ran=False)
+    return point_record(point.name, "ok", "", float(wall), ran=False)
 
 
 def scheduler_security(ca_file=None, cert=None, key=None):
@@ -480,7 +480,7 @@ def _result(fut, name) -> dict:
     try:
         return fut.result()
     except Exception as exc:  # the worker itself died (e.g. KilledWorker)
-        return _record(name, "failed", f"{type(exc).__name__}: {exc}")
+        return point_record(name, "failed", f"{type(exc).__name__}: {exc}")
 
 
 def _stop(client, futures: dict, records: dict, exc: interrupt.Interrupted, points_dir: Path):
@@ -612,7 +612,7 @@ def run_sweep(sweep, out_dir="out", *, workers: int = 2, scheduler: str | None =
     with run_folder.lock(sweep.directory(out_dir), what="sweep", name=".sweep.lock"):
         points_dir = run_folder.ensure_folder(sweep.points_dir(out_dir))
         (points_dir / STOPPING).unlink(missing_ok=True)  # left by a sweep killed while it stopped
-        records = {p.name: r for p in sweep.points if (r := _done_record(p, points_dir / p.name))}
+        records = {p.name: r for p in sweep.points if (r := done_record(p, points_dir / p.name))}
         todo = [p for p in sweep.points if p.name not in records]
         if todo:
             records.update(_execute(todo, points_dir, workers, scheduler, progress, checkpoint_every, security))

@@ -145,9 +145,9 @@ def test_a_changed_case_is_not_done(swept):
     sweep = load_sweep(changed)
     points = out / "two" / "points"
     assert [p.name for p in sweep.points] == [r["name"] for r in result.records]
-    assert all(sweep_mod._done_record(p, points / p.name) is None for p in sweep.points)
+    assert all(sweep_mod.done_record(p, points / p.name) is None for p in sweep.points)
     same = load_sweep(path)
-    assert all(sweep_mod._done_record(p, points / p.name)["status"] == "ok" for p in same.points)
+    assert all(sweep_mod.done_record(p, points / p.name)["status"] == "ok" for p in same.points)
 
 
 def test_unstable_point_is_recorded_and_the_other_finishes(tmp_path, cluster, capsys):
