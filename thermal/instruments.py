@@ -27,6 +27,8 @@ import numpy as np
 import xarray as xr
 from scipy.spatial import cKDTree
 
+from .container import OUTER_FACES
+
 __all__ = ["ir_image", "outer_side_profile", "bed_top_image", "save_ir_png", "Probes",
            "bed_probes", "ThermalRecorder", "stored_heat_from_thermometers"]
 
@@ -148,12 +150,17 @@ def stored_heat_from_thermometers(heat_capacity: float, start, end) -> float:
 class ThermalRecorder:
     """Samples a :class:`thermal.solver.ThermalSolver` every ``every`` seconds.
 
-    Records particle statistics, the probes (if given), the container's mean and outer-side
-    IR image (if there is a container), the energy budget and powers; particle and
-    container fields every ``snapshot_every`` seconds (None: never)."""
+    Records particle statistics, the probes (if given), the container's mean, outer-face and
+    outer-side means and IR image (if there is a container; the image only with ``ir``), the
+    energy budget and powers; particle and container fields every ``snapshot_every``
+    seconds (None: never). ``particles``: the network node of each particle (default: every
+    node is a particle, in order), so that extra nodes (``air_node``, recorded as ``air``)
+    stay out of the particle statistics. Temperatures are formed as T∞ + excess, so a field
+    still at the room temperature reads exactly T∞."""
 
     def __init__(self, every: float, probes: Probes | None = None, ir: bool = True,
-                 n_height: int = 48, n_angle: int = 72, snapshot_every: float | None = None):
+                 n_height: int = 48, n_angle: int = 72, snapshot_every: float | None = None,
+                 particles: np.ndarray | None = None, air_node: int | None = None):
         if not every > 0.0:
             raise ValueError(f"every = {every}: must be > 0 s")
         self.every = float(every)
@@ -161,18 +168,24 @@ class ThermalRecorder:
         self.probes = probes
         self.ir = ir
         self.n_height, self.n_angle = n_height, n_angle
+        self.particles = None if particles is None else np.asarray(particles, np.int64)
+        self.air_node = air_node
         self._next = 0.0
         self._next_snap = 0.0
         self.rows: list[dict] = []
         self.images: list[xr.DataArray] = []
         self.snapshots: list[tuple[float, np.ndarray, np.ndarray]] = []
         self._solver = None
+        self._rows_of = None          # container's row sums, built at the first sample
 
-    def __call__(self, solver) -> None:
+    def __call__(self, solver, force: bool = False) -> None:
+        """Sample if the clock says so (or ``force``: e.g. at the end of a run; a second
+        sample at the same time is skipped)."""
         self._solver = solver
         t = solver.time
         tol = 1e-9 * self.every
-        if t + tol >= self._next:
+        if (force or t + tol >= self._next) and not (
+                self.rows and abs(self.rows[-1]["time"] - t) <= tol):
             self._sample(solver)
             self._next = (math.floor((t + tol) / self.every) + 1) * self.every
         if self.snapshot_every and t + tol >= self._next_snap:
@@ -180,18 +193,37 @@ class ThermalRecorder:
                                    solver.container_temperature.copy()))
             self._next_snap = (math.floor((t + tol) / self.snapshot_every) + 1) * self.snapshot_every
 
+    def _container_rows(self, c):
+        if self._rows_of is None:
+            outer = [f for f in OUTER_FACES if f in c.facet_basis]
+            outer_row = sum(np.asarray(c.face_mass(f).sum(axis=0)).ravel() for f in outer)
+            side_row = np.asarray(c.face_mass("outer_side").sum(axis=0)).ravel()
+            cap_row = np.asarray(c.mass.sum(axis=0)).ravel()
+            self._rows_of = (cap_row, float(cap_row.sum()), outer_row, float(outer_row.sum()),
+                             side_row, float(side_row.sum()))
+        return self._rows_of
+
     def _sample(self, s) -> None:
-        tp = s.particle_temperature
-        row = {"time": s.time, "tp_mean": float(tp.mean()), "tp_max": float(tp.max()),
-               "tp_min": float(tp.min()), **{f"q_{k}": v for k, v in s.budget.as_dict().items()},
+        t_inf = s.ambient_temperature
+        th = s.theta
+        tp = th[: s.n_particles] if self.particles is None else th[self.particles]
+        row = {"time": s.time, "tp_mean": t_inf + float(tp.mean()),
+               "tp_max": t_inf + float(tp.max()), "tp_min": t_inf + float(tp.min()),
+               **{f"q_{k}": v for k, v in s.budget.as_dict().items()},
                **{f"p_{k}": v for k, v in s.power.items()}}
         if self.probes is not None:
-            row["probes"] = self.probes.read(tp)
+            row["probes"] = t_inf + self.probes.read(tp)
+        if self.air_node is not None:
+            row["air"] = t_inf + float(th[self.air_node])
         if s.container is not None:
-            tc = s.container_temperature
-            row["tc_mean"] = float(s.container.mass.sum(axis=0).A1 @ tc) / s.container.heat_capacity_total
+            tc = th[s.n_particles:]
+            cap, cap_sum, outer, outer_area, side, side_area = self._container_rows(s.container)
+            row["tc_mean"] = t_inf + float(cap @ tc) / cap_sum
+            row["outer_mean"] = t_inf + float(outer @ tc) / outer_area
+            row["side_mean"] = t_inf + float(side @ tc) / side_area
             if self.ir:
-                self.images.append(ir_image(s.container, tc, self.n_height, self.n_angle))
+                self.images.append(ir_image(s.container, s.container_temperature,
+                                            self.n_height, self.n_angle))
         self.rows.append(row)
 
     def to_dataset(self) -> xr.Dataset:
@@ -226,6 +258,12 @@ class ThermalRecorder:
                                        {"units": "K", "long_name": "probe temperature (mean of nearest particles)"})
         if self.rows and "tc_mean" in self.rows[0]:
             add("container_temperature_mean", "tc_mean", "K", "heat-capacity weighted mean container temperature")
+            add("outer_surface_temperature_mean", "outer_mean", "K",
+                "area-weighted mean temperature of the container's outer faces")
+            add("ir_surface_temperature_mean", "side_mean", "K",
+                "area-weighted mean temperature of the outer side wall (IR camera field)")
+        if self.air_node is not None:
+            add("air_temperature", "air", "K", "temperature of the air node")
         if self.images:
             img = xr.concat(self.images, dim="time").assign_coords(time=t)
             ds["ir_outer_side"] = img

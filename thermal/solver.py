@@ -62,6 +62,7 @@ from skfem import asm
 
 from .air import Air, STEFAN_BOLTZMANN
 from .container import ContainerModel, radiation, radiation_load
+from .errors import ThermalInstability
 from .convection import natural_convection_coefficient
 from .network import ParticleNetwork, WallLinks
 
@@ -412,9 +413,13 @@ class ThermalSolver:
         self.budget.stored_particles = float(d[:npart].sum())
         self.budget.stored_container = float(d[npart:].sum())
 
-    def run(self, duration: float, dt: float, recorders=(), progress: bool = False) -> None:
+    def run(self, duration: float, dt: float, recorders=(), progress: bool = False,
+            on_step=None) -> None:
         """Advance by ``duration`` (s) with steps ``dt`` (s; the last one shortened if
-        needed); each recorder is called as ``recorder(self)`` before and after each step."""
+        needed). Callbacks take the solver first: each recorder is called as
+        ``recorder(self)`` before the first step and after each step, then
+        ``on_step(self, k, n_steps)`` after step k of n_steps. A non-finite temperature
+        stops the run with :class:`thermal.errors.ThermalInstability`."""
         if not duration >= 0.0:
             raise ValueError(f"duration = {duration}: must be >= 0 s")
         n = int(math.floor(duration / dt + 1e-9))
@@ -426,16 +431,19 @@ class ThermalSolver:
         if progress:
             from tqdm import tqdm
             it = tqdm(steps, desc="heat", unit="step")
-        for h in it:
+        for k, h in enumerate(it, start=1):
             self.step(h)
             if not np.all(np.isfinite(self.theta)):
-                raise FloatingPointError(
-                    f"thermal solver: non-finite temperature at t = {self.time:.6g} s")
+                raise ThermalInstability(
+                    f"heat solver: non-finite temperature at t = {self.time:.6g} s (step {k})",
+                    time=self.time, step=k)
             for rec in recorders:
                 rec(self)
+            if on_step is not None:
+                on_step(self, k, len(steps))
 
     # ------------------------------------------------------------ checkpoints
-    def state_dict(self) -> dict:
+    def state(self) -> dict:
         """Everything needed to resume (with the same network, container and sources)."""
         return {"theta": self.theta.copy(), "theta0": self.theta0.copy(),
                 "theta_prev": None if self._theta_prev is None else self._theta_prev.copy(),
@@ -444,8 +452,8 @@ class ThermalSolver:
                 "faces": {f.name: (f.h_ref, None if f.t_ref is None else f.t_ref.copy(),
                                    f.coef_ref) for f in self._faces}}
 
-    def load_state(self, state: dict) -> None:
-        """Resume from :meth:`state_dict` (the factorisations are rebuilt on demand)."""
+    def restore(self, state: dict) -> None:
+        """Resume from :meth:`state` (the factorisations are rebuilt on demand)."""
         self.theta = np.array(state["theta"], float)
         self.theta0 = np.array(state["theta0"], float)
         tp = state["theta_prev"]

@@ -7,11 +7,23 @@ coefficients (``[interactions."steel_304/pmma"]``); any pair it does not give us
 
 Thermal fields are ``None`` for a user material that does not give them; the case layer
 requires them only when the ``thermal`` physics is on and the material is used.
+
+The room air is here too (:func:`case_air`): one :class:`CaseAir` at the case's
+``thermal.ambient_temperature``, which hands ``thermal`` its gas (:class:`thermal.air.Air`)
+and ``acoustic`` its propagation medium (:class:`acoustic.sources.Air`). The medium is the
+20 °C reference (ρ₀ = 1.204 kg/m³, c = 343.2 m/s) carried to the ambient temperature as an
+ideal gas at fixed pressure, ρ₀ ∝ 1/T and c ∝ √T; the reference values are kept, rather than
+ρ₀ and c from the thermal gas's R_s T (1.2041 kg/m³, 343.24 m/s at 20 °C), so that a
+20 °C case radiates the same sound to the last bit as before the air had one home.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
+
+from acoustic.sources import Air as AcousticMedium
+from thermal.air import Air as ThermalAir
 
 __all__ = [
     "Material",
@@ -22,6 +34,9 @@ __all__ = [
     "THERMAL_FIELDS",
     "MATERIAL_FIELDS",
     "INTERACTION_FIELDS",
+    "CaseAir",
+    "case_air",
+    "REFERENCE_AIR",
 ]
 
 
@@ -88,3 +103,31 @@ BUILTIN_MATERIALS: dict[str, Material] = {
 
 # Paper: same for particle–particle and particle–wall unless a case says otherwise.
 DEFAULT_INTERACTION = Interaction(restitution=0.92, sliding_friction=0.3, rolling_friction=0.01)
+
+
+# the acoustic medium's reference state: 20 °C, 101 325 Pa
+REFERENCE_AIR = {"temperature": 293.15, "density": 1.204, "sound_speed": 343.2}   # K, kg/m³, m/s
+
+
+@dataclass(frozen=True)
+class CaseAir:
+    """The room air of a case at ``temperature`` (K), as each physics package takes it."""
+
+    temperature: float
+
+    @property
+    def thermal(self) -> ThermalAir:
+        """Gas properties for conduction, convection and the air node."""
+        return ThermalAir(temperature=self.temperature)
+
+    @property
+    def acoustic(self) -> AcousticMedium:
+        """Propagation medium: the 20 °C reference as an ideal gas at this temperature."""
+        ratio = self.temperature / REFERENCE_AIR["temperature"]
+        return AcousticMedium(rho=REFERENCE_AIR["density"] / ratio,
+                              c=REFERENCE_AIR["sound_speed"] * math.sqrt(ratio))
+
+
+def case_air(case) -> CaseAir:
+    """The air of a resolved case: at its ``thermal.ambient_temperature``."""
+    return CaseAir(float(case.thermal.ambient_temperature))

@@ -20,6 +20,7 @@ import xarray as xr
 from dem.errors import InstabilityError
 from dem.model import Container, Drive, Elastic, Friction, build_model
 from dem.packing import read_packing, settled_bed
+from thermal.network import effusivity, effusivity_share
 
 from coupling import interrupt
 
@@ -67,14 +68,16 @@ def build(case, time_step: float):
     # far shorter than diffusion across the contact spot, so a contact's heat splits by the
     # thermal effusivity sqrt(k rho c) of the two bodies (PHYSICS §5)
     heat = "thermal" in case.physics
-    eff = lambda m: math.sqrt(m.thermal_conductivity * m.density * m.heat_capacity) if heat else 1.0
+    share_pw = float(effusivity_share(
+        effusivity(pm.thermal_conductivity, pm.density, pm.heat_capacity),
+        effusivity(wm.thermal_conductivity, wm.density, wm.heat_capacity))) if heat else 0.5
     model = build_model(
         radius, el(pm), el(wm), fr(case.particle_particle), fr(case.particle_wall),
         Container(c.inner_radius, c.inner_height, c.lid),
         Drive(case.drive.frequency, case.drive.amplitude), time_step,
         gravity=case.dem.gravity, skin=case.dem.skin_length, stiffness_scale=case.dem.stiffness_scale,
         restitution_mapping=case.dem.restitution_mapping, device=case.dem.device, threads=case.dem.threads,
-        heat=heat, heat_share_pp=0.5, heat_share_pw=eff(pm) / (eff(pm) + eff(wm)))
+        heat=heat, heat_share_pp=0.5, heat_share_pw=share_pw)
     return model, positions
 
 

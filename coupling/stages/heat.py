@@ -85,7 +85,7 @@ points: bottom (r̄_i, 0), side (R, z̄_i), lid (r̄_i, H).
 last step shortened to end at ``duration``), the container from the case geometry and wall
 material, natural convection and radiation (ε of the wall material) on all outer faces. Gas
 properties at the ambient temperature. Nodes: the particles numbered by geometric nested
-dissection (:func:`fill_reducing_order`), then the air node; ``ThermalSolver(ordering="NATURAL")``
+dissection (:func:`thermal.ordering.fill_reducing_order`), then the air node; ``ThermalSolver(ordering="NATURAL")``
 factorises in that order (2.5–3× faster factorisations than SuperLU's minimum degree on the
 paper's bed); the surface linearisation is renewed when a face coefficient drifts 15 %
 (``relinearise_tol``; the solver's 5 % gives the same temperatures to 4e-8 K with twice the
@@ -126,14 +126,16 @@ import numpy as np
 import xarray as xr
 from scipy.spatial import cKDTree
 
+from coupling.case.materials import case_air
 from thermal.air import Air
 from thermal.conductance import (effective_modulus,
                                  particle_air_conductance, particle_particle_conductance,
                                  particle_wall_conductance)
-from thermal.container import OUTER_FACES, ContainerGeometry, ContainerModel, Solid
-from thermal.instruments import Probes, bed_probes, bed_top_image, ir_image
+from thermal.container import ContainerGeometry, ContainerModel, Solid
+from thermal.instruments import Probes, ThermalRecorder, bed_probes, bed_top_image, ir_image
 from thermal.network import (AmbientLinks, Links, ParticleNetwork, WallLinks,
                              mixing_conductance)
+from thermal.ordering import fill_reducing_order
 from thermal.solver import ThermalSolver
 
 __all__ = [
@@ -153,7 +155,6 @@ __all__ = [
     "self_diffusion",
     "interior_air",
     "build_heat_model",
-    "fill_reducing_order",
     "bed_surface_height",
     "run_heat",
     "WALL_FACES",
@@ -327,7 +328,7 @@ def pair_links(window: HeatWindow, case, *, gap_cutoff: float = GAP_CUTOFF,
                pairs: list | None = None) -> PairLinks:
     """Particle–particle conductances averaged over the window's snapshots (see module doc);
     ``pairs``: :func:`snapshot_pairs` if already computed."""
-    air = air if air is not None else Air(temperature=case.thermal.ambient_temperature)
+    air = air if air is not None else case_air(case).thermal
     n, radius = window.n, window.radius
     k_p = case.particle_material.thermal_conductivity
     e_real, _ = _moduli(case, window.stiffness_scale)
@@ -380,7 +381,7 @@ def wall_contacts(window: HeatWindow, case, *, gap_cutoff: float = GAP_CUTOFF,
                   rule: str = SOFTENING_RULE, air: Air | None = None) -> WallContacts:
     """Particle–wall conductances averaged over the snapshots, with their mean contact
     points on the inner faces (conductance-weighted)."""
-    air = air if air is not None else Air(temperature=case.thermal.ambient_temperature)
+    air = air if air is not None else case_air(case).thermal
     c = case.container
     n, radius = window.n, window.radius
     k_p = case.particle_material.thermal_conductivity
@@ -518,7 +519,7 @@ def bed_surface_height(window: HeatWindow) -> float:
 def interior_air(case, window: HeatWindow, air: Air | None = None,
                  segments: int = AIR_FACE_SEGMENTS) -> InteriorAir:
     """The closed cup's air node (module docstring)."""
-    air = air if air is not None else Air(temperature=case.thermal.ambient_temperature)
+    air = air if air is not None else case_air(case).thermal
     c = case.container
     R, H = c.inner_radius, c.inner_height
     v_part = float(np.sum(4.0 / 3.0 * math.pi * window.radius**3))
@@ -545,44 +546,6 @@ def interior_air(case, window: HeatWindow, air: Air | None = None,
                        rayleigh_per_kelvin=ra)
 
 
-def fill_reducing_order(positions: np.ndarray, i: np.ndarray, j: np.ndarray,
-                        leaf: int = 128) -> np.ndarray:
-    """Geometric nested dissection of the particle graph: a node order (permutation of
-    range(N)) with the halves first and their separator last, recursively (George 1973).
-
-    Measured on the paper's 17 048-ball bed: factorised in this order
-    (``ThermalSolver(ordering="NATURAL")``), L + U hold 9.5e6 entries against 1.1e7 with SuperLU's
-    minimum-degree ordering, and a factorisation is 2.5–3× faster. (Minimum degree itself is
-    sensitive to the order it starts from: from the DEM's layer-by-layer numbering it is 3×
-    slower than from this one.)"""
-    x = np.asarray(positions, float)
-    n = x.shape[0]
-    if n == 0:
-        return np.zeros(0, np.int64)
-    import scipy.sparse as sp
-    g = sp.coo_matrix((np.ones(2 * i.size), (np.r_[i, j], np.r_[j, i])), shape=(n, n)).tocsr()
-    out: list[np.ndarray] = []
-
-    def split(nodes: np.ndarray) -> None:
-        if nodes.size <= leaf:
-            out.append(nodes)
-            return
-        c = x[nodes]
-        ax = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
-        order = np.argsort(c[:, ax], kind="stable")
-        half = nodes.size // 2
-        left, right = nodes[order[:half]], nodes[order[half:]]
-        mask = np.zeros(n)
-        mask[right] = 1.0
-        touches = (g[left] @ mask) > 0.0
-        split(left[~touches])
-        split(right)
-        out.append(left[touches])
-
-    split(np.arange(n, dtype=np.int64))
-    return np.concatenate(out)
-
-
 # ------------------------------------------------------------------------ the model
 
 @dataclass
@@ -591,7 +554,7 @@ class HeatModel:
 
     ``network``, ``wall_links`` and ``particle_source`` are in the solver's node numbering:
     particle p is node ``node_of_particle[p]`` (a fill-reducing order,
-    :func:`fill_reducing_order`), the air node (only under a lid) is node N. Everything else
+    :func:`thermal.ordering.fill_reducing_order`), the air node (only under a lid) is node N. Everything else
     is indexed by particle."""
 
     network: ParticleNetwork
@@ -668,7 +631,7 @@ def build_heat_model(case, window: HeatWindow, *, gap_cutoff: float = GAP_CUTOFF
         if getattr(pm, name) is None:
             raise ValueError(f"materials.{pm.name}.{name}: required by the heat stage")
     t0 = _time.perf_counter()
-    air = Air(temperature=case.thermal.ambient_temperature)
+    air = case_air(case).thermal
     n = window.n
     cap = pm.density * 4.0 / 3.0 * math.pi * window.radius**3 * pm.heat_capacity
     near = snapshot_pairs(window, gap_cutoff)
@@ -753,52 +716,6 @@ class HeatResult:
         return xr.Dataset({k: (d, v, a) for k, (d, v, a) in self.energy.items()})
 
 
-class _Sampler:
-    """Samples the solver every ``every`` seconds and at the end (own recorder: the network
-    holds the air node, which must not enter particle statistics)."""
-
-    def __init__(self, model: HeatModel, every: float):
-        self.m = model
-        self.every = float(every)
-        self.next = 0.0
-        self.rows: list[dict] = []
-        c = model.container
-        self.outer = [f for f in OUTER_FACES if f in c.facet_basis]
-        self.outer_row = sum(np.asarray(c.face_mass(f).sum(axis=0)).ravel() for f in self.outer)
-        self.outer_area = float(self.outer_row.sum())
-        self.side_row = np.asarray(c.face_mass("outer_side").sum(axis=0)).ravel()
-        self.side_area = float(self.side_row.sum())
-        self.cap_row = np.asarray(c.mass.sum(axis=0)).ravel()
-
-    def __call__(self, s: ThermalSolver, force: bool = False) -> None:
-        tol = 1e-9 * self.every
-        if not (force or s.time + tol >= self.next):
-            return
-        if self.rows and abs(self.rows[-1]["time"] - s.time) <= tol:
-            return
-        m = self.m
-        t_inf = s.ambient_temperature
-        th = s.theta                      # excess temperatures: exact zeros stay exact
-        tp = th[m.node_of_particle]
-        tc = th[s.n_particles:]
-        b = s.budget
-        row = {
-            "time": s.time, "tp_mean": t_inf + float(tp.mean()), "tp_max": t_inf + float(tp.max()),
-            "tp_min": t_inf + float(tp.min()), "probes": t_inf + m.probes.read(tp),
-            "tc_mean": t_inf + float(self.cap_row @ tc) / float(self.cap_row.sum()),
-            "outer_mean": t_inf + float(self.outer_row @ tc) / self.outer_area,
-            "side_mean": t_inf + float(self.side_row @ tc) / self.side_area,
-            "air": t_inf + float(th[m.air_node]) if m.air_node is not None else math.nan,
-            "source": b.source, "stored": b.stored, "convected": b.convected,
-            "radiated": b.radiated, "ambient": b.ambient,
-            "p_source": s.power["source"], "p_convected": s.power["convected"],
-            "p_radiated": s.power["radiated"], "p_ambient": s.power["ambient"],
-            "p_bed_to_wall": s.power["bed_to_wall"],
-        }
-        self.rows.append(row)
-        self.next = (math.floor((s.time + tol) / self.every) + 1) * self.every
-
-
 def _var(dims, data, units, long_name, **extra):
     return (dims, data, {"units": units, "long_name": long_name, **extra})
 
@@ -825,24 +742,17 @@ def run_heat(case, window: HeatWindow, *, progress=None, sample_every: float = S
     solver = ThermalSolver(model.network, model.container, model.wall_links,
                            ambient_temperature=t_inf, particle_source=model.particle_source,
                            wall_source=model.wall_source, scheme="bdf2", relinearise_tol=relinearise_tol,
-                           air=Air(temperature=t_inf), ordering="NATURAL" if ordered else "MMD_AT_PLUS_A")
+                           air=case_air(case).thermal, ordering="NATURAL" if ordered else "MMD_AT_PLUS_A")
     t_setup = _time.perf_counter() - t1
-    n_full = int(math.floor(th.duration / th.time_step + 1e-9))
-    rest = th.duration - n_full * th.time_step
-    steps = [th.time_step] * n_full + ([rest] if rest > 1e-9 * max(th.time_step, 1.0) else [])
-    sampler = _Sampler(model, sample_every)
-    sampler(solver, force=True)
+    recorder = ThermalRecorder(sample_every, probes=model.probes, ir=False,
+                               particles=model.node_of_particle, air_node=model.air_node)
+    on_step = None if progress is None else (lambda s, k, n: progress("heat", k, n, s.time))
     t2 = _time.perf_counter()
-    for k, dt in enumerate(steps, start=1):
-        solver.step(dt)
-        if not np.all(np.isfinite(solver.theta)):
-            raise FloatingPointError(f"heat stage: non-finite temperature at t = {solver.time:.6g} s")
-        sampler(solver, force=(k == len(steps)))
-        if progress is not None:
-            progress("heat", k, len(steps), solver.time)
+    solver.run(th.duration, th.time_step, recorders=[recorder], on_step=on_step)
+    recorder(solver, force=True)
     t_solve = _time.perf_counter() - t2
     t3 = _time.perf_counter()
-    thermal, energy, attrs, ir = _outputs(case, window, model, solver, sampler)
+    thermal, energy, attrs, ir = _outputs(case, window, model, solver, recorder)
     t_out = _time.perf_counter() - t3
     attrs.update({
         "time_links_s": model.timings.get("links", math.nan),
@@ -853,11 +763,11 @@ def run_heat(case, window: HeatWindow, *, progress=None, sample_every: float = S
     return HeatResult(thermal=thermal, energy=energy, attrs=attrs, ir_image=ir, model=model)
 
 
-def _outputs(case, window, model: HeatModel, solver: ThermalSolver, sampler: _Sampler):
+def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: ThermalRecorder):
     th = case.thermal
     t_inf = th.ambient_temperature
     m = model
-    rows = sampler.rows
+    rows = recorder.rows
     col = lambda k: np.array([r[k] for r in rows])
     t = solver.T
     tp = t[m.node_of_particle]
@@ -948,11 +858,11 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, sampler: _Sa
                                                "area-weighted mean temperature of the container's outer faces"),
         "ir_surface_temperature_mean": _var(("time",), col("side_mean"), "K",
                                             "area-weighted mean temperature of the outer side wall (IR camera field)"),
-        "heat_source": _var(("time",), col("source"), "J", "cumulative heat put in by the sources"),
-        "heat_stored": _var(("time",), col("stored"), "J", "heat stored since the start (whole system)"),
-        "heat_convected": _var(("time",), col("convected") + col("ambient"), "J",
+        "heat_source": _var(("time",), col("q_source"), "J", "cumulative heat put in by the sources"),
+        "heat_stored": _var(("time",), col("q_stored"), "J", "heat stored since the start (whole system)"),
+        "heat_convected": _var(("time",), col("q_convected") + col("q_ambient"), "J",
                                "cumulative heat convected to the room (outer faces + open bed surface)"),
-        "heat_radiated": _var(("time",), col("radiated"), "J", "cumulative heat radiated to the room"),
+        "heat_radiated": _var(("time",), col("q_radiated"), "J", "cumulative heat radiated to the room"),
         "power_convected": _var(("time",), col("p_convected") + col("p_ambient"), "W", "convected power"),
         "power_radiated": _var(("time",), col("p_radiated"), "W", "radiated power"),
         "power_bed_to_wall": _var(("time",), col("p_bed_to_wall"), "W",

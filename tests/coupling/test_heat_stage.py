@@ -18,10 +18,11 @@ import xarray as xr
 
 from coupling.case.resolve import resolve_case
 from coupling.stages.heat import (GAP_CUTOFF, HeatWindow, air_exposure, build_heat_model,
-                           fill_reducing_order, pair_links, run_heat, self_diffusion,
+                           pair_links, run_heat, self_diffusion,
                            wall_contacts)
 from thermal.conductance import (effective_modulus, particle_particle_conductance,
                                  particle_wall_conductance)
+from thermal.ordering import fill_reducing_order
 
 R = 1.0e-3                      # m, particle radius
 T_INF = 293.15

@@ -172,10 +172,10 @@ def test_checkpoint_resume_is_bit_identical(bed_factory):
 
     a = solver()
     a.run(1800.0, 30.0)
-    state = a.state_dict()
+    state = a.state()
     a.run(1800.0, 30.0)
     b = solver()
-    b.load_state(state)
+    b.restore(state)
     b.run(1800.0, 30.0)
     np.testing.assert_allclose(b.theta, a.theta, rtol=1e-12, atol=1e-12)
     assert b.budget.source == pytest.approx(a.budget.source, rel=1e-14)
