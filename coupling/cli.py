@@ -253,12 +253,21 @@ def _cmd_run(args) -> int:
     case = load_case(args.case, _overrides(args))
     for w in case.warnings:
         print(f"warning: {w}", file=sys.stderr)
+    # one instability type per physics package, each a diagnosis on one line and exit 3
+    # (imported here: the physics packages are heavy, and a bare install may lack them)
+    unstable: tuple[type[BaseException], ...] = ()
     try:
         from dem.errors import InstabilityError
     except ImportError:
-        unstable: tuple[type[BaseException], ...] = ()
+        pass
     else:
-        unstable = (InstabilityError,)
+        unstable += (InstabilityError,)
+    try:
+        from thermal.errors import ThermalInstability
+    except ImportError:
+        pass
+    else:
+        unstable += (ThermalInstability,)
     try:
         from coupling.pipeline import run_case
     except ModuleNotFoundError as exc:

@@ -392,6 +392,7 @@ def run_point(case: Case, points_dir: str, checkpoint_every: float | None = None
     keeps it and clears the folder of every other file of the earlier run).
     ``checkpoint_every`` (s, None: run_case's default) is how often the DEM saves one."""
     from dem.errors import InstabilityError
+    from thermal.errors import ThermalInstability
 
     if interrupt.requested() is not None or (Path(points_dir) / STOPPING).exists():
         # the sweep is stopping: leave the point to the next one
@@ -407,7 +408,7 @@ def run_point(case: Case, points_dir: str, checkpoint_every: float | None = None
             os._exit(exc.exit_status)  # the checkpoint is on disk; the point runs again elsewhere
         where = f"checkpoint in {exc.checkpoint}" if exc.checkpoint else "no checkpoint yet"
         return _record(case.name, "interrupted", f"{exc.signal_name}: {where}", _time.perf_counter() - t0)
-    except InstabilityError as exc:
+    except (InstabilityError, ThermalInstability) as exc:
         return _record(case.name, "unstable", str(exc), _time.perf_counter() - t0)
     except Exception as exc:  # a failing point must not stop the sweep
         return _record(case.name, "failed", f"{type(exc).__name__}: {exc}", _time.perf_counter() - t0)

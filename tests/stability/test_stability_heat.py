@@ -48,3 +48,55 @@ def test_heat_step_of_one_hour(run):
     ref, _ = heated(run, "heat3600_ref", 60.0, 3600.0)
     # one step for the hour (the PMMA wall relaxes in ~230 s): measured +1.1 % on the heat stored
     assert float(r.energy.heat_stored) == pytest.approx(float(ref.energy.heat_stored), rel=0.03)
+
+
+HEAT_TOML = """
+[case]
+name = "heat_nan"
+seed = 3
+physics = ["dem", "thermal"]
+fidelity = "fast"
+[particles]
+material = "steel_304"
+diameter = 2.0e-3
+count = 60
+[container]
+material = "pmma"
+inner_diameter = 14.0e-3
+inner_height = 12.0e-3
+wall_thickness = 3.0e-3
+[drive]
+frequency = 100.0
+gamma = 3.0
+transient_periods = 1
+analysis_periods = 2
+[dem]
+settle_time = 0.1
+[thermal]
+duration = 600.0
+time_step = 60.0
+"""
+
+
+def test_a_diverging_heat_stage_exits_3_with_one_line(tmp_path, capsys, monkeypatch):
+    # a NaN in the heat solver (here planted after its third step) is an instability of the
+    # run, like a DEM blow-up: exit 3 and one line that says when, not a traceback
+    from coupling import cli
+    from thermal.solver import ThermalSolver
+
+    real_step = ThermalSolver.step
+
+    def poisoned(self, dt):
+        real_step(self, dt)
+        if self.time > 150.0:
+            self.theta[0] = np.nan
+
+    monkeypatch.setattr(ThermalSolver, "step", poisoned)
+    path = tmp_path / "heat_nan.toml"
+    path.write_text(HEAT_TOML)
+    rc = cli.main(["-q", "run", str(path), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == cli.EXIT_UNSTABLE, err
+    assert "Traceback" not in err
+    line, = [x for x in err.splitlines() if x.startswith("unstable: ")]
+    assert "heat solver: non-finite temperature at t = 180 s (step 3)" in line, line
