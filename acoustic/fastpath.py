@@ -98,7 +98,9 @@ def force_history_spectrum(force, dt, nfft=None):
 
 @dataclass(frozen=True)
 class Plate:
-    """Thin homogeneous plate (wall patch), SI.  Defaults: 5 mm PMMA."""
+    """Thin homogeneous plate (wall patch), SI.  Defaults, for standalone use: 5 mm PMMA with
+    the handbook E = 3.2 GPa; a run's walls get the case's wall material from coupling
+    (coupling.stages.sound.wall_plate)."""
 
     E: float = 3.2e9
     nu: float = 0.37

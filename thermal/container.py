@@ -186,8 +186,8 @@ class Solid:
         return self.conductivity / (self.density * self.heat_capacity)
 
 
-# PMMA: ρ from the paper; k, c, ε handbook values (same as coupling.case.materials, which the
-# house rule forbids importing here).
+# Default of standalone use only (tests, examples): a run's container gets the case's wall
+# material from coupling.case.materials. ρ from the paper; k, c, ε handbook values.
 PMMA = Solid(conductivity=0.19, density=1190.0, heat_capacity=1420.0, emissivity=0.94)
 
 

@@ -355,8 +355,9 @@ def _case_key(case) -> str:
 # raise it whenever that layout changes, so that a run never resumes into objects of another
 # shape. 2: the sound recorder's wall-impact separator (coupling.stages.wall_events). 3: the .npz
 # checkpoint of coupling.output.checkpoint, in place of a pickle. 4: the recorders' classes are
-# stored under their modules' new names (coupling.record, coupling.stages).
-CHECKPOINT_FORMAT = 4
+# stored under their modules' new names (coupling.record, coupling.stages). 5: the sound recorder
+# holds its propagation medium (acoustic.sources.Air, the case's air).
+CHECKPOINT_FORMAT = 5
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
 
@@ -364,10 +365,11 @@ log = logging.getLogger("graindamp")
 def checkpoint_classes() -> dict:
     """The classes a checkpoint may hold, by the name it stores them under."""
     from acoustic.fastpath import Plate
+    from acoustic.sources import Air
     from coupling.stages.sound import SoundRecorder, WallPatches
     from coupling.stages.wall_events import WallImpactSeparator
     classes = (SeriesRecorder, WindowRecorder, ProfileRecorder, FrameRecorder,
-               SoundRecorder, WallPatches, WallImpactSeparator, Plate)
+               SoundRecorder, WallPatches, WallImpactSeparator, Plate, Air)
     return {f"{c.__module__}.{c.__qualname__}": c for c in classes}
 
 

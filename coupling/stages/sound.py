@@ -43,7 +43,9 @@ import scipy.fft
 
 from acoustic.fastpath import Plate, plate_radiated_energy_spectrum, transmitted_energy_spectrum
 from acoustic.plate import infinite_plate_radiated_energy_spectrum
-from acoustic.sources import AIR, sphere_radiation_resistance, band_energies
+from acoustic.sources import sphere_radiation_resistance, band_energies
+from acoustic.walls import cup_plates, stiffness_controlled, wall_mode_frequencies
+from coupling.case.materials import case_air
 
 PATHS = ["particles", "wall"]
 WALLS = ["bottom", "side", "lid"]
@@ -68,7 +70,7 @@ def sample_plan(case, dem_time_step: float) -> dict:
     c = case.dem.stiffness_scale ** 0.4
     target = 0.5 / a.f_max
     if a.method == "field":
-        target = min(target, CFL * a.grid_spacing / AIR.c)
+        target = min(target, CFL * a.grid_spacing / case_air(case).acoustic.c)
     every = max(1, int(math.floor(target / (dem_time_step * c) + 1e-9)))
     dt = every * dem_time_step * c
     return {"every": every, "dt": dt, "compression": c, "f_nyquist": 0.5 / dt,
@@ -110,24 +112,11 @@ class WallPatches:
             fn[:, 2] = 0.0
         return fn, patch
 
-    def plates(self, material, thickness: float, loss_factor: float) -> list[Plate]:
-        """Each wall as a plate of its own area (side: the unrolled cylinder)."""
-        side = math.sqrt(math.pi) * self.R  # square of the disc's area
-        kw = dict(E=material.youngs_modulus, nu=material.poisson_ratio, rho=material.density,
-                  h=thickness, eta=loss_factor)
-        return [Plate(lx=side, ly=side, **kw), Plate(lx=2 * math.pi * self.R, ly=self.H, **kw),
-                Plate(lx=side, ly=side, **kw)]
-
-
-def wall_mode_frequencies(case) -> np.ndarray:
-    """Lowest bending frequency of bottom, side and lid (Hz): a disc clamped at the side wall,
-    f = 10.22 / (2 pi R^2) sqrt(B / m''), and the cylinder's ring frequency c_L / (2 pi R)."""
-    c, m = case.container, case.wall_material
-    h, R = c.wall_thickness, c.inner_radius
-    B = m.youngs_modulus * h**3 / (12 * (1 - m.poisson_ratio**2))
-    disc = 10.22 / (2 * math.pi * R**2) * math.sqrt(B / (m.density * h))
-    ring = math.sqrt(m.youngs_modulus / (m.density * (1 - m.poisson_ratio**2))) / (2 * math.pi * R)
-    return np.array([disc, ring, disc])
+def wall_plate(case) -> Plate:
+    """The container's wall as acoustic takes it: material, thickness and loss factor."""
+    wm = case.wall_material
+    return Plate(E=wm.youngs_modulus, nu=wm.poisson_ratio, rho=wm.density,
+                 h=case.container.wall_thickness, eta=case.acoustic.wall_loss_factor)
 
 
 HELD_CONTACT_FACTOR = 3.0
@@ -150,13 +139,6 @@ def held_contact_threshold(case, factor: float = HELD_CONTACT_FACTOR, v_slow: fl
     return factor * hz.t_c
 
 
-def stiffness_controlled(freq, f1):
-    """Below its first bending mode f1 a wall moves quasi-statically: its volume velocity, and so
-    its radiated power, falls as (f/f1)^4 against the plate models, which hold above f1."""
-    x4 = (np.asarray(freq, dtype=float) / f1) ** 4
-    return x4 / (1.0 + x4)
-
-
 class SoundRecorder:
     """``on_forces`` callback of the DEM: accumulates the energy spectra of both paths.
 
@@ -169,7 +151,9 @@ class SoundRecorder:
         self.dem_dt = dem_time_step
         c = case.container
         self.patches = WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, c.lid)
-        self.plates = self.patches.plates(case.wall_material, c.wall_thickness, case.acoustic.wall_loss_factor)
+        self.medium = case_air(case).acoustic
+        wall = wall_plate(case)
+        self.plates = cup_plates(c.inner_radius, c.inner_height, wall)
         ns = self.plan["segment_samples"]
         self.accel = None  # (segment samples, N, 3), allocated at the first sample
         self.patch_force = np.zeros((ns, self.patches.count))
@@ -177,7 +161,7 @@ class SoundRecorder:
         self.freq = np.fft.rfftfreq(ns, self.plan["dt"])
         self.particles = np.zeros_like(self.freq)  # dE/df of the balls' dipoles, J/Hz
         self.wall_model = case.acoustic.wall_model
-        self.mode_frequency = wall_mode_frequencies(case)
+        self.mode_frequency = wall_mode_frequencies(c.inner_radius, wall)
         self.wall_f2 = np.zeros((3, self.freq.size))  # sum over patches and segments of |F(ω)|², N² s²
         self.duration = 0.0
         self.segments = 0
@@ -256,7 +240,7 @@ class SoundRecorder:
         a2 = (np.abs(scipy.fft.rfft(self.accel, axis=0, workers=-1)) ** 2).sum(axis=2) * (dt * dt)
         radii, group = np.unique(self.radius, return_inverse=True)
         for g, a in enumerate(radii):
-            r_rad = sphere_radiation_resistance(w, a, AIR)
+            r_rad = sphere_radiation_resistance(w, a, self.medium)
             self.particles += 2.0 * r_rad * inv_w2 * a2[:, group == g].sum(axis=1)
         covered = self.k * self.plan["every"] * self.dem_dt  # the compressed record holds this much DEM time
         self.duration += covered
@@ -288,9 +272,9 @@ class SoundRecorder:
             if not f2.any():
                 continue
             if model == "plate":
-                out[wall] = plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], AIR)[0]
+                out[wall] = plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], self.medium)[0]
             else:
-                out[wall] = infinite_plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], AIR)
+                out[wall] = infinite_plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], self.medium)
             out[wall] *= stiffness_controlled(self.freq, self.mode_frequency[wall])
         return out
 
@@ -300,10 +284,9 @@ def outside_particles_spectrum(case, freq, interior):
     the opening's share of a diffuse interior field without a lid."""
     c = case.container
     if c.lid:
-        wm = case.wall_material
-        plate = Plate(E=wm.youngs_modulus, nu=wm.poisson_ratio, rho=wm.density, h=c.wall_thickness,
-                      eta=case.acoustic.wall_loss_factor)
-        return transmitted_energy_spectrum(freq, interior, plate, AIR), "mass-law transmission through the closed wall"
+        medium = case_air(case).acoustic
+        return (transmitted_energy_spectrum(freq, interior, wall_plate(case), medium),
+                "mass-law transmission through the closed wall")
     a_open = math.pi * c.inner_radius**2
     s_walls = a_open + 2 * math.pi * c.inner_radius * c.inner_height
     share = a_open / (a_open + WALL_ABSORPTION * s_walls)
@@ -347,7 +330,7 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
             p2 = p2 + field["exposure"][1] / fe[1] * energy[1] / window
         else:
             r = np.linalg.norm(field["microphones"] - np.array([0.0, 0.0, 0.5 * case.container.inner_height]), axis=1)
-            p2 = p2 + (AIR.rho * AIR.c * (energy[1] / window))[None, :] / (4 * math.pi * r[:, None] ** 2)
+            p2 = p2 + (rec.medium.rho * rec.medium.c * (energy[1] / window))[None, :] / (4 * math.pi * r[:, None] ** 2)
         lp = _level(p2, 20e-6**2)
         extra["level_iso3744"] = (("microphone", "band"), lp[:-1], {
             "units": "dB re 20 uPa", "long_name": "sound pressure level at the 20 ISO 3744 positions on a 1 m sphere "

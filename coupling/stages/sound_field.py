@@ -40,8 +40,8 @@ import numpy as np
 from acoustic.field import FieldGrid
 from acoustic.fastpath import Plate
 from acoustic.plate import plate_sheet, surface_velocity
-from acoustic.sources import AIR
 from acoustic.stream import StepSources, run_field_streamed
+from coupling.case.materials import case_air
 
 from coupling.stages.sound import SoundRecorder, band_energies, sample_plan
 
@@ -56,7 +56,8 @@ def field_grid(case, dt: float, nt: int) -> FieldGrid:
     dx = a.grid_spacing
     half = max(c.inner_radius + c.wall_thickness, 0.5 * c.inner_height + c.wall_thickness)
     n = 2 * (a.pml_size + MARGIN + int(math.ceil(half / dx)) + 2)
-    return FieldGrid(n=n, dx=dx, dt=dt, nt=nt, pml_size=a.pml_size, margin=MARGIN, medium=AIR)
+    return FieldGrid(n=n, dx=dx, dt=dt, nt=nt, pml_size=a.pml_size, margin=MARGIN,
+                     medium=case_air(case).acoustic)
 
 
 def outer_surface(case, dx: float):
@@ -138,12 +139,13 @@ def field_windows(case, dem: dict, progress=None) -> dict:
     n_samples = max(8, int(round(a.field_window / dt)))
     probe = field_grid(case, dt, 1)
     reach = math.sqrt(3) * (probe.surface_hi - probe.center) * probe.dx
-    nt = n_samples + int(math.ceil(reach / (AIR.c * dt))) + 8
+    air = case_air(case).acoustic
+    nt = n_samples + int(math.ceil(reach / (air.c * dt))) + 8
     grid = field_grid(case, dt, nt)
     centre = np.array([0.0, 0.0, 0.5 * c.inner_height])
-    rho0 = AIR.rho
+    rho0 = air.rho
     edges = list(a.band_edges)
-    f_top = AIR.c / (PPW_MIN * grid.dx)
+    f_top = air.c / (PPW_MIN * grid.dx)
     n_bands = len(edges) + 1
     upper = edges + [a.f_max]
     # a band is resolved when the grid carries its top and the window its bottom (a few bins)

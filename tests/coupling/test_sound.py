@@ -83,8 +83,9 @@ def test_wall_path_is_the_plate_driven_by_the_impact_force(stiff):
     case, rec = stiff
     hz, freq, F = reference(case)
     plate = rec.plates[0]
-    from coupling.stages.sound import stiffness_controlled, wall_mode_frequencies
-    f1 = wall_mode_frequencies(case)[0]
+    from acoustic.walls import stiffness_controlled, wall_mode_frequencies
+    from coupling.stages.sound import wall_plate
+    f1 = wall_mode_frequencies(case.container.inner_radius, wall_plate(case))[0]
     # a clamped disc of the inner radius: 10.22 / (2 pi R^2) sqrt(B / m'')
     B = case.wall_material.youngs_modulus * 5e-3**3 / (12 * (1 - case.wall_material.poisson_ratio**2))
     assert f1 == pytest.approx(10.22 / (2 * math.pi * 0.01**2) * math.sqrt(B / (case.wall_material.density * 5e-3)))
@@ -188,9 +189,11 @@ def held_reference(case, rec, t0):
     force = mass * (case.dem.gravity - d.amplitude * d.omega**2 * np.sin(d.omega * t))
     force = np.concatenate([force, np.zeros(-n % ns)]).reshape(-1, ns)
     f2 = (np.abs(np.fft.rfft(force, axis=1)) ** 2).sum(axis=0) * dt * dt
-    from coupling.stages.sound import stiffness_controlled, wall_mode_frequencies
+    from acoustic.walls import stiffness_controlled, wall_mode_frequencies
+    from coupling.stages.sound import wall_plate
     spec = plate_radiated_energy_spectrum(rec.freq, np.sqrt(f2), rec.plates[0])[0]
-    return band_energies(rec.freq, spec * stiffness_controlled(rec.freq, wall_mode_frequencies(case)[0]), EDGES)
+    f1 = wall_mode_frequencies(case.container.inner_radius, wall_plate(case))[0]
+    return band_energies(rec.freq, spec * stiffness_controlled(rec.freq, f1), EDGES)
 
 
 @pytest.mark.parametrize("scale", [1.0, 0.01])
