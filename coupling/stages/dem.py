@@ -21,6 +21,7 @@ import numpy as np
 from dem.errors import InstabilityError
 from dem.model import Container, Drive, Elastic, Friction, Model, build_model
 from dem.packing import read_packing, settled_bed
+from thermal.network import effusivity, effusivity_share
 
 from coupling import interrupt
 
@@ -95,14 +96,16 @@ def build(case, time_step: float):
     # far shorter than diffusion across the contact spot, so a contact's heat splits by the
     # thermal effusivity sqrt(k rho c) of the two bodies (PHYSICS §5)
     heat = "thermal" in case.physics
-    eff = lambda m: math.sqrt(m.thermal_conductivity * m.density * m.heat_capacity) if heat else 1.0
+    share_pw = float(effusivity_share(
+        effusivity(pm.thermal_conductivity, pm.density, pm.heat_capacity),
+        effusivity(wm.thermal_conductivity, wm.density, wm.heat_capacity))) if heat else 0.5
     model = build_model(
         radius, el(pm), el(wm), fr(case.particle_particle), fr(case.particle_wall),
         Container(c.inner_radius, c.inner_height, c.lid),
         Drive(case.drive.frequency, case.drive.amplitude), time_step,
         gravity=case.dem.gravity, skin=case.dem.skin_length, stiffness_scale=case.dem.stiffness_scale,
         restitution_mapping=case.dem.restitution_mapping, device=case.dem.device, threads=case.dem.threads,
-        heat=heat, heat_share_pp=0.5, heat_share_pw=eff(pm) / (eff(pm) + eff(wm)))
+        heat=heat, heat_share_pp=0.5, heat_share_pw=share_pw)
     return model, positions
 
 
@@ -237,8 +240,9 @@ def _case_key(case) -> str:
 # shape. 2: the sound recorder's wall-impact separator (coupling.stages.wall_events). 3: the .npz
 # checkpoint of coupling.output.checkpoint, in place of a pickle. 4: the recorders' classes are
 # stored under their modules' new names (coupling.record, coupling.stages). 5: the series and
-# window recorders moved to coupling.record, the sound recorder's plan is a SoundPlan, and the
-# Simulation's predicted velocities and spins are stored as v_pred, w_pred.
+# window recorders moved to coupling.record, the sound recorder's plan is a SoundPlan, the
+# Simulation's predicted velocities and spins are stored as v_pred, w_pred, and the sound
+# recorder holds its propagation medium (acoustic.sources.Air, the case's air).
 CHECKPOINT_FORMAT = 5
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
@@ -247,10 +251,11 @@ log = logging.getLogger("graindamp")
 def checkpoint_classes() -> dict:
     """The classes a checkpoint may hold, by the name it stores them under."""
     from acoustic.fastpath import Plate
+    from acoustic.sources import Air
     from coupling.stages.sound import SoundPlan, SoundRecorder, WallPatches
     from coupling.stages.wall_events import WallImpactSeparator
     classes = (SeriesRecorder, WindowRecorder, ProfileRecorder, FrameRecorder,
-               SoundRecorder, SoundPlan, WallPatches, WallImpactSeparator, Plate)
+               SoundRecorder, SoundPlan, WallPatches, WallImpactSeparator, Plate, Air)
     return {f"{c.__module__}.{c.__qualname__}": c for c in classes}
 
 
