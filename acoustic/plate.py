@@ -1,6 +1,6 @@
 """Structure-borne (wall) path on an infinite thin plate, and its radiation through k-Wave.
 
-Physics (PHYSICS.md §6: what an outside microphone hears is mostly the wall, driven by
+Physics (docs/physics.md §6: what an outside microphone hears is mostly the wall, driven by
 the particle–wall contact forces).  A thin plate (bending stiffness B = E h³/(12(1−ν²)),
 mass per area m'' = ρh, :class:`acoustic.fastpath.Plate`) with hysteretic loss factor η
 (complex stiffness B' = B(1 − iη), convention e^{-iωt}) driven by a point force F:

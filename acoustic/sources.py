@@ -1,6 +1,6 @@
 """Collision sound sources: an accelerating rigid sphere as an acoustic dipole.
 
-Physics (PHYSICS.md §6)
+Physics (docs/physics.md §6)
 -----------------------
 A rigid sphere of radius ``a`` translating with velocity ``U(t)`` along a unit axis
 ``e`` in a fluid (ρ₀, c) radiates, in the frequency domain (convention
@@ -12,7 +12,7 @@ with ``h₁ = h₁⁽¹⁾`` the spherical Hankel function of order 1,
 ``h₁(x) = -e^{ix}(x + i)/x²`` and ``h₁'(x) = -i e^{ix}(x² + 2ix - 2)/x³``
 (Morse & Ingard, *Theoretical Acoustics*, 1968, §7.2; Pierce, *Acoustics*, ch. 4,
 "oscillating rigid sphere").  For ``ka ≪ 1`` and ``kr ≫ 1`` this is the dipole far
-field of PHYSICS §6,
+field of docs/physics.md §6,
 
     p = ρ₀ a³ cosθ Ȧ(t − r/c) / (2 c r),                                      (2)
 
@@ -65,7 +65,7 @@ __all__ = [
     "half_sine_spectrum",
 ]
 
-#: Band edges (Hz) separating the four reporting bands of PHYSICS §6.
+#: Band edges (Hz) separating the four reporting bands of docs/physics.md §6.
 DEFAULT_BAND_EDGES = (20.0, 20e3, 50e3)
 BAND_NAMES = ("infrasound", "audible", "near_ultrasound", "ultrasound")
 

@@ -1,6 +1,6 @@
 """Command line: ``graindamp check|run|sweep|report``.
 
-Exit status (CASES.md), each with one line on stderr and never a traceback:
+Exit status (docs/cases.md), each with one line on stderr and never a traceback:
 
 - 0: success.
 - 1: ``sweep``: some point is unstable, failed or interrupted (the table says which); or

@@ -122,7 +122,8 @@ class _Formatter(logging.Formatter):
         return text
 
 
-def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+def one_line_warning(message, category, filename, lineno, file=None, line=None):
+    """``warnings.showwarning`` that logs ``warning: <message>`` as one line."""
     # a user reads what is wrong, not where in graindamp the warning was raised
     log.warning("%s", " ".join(str(message).split()))
 
@@ -136,4 +137,4 @@ def configure_logging(verbosity: int = 0) -> None:
     log.handlers[:] = [handler]
     log.setLevel(level)
     log.propagate = False
-    warnings.showwarning = _one_line_warning
+    warnings.showwarning = one_line_warning

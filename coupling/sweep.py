@@ -80,6 +80,7 @@ import signal
 import sys
 import time as _time
 import tomllib
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -87,10 +88,10 @@ from pathlib import Path
 import numpy as np
 
 from coupling import interrupt
-
-from coupling.output import run_folder
-from coupling.case import Case, is_safe_name, apply_overrides, resolve_case
+from coupling.case import Case, apply_overrides, is_safe_name, resolve_case
 from coupling.case.errors import MISSING, CaseError, CaseFileError, format_key, format_value
+from coupling.output import run_folder
+from coupling.progress import one_line_warning
 from dem.files import read_regular_file
 
 __all__ = ["Axis", "Point", "Sweep", "SweepResult", "is_sweep_file", "load_sweep", "run_sweep", "run_point", "combine"]
@@ -394,6 +395,8 @@ def run_point(case: Case, points_dir: str, checkpoint_every: float | None = None
     from dem.errors import InstabilityError
     from thermal.errors import ThermalInstability
 
+    # a worker's log shows a steadiness warning as the one line a run's terminal shows
+    warnings.showwarning = one_line_warning
     if interrupt.requested() is not None or (Path(points_dir) / STOPPING).exists():
         # the sweep is stopping: leave the point to the next one
         return point_record(case.name, "interrupted", "not started: the sweep was stopping", ran=False)

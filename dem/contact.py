@@ -1,4 +1,4 @@
-"""The contact law of PHYSICS.md §2, written once as Warp functions.
+"""The contact law of docs/physics.md §2, written once as Warp functions.
 
 Hertz–Mindlin with viscous damping (EDEM convention). The same functions serve
 particle–particle and particle–wall contacts: a wall is simply body j with infinite radius

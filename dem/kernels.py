@@ -11,7 +11,7 @@ Step k (positions x_k, half-step velocities v_{k-1/2}, predicted velocities v*_k
    (as first and as second body), completes the velocity-Verlet kick to v_k, kicks again to
    v_{k+1/2}, drifts to x_{k+1} and predicts v*_{k+1}.
 
-Energy ledger (PHYSICS §3). Each half kick changes the kinetic energy by exactly
+Energy ledger (docs/physics.md §3). Each half kick changes the kinetic energy by exactly
 F · (v_before + v_after)/2 · dt/2, which is linear in F, so the work of each force component is
 booked with the mid-kick velocities and the books balance to rounding for every non-elastic
 mechanism. Elastic energies are state functions (Hertz and the tangential spring), so what
@@ -91,7 +91,7 @@ class Contact:
 def contact_law(delta: wp.float64, n: wp.vec3d, v_pred: wp.vec3d, v_half: wp.vec3d,
                 spring: wp.vec4d, r_eff: wp.float64, m_eff: wp.float64, law: Law,
                 dt: wp.float64) -> Contact:
-    """Hertz–Mindlin with viscous damping and a Coulomb cap (PHYSICS §2).
+    """Hertz–Mindlin with viscous damping and a Coulomb cap (docs/physics.md §2).
 
     The cap bounds the whole tangential force, |F_spring + F_dashpot| <= μ_s F_n:
     - if the trial spring alone exceeds the cap, the contact slides: the spring is shortened
@@ -247,7 +247,7 @@ def step_kernels(heat: bool = False):
         rj = radius[j]
         rsum = ri + rj
         if dist2 >= rsum * rsum:
-            # open contact: its tangential history is removed (PHYSICS §2). Most pairs of a Verlet
+            # open contact: its tangential history is removed (docs/physics.md §2). Most pairs of a Verlet
             # list are open; the flag lets them skip the record writes and the gather skip them.
             if p_on[p] != 0:
                 p_on[p] = 0

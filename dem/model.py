@@ -76,7 +76,7 @@ class PairLaw:
 
 
 def effective_moduli(a: Elastic, b: Elastic | None, stiffness_scale: float) -> tuple[float, float]:
-    """E* and G* of a pair (PHYSICS §2, with the corrected sign in 1/G*), softened by scale."""
+    """E* and G* of a pair (docs/physics.md §2, with the corrected sign in 1/G*), softened by scale."""
     inv_e = (1.0 - a.poisson_ratio**2) / a.youngs_modulus
     inv_g = (2.0 - a.poisson_ratio) / a.shear_modulus
     if b is not None:

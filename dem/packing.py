@@ -52,7 +52,7 @@ from .model import Container, Drive, Model, PairLaw, rayleigh_time
 from .restitution import damping_ratio
 
 PACKING_COLUMNS = ("x", "y", "z", "radius")
-MAX_PACKING_COUNT = 2_000_000       # balls in a packing file: over 100x the 17 048 of CASES.md's example
+MAX_PACKING_COUNT = 2_000_000       # balls in a packing file: over 100x the 17 048 of the paper's bed
 # a full-precision row is under 100 bytes, so 2 M balls fit with room for comments and extra columns
 MAX_PACKING_BYTES = 256 * 2**20
 PACKING_OVERLAP_TOLERANCE = 1e-3    # largest pair overlap allowed, as a fraction of the smaller radius

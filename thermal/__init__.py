@@ -1,4 +1,4 @@
-"""graindamp.thermal: heat in a vibrated particle damper (PHYSICS.md §5).
+"""graindamp.thermal: heat in a vibrated particle damper (docs/physics.md §5).
 
 Plain inputs only (NumPy arrays, small dataclasses); never imports dem, acoustic or
 coupling. Modules, in the order a coupling uses them:

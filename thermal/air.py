@@ -29,7 +29,7 @@ from dataclasses import dataclass
 __all__ = ["Air", "STEFAN_BOLTZMANN", "GRAVITY"]
 
 STEFAN_BOLTZMANN = 5.670374419e-8   # W/(m² K⁴), CODATA 2018
-GRAVITY = 9.79                      # m/s², the paper's value (PHYSICS.md §1)
+GRAVITY = 9.79                      # m/s², the paper's value (docs/physics.md §1)
 
 
 @dataclass(frozen=True)

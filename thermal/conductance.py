@@ -26,7 +26,7 @@ the overlap; the real contact radius follows from what the softening leaves unch
   At equal F, a ∝ E*^{-1/3}, so a_real = a_sim (E*_sim/E*_real)^{1/3}.
 * ``"equal_velocity"``: an impact keeps its approach speed v. Hertz impact:
   δ_max = (15 m* v² / (16 E* √R*))^{2/5} (Johnson §11.4), so a_max ∝ E*^{-1/5} and
-  a_real = a_sim (E*_sim/E*_real)^{1/5}. This is the factor PHYSICS.md §5 quotes
+  a_real = a_sim (E*_sim/E*_real)^{1/5}. This is the factor docs/physics.md §5 quotes
   (Morris, Pannala, Ma & Hrenya 2016, *AIChE J.* 62, 4526; Zhou, Yu & Zulli 2010,
   *Powder Technol.* 197, 102). Note the impact duration also scales, t_c ∝ E*^{-2/5}:
   a time average of an impact's conductance needs that factor too (see
@@ -133,7 +133,7 @@ def effective_radius(radius_i, radius_j) -> np.ndarray:
 
 
 def effective_modulus(e_i, nu_i, e_j, nu_j) -> np.ndarray:
-    """E* = 1/((1 − ν_i²)/E_i + (1 − ν_j²)/E_j), Pa (PHYSICS.md §2)."""
+    """E* = 1/((1 − ν_i²)/E_i + (1 − ν_j²)/E_j), Pa (docs/physics.md §2)."""
     return 1.0 / ((1.0 - _f(nu_i) ** 2) / _f(e_i) + (1.0 - _f(nu_j) ** 2) / _f(e_j))
 
 

@@ -24,7 +24,7 @@ the power laws are used below their range (the laminar boundary-layer exponent c
 documented extrapolation). As ΔT → 0 the horizontal h → 0 like ΔT^{1/4} (or ΔT^{1/5}),
 the vertical one tends to Churchill–Chu's 0.825² k/L ≈ 0.37 W/(m² K). Typical values at
 ΔT = 5 K (side L = 47.5 mm, lid and bottom L = 20.5 mm): side 4.3, lid top 5.5, bottom
-3.5 W/(m² K); radiation (ε = 0.94, 4εσT³ at 296 K) adds 5.5: comparable, as PHYSICS.md says.
+3.5 W/(m² K); radiation (ε = 0.94, 4εσT³ at 296 K) adds 5.5: comparable, as docs/physics.md says.
 """
 
 from __future__ import annotations

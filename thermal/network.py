@@ -17,7 +17,7 @@ the ambient air (particle–air, :func:`thermal.conductance.particle_air_conduct
 functions. An enclosed air volume or any other lumped body can be added as an extra node
 (a capacity and links), the network does not care what a node is.
 
-Effusivity split of contact heat (PHYSICS.md §5)
+Effusivity split of contact heat (docs/physics.md §5)
 ------------------------------------------------
 An impact or a slip lasts µs, far shorter than diffusion across the spot, so both bodies
 see a semi-infinite solid suddenly heated at a common surface. The fraction that goes into

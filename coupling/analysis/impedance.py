@@ -1,7 +1,7 @@
 """The virtual impedance head: power flow, dynamic mass and loss factor from f(t) and v(t).
 
 Pure functions on NumPy arrays (no DEM import). They implement the paper's steady-state power
-flow method (PHYSICS §4, paper eq. 15–19) on the signals a DEM run records: time ``t``, container
+flow method (docs/physics.md §4, paper eq. 15–19) on the signals a DEM run records: time ``t``, container
 velocity ``v``, container acceleration ``a`` and the force the bed exerts on the container
 ``F_bed,z``; plus the detection of a response period longer than the drive period, the choice of
 the analysis window, a steadiness test and the check of the energy books.
@@ -15,7 +15,7 @@ rigid container of mass ``M_c``::
 
     M_c a = f + F_bed,z − M_c g      ⇒      f = M_c a − F_bed,z + M_c g .
 
-(PHYSICS §4 writes ``f = M_c a_c + F_bed→container,z``; with F_bed→container the force *on* the
+(docs/physics.md §4 writes ``f = M_c a_c + F_bed→container,z``; with F_bed→container the force *on* the
 container that is a sign slip — it holds for the force the container exerts on the bed,
 −F_bed,z. This module follows Newton's law.) With this sign the power the shaker puts into the
 container + bed is ``f·v``; over whole periods of a periodic container motion ``⟨M_c a v⟩ = 0``

@@ -1,4 +1,4 @@
-"""The energy distribution share[view, form] (PHYSICS §7): the paper's view and the ledger's.
+"""The energy distribution share[view, form] (docs/physics.md §7): the paper's view and the ledger's.
 
 The two views answer different questions and are never forced to agree:
 

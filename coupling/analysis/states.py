@@ -1,4 +1,4 @@
-"""Vibration states (PHYSICS §8): measured quantities and the classifier.
+"""Vibration states (docs/physics.md §8): measured quantities and the classifier.
 
 The paper names five states from kinetic-energy profiles at t = 0.5 T and high-speed video.
 graindamp labels a run from quantities it measures over the analysis window:

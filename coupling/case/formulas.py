@@ -32,7 +32,7 @@ __all__ = ["CONTACT_SPEED", "MIN_STEPS_PER_CONTACT", "ASSUMED_PARTICLE_STEPS_PER
 CONTACT_SPEED = 1.0   # m/s, a hard impact in a vibrated bed (2 A ω at 20 Hz, Γ 6 is 0.9 m/s)
 MIN_STEPS_PER_CONTACT = ((0.05, 44.0), (0.1, 27.0), (0.3, 16.0), (0.5, 11.0), (0.7, 7.0), (0.92, 4.1),
                          (0.99, 3.5))
-HERTZ_TIME_PREFACTOR = 2.868  # t_c = 2.868 (m*²/(R* E*² v))^(1/5) (PHYSICS §1)
+HERTZ_TIME_PREFACTOR = 2.868  # t_c = 2.868 (m*²/(R* E*² v))^(1/5) (docs/physics.md §1)
 RECORD_SAMPLES_PER_PERIOD = 50      # default dem.record_rate = 50 f
 MIN_STEPS_PER_DRIVE_PERIOD = 20     # a drive period must span at least this many DEM steps
 # The impedance analysis needs the drive frequency below the Nyquist frequency of the

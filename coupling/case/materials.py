@@ -1,4 +1,4 @@
-"""Built-in materials and contact-interaction defaults (values from the paper, PHYSICS.md §1).
+"""Built-in materials and contact-interaction defaults (values from the paper, docs/physics.md §1).
 
 A case file may override single fields of a built-in material (``[materials.steel_304]``),
 define new materials (all mechanical fields required), and give per-pair interaction

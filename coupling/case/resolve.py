@@ -7,7 +7,7 @@ here, before any compute, and raised as one :class:`~coupling.case.errors.CaseEr
 the dotted key, the value and what is allowed.
 
 Each key's type, default and range are its :class:`~coupling.case.schema.Key`'s; this module
-holds what one key cannot say (docs/cases.md lists both; PHYSICS.md gives the physics):
+holds what one key cannot say (docs/cases.md lists both; docs/physics.md gives the physics):
 
 - ``--set`` overrides are applied to the raw data before validation (coupling.case.overrides).
 - ``particles.total_mass`` is converted to N = round(M / (ρ π d³/6)); the resolved

@@ -34,7 +34,7 @@ ACOUSTIC_METHODS = ("analytic", "field")
 WALL_MODELS = ("plate", "infinite_plate")
 
 DEFAULT_GRAVITY = 9.79              # m/s² (paper)
-DEFAULT_WALL_THICKNESS = 5.0e-3     # m (paper does not give it; PHYSICS.md §1)
+DEFAULT_WALL_THICKNESS = 5.0e-3     # m (paper does not give it; docs/physics.md §1)
 MIN_DRIVE_FREQUENCY = 0.1           # Hz
 MAX_SEED = 2**31 - 1                 # fits Warp's 32-bit RNG seed
 MAX_COUNT = 2**31 - 1                # particle indices are 32-bit in the Warp kernels

@@ -3,7 +3,7 @@
 The drive period is resolved by an integer number of steps (the time step is rounded down
 so that T/dt is an integer multiple of the record interval): records then fall on the same
 phases in every period, and the analysis window spans exactly an integer number of periods,
-as the power-flow method (PHYSICS §4) needs.
+as the power-flow method (docs/physics.md §4) needs.
 """
 
 from __future__ import annotations
@@ -94,7 +94,7 @@ def build(case, time_step: float):
     c = case.container
     # heat is booked per body only when the heat stage will use it; impacts last microseconds,
     # far shorter than diffusion across the contact spot, so a contact's heat splits by the
-    # thermal effusivity sqrt(k rho c) of the two bodies (PHYSICS §5)
+    # thermal effusivity sqrt(k rho c) of the two bodies (docs/physics.md §5)
     heat = "thermal" in case.physics
     share_pw = float(effusivity_share(
         effusivity(pm.thermal_conductivity, pm.density, pm.heat_capacity),

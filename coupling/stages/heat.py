@@ -1,4 +1,4 @@
-"""The heat stage: from a DEM analysis window to hours of heat (PHYSICS.md §5 and §7).
+"""The heat stage: from a DEM analysis window to hours of heat (docs/physics.md §5 and §7).
 
 Plain functions. The DEM gives a :class:`HeatWindow` (K position snapshots in the container
 frame, the per-body heat it booked, the input power); :func:`build_heat_model` turns it into

@@ -1,6 +1,6 @@
 """From DEM contact forces to radiated sound: sources, the analytic sum, band energies by path.
 
-Two paths (PHYSICS §6):
+Two paths (docs/physics.md §6):
 
 * **particles**: each ball's rigid-body acceleration A = F_contact/m makes it a dipole of
   strength 2πρ₀a³A; its energy spectrum is R_rad(ω)|A(ω)|²/ω² (acoustic.sources, eq. 4).
