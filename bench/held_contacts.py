@@ -98,7 +98,7 @@ def replay(state, data, factor=None, split_landings=True) -> tuple[np.ndarray, d
             for j, k in enumerate(range(s0, min(s0 + ns, len(counts)))):
                 a, b = offsets[k], offsets[k + 1]
                 seg[j] = np.bincount(patch[a:b], weights=force[a:b], minlength=n) / c
-            rec._add_wall(seg, min(ns, len(counts) - s0) * every * dt_dem)  # DEM time the segment holds
+            rec.add_wall_segment(seg, min(ns, len(counts) - s0) * every * dt_dem)  # DEM time the segment holds
     else:
         max_samples = math.ceil(held_contact_threshold(case, factor=factor) / (every * dt_dem))
         sep = WallImpactSeparator(n, c, max_samples, ns, split_landings=split_landings)
@@ -106,10 +106,10 @@ def replay(state, data, factor=None, split_landings=True) -> tuple[np.ndarray, d
             a, b = offsets[k], offsets[k + 1]
             sep.push(keys[a:b], patch[a:b], force[a:b])
             for seg in sep.segments():
-                rec._add_wall(seg, ns * rec.plan.dt)
+                rec.add_wall_segment(seg, ns * rec.plan.dt)
         rest, valid = sep.finish()
         for j, seg in enumerate(rest):
-            rec._add_wall(seg, (valid if j == len(rest) - 1 else ns) * rec.plan.dt)
+            rec.add_wall_segment(seg, (valid if j == len(rest) - 1 else ns) * rec.plan.dt)
         info = {"impacts": sep.impacts, "held": sep.held_contacts}
     window = len(counts) * every * dt_dem
     energy = band_energies(rec.freq, rec.spectrum["wall"] * window / rec.wall_duration, case.acoustic.band_edges)

@@ -206,7 +206,7 @@ class SoundRecorder:
         if self.separator is not None:
             self.separator.push(keys, patch, fn)
             for seg in self.separator.segments():
-                self._add_wall(seg, seg.shape[0] * self.plan.dt)
+                self.add_wall_segment(seg, seg.shape[0] * self.plan.dt)
         self.k += 1
         if self.k == self.accel.shape[0]:
             self._transform()
@@ -221,7 +221,7 @@ class SoundRecorder:
         on = fn != 0.0
         return (f.ids[touching][:, None] * 3 + np.arange(3))[on], patch[on], fn[on]
 
-    def _add_wall(self, patch_force, covered: float):
+    def add_wall_segment(self, patch_force, covered: float):
         """Add one segment of patch forces (output samples, patches) that covers ``covered``
         seconds of the window (DEM time)."""
         dt = self.plan.dt
@@ -236,7 +236,7 @@ class SoundRecorder:
         if self.separator is not None:
             segments, valid = self.separator.finish()
             for j, seg in enumerate(segments):
-                self._add_wall(seg, (valid if j == len(segments) - 1 else seg.shape[0]) * self.plan.dt)
+                self.add_wall_segment(seg, (valid if j == len(segments) - 1 else seg.shape[0]) * self.plan.dt)
 
     def _transform(self):
         """Transform the samples held (zero-padded to a full segment) and add their spectra."""
@@ -257,7 +257,7 @@ class SoundRecorder:
         covered = self.k * self.plan.every * self.dem_dt  # the compressed record holds this much DEM time
         self.duration += covered
         if self.separator is None:
-            self._add_wall(self.patch_force, covered)
+            self.add_wall_segment(self.patch_force, covered)
         self.segments += 1
         self.k = 0
 
