@@ -3,7 +3,8 @@
 #   make run    quickstart case
 #   make test   pytest (never runs bench/)
 #   make bench  every bench/*.py script, one after another
-#   make clean  remove outputs and caches (keeps .venv; `make distclean` removes it too)
+#   make clean  remove outputs and test caches (keeps .venv; `make distclean` also removes .venv
+#               and the settled-bed cache, $GRAINDAMP_CACHE or ~/.cache/graindamp)
 
 PY    ?= python3
 VENV  := .venv
@@ -43,4 +44,4 @@ clean:
 	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -prune -exec rm -rf {} +
 
 distclean: clean
-	rm -rf $(VENV) .cache/
+	rm -rf $(VENV) .cache/ "$${GRAINDAMP_CACHE:-$$HOME/.cache/graindamp}"
