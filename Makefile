@@ -4,7 +4,7 @@
 #   make test   pytest (never runs bench/)
 #   make bench  every bench/*.py script, one after another
 #   make clean  remove outputs and test caches (keeps .venv; `make distclean` also removes .venv
-#               and the settled-bed cache, $GRAINDAMP_CACHE or ~/.cache/graindamp)
+#               and the settled beds, $GRAINDAMP_CACHE/beds or ~/.cache/graindamp/beds)
 
 PY    ?= python3
 VENV  := .venv
@@ -44,4 +44,4 @@ clean:
 	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -prune -exec rm -rf {} +
 
 distclean: clean
-	rm -rf $(VENV) .cache/ "$${GRAINDAMP_CACHE:-$$HOME/.cache/graindamp}"
+	rm -rf $(VENV) .cache/ "$${GRAINDAMP_CACHE:-$$HOME/.cache/graindamp}/beds"
