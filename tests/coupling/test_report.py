@@ -4,6 +4,7 @@ import math
 import shutil
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import meshio
 import numpy as np
@@ -58,7 +59,7 @@ def test_frame_recorder_keeps_one_period_at_a_steady_rate():
         zc = 1e-4 * math.sin(2 * math.pi * 100 * t)
         x = np.column_stack([np.zeros(n), np.zeros(n), 1e-3 * np.arange(1, n + 1) + zc])
         v = np.tile([0.0, 0.0, 0.1 * (k + 2)], (n, 1))
-        rec({"time": t, "container_z": zc, "x": x, "v": v})
+        rec(SimpleNamespace(time=t, container_z=zc, x=x, v=v))  # the Sample fields a frame reads
     ds = rec.dataset()
     # stride round(10 / 5) = 2: frames at 0, 2, 4, 6, 8 ms of the period, not at 10 ms
     np.testing.assert_allclose(ds.time.values, 0.01 + np.arange(0, 10, 2) * 1e-3, rtol=0, atol=1e-12)
@@ -117,7 +118,7 @@ def _synthetic_frames(ys, kes, radius=2.0e-3):
                         container={"inner_radius": R, "inner_height": H, "wall_thickness": T_WALL, "lid": True})
     x = np.column_stack([np.zeros(n), ys, np.full(n, 5.0e-3)])
     v = np.column_stack([np.sqrt(2.0 * np.asarray(kes)), np.zeros(n), np.zeros(n)])
-    rec({"time": 0.0, "container_z": 0.0, "x": x, "v": v})
+    rec(SimpleNamespace(time=0.0, container_z=0.0, x=x, v=v))
     return rec.dataset()
 
 

@@ -9,6 +9,7 @@ development machine (deterministic there); stability_support.py explains the tol
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -169,7 +170,7 @@ def check_at(sim, heights, vz=0.0):
     x[:, 2] = heights
     v = np.zeros_like(x)
     v[:, 2] = vz
-    sim._check({"time": 0.0, "container_z": 0.0, "x": x, "v": v})
+    sim._check(SimpleNamespace(time=0.0, container_z=0.0, x=x, v=v))  # the Sample fields the checks read
 
 
 def test_escape_height_is_the_free_flight_apex_above_the_rim():
