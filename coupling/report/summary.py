@@ -26,7 +26,7 @@ import re
 import numpy as np
 import xarray as xr
 
-from coupling import report_figures as rf
+from coupling.report import figures as rf
 from coupling.output.files import atomic_write
 from coupling.output.run_folder import OutputError
 
