@@ -171,7 +171,7 @@ def test_a_second_run_into_a_locked_folder_is_refused(finished, tmp_path):
 def test_a_dead_holder_leaves_no_stale_lock(tmp_path):
     folder = tmp_path / "f"
     folder.mkdir()
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from coupling import run_folder\n"
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from coupling.output import run_folder\n"
                                f"with run_folder.lock({str(folder)!r}):\n    print('held', flush=True); time.sleep(60)"],
                               cwd=REPO, stdout=subprocess.PIPE, text=True)
     try:
