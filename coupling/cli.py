@@ -24,6 +24,7 @@ Exit status (docs/cases.md), each with one line on stderr and never a traceback:
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from pathlib import Path
@@ -68,6 +69,9 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="override one key with a dotted TOML path, e.g. --set drive.gamma=2.5 (repeatable)")
         p.add_argument("--fidelity", choices=FIDELITY_CHOICES, default=None,
                        help="override case.fidelity")
+        p.add_argument("--name", default=None, metavar="NAME",
+                       help="override case.name, so that a --set variant writes DIR/NAME/ instead of "
+                            "replacing the case's own run")
 
     p_check = sub.add_parser("check", help="validate and print the resolved case, or every point of a sweep file "
                                           "with the sweep's total cost (no compute)")
@@ -111,6 +115,8 @@ def _overrides(args) -> list[str]:
     overrides = list(args.overrides)
     if args.fidelity is not None:
         overrides.append(f'case.fidelity="{args.fidelity}"')
+    if args.name is not None:
+        overrides.append(f"case.name={json.dumps(args.name)}")  # a TOML basic string; the case checks the name
     return overrides
 
 

@@ -237,3 +237,17 @@ def test_check_warns_of_a_cost_of_years():
     warning = [line for line in proc.stdout.splitlines() if line.startswith("  - the DEM alone")]
     assert len(warning) == 1 and "years" in warning[0]
     assert "years" in next(line for line in proc.stdout.splitlines() if line.startswith("cost"))
+
+
+def test_name_gives_a_variant_its_own_folder(fake_pipeline, tmp_path):
+    assert cli.main(["run", str(QUICKSTART), "--out", str(tmp_path), "--set", "drive.gamma=2.5",
+                     "--name", "quickstart_g2.5"]) == 0
+    (case, out_dir), = fake_pipeline
+    assert case.name == "quickstart_g2.5" and case.drive.gamma == 2.5
+
+
+@pytest.mark.parametrize("name", ["../escape", "a b", 'quote"d', ""])
+def test_a_name_that_is_no_folder_name_exits_2(fake_pipeline, capsys, name):
+    assert cli.main(["run", str(QUICKSTART), "--name", name]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: case.name") and not fake_pipeline
