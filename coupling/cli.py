@@ -32,6 +32,7 @@ from pathlib import Path
 from coupling import interrupt
 from coupling.case import FIDELITY_CHOICES, Case, load_case
 from coupling.case.errors import CaseError
+from coupling.output.files import package_version
 from coupling.output.run_folder import OutputError, check_out_dir, io_line
 
 EXIT_OK = 0
@@ -41,20 +42,12 @@ EXIT_UNSTABLE = 3
 EXIT_IO = 4
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-    try:
-        return version("graindamp")
-    except PackageNotFoundError:
-        return "unknown (not installed)"
-
-
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="graindamp",
         description="Coupled DEM + heat + acoustics simulator of vibrated particle dampers.",
     )
-    parser.add_argument("--version", action="version", version=f"graindamp {_version()}")
+    parser.add_argument("--version", action="version", version=f"graindamp {package_version()}")
     noise = parser.add_mutually_exclusive_group()
     noise.add_argument("-q", "--quiet", action="store_const", dest="verbosity", const=-1, default=0,
                        help="warnings and errors only: no progress bars or lines")

@@ -36,7 +36,7 @@ from coupling.analysis.energy import energy_dataset, energy_file
 from coupling.stages.dem import CHECKPOINT_NAME, run_dem
 from coupling.output.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
-from coupling.output.files import atomic_write, write_dataset, write_json
+from coupling.output.files import atomic_write, package_version, write_dataset, write_json
 from coupling.progress import Progress
 from coupling.output.vtu import has_container_field, write_container_vtu, write_particles_vtu
 
@@ -67,11 +67,7 @@ def _versions() -> dict:
     import warp
     out = {"python": platform.python_version(), "numpy": np.__version__, "xarray": xr.__version__,
            "warp": warp.config.version}
-    try:
-        from importlib.metadata import version
-        out["graindamp"] = version("graindamp")
-    except Exception:
-        out["graindamp"] = "unknown"
+    out["graindamp"] = package_version()
     return out
 
 
@@ -82,13 +78,6 @@ def _as_case(case):
     if isinstance(case, dict):
         return resolve_case(case, Path.cwd())
     return load_case(case)
-
-
-def _silent(stage, *info):
-    pass
-
-
-_silent.close = lambda: None
 
 
 def run_case(case, out_dir="out", *, progress: bool | None = None, resume: bool = True,
@@ -140,7 +129,7 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
 
     wall0 = _time.perf_counter()
     # None: bars in a terminal, log lines without one; False: silent
-    prog = Progress(sys.stderr.isatty()) if progress is None else Progress(True) if progress else _silent
+    prog = Progress(sys.stderr.isatty() if progress is None else True, enabled=progress is not False)
     manifest = {"case": case.to_dict(), "seed": case.seed, "versions": _versions(),
                 "physics": list(case.physics), "status": "running"}
     attrs = {"case": case.name, "seed": case.seed, "fidelity": case.fidelity}

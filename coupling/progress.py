@@ -49,7 +49,8 @@ class _Stage:
 class Progress:
     """``progress(stage, *info)`` for run_case: bars in a terminal, else log lines (module docstring)."""
 
-    def __init__(self, bars: bool, every: float = 60.0, clock=_time.monotonic):
+    def __init__(self, bars: bool, every: float = 60.0, clock=_time.monotonic, enabled: bool = True):
+        self.enabled = enabled  # False: says nothing (a sweep worker's run, progress=False)
         self.bars_enabled = bars
         self.every = every
         self.clock = clock
@@ -58,6 +59,8 @@ class Progress:
         self.settle_last = None
 
     def __call__(self, stage, *info):
+        if not self.enabled:
+            return
         if self.bars_enabled:
             self._bar(stage, *info)
         elif stage == "settle":

@@ -27,6 +27,7 @@ from pathlib import Path
 
 from coupling.case import Case, load_case, resolve_case
 from coupling.case.errors import CaseError
+from coupling.output.files import package_version
 from coupling.pipeline import Result, load_result
 from coupling.pipeline import run_case as _run_case
 
@@ -34,15 +35,7 @@ __all__ = ["run_case", "load_result", "load_case", "check_case", "Result", "Case
            "__version__"]
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-    try:
-        return version("graindamp")
-    except PackageNotFoundError:
-        return "unknown (not installed)"
-
-
-__version__ = _version()
+__version__ = package_version()
 
 
 def _overrides(overrides) -> list[str]:

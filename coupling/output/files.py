@@ -10,6 +10,7 @@ coupling.output.run_folder.OutputError naming the file it was writing, not the t
 """
 
 import datetime
+from importlib.metadata import PackageNotFoundError, version
 import json
 import math
 import os
@@ -70,8 +71,8 @@ def _netcdf_failure(exc: RuntimeError, ds, path: Path) -> str:
     return f"cannot write ({exc})"
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
+def package_version() -> str:
+    """graindamp's installed version ("unknown" when run from a tree that is not installed)."""
     try:
         return version("graindamp")
     except PackageNotFoundError:
@@ -85,7 +86,7 @@ def cf_global_attributes(ds) -> dict:
     command = " ".join(Path(a).name if i == 0 else a for i, a in enumerate(sys.argv)) or "python"
     return {"Conventions": CONVENTIONS,
             "title": f"graindamp results of case {case}" if case else "graindamp results",
-            "source": f"graindamp {_version()}",
+            "source": f"graindamp {package_version()}",
             "history": f"{now} written by graindamp ({command})",
             "references": REFERENCES}
 

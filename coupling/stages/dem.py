@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import logging
-import math
 import os
 from pathlib import Path
 import time as _time
@@ -24,6 +23,7 @@ from dem.packing import read_packing, settled_bed
 from thermal.network import effusivity, effusivity_share
 
 from coupling import interrupt
+from coupling.case import run_time_step
 
 from coupling.output import checkpoint
 from coupling.record.frames import FrameRecorder
@@ -68,13 +68,14 @@ class DemRun:
 
 
 def step_plan(case) -> StepPlan:
-    """Time step, record interval and step counts for the case (dt never exceeds the request)."""
+    """Time step, record interval and step counts for the case.
+
+    A driven case's step fits a whole number of steps into each record interval, so it is the
+    request or a little longer; ``check`` validates that step (coupling.case.run_time_step)."""
     d = case.drive
     dt_req = case.dem.time_step
     if d.frequency > 0:
-        samples = max(1, int(round(case.dem.record_rate * d.period)))
-        every = max(1, int(math.floor(d.period / (samples * dt_req))))
-        dt = d.period / (samples * every)
+        dt, samples, every = run_time_step(d.frequency, case.dem.record_rate, dt_req)
         per_period = samples * every
     else:
         every = max(1, int(round(1.0 / (case.dem.record_rate * dt_req))))

@@ -13,31 +13,8 @@ from coupling.case import resolve_case
 from coupling.pipeline import run_case
 
 from tests.coupling.test_pipeline import small_case
+from tests.coupling.test_run_folder import case_file
 
-CASE_TOML = """
-[case]
-name = "tty"
-seed = 5
-physics = ["dem"]
-fidelity = "fast"
-[particles]
-material = "steel_304"
-diameter = 2.0e-3
-count = 30
-[container]
-material = "pmma"
-inner_diameter = 14.0e-3
-inner_height = 12.0e-3
-wall_thickness = 3.0e-3
-lid = true
-[drive]
-frequency = 100.0
-gamma = 3.0
-transient_periods = 1
-analysis_periods = 1
-[dem]
-settle_time = 0.05
-"""
 
 
 def _run_in_pty(argv, env, cwd, timeout=300.0):
@@ -65,8 +42,7 @@ def _run_in_pty(argv, env, cwd, timeout=300.0):
 
 
 def test_run_in_a_terminal_settles_a_new_bed_with_progress(tmp_path):
-    case = tmp_path / "tty.toml"
-    case.write_text(CASE_TOML)
+    case = case_file(tmp_path, "tty", periods=1)
     env = dict(os.environ, GRAINDAMP_CACHE=str(tmp_path / "cache"))  # an empty cache: the bed must settle
     rc, out = _run_in_pty([sys.executable, "-m", "coupling.cli", "run", str(case), "--out", str(tmp_path / "out")],
                           env, os.getcwd())
@@ -88,8 +64,7 @@ def test_api_with_progress_settles_a_new_bed(tmp_path, monkeypatch, capsys):
 
 
 def _run_piped(tmp_path, *extra):
-    case = tmp_path / "tty.toml"
-    case.write_text(CASE_TOML)
+    case = case_file(tmp_path, "tty", periods=1)
     env = dict(os.environ, GRAINDAMP_CACHE=str(tmp_path / "cache"))
     return subprocess.run([sys.executable, "-m", "coupling.cli", *extra, "run", str(case), "--out", str(tmp_path / "out")],
                           env=env, capture_output=True, text=True, timeout=300)
