@@ -50,7 +50,7 @@ def _point_row(point, directory: Path) -> dict:
     manifest = json.loads((d / "manifest.json").read_text())
     e = xr.load_dataset(d / "energy.nc")
     row = {"f": float(point.case.drive.frequency), "gamma": float(point.case.drive.gamma),
-           "state": e.attrs["vibration_state"], "steady": bool(e.attrs.get("steady", True)),
+           "state": e.attrs["vibration_state"], "steady": bool(int(e.steady)) if "steady" in e else True,
            "input_power": float(e.input_power), "loss_factor": float(e.loss_factor),
            "stored_over_input": float(e.stored_energy_change / e.input_work),
            "closure": float(e.closure_relative),

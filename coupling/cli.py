@@ -139,6 +139,29 @@ def _softening(scale: float) -> str:
     return f": contacts last {scale ** -0.4:.2g}× longer than with the real stiffness"
 
 
+def _periods(value, bounds) -> str:
+    return f"auto ({bounds[0]}..{bounds[1]})" if value == "auto" else str(value)
+
+
+def _auto_lines(case: Case) -> list:
+    """What "auto" drive periods will do, and the cost they span."""
+    d, cv = case.drive, case.convergence
+    if not (d.transient_auto or d.analysis_auto):
+        return []
+    cost = case.cost_estimate()
+    parts = []
+    if d.transient_auto:
+        parts.append(f"the transient ends when |ΔE_stored| / W_in ≤ {cv.stored_tolerance:g} and the block-mean input "
+                     f"power drifts ≤ {cv.drift_tolerance:g} (else at {cv.max_transient_periods} periods, not steady)")
+    if d.analysis_auto:
+        parts.append(f"the window ends when the 95 % interval of ⟨P_in⟩ is within ±{100 * cv.tolerance:g} % (else at "
+                     f"{cv.max_analysis_periods} periods, not converged)")
+    return [f"auto        {'; '.join(parts)}",
+            f"            {d.fewest_periods}..{d.total_periods} driven periods: DEM ≈ "
+            f"{_duration(cost['fewest_estimated_seconds_shaken'])} to {_duration(cost['estimated_seconds_shaken'])} "
+            "shaken (the cost line below is the most)"]
+
+
 def format_case(case: Case) -> str:
     """Human-readable summary of a resolved case (what ``graindamp check`` prints)."""
     p, c, d, dem = case.particles, case.container, case.drive, case.dem
@@ -154,7 +177,9 @@ def format_case(case: Case) -> str:
         f"container   {c.material}, Φ{c.inner_diameter * 1e3:.4g} mm × {c.inner_height * 1e3:.4g} mm inside, "
         f"wall {c.wall_thickness * 1e3:.3g} mm, {'lid' if c.lid else 'open top'}, mass {c.mass * 1e3:.4g} g",
         f"drive       f = {d.frequency:g} Hz (ω = {d.omega:.5g} rad/s), Γ = {d.gamma:.4g}, "
-        f"A = {d.amplitude:.4g} m, {d.transient_periods} transient + {d.analysis_periods} analysis periods",
+        f"A = {d.amplitude:.4g} m, {_periods(d.transient_periods, d.transient_range)} transient + "
+        f"{_periods(d.analysis_periods, d.analysis_range)} analysis periods",
+        *_auto_lines(case),
         f"contacts    particle–particle e = {pp.restitution:g}, μs = {pp.sliding_friction:g}, μr = {pp.rolling_friction:g}; "
         f"particle–wall e = {pw.restitution:g}, μs = {pw.sliding_friction:g}, μr = {pw.rolling_friction:g} "
         f"(restitution mapping {dem.restitution_mapping})",

@@ -170,7 +170,8 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
             heat = heat_stage(case, dem, books, prog)
             _write_heat_outputs(case, heat, out)
     energy = energy_file(books, series, case, bed_mass=float(dem.model.mass.sum()),
-                         samples_per_period=dem.plan.samples_per_period, acoustic=acoustic, heat=heat)
+                         samples_per_period=dem.plan.samples_per_period, acoustic=acoustic, heat=heat,
+                         steadiness=dem.steadiness)
     with _timed("write", wall, cpu):
         write_dataset(series, out / "dem.nc")
         write_dataset(energy, out / "energy.nc")
@@ -195,6 +196,8 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         dem={"particles": sim.n, "steps": dem_steps, "sound_field_steps": sim.step_count - dem_steps,
              "neighbour_rebuilds": sim.rebuilds, "device": str(sim.device), "threads": sim.threads},
         closure_relative=float(energy.closure_relative),
+        periods={"transient": dem.steadiness.transient_periods, "analysis": dem.steadiness.analysis_periods,
+                 "steady": dem.steadiness.steady, "converged": dem.steadiness.converged},
     )
     write_json(manifest, out / "manifest.json")
     (out / CHECKPOINT_NAME).unlink(missing_ok=True)

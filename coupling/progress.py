@@ -4,7 +4,10 @@ The stages report through one callable, ``progress(stage, *info)``:
 
 * ``progress("settle", phase, time, ke_ratio)`` while a new bed settles (no known total);
 * ``progress(stage, k, total, time)`` after step ``k`` of ``total`` of a stage with a count
-  (``transient`` and ``analysis`` periods, ``heat`` steps, ``sound field`` windows).
+  (``transient`` and ``analysis`` periods, ``heat`` steps, ``sound field`` windows);
+* ``progress(stage, k, total, time, note)`` for an "auto" stage: ``total`` is its cap until
+  it stops, then ``k`` (the stage ends early); ``note`` says where its test stands (for the
+  window: the current interval of the input power and the target).
 
 :class:`Progress` draws one bar per stage when ``bars`` is true (stderr is a terminal);
 otherwise it logs through the ``graindamp`` logger at INFO: a line when a stage starts,
@@ -79,10 +82,14 @@ class Progress:
                 self.bars[stage] = tqdm(desc="settle", unit="ms", bar_format="{desc}: {postfix}", file=sys.stderr)
             self.bars[stage].set_postfix_str(f"{phase} t = {t * 1e3:.0f} ms, KE/(N m g d) = {ratio:.2e}")
             return
-        k, total, t = info
+        k, total, t, *note = info
         if stage not in self.bars:
             self.bars[stage] = tqdm(desc=stage, total=total, file=sys.stderr, unit=UNITS.get(stage, "period"))
         bar = self.bars[stage]
+        if bar.total != total:  # an auto stage that stopped before its cap
+            bar.total = total
+        if note:
+            bar.set_postfix_str(note[0], refresh=False)
         bar.update(1)
         if k == total:
             bar.close()
@@ -97,16 +104,22 @@ class Progress:
             log.info("settle: %s phase, t = %.0f ms, KE/(N m g d) = %.2e", phase, t * 1e3, ratio)
             self.settle_last = now
 
-    def _line(self, stage, k, total, t):
+    def _line(self, stage, k, total, t, note=None):
         now = self.clock()
         unit = UNITS.get(stage, "period")
         st = self.stages.get(stage)
         if st is None:
             st = self.stages[stage] = _Stage(total, k, now)
-            log.info("%s: %d %ss", stage, total, unit)
+            log.info("%s: %s %ss", stage, f"auto, at most {total}" if note is not None else total, unit)
         tenth = k * 10 // max(total, 1)
         if k == total or tenth >= st.next_tenth or now - st.last_line >= self.every:
             rate = (now - st.started) / (k - st.k0) if k > st.k0 else float("nan")
+            if note is not None:  # an auto stage: its end is its test's, not a count's
+                tail = " (stopped)" if k == total else f" of at most {total}"
+                log.info("%s: %d %ss done%s; %s", stage, k, unit, tail, note)
+                st.last_line = now
+                st.next_tenth = tenth + 1
+                return
             left = "" if k == total else f", about {_eta(rate * (total - k))} left"
             log.info("%s: %d of %d %ss done (%.0f %%)%s", stage, k, total, unit, 100 * k / max(total, 1), left)
             st.last_line = now

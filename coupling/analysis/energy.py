@@ -3,8 +3,8 @@
 :func:`energy_dataset` books the DEM's analysis window (input work, dissipation by mechanism
 and contact, stored energy, spring exchange, closure) from dem.nc's series; the sound and heat
 stages read it (window bounds, input power). :func:`energy_file` then assembles the file in a
-fixed order: the books, the impedance-head response and the vibration state
-(coupling.analysis.vibration, .states), the sound radiated by band and path (from
+fixed order: the books, the steadiness verdict (coupling.analysis.steady, judged by the DEM
+stage), the impedance-head response and the vibration state (coupling.analysis.vibration, .states), the sound radiated by band and path (from
 acoustic.nc), the heat terms (from the heat stage), and the shares in both views
 (coupling.analysis.share). A new energy.nc variable goes into one of these steps here.
 """
@@ -71,9 +71,30 @@ def energy_dataset(series: xr.Dataset, attrs: dict) -> xr.Dataset:
     return ds
 
 
+def steadiness_variables(v) -> dict:
+    """energy.nc's steadiness verdict (a coupling.analysis.steady.Verdict) as variables."""
+    a = lambda units, name, **kw: {"units": units, "long_name": name, **kw}
+    flag = lambda name, meanings: ((), np.int8(getattr(v, name)), a(
+        "1", f"{name} verdict on the analysis window (coupling.analysis.steady)",
+        flag_values=np.array([0, 1], dtype=np.int8), flag_meanings=meanings))
+    return {
+        "steady": flag("steady", "not_steady steady"),
+        "steady_reason": ((), v.reason, a("", "which steadiness or convergence test failed, by how much, what to "
+                                          "change; empty when the window is steady and converged")),
+        "converged": flag("converged", "not_converged converged"),
+        "transient_periods": ((), np.int32(v.transient_periods), a("1", "drive periods run before the window")),
+        "analysis_periods": ((), np.int32(v.analysis_periods), a("1", "drive periods in the analysis window")),
+        "response_period_multiple": ((), np.int32(v.multiple), a(
+            "1", "response period in drive periods, from the per-period input work (the blocks of the tests)")),
+    }
+
+
 def with_response(energy: xr.Dataset, series: xr.Dataset, case, *, bed_mass: float,
-                  samples_per_period: int) -> xr.Dataset:
-    """The impedance head's response (paper eqs. 15-19), steadiness and the vibration state."""
+                  samples_per_period: int, steadiness=None) -> xr.Dataset:
+    """The impedance head's response (paper eqs. 15-19), the steadiness verdict (``steadiness``,
+    from the DEM stage) and the vibration state."""
+    if steadiness is not None:
+        energy = energy.assign(steadiness_variables(steadiness))
     variables, attrs = response_variables(
         series, container_mass=case.container.mass, frequency=case.drive.frequency,
         samples_per_period=samples_per_period, gravity=case.dem.gravity,
@@ -102,12 +123,13 @@ def with_heat(energy: xr.Dataset, heat) -> xr.Dataset:
 
 
 def energy_file(books: xr.Dataset, series: xr.Dataset, case, *, bed_mass: float, samples_per_period: int,
-                acoustic: xr.Dataset | None = None, heat=None) -> xr.Dataset:
+                acoustic: xr.Dataset | None = None, heat=None, steadiness=None) -> xr.Dataset:
     """energy.nc from the DEM's books and whichever of the sound and heat stages ran."""
     energy = books
     driven = case.drive.frequency > 0
-    if driven and case.drive.analysis_periods >= 1:
-        energy = with_response(energy, series, case, bed_mass=bed_mass, samples_per_period=samples_per_period)
+    if driven and series.sizes["time"] > samples_per_period:
+        energy = with_response(energy, series, case, bed_mass=bed_mass, samples_per_period=samples_per_period,
+                               steadiness=steadiness)
     if acoustic is not None:
         energy = with_sound(energy, acoustic)
     if heat is not None:

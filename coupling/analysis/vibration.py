@@ -2,8 +2,9 @@
 
 Turns the recorded container motion and bed force into the paper's power-flow numbers
 (``coupling.analysis.impedance``) and the variables energy.nc carries: ``input_power_eq15``,
-``loss_factor``, ``dynamic_mass``, with the response period, the steadiness verdict and the
-comparison with the ledger's input power as attributes.
+``loss_factor``, ``dynamic_mass``, with the force's response period and the comparison with the
+ledger's input power as attributes. The steadiness verdict is not the impedance head's: it is
+coupling.analysis.steady's, on the ledger's exact per-period books.
 
 The bed force used is the record-interval mean when dem.nc has it (``bed_force_mean``: the
 impulse delivered over each record interval divided by its length, which does not alias the
@@ -15,7 +16,6 @@ sinc(f Δt); that known factor is divided out.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 import xarray as xr
@@ -62,14 +62,10 @@ def response_variables(series: xr.Dataset, *, container_mass: float, frequency: 
     }
     attrs = {
         "impedance_force_source": source,
-        "response_period_multiple": int(head.response.multiple),
-        "response_periodic": int(head.response.periodic),
-        "steady": int(head.steadiness.steady),
-        "steadiness_warning": head.steadiness.warning or "",
+        "impedance_response_period_multiple": int(head.response.multiple),
+        "impedance_response_periodic": int(head.response.periodic),
         "eq15_relative_to_ledger": float(mism) if np.isfinite(mism) else float("nan"),
         "static_weight": "carried by the shaker: f = M_c a - F_bed,z + M_c g",
         "container_mass": container_mass,
     }
-    if not head.steadiness.steady:
-        warnings.warn(f"analysis window not steady: {head.steadiness.warning}", stacklevel=2)
     return variables, attrs

@@ -117,7 +117,9 @@ def ceil_steps(x: float):
 def dem_cost(case) -> dict:
     """Rough DEM cost: steps, particle-steps, and seconds at an *assumed* throughput."""
     dt = case.dem.time_step
+    # "auto" periods: the most they can take (their caps); "fewest" the least
     drive_steps = ceil_steps(case.drive.total_periods / case.drive.frequency / dt)
+    fewest_steps = ceil_steps(case.drive.fewest_periods / case.drive.frequency / dt)
     # dem.packing settles at 0.2 t_R: first 100x softened (t_R 10x longer) for up to
     # settle_time, then at the run's stiffness for up to max(0.02, 0.1 settle_time);
     # an upper bound, and zero when the bed is cached or read from a packing file
@@ -126,7 +128,11 @@ def dem_cost(case) -> dict:
         ceil_steps(case.dem.settle_time / (2.0 * t_r)) + ceil_steps(max(0.02, 0.1 * case.dem.settle_time) / (0.2 * t_r)))
     n_steps = drive_steps + settle_steps
     particle_steps = n_steps * case.particles.count
+    fewest_particle_steps = (fewest_steps + settle_steps) * case.particles.count
     return {
+        "fewest_drive_steps": fewest_steps,
+        "fewest_particle_steps": fewest_particle_steps,
+        "fewest_estimated_seconds_shaken": fewest_particle_steps / SHAKEN_PARTICLE_STEPS_PER_S,
         "n_steps": n_steps,
         "settle_steps": settle_steps,
         "drive_steps": drive_steps,
@@ -149,7 +155,7 @@ def run_memory(case) -> dict:
     parts = {
         "particles": p.count * MEMORY_PER_PARTICLE,
         "neighbour grid": nxy * nxy * nz * MEMORY_PER_GRID_CELL,
-        "records": (d.analysis_periods * samples + 1) * MEMORY_PER_RECORD,
+        "records": (d.analysis_range[1] * samples + 1) * MEMORY_PER_RECORD,
     }
     if "acoustic" in case.physics:
         sound_step = step * dem.stiffness_scale ** 0.4  # coupling.stages.sound.sample_plan

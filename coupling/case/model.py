@@ -14,10 +14,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
+from coupling.case import schema as S
 from coupling.case.formulas import dem_cost, run_memory
 from coupling.case.materials import DEFAULT_INTERACTION, Interaction, Material
 
-__all__ = ["Case", "Particles", "Container", "Drive", "DemSettings", "ThermalSettings", "AcousticSettings",
+__all__ = ["Case", "Particles", "Container", "Drive", "Convergence", "DemSettings", "ThermalSettings", "AcousticSettings",
            "IDENTITY_IGNORED", "pair", "plain"]
 
 # top-level keys of Case.to_dict that do not change what a run computes
@@ -53,18 +54,47 @@ class Drive:
     omega: float                # rad/s, 2 π f
     gamma: float                # 1, A ω² / g (inf when dem.gravity = 0)
     amplitude: float            # m
-    transient_periods: int
-    analysis_periods: int
+    transient_periods: int | str    # a count, or "auto": until steady (coupling.analysis.steady)
+    analysis_periods: int | str     # a count, or "auto": until the input power's interval is narrow enough
     period: float               # s, 1 / f
+    # (fewest, most) periods of each part: the count twice, or for "auto" the fewest the
+    # block tests can stop at (a period-1 response) and the convergence cap
+    transient_range: tuple[int, int] = (0, 0)
+    analysis_range: tuple[int, int] = (1, 1)
+
+    @property
+    def transient_auto(self) -> bool:
+        return self.transient_periods == "auto"
+
+    @property
+    def analysis_auto(self) -> bool:
+        return self.analysis_periods == "auto"
 
     @property
     def total_periods(self) -> int:
-        return self.transient_periods + self.analysis_periods
+        """Driven periods, transient + analysis window (the most, for "auto")."""
+        return self.transient_range[1] + self.analysis_range[1]
+
+    @property
+    def fewest_periods(self) -> int:
+        """Driven periods at the least ("auto" parts stopping as early as they can)."""
+        return self.transient_range[0] + self.analysis_range[0]
 
     @property
     def duration(self) -> float:
-        """Driven time, s (transient + analysis window)."""
+        """Driven time, s (transient + analysis window; the most, for "auto")."""
         return self.total_periods * self.period
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """When "auto" drive periods stop ([convergence]; coupling.analysis.steady)."""
+
+    tolerance: float = S.DEFAULT_CONVERGENCE_TOLERANCE    # 95 % half-width of <P_in> over |<P_in>|
+    max_transient_periods: int = S.DEFAULT_MAX_TRANSIENT
+    max_analysis_periods: int = S.DEFAULT_MAX_ANALYSIS
+    stored_tolerance: float = S.DEFAULT_STORED_TOLERANCE  # |ΔE_stored| / W_in over the tested blocks
+    drift_tolerance: float = S.DEFAULT_DRIFT_TOLERANCE    # relative drift of block-mean power between the halves
 
 
 @dataclass(frozen=True)
@@ -129,6 +159,7 @@ class Case:
     dem: DemSettings
     thermal: ThermalSettings
     acoustic: AcousticSettings
+    convergence: Convergence = field(default_factory=Convergence)
     warnings: tuple[str, ...] = ()
     base_dir: Path | None = field(default=None, repr=False, compare=False)
     raw: dict = field(default_factory=dict, repr=False, compare=False)

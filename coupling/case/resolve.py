@@ -72,7 +72,7 @@ from coupling.case.formulas import (CONTACT_SPEED, MIN_SAMPLES_PER_PERIOD, MIN_S
                                     min_steps_per_contact, run_time_step, sphere_volume, workable_record_rate)
 from coupling.case.materials import (BUILTIN_MATERIALS, DEFAULT_INTERACTION, INTERACTION_FIELDS, MECHANICAL_FIELDS,
                                      Interaction, Material)
-from coupling.case.model import AcousticSettings, Case, Container, DemSettings, Drive, Particles, ThermalSettings, pair
+from coupling.case.model import AcousticSettings, Case, Container, Convergence, DemSettings, Drive, Particles, ThermalSettings, pair
 from coupling.case.overrides import apply_overrides
 from coupling.case.presets import ACOUSTIC_PRESETS, FIDELITY_PRESETS, SOFT_CONTACT_MAX_FREQUENCY
 from coupling.case.schema import (DEFAULT_GRAVITY, KEYS, MAX_CONTAINER_MASS, MAX_COUNT, MAX_GAMMA,
@@ -298,6 +298,12 @@ class _Resolver:
                             + (f" (both given; amplitude = {format_value(amplitude)})" if both else " (neither given)"))
         transient = dtab.get("transient_periods")
         analysis = dtab.get("analysis_periods")
+        convergence = self._convergence()
+        # the fewest periods an auto part can stop at: a period-1 response, 2 x 4 blocks
+        # after the first period for the transient, 8 blocks for the window (coupling.analysis.steady)
+        transient_range = ((1 + 2 * 4, convergence.max_transient_periods) if transient == "auto"
+                           else (transient, transient))
+        analysis_range = (8, convergence.max_analysis_periods) if analysis == "auto" else (analysis, analysis)
 
         # -- dem (inputs) --
         if demtab.has("time_step") and demtab.has("time_step_fraction"):
@@ -521,6 +527,8 @@ class _Resolver:
             transient_periods=transient,
             analysis_periods=analysis,
             period=period,
+            transient_range=transient_range,
+            analysis_range=analysis_range,
         )
         dem = DemSettings(
             time_step=time_step,
@@ -553,6 +561,7 @@ class _Resolver:
             thermal=ThermalSettings(duration=t_duration, ambient_temperature=t_ambient, time_step=t_step,
                                     element_size=ttab.get("element_size")),
             acoustic=acoustic,
+            convergence=convergence,
             warnings=tuple(self.warnings),
             base_dir=self.base_dir,
             raw=self.data,
@@ -561,7 +570,9 @@ class _Resolver:
         self._check_memory(case, {
             "particles": (size_key, ptab.data.get(size_key[-1]), "use fewer particles"),
             "neighbour grid": (ctab.key("inner_diameter"), inner_diameter, "use a smaller container or larger balls"),
-            "records": (dtab.key("analysis_periods"), analysis, "use fewer periods or a lower dem.record_rate"),
+            "records": (dtab.key("analysis_periods") if analysis != "auto" else ("convergence", "max_analysis_periods"),
+                        analysis if analysis != "auto" else convergence.max_analysis_periods,
+                        "use fewer periods or a lower dem.record_rate"),
             "sound": (atab.key("segment"), acoustic.segment, "use a shorter segment or a lower acoustic.f_max"),
             "sound field": (atab.key("grid_spacing"), acoustic.grid_spacing, "use a coarser grid")})
         return self._with_cost_warning(case)
@@ -589,6 +600,13 @@ class _Resolver:
             f"{_long_duration(cost['estimated_seconds'])} (a dense one) on one core: {cost['particle_steps']:.3g} "
             "particle-steps; fewer particles, periods or a coarser fidelity would shorten it")
         return replace(case, warnings=tuple(self.warnings))
+
+    # ---------------------------------------------------------------------------------
+    def _convergence(self) -> Convergence:
+        tab = self.section("convergence")
+        return Convergence(tolerance=tab.get("tolerance"), max_transient_periods=tab.get("max_transient_periods"),
+                           max_analysis_periods=tab.get("max_analysis_periods"),
+                           stored_tolerance=tab.get("stored_tolerance"), drift_tolerance=tab.get("drift_tolerance"))
 
     # ---------------------------------------------------------------------------------
     def _case(self):

@@ -1,7 +1,8 @@
 """The case-file schema: one :class:`Key` per key, and the per-key checks it drives.
 
 :data:`KEYS` maps each section to its keys, in the order error messages list them. A key
-states its type (``float``, ``int``, ``bool``, ``str``, ``choice``, ``list``), its default,
+states its type (``float``, ``int``, ``periods``: an integer or ``"auto"``, ``bool``, ``str``,
+``choice``, ``list``), its default,
 its range or choices, its unit and a one-line doc. :class:`Table` reads one TOML table
 against those keys: it refuses unknown keys, and ``Table.get`` checks a value's type and range
 and supplies the default, raising a :class:`~coupling.case.errors.CaseError` whose text names
@@ -60,6 +61,18 @@ MAX_AMBIENT_TEMPERATURE = 400.0     # K
 # DEM time-step bound in Rayleigh times t_R (docs/stability.md; coupling.case.resolve says why)
 MAX_TIME_STEP_FRACTION = 1.0
 DEFAULT_F_MAX = 150e3               # Hz
+# "auto" periods. The thresholds are coupling.analysis.steady's (measured there; case, the
+# lowest layer, cannot import it, so tests/coupling/test_steady.py checks the copies agree).
+# The caps: the 60-ball beds measured there were steady after 13-21 periods at Γ 2-6, while at
+# Γ 1 one still compacted after 300, which more shaking does not cure (a compaction step does);
+# 200 analysis periods bring a per-block scatter of 14 % to ±2 %.
+DEFAULT_CONVERGENCE_TOLERANCE = 0.02
+DEFAULT_STORED_TOLERANCE = 0.05
+DEFAULT_DRIFT_TOLERANCE = 0.02
+DEFAULT_MAX_TRANSIENT = 200
+DEFAULT_MAX_ANALYSIS = 200
+MIN_AUTO_TRANSIENT = 33   # 1 + 2 x 4 blocks of the longest response period (4 T)
+MIN_AUTO_ANALYSIS = 32    # 8 blocks of 4 T
 
 
 @dataclass(frozen=True)
@@ -68,7 +81,7 @@ class Key:
 
     section: str
     name: str
-    type: str                   # float | int | bool | str | choice | list
+    type: str                   # float | int | periods (int or "auto") | bool | str | choice | list
     doc: str                    # one line, as error messages quote it (with the unit)
     unit: str = ""
     default: object = MISSING   # MISSING: required, optional or found by the resolver
@@ -101,6 +114,7 @@ SECTIONS = {
     "dem": "DEM numerical settings",
     "thermal": "heat model settings",
     "acoustic": "sound model settings",
+    "convergence": "when \"auto\" drive periods stop (coupling.analysis.steady)",
 }
 
 _PRESET = "the fidelity preset's"
@@ -136,9 +150,10 @@ _TABLE = (
         default_text="exactly one of gamma or amplitude"),
     Key("drive", "amplitude", "float", "displacement amplitude A", "m", gt=0,
         default_text="exactly one of gamma or amplitude"),
-    Key("drive", "transient_periods", "int", "drive periods discarded before the analysis window",
-        required=True, ge=0, le=MAX_PERIODS),
-    Key("drive", "analysis_periods", "int", "drive periods in the analysis window", required=True, ge=1, le=MAX_PERIODS),
+    Key("drive", "transient_periods", "periods", 'drive periods discarded before the analysis window, or "auto": '
+        'until the bed is steady (coupling.analysis.steady)', required=True, ge=0, le=MAX_PERIODS),
+    Key("drive", "analysis_periods", "periods", 'drive periods in the analysis window, or "auto": until the 95 % '
+        'interval of the input power is within convergence.tolerance', required=True, ge=1, le=MAX_PERIODS),
 
     Key("materials", "density", "float", "density", "kg/m³", gt=0, default_text="built-in value; required for a new material"),
     Key("materials", "youngs_modulus", "float", "Young's modulus", "Pa", gt=0,
@@ -205,6 +220,17 @@ _TABLE = (
     Key("acoustic", "wall_model", "choice",
         "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections)",
         default="plate", choices=WALL_MODELS),
+
+    Key("convergence", "tolerance", "float", '95 % half-width of the mean input power over its magnitude at which an '
+        '"auto" analysis window stops', default=DEFAULT_CONVERGENCE_TOLERANCE, gt=0, lt=1),
+    Key("convergence", "max_transient_periods", "int", 'most drive periods an "auto" transient runs before the run '
+        'goes on, marked not steady', default=DEFAULT_MAX_TRANSIENT, ge=MIN_AUTO_TRANSIENT, le=MAX_PERIODS),
+    Key("convergence", "max_analysis_periods", "int", 'most drive periods an "auto" analysis window runs before it '
+        'ends, marked not converged', default=DEFAULT_MAX_ANALYSIS, ge=MIN_AUTO_ANALYSIS, le=MAX_PERIODS),
+    Key("convergence", "stored_tolerance", "float", "|change of stored energy| / input work over the tested blocks "
+        "below which a transient may end", default=DEFAULT_STORED_TOLERANCE, gt=0, lt=1),
+    Key("convergence", "drift_tolerance", "float", "relative change of block-mean input power between the tested "
+        "halves below which a transient may end", default=DEFAULT_DRIFT_TOLERANCE, gt=0, lt=1),
 )
 
 KEYS: dict[str, dict[str, Key]] = {s: {k.name: k for k in _TABLE if k.section == s} for s in SECTIONS}
@@ -299,6 +325,13 @@ class Table:
             return list(default) if spec.type == "list" and default is not MISSING else default
         v = self.data[name]
         path = self.key(name)
+        if spec.type == "periods":
+            if v == "auto":
+                return v
+            if isinstance(v, str):
+                raise CaseError(path, v, f'must be an integer {range_text(**(bounds or spec.bounds))} or "auto" '
+                                f"({spec.what})")
+            return check_number(v, path, spec.what, integer=True, **(bounds or spec.bounds))
         if spec.type in ("float", "int"):
             return check_number(v, path, spec.what, integer=spec.type == "int", **(bounds or spec.bounds))
         if spec.type == "bool":

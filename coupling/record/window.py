@@ -10,10 +10,17 @@ from dem.ledger import WALLS
 
 class WindowRecorder:
     """Positions in the container frame at about ``count`` evenly spaced samples of the
-    window, and the per-body heat booked at its ends (samples without heat booking are skipped)."""
+    window, and the per-body heat booked at its ends (samples without heat booking are skipped).
 
-    def __init__(self, total_samples: int, count: int = 20):
-        self.every = max(1, total_samples // max(count - 1, 1))
+    ``total_samples``: the window's sample count, or None when it is not known in advance (an
+    "auto" window): snapshots are then kept every ``every`` samples from ``every = 1`` on, and
+    each time 2 ``count`` are held every other one is dropped and ``every`` doubled, which
+    leaves ``count`` to 2 ``count`` evenly spaced snapshots."""
+
+    def __init__(self, total_samples: int | None, count: int = 20):
+        self.adaptive = total_samples is None
+        self.count = count
+        self.every = 1 if self.adaptive else max(1, total_samples // max(count - 1, 1))
         self.k = 0
         self.positions, self.times = [], []
         self.first = self.last = None
@@ -26,6 +33,9 @@ class WindowRecorder:
             x[:, 2] -= s.container_z
             self.positions.append(x)
             self.times.append(s.time)
+            if self.adaptive and len(self.positions) >= 2 * self.count:
+                self.positions, self.times = self.positions[::2], self.times[::2]
+                self.every *= 2
         self.k += 1
         book = (s.time, s.heat_particle, s.heat_wall)
         if self.first is None:

@@ -4,6 +4,13 @@ The drive period is resolved by an integer number of steps (the time step is rou
 so that T/dt is an integer multiple of the record interval): records then fall on the same
 phases in every period, and the analysis window spans exactly an integer number of periods,
 as the power-flow method (docs/physics.md §4) needs.
+
+``drive.transient_periods`` and ``drive.analysis_periods`` may be "auto": the transient then
+runs until the books of its periods pass the steadiness tests, and the window until the
+interval of its mean input power is narrow enough, each up to its ``convergence`` cap
+(coupling.analysis.steady.SteadyMonitor, fed the sample each period end already gives). Every
+run ends with the verdict on its window (DemRun.steadiness), logged as one line when the window
+is not steady or not converged.
 """
 
 from __future__ import annotations
@@ -18,11 +25,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from dem.errors import InstabilityError
+from dem.ledger import INPUT_WORK
 from dem.model import Container, Drive, Elastic, Friction, Model, build_model
 from dem.packing import read_packing, settled_bed
 from thermal.network import effusivity, effusivity_share
 
 from coupling import interrupt
+from coupling.analysis.steady import SteadyMonitor, Verdict, verdict
 from coupling.case import run_time_step
 
 from coupling.output import checkpoint
@@ -65,6 +74,7 @@ class DemRun:
     plan: StepPlan
     settle: dict              # the settle report (dem.packing.settled_bed), or the packing file read
     resumed: bool             # whether the run continued from a checkpoint
+    steadiness: Verdict       # coupling.analysis.steady: steady, converged, reason, periods used
 
 
 def step_plan(case) -> StepPlan:
@@ -127,7 +137,7 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
 
     plan = step_plan(case)
     model, positions = build(case, plan.time_step)
-    d = case.drive
+    d, conv = case.drive, case.convergence
     spp, every = plan.steps_per_period, plan.record_every
     saved = load_checkpoint(checkpoint, case)
     if saved is not None:
@@ -181,44 +191,76 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
     try:
         t0 = _time.perf_counter()
         cpu_mark[0] = _time.process_time()
+        monitor = recorders.setdefault("monitor", SteadyMonitor(
+            d.period, conv.tolerance, conv.stored_tolerance, conv.drift_tolerance))
         if phase == "transient":
-            for k in range(done, d.transient_periods):
+            cap = conv.max_transient_periods if d.transient_auto else d.transient_periods
+            while done < cap and not (d.transient_auto and monitor.transient_over):
                 sim.run(spp - 1)
                 sim.step(record=True)
-                sim.sample()  # instability check once per period
+                s = sim.sample()  # instability check once per period, and the period's books
+                monitor.add_transient(float(s.ledger[INPUT_WORK]), _stored(s))
+                done += 1
                 if progress is not None:
-                    progress("transient", k + 1, d.transient_periods, sim.time)
+                    progress("transient", done, cap if not (d.transient_auto and monitor.transient_over) else done,
+                             sim.time, *(_transient_note(monitor),) if d.transient_auto else ())
                 clock("transient", t0)
-                save("transient", k + 1)
+                save("transient", done)
                 t0 = _time.perf_counter()
                 cpu_mark[0] = _time.process_time()
             times.setdefault("transient", 0.0)
+            recorders["transient_periods"] = done
             c = case.container
             recorders.update(
                 profiles=ProfileRecorder(mass=model.mass, radius=model.radius, inertia=model.inertia,
                                          height=c.inner_height, diameter=case.particles.diameter,
                                          frequency=d.frequency, t_start=sim.time,
                                          samples_per_period=plan.samples_per_period, phases=case.dem.ke_phases),
-                window=WindowRecorder(d.analysis_periods * plan.samples_per_period + 1),
+                window=WindowRecorder(None if d.analysis_auto else d.analysis_periods * plan.samples_per_period + 1),
                 frames=FrameRecorder(frequency=d.frequency, t_start=sim.time, mass=model.mass, radius=model.radius,
                                      container={"inner_radius": c.inner_radius, "inner_height": c.inner_height,
                                                 "wall_thickness": c.wall_thickness, "lid": c.lid}))
             phase, done = "analysis", 0
         rec = recorders["series"]
         both = lambda s: (rec(s), recorders["profiles"](s), recorders["window"](s), recorders["frames"](s))
-        for k in range(done, d.analysis_periods):
-            sim.run(spp, record_every=every, on_sample=both, force_every=force_every, on_forces=on_forces)
-            if progress is not None:
-                progress("analysis", k + 1, d.analysis_periods, sim.time)
+        if not d.analysis_auto:
+            for k in range(done, d.analysis_periods):
+                sim.run(spp, record_every=every, on_sample=both, force_every=force_every, on_forces=on_forces)
+                if progress is not None:
+                    progress("analysis", k + 1, d.analysis_periods, sim.time)
+                clock("analysis", t0)
+                # no periodic save after the last period (the run is about to end), but a stop
+                # asked for then is kept: done = analysis_periods resumes to the closing step
+                save("analysis", k + 1, periodic=k + 1 < d.analysis_periods)
+                t0 = _time.perf_counter()
+                cpu_mark[0] = _time.process_time()
+            sim.step(record=True)  # closes the window on a whole number of periods
+            both(sim.sample())
             clock("analysis", t0)
-            # no periodic save after the last period (the run is about to end), but a stop
-            # asked for then is kept: done = analysis_periods resumes to the closing step
-            save("analysis", k + 1, periodic=k + 1 < d.analysis_periods)
-            t0 = _time.perf_counter()
-            cpu_mark[0] = _time.process_time()
-        sim.step(record=True)  # closes the window on a whole number of periods
-        both(sim.sample())
-        clock("analysis", t0)
+        else:
+            cap = conv.max_analysis_periods
+            while True:
+                # each period ends with the step that would open the next: its sample closes
+                # the books of the window so far; after it the next period has spp - 1 steps
+                sim.run(spp if done == 0 else spp - 1, record_every=every, on_sample=both,
+                        force_every=force_every, on_forces=on_forces)
+                held = []
+                due = on_forces is not None and force_every > 0 and sim.step_count % force_every == 0
+                sim.step(record=True, on_forces=(lambda f: held.append(_copy_forces(f))) if due else None)
+                both(sim.sample())
+                done += 1
+                w, e = window_books(rec.rows, plan.samples_per_period)
+                stop = monitor.window_done(w, e) or done >= cap
+                if progress is not None:
+                    progress("analysis", done, done if stop else cap, sim.time, _window_note(monitor))
+                clock("analysis", t0)
+                if stop:  # the window closes here: the step's forces belong to no period of it
+                    break
+                for f in held:  # the step opens the next period: its forces are that period's
+                    on_forces(f)
+                save("analysis", done)
+                t0 = _time.perf_counter()
+                cpu_mark[0] = _time.process_time()
     except InstabilityError as err:
         err.series = recorders["series"]
         raise
@@ -226,9 +268,62 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
         interrupt.undefer()
     if interrupt.requested() is not None:  # a signal in the closing step: the last checkpoint stands
         raise interrupt.Interrupted(interrupt.requested(), checkpoint)
+    steadiness = window_verdict(case, recorders, plan)
+    if not (steadiness.steady and steadiness.converged):
+        log.warning("%s: analysis window %s: %s", case.name,
+                    "not steady" if not steadiness.steady else "not converged", steadiness.reason)
     return DemRun(sim=sim, model=model, series=recorders["series"], profiles=recorders["profiles"],
                   window=recorders["window"], frames=recorders["frames"], on_forces=on_forces,
-                  times=times, plan=plan, settle=settle_report, resumed=saved is not None)
+                  times=times, plan=plan, settle=settle_report, resumed=saved is not None, steadiness=steadiness)
+
+
+def _stored(s) -> float:
+    """Stored energy of a sample: kinetic, rotational, potential, elastic (J)."""
+    return s.kinetic_translational + s.kinetic_rotational + s.potential + s.elastic
+
+
+def window_books(rows, samples_per_period: int):
+    """Per-period input work (J) and the stored energy at the period boundaries (J) of the
+    series recorder's rows (the window starts at a period boundary; rows every record)."""
+    k = np.arange(0, len(rows), samples_per_period)
+    w = np.array([rows[i]["ledger"][INPUT_WORK] for i in k], dtype=float)
+    e = np.array([rows[i]["ke_t"] + rows[i]["ke_r"] + rows[i]["pe"] + rows[i]["el"] for i in k], dtype=float)
+    return np.diff(w), e
+
+
+def window_verdict(case, recorders, plan: StepPlan):
+    """The steadiness verdict (coupling.analysis.steady) on the recorded analysis window."""
+    d, monitor = case.drive, recorders["monitor"]
+    w, e = window_books(recorders["series"].rows, plan.samples_per_period)
+    transient = monitor.transient_result() if d.transient_auto else None
+    return verdict(w, e, d.period, multiple=monitor.multiple if d.analysis_auto else None,
+                   tolerance=case.convergence.tolerance, transient=transient,
+                   transient_periods=recorders.get("transient_periods", d.transient_range[0]),
+                   transient_key="convergence.max_transient_periods" if d.transient_auto else "",
+                   analysis_key="convergence.max_analysis_periods" if d.analysis_auto else "",
+                   stored_tolerance=case.convergence.stored_tolerance,
+                   drift_tolerance=case.convergence.drift_tolerance)
+
+
+def _copy_forces(f):
+    """A ForceSample that outlives the step (its arrays are views of buffers the next step overwrites)."""
+    from dataclasses import fields, replace
+    return replace(f, **{x.name: np.array(getattr(f, x.name)) for x in fields(f)
+                         if isinstance(getattr(f, x.name), np.ndarray)})
+
+
+def _transient_note(monitor) -> str:
+    t = monitor.last_test or {}
+    if not t.get("judged"):
+        return f"response {monitor.multiple} T, too few blocks yet"
+    return (f"response {monitor.multiple} T, ΔE/W {100 * t['stored_ratio']:+.2g} % (≤ "
+            f"{100 * monitor.stored_tolerance:.2g}), drift {100 * t['drift']:+.2g} % (≤ {100 * monitor.drift_tolerance:.2g})")
+
+
+def _window_note(monitor) -> str:
+    r = monitor.relative_half_width
+    now = f"±{100 * r:.2g} %" if np.isfinite(r) else "no interval yet"
+    return f"<P_in> {now}, target ±{100 * monitor.tolerance:.2g} %"
 
 
 def _case_key(case) -> str:
@@ -244,7 +339,9 @@ def _case_key(case) -> str:
 # window recorders moved to coupling.record, the sound recorder's plan is a SoundPlan, the
 # Simulation's predicted velocities and spins are stored as v_pred, w_pred, and the sound
 # recorder holds its propagation medium (acoustic.sources.Air, the case's air).
-CHECKPOINT_FORMAT = 5
+# 6: the steadiness monitor (coupling.analysis.steady.SteadyMonitor) and the transient's period
+# count among the recorders, and the window recorder's adaptive thinning.
+CHECKPOINT_FORMAT = 6
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
 
@@ -255,7 +352,7 @@ def checkpoint_classes() -> dict:
     from acoustic.sources import Air
     from coupling.stages.sound import SoundPlan, SoundRecorder, WallPatches
     from coupling.stages.wall_events import WallImpactSeparator
-    classes = (SeriesRecorder, WindowRecorder, ProfileRecorder, FrameRecorder,
+    classes = (SeriesRecorder, WindowRecorder, ProfileRecorder, FrameRecorder, SteadyMonitor,
                SoundRecorder, SoundPlan, WallPatches, WallImpactSeparator, Plate, Air)
     return {f"{c.__module__}.{c.__qualname__}": c for c in classes}
 
