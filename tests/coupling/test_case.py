@@ -450,6 +450,18 @@ ERROR_CASES = [
      'interactions."steel_304/steel_304".sliding_friction'),
     ("negative periods", _mut(("drive", "transient_periods"), -1), "drive.transient_periods"),
     ("zero analysis periods", _mut(("drive", "analysis_periods"), 0), "drive.analysis_periods"),
+    # "auto" periods and their [convergence] bounds
+    ("auto misspelled", _mut(("drive", "transient_periods"), "Auto"), "drive.transient_periods"),
+    ("auto misspelled (window)", _mut(("drive", "analysis_periods"), "automatic"), "drive.analysis_periods"),
+    ("zero tolerance", _mut(("convergence", "tolerance"), 0.0), "convergence.tolerance"),
+    ("tolerance 1", _mut(("convergence", "tolerance"), 1.0), "convergence.tolerance"),
+    ("stored tolerance 1", _mut(("convergence", "stored_tolerance"), 1.5), "convergence.stored_tolerance"),
+    ("drift tolerance 0", _mut(("convergence", "drift_tolerance"), -0.01), "convergence.drift_tolerance"),
+    ("transient cap below a block test", _mut(("convergence", "max_transient_periods"), 32),
+     "convergence.max_transient_periods"),
+    ("window cap below a block test", _mut(("convergence", "max_analysis_periods"), 31),
+     "convergence.max_analysis_periods"),
+    ("unknown convergence key", _mut(("convergence", "tol"), 0.02), "convergence.tol"),
     ("negative seed", _mut(("case", "seed"), -1), "case.seed"),
     ("threads", _mut(("dem", "threads"), 65), "dem.threads"),
     ("stiffness", _mut(("dem", "stiffness_scale"), 101), "dem.stiffness_scale"),
@@ -943,3 +955,24 @@ def test_error_messages_stay_one_short_line(override):
         resolve(state_e(), [override])
     msg = str(info.value)
     assert "\n" not in msg and len(msg) <= MAX_MESSAGE_CHARS == 200, (len(msg), msg)
+
+
+def test_auto_periods_resolve_to_their_ranges_and_cost_from_fewest_to_cap():
+    """"auto" keeps the word; the ranges run from the fewest periods the block tests can stop at
+    (1 + 2 x 4 for the transient, 8 for the window, coupling.analysis.steady) to the caps, and
+    the cost estimate spans them: the most at the caps, linear in the driven periods."""
+    d = state_e()
+    d["drive"].update(transient_periods="auto", analysis_periods="auto")
+    d["convergence"] = {"max_transient_periods": 100, "max_analysis_periods": 60, "tolerance": 0.05}
+    c = resolve(d)
+    assert c.drive.transient_auto and c.drive.analysis_auto
+    assert c.drive.transient_range == (9, 100) and c.drive.analysis_range == (8, 60)
+    assert c.convergence.tolerance == 0.05 and c.convergence.stored_tolerance == 0.05
+    cost = c.cost_estimate()
+    fixed = resolve(state_e(), ["drive.transient_periods=100", "drive.analysis_periods=60"]).cost_estimate()
+    assert cost["drive_steps"] == fixed["drive_steps"]
+    assert cost["fewest_drive_steps"] == pytest.approx(fixed["drive_steps"] * 17 / 160, rel=1e-3)
+    from coupling.cli import format_case
+    text = format_case(c)
+    assert "auto (9..100) transient + auto (8..60) analysis periods" in text
+    assert "17..160 driven periods" in text and "±5 %" in text

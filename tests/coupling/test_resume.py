@@ -23,7 +23,19 @@ def case():
     return resolve_case(c)
 
 
-def test_killed_run_resumes_to_identical_outputs(tmp_path, monkeypatch):
+def auto_case():
+    """Auto transient and window on the resume scene (with sound: the step that closes each
+    auto period hands its forces on only when the window goes on)."""
+    c = small_case("resume_auto", time_step_fraction=0.5)
+    c["case"]["physics"] = ["dem", "acoustic"]
+    c["drive"].update(transient_periods="auto", analysis_periods="auto")
+    c["convergence"] = {"tolerance": 0.1, "max_transient_periods": 40, "max_analysis_periods": 40}
+    return resolve_case(c)
+
+
+@pytest.mark.parametrize("make_case", [case, auto_case], ids=["fixed", "auto"])
+def test_killed_run_resumes_to_identical_outputs(tmp_path, monkeypatch, make_case):
+    case = make_case
     whole = run_case(case(), tmp_path / "whole", progress=False, checkpoint_every=0.0)
 
     real_run = Simulation.run
@@ -39,7 +51,7 @@ def test_killed_run_resumes_to_identical_outputs(tmp_path, monkeypatch):
     monkeypatch.setattr(Simulation, "run", dying_run)
     with pytest.raises(KeyboardInterrupt):
         run_case(case(), tmp_path / "cut", progress=False, checkpoint_every=0.0)
-    out = tmp_path / "cut" / "resume"
+    out = tmp_path / "cut" / case().name
     assert (out / "checkpoint.npz").exists() and not (out / "energy.nc").exists()
     monkeypatch.setattr(Simulation, "run", real_run)
 

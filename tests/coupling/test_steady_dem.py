@@ -1,0 +1,55 @@
+""""auto" drive periods on small DEM beds: a relaxing bed ends not steady and says why, a
+shaken bed ends steady and converged within its caps, with the verdict in energy.nc."""
+
+import sys
+from pathlib import Path
+
+import xarray as xr
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_pipeline import small_case  # noqa: E402
+
+from coupling.case import resolve_case
+from coupling.pipeline import run_case
+
+
+def case(name, gamma, drive, convergence):
+    # 0.5 t_R: the step at which the thresholds of coupling.analysis.steady were measured
+    c = small_case(name, time_step_fraction=0.5)
+    c["drive"].update(gamma=gamma, **drive)
+    c["convergence"] = convergence
+    return resolve_case(c)
+
+
+def test_a_relaxing_bed_at_the_transient_cap_ends_not_steady_with_the_reason(tmp_path, caplog):
+    """60 balls just poured, Γ = 1: the bed still compacts (its stored energy falls by tens of
+    per cent of the input work over the tested blocks), so an auto transient capped at the
+    fewest periods a block test needs (33) ends not steady, and the run says so once."""
+    c = case("relaxing", 1.0, {"transient_periods": "auto", "analysis_periods": 8},
+             {"max_transient_periods": 33})
+    r = run_case(c, tmp_path, progress=False)
+    e = r.energy
+    assert int(e.steady) == 0 and int(e.transient_periods) == 33 and int(e.analysis_periods) == 8
+    reason = str(e.steady_reason.values)
+    assert "transient not over after 33 periods" in reason
+    assert "raise convergence.max_transient_periods to about 66" in reason
+    assert e.steady.attrs["flag_meanings"] == "not_steady steady"
+    lines = [m for m in caplog.messages if "not steady" in m]
+    assert len(lines) == 1 and "\n" not in lines[0]
+
+
+def test_a_shaken_bed_with_auto_windows_ends_steady_and_converged_within_its_caps(tmp_path):
+    """Γ = 3: the measured bed is steady after about 13 periods; at a 10 % tolerance the
+    window stops after 8 or more whole blocks, and energy.nc's books are those of that window."""
+    c = case("shaken", 3.0, {"transient_periods": "auto", "analysis_periods": "auto"},
+             {"tolerance": 0.1, "max_transient_periods": 40, "max_analysis_periods": 40})
+    r = run_case(c, tmp_path, progress=False)
+    e = r.energy
+    assert int(e.steady) == 1 and int(e.converged) == 1, str(e.steady_reason.values)
+    assert str(e.steady_reason.values) == ""
+    t, n, m = int(e.transient_periods), int(e.analysis_periods), int(e.response_period_multiple)
+    assert 9 <= t < 40 and 8 <= n < 40 and n % m == 0
+    d = xr.load_dataset(r.directory / "dem.nc")
+    # the window is n whole periods: its first and last samples are n periods apart
+    assert abs(float(d.time[-1] - d.time[0]) * c.drive.frequency - n) < 1e-6
+    assert abs(float(e.closure_relative)) < 5e-3
