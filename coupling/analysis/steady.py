@@ -17,20 +17,24 @@ smallest over the m tested, provided the phase means differ at significance
 
 Transient over
 --------------
-:func:`transient_test` over the last 2K blocks (K = ``TEST_BLOCKS``):
+:func:`transient_test` over the last 2K blocks (K = max(``TEST_BLOCKS``, J/4) of the J whole blocks so far):
 
 - stored energy: |E_end − E_start| / W_in over the 2K blocks ≤ ``STORED_TOLERANCE``;
 - drift: the mean block power of the last K blocks against the K before,
-  d = (P_recent − P_before) / |P|, counts only if |d| > ``DRIFT_TOLERANCE`` *and* the
-  two-sample t statistic exceeds the 95 % Student quantile (2K − 2 degrees of freedom), so
-  that a noisy steady bed is not held in its transient by its own scatter.
+  d = (P_recent − P_before) / |P|, counts if |d| > ``DRIFT_TOLERANCE`` *and* the two-sample t
+  statistic exceeds the 95 % Student quantile (2K − 2 degrees of freedom), so that a noisy
+  steady bed is not held in its transient by its own scatter; and whatever its significance
+  beyond ``DRIFT_LIMIT`` = 10 %: the first periods of a launched bed scatter so widely that
+  the t test let the 2000-ball quickstart end its transient at the first chance, 9 periods,
+  with its power up 47 % between the halves.
 
 The transient is over at the first period end where both pass. The same two tests over the
 analysis window (its first half of blocks against its second, and ΔE over the whole window)
 say whether the window is steady; there the t test is at 99.9 % (``WINDOW_DRIFT_CONFIDENCE``),
 as it is made once: at 95 % one steady window in 20 whose drift tolerance is below its noise
 would be called drifting (measured: seed 102 of the synthetic relaxation, a +4 % difference
-over 70 + 70 blocks of 10 % scatter, t = 2.03).
+over 70 + 70 blocks of 10 % scatter, t = 2.03). ``DRIFT_LIMIT`` is the transient's only: in a
+window a large drift without significance is scatter, which the interval already reports.
 
 Window long enough
 ------------------
@@ -41,22 +45,23 @@ whole block, after at least ``MIN_ANALYSIS_BLOCKS`` blocks, where the half-width
 
 Thresholds, measured
 --------------------
-The numbers below come from per-period books of small beds (60 steel balls of 2 mm in a
-14 mm cup and 300 in a 30 mm cup, 100 Hz, Γ = 1, 2, 3, 6, fast fidelity at 0.5 t_R, 150-300
-periods each; docs/physics.md, "Steady state, detected", gives the table):
+Per-period books of 60 steel balls of 2 mm in a 14 mm cup, 100 Hz, Γ = 1, 2, 3, 6, fast
+preset at 0.5 t_R, 300 periods each (docs/physics.md, "Steady state, detected", has the table):
 
-- ``STORED_TOLERANCE`` = 0.05: once the power had stopped drifting, |ΔE| / W_in over 2K = 8
-  blocks stayed below 0.022 in every bed measured (the kinetic energy at a period's end
-  fluctuates by a few per cent of a period's input work); 0.05 passes all of them and fails
-  the relaxing Γ = 1 beds' first periods (|ΔE| / W_in 0.1-0.9 while they compact);
+- ``STORED_TOLERANCE`` = 0.05: in the steady tails of the Γ = 2, 3, 6 beds |ΔE| / W_in has a
+  median of 0.02-0.03 over 8 periods (95th percentile 0.06-0.10) and 0.010-0.017 over 16
+  (0.03-0.05): the kinetic energy at a period's end fluctuates by a fair part of a period's
+  input work. At 0.05 a steady bed fails the test in 12-30 % of 8-period spans, which delays
+  its end by a few periods; the compacting Γ = 1 bed gives 0.1-0.7 over its first 80 periods.
+  With these thresholds the Γ = 2, 3, 6 beds end their transients after 15, 15 and 21 periods.
 - ``DRIFT_TOLERANCE`` = 0.02: the bias a linear drift d puts on a window mean is d/2, so 2 %
-  keeps it at the 1 % at which shares are quoted;
-- ``TEST_BLOCKS`` = 4: with 4 + 4 blocks the t test has 6 degrees of freedom (t = 2.45);
-  fewer left the steady Γ = 6 beds (per-block scatter 10-20 %) passing by chance while still
-  relaxing, more lengthen every transient by whole blocks;
-- ``MIN_ANALYSIS_BLOCKS`` = 8: on the synthetic relaxation of tests/coupling/test_steady.py
-  (400 seeds) stopping on the interval from 8 blocks on covers the true mean in 93-96 % of
-  seeds; stopping from 5 blocks on covered about 90 %.
+  keeps it at the 1 % at which shares are quoted.
+- ``TEST_BLOCKS`` = 4: with 4 + 4 blocks the t test has 6 degrees of freedom (t = 2.45); the
+  fewest periods an auto transient can take is then 1 + 8 m.
+- ``MIN_ANALYSIS_BLOCKS`` = 8: on synthetic stationary books (300 seeds, 5 % scatter per
+  period) the stopped window's interval covered the mean in 93.7 % of seeds from 8 blocks on
+  and 92.3 % from 5; at 15 % scatter the windows are long and both cover 95 %.
+- The 2000-ball quickstart at Γ = 6 (fast preset) shows why ``DRIFT_LIMIT`` exists (above).
 """
 
 from __future__ import annotations
@@ -82,6 +87,7 @@ PHASE_MARGIN = 0.25           # smallest m with within-phase variance ≤ (1 + m
 TEST_BLOCKS = 4               # K: blocks per half of the transient's drift test
 STORED_TOLERANCE = 0.05       # |ΔE_stored| / W_in over the tested blocks
 DRIFT_TOLERANCE = 0.02        # relative change of block-mean power between the halves
+DRIFT_LIMIT = 0.1             # a change beyond this counts whatever its significance
 DRIFT_CONFIDENCE = 0.95       # two-sided level of the transient's drift t test (repeated each period)
 WINDOW_DRIFT_CONFIDENCE = 0.999  # the window's (one verdict: a steady window fails it 1 time in 1000)
 MIN_ANALYSIS_BLOCKS = 8       # an auto window is judged from this many blocks on
@@ -177,7 +183,7 @@ def _two_halves(bw: np.ndarray, half: int, period_time: float, confidence: float
 
 
 def _test(bw, be, half: int, period_time: float, stored_tolerance: float, drift_tolerance: float,
-          confidence: float) -> BlockTest:
+          confidence: float, limit: float) -> BlockTest:
     n = bw.size
     if half < 2 or n < 2 * half:
         return BlockTest(False, False, n, math.nan, math.nan, math.nan, math.nan,
@@ -193,7 +199,7 @@ def _test(bw, be, half: int, period_time: float, stored_tolerance: float, drift_
     elif abs(ratio) > stored_tolerance:
         problems.append(f"stored energy changes by {100 * ratio:+.3g} % of the input work over the last "
                         f"{2 * half} blocks (tolerance {100 * stored_tolerance:.3g} %)")
-    if abs(drift) > drift_tolerance and t > crit:
+    if abs(drift) > drift_tolerance and (t > crit or abs(drift) > limit):
         problems.append(f"block-mean input power drifts by {100 * drift:+.3g} % between the halves of the last "
                         f"{2 * half} blocks (tolerance {100 * drift_tolerance:.3g} %, t = {t:.3g} > {crit:.3g})")
     return BlockTest(not problems, True, n, ratio, drift, t, crit, "; ".join(problems))
@@ -208,14 +214,15 @@ def transient_test(work, stored, m: int, period_time: float, *, test_blocks: int
     # the span grows with the transient: a drift test over a fixed span misses a relaxation
     # much slower than the span (a drift d between halves of S periods leaves ~ d 2τ/S to come)
     half = max(int(test_blocks), bw.size // 4)
-    return _test(bw, be, half, m * period_time, stored_tolerance, drift_tolerance, DRIFT_CONFIDENCE)
+    return _test(bw, be, half, m * period_time, stored_tolerance, drift_tolerance, DRIFT_CONFIDENCE, DRIFT_LIMIT)
 
 
 def window_test(work, stored, m: int, period_time: float, *, stored_tolerance: float = STORED_TOLERANCE,
                 drift_tolerance: float = DRIFT_TOLERANCE) -> BlockTest:
     """The same tests over a whole window: its whole blocks, first half against second half."""
     bw, be = blocks(work, stored, m)
-    return _test(bw, be, bw.size // 2, m * period_time, stored_tolerance, drift_tolerance, WINDOW_DRIFT_CONFIDENCE)
+    return _test(bw, be, bw.size // 2, m * period_time, stored_tolerance, drift_tolerance, WINDOW_DRIFT_CONFIDENCE,
+                 math.inf)
 
 
 @dataclass(frozen=True)

@@ -270,8 +270,8 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
         raise interrupt.Interrupted(interrupt.requested(), checkpoint)
     steadiness = window_verdict(case, recorders, plan)
     if not (steadiness.steady and steadiness.converged):
-        log.warning("%s: analysis window %s: %s", case.name,
-                    "not steady" if not steadiness.steady else "not converged", steadiness.reason)
+        log.warning("%s: analysis window steady = %d, converged = %d: %s", case.name, steadiness.steady,
+                    steadiness.converged, steadiness.reason)
     return DemRun(sim=sim, model=model, series=recorders["series"], profiles=recorders["profiles"],
                   window=recorders["window"], frames=recorders["frames"], on_forces=on_forces,
                   times=times, plan=plan, settle=settle_report, resumed=saved is not None, steadiness=steadiness)

@@ -328,7 +328,7 @@ def test_with_overrides_re_resolves():
 def test_case_files_in_repo_load():
     e = load_case(REPO / "cases" / "state_e_gas_like.toml")
     assert e.name == "state_e_gas_like" and e.particles.count == 17048 and e.fidelity == "standard"
-    assert e.drive.gamma == 6.0 and e.drive.transient_periods == 20 and e.drive.analysis_periods == 20
+    assert e.drive.gamma == 6.0 and e.drive.transient_periods == "auto" and e.drive.analysis_periods == "auto"
     assert e.source == REPO / "cases" / "state_e_gas_like.toml"
     q = load_case(REPO / "cases" / "quickstart.toml")
     assert q.name == "quickstart" and q.particles.count == 2000 and q.fidelity == "fast"

@@ -34,7 +34,7 @@ def test_a_relaxing_bed_at_the_transient_cap_ends_not_steady_with_the_reason(tmp
     assert "transient not over after 33 periods" in reason
     assert "raise convergence.max_transient_periods to about 66" in reason
     assert e.steady.attrs["flag_meanings"] == "not_steady steady"
-    lines = [m for m in caplog.messages if "not steady" in m]
+    lines = [m for m in caplog.messages if "steady = 0" in m]
     assert len(lines) == 1 and "\n" not in lines[0]
 
 
