@@ -49,6 +49,8 @@ def default_cell(key) -> str:
 def allowed_cell(key) -> str:
     if key.choices:
         return ", ".join(f'`"{c}"`' for c in key.choices)
+    if key.type == "periods":
+        return f'{range_text(**key.bounds)} or `"auto"`'
     return range_text(**key.bounds)
 
 

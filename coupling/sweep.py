@@ -395,7 +395,7 @@ def run_point(case: Case, points_dir: str, checkpoint_every: float | None = None
     from dem.errors import InstabilityError
     from thermal.errors import ThermalInstability
 
-    # a worker's log shows a steadiness warning as the one line a run's terminal shows
+    # a worker's log shows a Python warning as the one line a run's terminal shows
     warnings.showwarning = one_line_warning
     if interrupt.requested() is not None or (Path(points_dir) / STOPPING).exists():
         # the sweep is stopping: leave the point to the next one

@@ -333,7 +333,7 @@ def test_case_files_in_repo_load():
     q = load_case(REPO / "cases" / "quickstart.toml")
     assert q.name == "quickstart" and q.particles.count == 2000 and q.fidelity == "fast"
     assert q.container.lid and q.drive.frequency == 100.0 and q.drive.gamma == 6.0
-    assert (q.drive.transient_periods, q.drive.analysis_periods) == (10, 10)
+    assert (q.drive.transient_periods, q.drive.analysis_periods) == ("auto", "auto")
 
 
 def test_name_defaults_to_file_stem(tmp_path):

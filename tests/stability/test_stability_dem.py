@@ -21,7 +21,6 @@ from dem.errors import InstabilityError
 
 from stability_support import audit, closure_tolerance, same_restitution, tiny_case
 
-pytestmark = pytest.mark.filterwarnings("ignore:analysis window not steady")
 
 ALL = ["dem", "thermal", "acoustic"]
 SHORT_HEAT = {"duration": 600.0, "time_step": 60.0}

@@ -9,7 +9,6 @@ import xarray as xr
 
 from stability_support import audit, tiny_case
 
-pytestmark = pytest.mark.filterwarnings("ignore:analysis window not steady")
 
 HEAT = ["dem", "thermal"]
 
