@@ -56,7 +56,8 @@ FILES = {
                  "impedance head), dissipation by mechanism and contact class, stored-energy change, "
                  "spring exchange, closure, loss factor and dynamic mass, sound by band and path, the "
                  "heat books of the heat run, and `share[view, form]`. Global attributes carry the "
-                 "vibration state, the steadiness verdict and the heat stage's diagnostics.",
+                 "vibration state and the heat stage's diagnostics; the steadiness verdict is in "
+                 "variables (`steady`, `converged`, `steady_reason`, the periods used).",
     "dem.nc": "Time series of the analysis window at the record rate (container motion, bed force, "
               "energies, cumulative ledger, contacts), kinetic-energy profiles against height at "
               "the chosen phases, and the granular temperature.",

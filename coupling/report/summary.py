@@ -207,9 +207,20 @@ def _case_rows(case: dict, manifest: dict, energy: xr.Dataset) -> list[list[str]
                                   f"{'lid' if c.get('lid', True) else 'open top'}"])
     if dr:
         rows.append(["drive", f"f = {_num(dr.get('frequency'), 'Hz')}, Γ = {_num(dr.get('gamma'))}, "
-                              f"A = {_num(dr.get('amplitude'), 'm')}; {dr.get('transient_periods')} transient + "
-                              f"{dr.get('analysis_periods')} analysis periods"])
+                              f"A = {_num(dr.get('amplitude'), 'm')}; {_used(dr, energy, 'transient_periods')} transient + "
+                              f"{_used(dr, energy, 'analysis_periods')} analysis periods"])
+    if "steady" in energy:
+        rows.append(["steadiness", f"steady = {int(energy.steady)}, converged = {int(energy.converged)}"
+                                   + (f": {energy.steady_reason.values}" if str(energy.steady_reason.values) else "")])
     return rows
+
+
+def _used(drive: dict, energy: xr.Dataset, key: str) -> str:
+    """The periods a run used, and "auto" where the case asked for it."""
+    asked = drive.get(key)
+    if key in energy and asked == "auto":
+        return f"{int(energy[key])} (auto)"
+    return str(asked)
 
 
 def _energy_rows(e: xr.Dataset) -> list[list[str]]:

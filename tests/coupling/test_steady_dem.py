@@ -53,3 +53,22 @@ def test_a_shaken_bed_with_auto_windows_ends_steady_and_converged_within_its_cap
     # the window is n whole periods: its first and last samples are n periods apart
     assert abs(float(d.time[-1] - d.time[0]) * c.drive.frequency - n) < 1e-6
     assert abs(float(e.closure_relative)) < 5e-3
+
+
+def test_the_window_recorder_thins_evenly_when_the_window_length_is_not_known():
+    """An auto window's snapshots: 20 to 40 of them, evenly spaced, whatever the length; the
+    heat books still span the whole window."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from coupling.record.window import WindowRecorder
+    for total in (7, 100, 1001, 5000):
+        r = WindowRecorder(None, count=20)
+        for k in range(total):
+            r(SimpleNamespace(time=float(k), x=np.zeros((2, 3)), container_z=0.0,
+                              heat_particle=np.full(2, float(k)), heat_wall=np.zeros((2, 3))))
+        times = np.array(r.times)
+        assert min(total, 20) <= times.size < 40
+        assert times[0] == 0.0 and np.all(np.diff(times) == r.every)
+        assert r.first[0] == 0.0 and r.last[0] == total - 1

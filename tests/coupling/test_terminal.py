@@ -119,3 +119,45 @@ def test_log_lines_carry_the_time_left():
     assert len(records) == 11  # the start, and one line per tenth
     assert records[1] == "analysis: 4 of 40 periods done (10 %), about 72 s left"
     assert records[-1] == "analysis: 40 of 40 periods done (100 %)"
+
+
+def test_auto_stages_log_periods_done_the_interval_and_the_target():
+    """An auto window: no time left (its end is its test's), the note on each line, and a
+    last line when it stops before its cap; a bar in a terminal ends at the stop too."""
+    import io
+    import logging
+    from coupling.progress import Progress
+    records = []
+    handler = logging.Handler()
+    handler.emit = lambda rec: records.append(rec.getMessage())
+    log = logging.getLogger("graindamp")
+    log.addHandler(handler)
+    old = log.level
+    log.setLevel(logging.INFO)
+    t = [0.0]
+    p = Progress(bars=False, every=1e9, clock=lambda: t[0])
+    try:
+        for k in range(1, 31):
+            t[0] = k
+            stop = k == 30
+            p("analysis", k, k if stop else 200, 0.0, f"<P_in> ±{60 / k:.2g} %, target ±2 %")
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(old)
+    assert records[0] == "analysis: auto, at most 200 periods"
+    assert records[1] == "analysis: 20 periods done of at most 200; <P_in> ±3 %, target ±2 %"
+    assert records[-1] == "analysis: 30 periods done (stopped); <P_in> ±2 %, target ±2 %"
+    assert not any("left" in r for r in records)
+
+    import tqdm
+    out = io.StringIO()
+    real = tqdm.tqdm
+    bars = Progress(bars=True)
+    tqdm.tqdm = lambda **kw: real(**{**kw, "file": out})
+    try:
+        for k in range(1, 13):
+            bars("analysis", k, k if k == 12 else 200, 0.0, "<P_in> ±1.9 %, target ±2 %")
+    finally:
+        tqdm.tqdm = real
+    bar = bars.bars["analysis"]
+    assert bar.n == bar.total == 12 and "target ±2 %" in out.getvalue()
