@@ -33,19 +33,22 @@ def auto_case():
     return resolve_case(c)
 
 
-@pytest.mark.parametrize("make_case", [case, auto_case], ids=["fixed", "auto"])
-def test_killed_run_resumes_to_identical_outputs(tmp_path, monkeypatch, make_case):
+@pytest.mark.parametrize("make_case, killed_in", [(case, "analysis"), (auto_case, "analysis"), (auto_case, "transient")],
+                         ids=["fixed", "auto-window", "auto-transient"])
+def test_killed_run_resumes_to_identical_outputs(tmp_path, monkeypatch, make_case, killed_in):
     case = make_case
     whole = run_case(case(), tmp_path / "whole", progress=False, checkpoint_every=0.0)
 
     real_run = Simulation.run
-    calls = {"analysis": 0}
+    calls = {"analysis": 0, "transient": 0}
 
     def dying_run(self, n_steps, record_every=0, **kw):
-        if record_every:
-            calls["analysis"] += 1
-            if calls["analysis"] == 3:
-                raise KeyboardInterrupt("killed in the third analysis period")
+        # the drive's runs: transient periods record nothing, window periods record
+        if n_steps > 1:
+            calls["analysis" if record_every else "transient"] += 1
+        if calls[killed_in] == 3 and not calls.get("killed"):
+            calls["killed"] = True
+            raise KeyboardInterrupt(f"killed in the third {killed_in} period")
         return real_run(self, n_steps, record_every, **kw)
 
     monkeypatch.setattr(Simulation, "run", dying_run)

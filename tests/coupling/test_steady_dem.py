@@ -4,6 +4,7 @@ shaken bed ends steady and converged within its caps, with the verdict in energy
 import sys
 from pathlib import Path
 
+import numpy as np
 import xarray as xr
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -72,3 +73,25 @@ def test_the_window_recorder_thins_evenly_when_the_window_length_is_not_known():
         assert min(total, 20) <= times.size < 40
         assert times[0] == 0.0 and np.all(np.diff(times) == r.every)
         assert r.first[0] == 0.0 and r.last[0] == total - 1
+
+
+def test_an_auto_window_records_what_a_fixed_window_of_its_length_records(tmp_path):
+    """The step that closes each auto period opens the next: the samples and the force
+    samples the sound stage gets must be those of a fixed window of the same length, bit
+    for bit (dem.nc and acoustic.nc), and so must the books."""
+    auto = case("auto_window", 3.0, {"transient_periods": 2, "analysis_periods": "auto"},
+                {"tolerance": 0.1, "max_analysis_periods": 40})
+    auto = auto.with_overrides(['case.physics=["dem", "acoustic"]'])
+    a = run_case(auto, tmp_path, progress=False)
+    n = int(a.energy.analysis_periods)
+    assert int(a.energy.converged) == 1 and 8 <= n < 40
+    fixed = auto.with_overrides([f"drive.analysis_periods={n}", "case.name=fixed_window"])
+    b = run_case(fixed, tmp_path, progress=False)
+    for name in ("dem.nc", "acoustic.nc"):
+        x, y = (xr.load_dataset(r.directory / name) for r in (a, b))
+        assert set(x.data_vars) == set(y.data_vars)
+        for v in x.data_vars:
+            assert (x[v].values == y[v].values).all() or (x[v].dtype.kind == "f" and
+                                                           np.array_equal(x[v].values, y[v].values, equal_nan=True)), \
+                f"{name}:{v}"
+    assert float(a.energy.input_work) == float(b.energy.input_work)
