@@ -1,6 +1,7 @@
 """Steady state, detected: the response period, the end of a transient, the length of a window.
 
-Pure NumPy on the exact per-drive-period books of the DEM ledger (no DEM import): the input
+NumPy (and SciPy's t and F distributions) on the exact per-drive-period books of the DEM
+ledger, with no DEM import: the input
 work of each period W_k and the stored energy E (kinetic + rotational + potential + elastic)
 at each period's end. The ledger integrates every step, so these books carry no sampling
 error; only the bed's own fluctuation.
@@ -17,7 +18,9 @@ smallest over the m tested, provided the phase means differ at significance
 
 Transient over
 --------------
-:func:`transient_test` over the last 2K blocks (K = max(``TEST_BLOCKS``, J/4) of the J whole blocks so far):
+:func:`transient_test` over the last 2K blocks, K = max(``TEST_BLOCKS``, J/4) of the J whole
+blocks so far (the span grows with the transient: a drift test over a fixed span misses a
+relaxation much slower than the span):
 
 - stored energy: |E_end − E_start| / W_in over the 2K blocks ≤ ``STORED_TOLERANCE``;
 - drift: the mean block power of the last K blocks against the K before,
@@ -52,7 +55,9 @@ preset at 0.5 t_R, 300 periods each (docs/physics.md, "Steady state, detected", 
   median of 0.02-0.03 over 8 periods (95th percentile 0.06-0.10) and 0.010-0.017 over 16
   (0.03-0.05): the kinetic energy at a period's end fluctuates by a fair part of a period's
   input work. At 0.05 a steady bed fails the test in 12-30 % of 8-period spans, which delays
-  its end by a few periods; the compacting Γ = 1 bed gives 0.1-0.7 over its first 80 periods.
+  its end by a few periods; the compacting Γ = 1 bed gives 0.1-0.7 over its first 80 periods
+  (the tests let it end at 245 periods; the 100 after drift by −73 %, which the window's
+  verdict reports).
   With these thresholds the Γ = 2, 3, 6 beds end their transients after 15, 15 and 21 periods.
 - ``DRIFT_TOLERANCE`` = 0.02: the bias a linear drift d puts on a window mean is d/2, so 2 %
   keeps it at the 1 % at which shares are quoted.
@@ -136,14 +141,14 @@ def response_multiple(work) -> int:
     return 1
 
 
-def blocks(work, stored, m: int, count: int | None = None):
-    """The last ``count`` (default: all whole) blocks of m periods: (block work, stored energy
+def blocks(work, stored, m: int):
+    """The whole blocks of m periods counted back from the latest: (block work, stored energy
     at the block boundaries). ``stored`` has one more entry than ``work`` (its start)."""
     w = np.asarray(work, dtype=float).ravel()
     e = np.asarray(stored, dtype=float).ravel()
     if e.size != w.size + 1:
         raise ValueError(f"stored energy needs one value more than the periods ({e.size} vs {w.size})")
-    j = w.size // m if count is None else min(int(count), w.size // m)
+    j = w.size // m
     start = w.size - j * m
     return w[start:].reshape(j, m).sum(axis=1), e[start::m]
 
@@ -200,8 +205,9 @@ def _test(bw, be, half: int, period_time: float, stored_tolerance: float, drift_
         problems.append(f"stored energy changes by {100 * ratio:+.3g} % of the input work over the last "
                         f"{2 * half} blocks (tolerance {100 * stored_tolerance:.3g} %)")
     if abs(drift) > drift_tolerance and (t > crit or abs(drift) > limit):
+        why = f"t = {t:.3g} > {crit:.3g}" if t > crit else f"beyond {100 * limit:.3g} % whatever its t = {t:.3g}"
         problems.append(f"block-mean input power drifts by {100 * drift:+.3g} % between the halves of the last "
-                        f"{2 * half} blocks (tolerance {100 * drift_tolerance:.3g} %, t = {t:.3g} > {crit:.3g})")
+                        f"{2 * half} blocks (tolerance {100 * drift_tolerance:.3g} %, {why})")
     return BlockTest(not problems, True, n, ratio, drift, t, crit, "; ".join(problems))
 
 
@@ -211,15 +217,15 @@ def transient_test(work, stored, m: int, period_time: float, *, test_blocks: int
     """Is the transient over at the latest period? (tests of the module docstring, over the
     last 2K blocks of m periods; ``period_time``: the drive period, s)."""
     bw, be = blocks(work, stored, m)
-    # the span grows with the transient: a drift test over a fixed span misses a relaxation
-    # much slower than the span (a drift d between halves of S periods leaves ~ d 2τ/S to come)
+    # a drift d between the halves of S periods of an exponential relaxation leaves ~ d 2τ/S to come
     half = max(int(test_blocks), bw.size // 4)
     return _test(bw, be, half, m * period_time, stored_tolerance, drift_tolerance, DRIFT_CONFIDENCE, DRIFT_LIMIT)
 
 
 def window_test(work, stored, m: int, period_time: float, *, stored_tolerance: float = STORED_TOLERANCE,
                 drift_tolerance: float = DRIFT_TOLERANCE) -> BlockTest:
-    """The same tests over a whole window: its whole blocks, first half against second half."""
+    """The same tests over a whole window: its whole blocks, first half against second half
+    (of an odd number, the first block is left out of both tests)."""
     bw, be = blocks(work, stored, m)
     return _test(bw, be, bw.size // 2, m * period_time, stored_tolerance, drift_tolerance, WINDOW_DRIFT_CONFIDENCE,
                  math.inf)
