@@ -157,14 +157,39 @@ def _dedup_legend(ax):
 
 
 def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
-    """Radiated sound energy spectra by path, and band energies by path."""
+    """Sound power level per one-third-octave band by path (dB re 1 pW, with L_WA), and band energies.
+
+    Bands the spectrum does not resolve (narrower than its bin spacing) are left out and the
+    lowest resolved band is named in the panel; an older acoustic.nc without one-third-octave
+    levels is drawn as its energy spectral density."""
     path = Path(path)
-    has_spec = "spectrum" in acoustic
+    has_third = "third_octave_level" in acoustic
+    has_spec = has_third or "spectrum" in acoustic
     has_band = "band_energy" in acoustic
     n = int(has_spec) + int(has_band)
-    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(5.6 * n, 4.2), squeeze=False)
     axes = list(axes.ravel())
-    if has_spec:
+    if has_third:
+        ax = axes.pop(0)
+        lv = acoustic.third_octave_level
+        ok = acoustic.third_octave_resolved.values.astype(bool)
+        f = acoustic.third_octave.values[ok]
+        for p in lv.path.values:
+            y = lv.sel(path=p).values[ok]
+            lwa = float(acoustic.sound_power_level_a.sel(path=p)) if "sound_power_level_a" in acoustic else np.nan
+            ax.step(f, np.where(np.isfinite(y), y, np.nan), where="mid", lw=1.2,
+                    label=f"{_label(p)} (L_WA {lwa:.1f} dB)" if np.isfinite(lwa) else _label(p))
+        ax.set_xscale("log")
+        if f.size:
+            ax.axvline(20.0e3, color="0.5", lw=0.6, ls=":")
+            ax.text(0.02, 0.02, f"bands from {f[0]:g} Hz (narrower ones are below the spectrum's resolution)",
+                    transform=ax.transAxes, fontsize=7, color="0.3")
+        ax.set_xlabel("one-third-octave band, nominal mid-band frequency (Hz)")
+        ax.set_ylabel("sound power level per band (dB re 1 pW)")
+        ax.set_title("sound power by path", fontsize=9)
+        ax.legend(fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    elif has_spec:
         ax = axes.pop(0)
         s = acoustic.spectrum
         f = s.frequency.values
@@ -172,11 +197,8 @@ def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
             y = s.sel(path=p).values
             ok = (f > 0) & np.isfinite(y) & (y > 0)
             ax.loglog(f[ok], y[ok], lw=1.0, label=_label(p))
-        for edge in (20.0e3, 50.0e3):
-            if f.size and f.min() < edge < f.max():
-                ax.axvline(edge, color="0.5", lw=0.6, ls=":")
         ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel(f"energy spectral density ({s.attrs.get('units', 'J/Hz')})")
+        ax.set_ylabel("power spectral density (W/Hz)")
         ax.set_title("sound by path", fontsize=9)
         ax.legend(fontsize=8)
         ax.grid(True, which="both", alpha=0.3)
@@ -193,7 +215,7 @@ def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
         ax.set_xticks(x, bands, fontsize=7, rotation=20)
         if np.any(b.values > 0):
             ax.set_yscale("log")
-        ax.set_ylabel(f"radiated energy ({b.attrs.get('units', 'J')})")
+        ax.set_ylabel("radiated energy over the window (J)")
         ax.set_title("sound energy by band", fontsize=9)
         ax.legend(fontsize=8)
         ax.grid(True, axis="y", alpha=0.3)

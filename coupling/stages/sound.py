@@ -400,4 +400,54 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
                                       f"{rec.separator.held_contacts} held contacts"),
                "method": "field" if field is not None else "analytic"},
     )
-    return ds
+    return ds.assign(acoustician_variables(spectrum / window, freq, edges,
+                                           None if field is None else field["ratio"]))
+
+
+def acoustician_variables(psd, freq, edges, ratio=None) -> dict:
+    """One-third-octave sound power levels and A-weighted L_WA by path (acoustic.levels).
+
+    ``psd`` (path, frequency) in W/Hz; ``ratio`` (path, band): the k-Wave calibration of the
+    case's bands, applied to every bin of its band so that third octaves sum to band_power."""
+    import xarray as xr
+    from acoustic.levels import a_weighting_db, band_powers, level_db, third_octave_bands, weighted_power
+    from acoustic.power import P_REF_W
+
+    psd = np.asarray(psd, dtype=float)
+    if ratio is not None:
+        band_of = np.searchsorted(np.asarray(edges, dtype=float), freq, side="right")
+        psd = psd * np.asarray(ratio)[:, band_of]
+    top = float(freq[-1]) if len(freq) else 0.0
+    bands = third_octave_bands(20.0, max(top, 20.0))
+    power, resolved = band_powers(freq, psd, bands["lower"], bands["upper"])
+    a_weight = a_weighting_db(bands["centre"])
+    lwa = level_db(weighted_power(freq, psd), P_REF_W)
+    lwa_total = level_db(weighted_power(freq, psd.sum(axis=0)), P_REF_W)
+    dims = ("path", "third_octave")
+    note = ("NaN where the band is narrower than the spectrum's bin spacing "
+            f"({float(np.max(np.diff(freq))) if len(freq) > 1 else float('nan'):.4g} Hz): not resolved")
+    return {
+        "third_octave_power": (dims, power, {"units": "W", "long_name": "radiated sound power per one-third-octave "
+                                             "band (IEC 61260-1 base-10 bands)", "comment": note}),
+        "third_octave_level": (dims, level_db(power, P_REF_W), {
+            "units": "dB", "reference_power": f"{P_REF_W:g} W", "long_name": "sound power level per "
+            "one-third-octave band, 10 lg(W_band / 1 pW)", "comment": note}),
+        "third_octave_level_a": (dims, level_db(power, P_REF_W) + a_weight, {
+            "units": "dB", "reference_power": f"{P_REF_W:g} W", "long_name": "A-weighted sound power level per "
+            "one-third-octave band (IEC 61672-1 weight at the exact mid-band frequency)", "comment": note}),
+        "third_octave_resolved": (("third_octave",), resolved.astype(np.int8), {
+            "long_name": "whether the spectrum resolves the band", "flag_values": np.array([0, 1], np.int8),
+            "flag_meanings": "not_resolved resolved"}),
+        "a_weighting": (("third_octave",), a_weight, {"units": "dB", "long_name": "A-weighting at the band's "
+                                                      "exact mid-band frequency (IEC 61672-1)"}),
+        "sound_power_level_a": (("path",), lwa, {
+            "units": "dB", "reference_power": f"{P_REF_W:g} W", "long_name": "A-weighted sound power level L_WA, "
+            "10 lg(integral of S(f) 10^(A(f)/10) df over 20 Hz-20 kHz / 1 pW), on the spectrum's own grid"}),
+        "sound_power_level_a_total": ((), float(lwa_total), {
+            "units": "dB", "reference_power": f"{P_REF_W:g} W", "long_name": "A-weighted sound power level L_WA "
+            "of both paths together"}),
+    } | {"third_octave": ("third_octave", bands["nominal"], {
+            "units": "Hz", "long_name": "nominal mid-band frequency of the one-third-octave band",
+            "bounds": "third_octave_bounds"}),
+         "third_octave_bounds": (("third_octave", "bounds"), np.stack([bands["lower"], bands["upper"]], axis=1),
+                                 {"units": "Hz", "long_name": "band edges (exact, IEC 61260-1 base 10)"})}

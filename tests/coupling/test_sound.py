@@ -142,9 +142,14 @@ def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
     assert float(led.sel(form="collision") + led.sel(form="acoustic") + led.sel(form="other")) == pytest.approx(1.0)
     assert np.isnan(float(led.sel(form="thermal")))  # no heat stage in this case
     assert float(e.share.sel(view="paper", form="collision")) == pytest.approx(float(e.loss_factor))
+    resolved = a.third_octave_resolved.values.astype(bool)
+    assert resolved.any() and not resolved[a.third_octave_bounds.diff("bounds").values[:, 0]
+                                           < float(a.frequency.diff("frequency").max())].any()
     for v in a.data_vars:
         if a[v].dtype.kind == "f":
-            assert np.isfinite(a[v].values).all(), v
+            # one-third-octave bands narrower than the spectrum's bins are NaN by definition
+            x = a[v].values[..., resolved] if a[v].dims[-1:] == ("third_octave",) else a[v].values
+            assert np.isfinite(x).all(), v
 
 
 # -- a ball held on a shaken bottom: the drive-rate force must stay at the drive rate ----------
