@@ -71,8 +71,12 @@ FILES = {
     "manifest.json": "The resolved case, versions, seed, status, wall and CPU time per stage, "
                      "fidelity knobs, settling report and DEM statistics.",
     "particles.vtu": "The particles at the last frame of frames.nc, for ParaView (one vertex per "
-                     "particle, in the container frame; with the heat run's final temperature when "
+                     "particle, in the container frame, with its id, radius, velocity, speed, kinetic "
+                     "energy, spin and wall contact force; with the heat run's final temperature when "
                      "the heat stage ran).",
+    "particles.pvd": "Every frame of frames.nc (one drive period) as a ParaView time series: a "
+                     "collection of `particles/particles_NNNN.vtu` with the frames' times and the "
+                     "point data of particles.vtu but the temperature.",
     "container.vtu": "The container's final temperature field for ParaView: the axisymmetric "
                      "finite-element solution revolved about the axis (same frame as particles.vtu).",
     "ke_profile.png": "Kinetic energy against height at the recorded phases (paper Fig. 2).",

@@ -9,7 +9,7 @@ locked before any compute, cleared of an earlier run's files but its checkpoint)
    the DEM on from where the window ended) writes acoustic.nc;
 3. the heat stage (coupling.stages.heat) writes thermal.nc, container.vtu and the IR image;
 4. energy.nc (coupling.analysis.energy.energy_file) joins the DEM's books with the two stages;
-5. dem.nc, frames.nc, particles.vtu and the KE profile figure, and manifest.json last: a run
+5. dem.nc, frames.nc, particles.vtu (the last frame), particles.pvd (every frame) and the KE profile figure, and manifest.json last: a run
    folder with status "ok" in its manifest is complete.
 
 Each output file's schema has one home: dem.nc coupling.record.series (+ .profiles),
@@ -38,7 +38,8 @@ from coupling.output.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
 from coupling.output.files import atomic_write, package_version, write_dataset, write_json
 from coupling.progress import Progress
-from coupling.output.vtu import has_container_field, write_container_vtu, write_particles_vtu
+from coupling.output.vtu import (has_container_field, write_container_vtu, write_particles_series,
+                                 write_particles_vtu)
 
 
 @dataclass
@@ -180,6 +181,7 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         write_dataset(frames, out / "frames.nc")
         if frames.sizes["frame"]:
             write_particles_vtu(frames, out / "particles.vtu", thermal=None if heat is None else heat.thermal)
+            write_particles_series(frames, out / "particles.pvd")
     wall.pop("cpu", None)
     wall["total"] = _time.perf_counter() - wall0
     sim = dem.sim

@@ -4,9 +4,15 @@ Both files share the container frame: axis at x = y = 0, inner face of the botto
 metres, so they overlay in ParaView without a transform.
 
 * ``particles.vtu`` (:func:`write_particles_vtu`): one VTK vertex cell per particle at a
-  frame of frames.nc (the pipeline writes the last one), point data ``radius`` (m),
-  ``velocity`` (m/s, lab frame), ``speed`` (m/s), ``kinetic_energy`` (J, translational, lab
-  frame) and, when the heat stage ran, ``temperature`` (K). Show them with ParaView's
+  frame of frames.nc (the pipeline writes the last one), point data ``id`` (the particle
+  index of every other output), ``radius`` (m), ``velocity`` (m/s, lab frame), ``speed``
+  (m/s), ``kinetic_energy`` (J, translational, lab frame), ``spin`` (rad/s),
+  ``wall_contact_force`` (N, the walls' force on the particle) and, when the heat stage ran,
+  ``temperature`` (K).
+* ``particles.pvd`` (:func:`write_particles_series`): every frame of frames.nc (one drive
+  period) as ``particles/particles_NNNN.vtu`` with the same point data but the temperature,
+  in a ParaView collection whose time values are the frames' times (s): open the ``.pvd``
+  and press play. Show them with ParaView's
   "Point Gaussian" representation scaled by ``radius`` (or a Glyph filter, sphere, scale by
   ``radius`` times 2). The temperature is the heat run's final particle temperature, hours
   of shaking after the DEM window: it is painted on the frame's positions, which the heat
@@ -45,12 +51,14 @@ def _write(mesh: meshio.Mesh, path) -> Path:
 
 
 def particles_mesh(positions, radius, *, velocity=None, kinetic_energy=None, speed=None,
-                   temperature=None) -> meshio.Mesh:
+                   temperature=None, spin=None, wall_contact_force=None) -> meshio.Mesh:
     """Particles as vertex cells with their per-particle data as point data (SI units)."""
     x = np.asarray(positions, dtype=np.float64)
     n = x.shape[0]
-    data = {"radius": np.broadcast_to(np.asarray(radius, np.float64), (n,)).copy()}
+    data = {"id": np.arange(n, dtype=np.int64),
+            "radius": np.broadcast_to(np.asarray(radius, np.float64), (n,)).copy()}
     for name, val in (("velocity", velocity), ("speed", speed), ("kinetic_energy", kinetic_energy),
+                      ("spin", spin), ("wall_contact_force", wall_contact_force),
                       ("temperature", temperature)):
         if val is not None:
             arr = np.asarray(val, dtype=np.float64)
@@ -68,15 +76,39 @@ def particle_temperature(thermal: xr.Dataset | None, n: int):
     return t if t.shape == (n,) else None
 
 
+def _frame_mesh(frames: xr.Dataset, frame: int, temperature=None) -> meshio.Mesh:
+    f = frames.isel(frame=frame)
+    optional = {name: f[name].values for name in ("spin", "wall_contact_force") if name in f}
+    return particles_mesh(f.position.values, frames.radius.values, velocity=f.velocity.values,
+                          speed=f.speed.values, kinetic_energy=f.kinetic_energy.values,
+                          temperature=temperature, **optional)
+
+
 def write_particles_vtu(frames: xr.Dataset, path, *, frame: int = -1,
                         thermal: xr.Dataset | None = None) -> Path:
     """particles.vtu from one frame of frames.nc (default the last)."""
-    f = frames.isel(frame=frame)
-    n = frames.sizes["particle"]
-    mesh = particles_mesh(f.position.values, frames.radius.values, velocity=f.velocity.values,
-                          speed=f.speed.values, kinetic_energy=f.kinetic_energy.values,
-                          temperature=particle_temperature(thermal, n))
-    return _write(mesh, path)
+    return _write(_frame_mesh(frames, frame, particle_temperature(thermal, frames.sizes["particle"])), path)
+
+
+def write_particles_series(frames: xr.Dataset, path) -> Path:
+    """``path`` (a .pvd collection) and one .vtu per frame in the folder beside it named
+    after it (particles.pvd -> particles/particles_NNNN.vtu); the collection is written last,
+    so it never names a frame that is not there."""
+    from xml.sax.saxutils import quoteattr
+
+    path = Path(path)
+    folder = path.with_suffix("")
+    folder.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for k in range(frames.sizes["frame"]):
+        name = f"{folder.name}_{k:04d}.vtu"
+        _write(_frame_mesh(frames, k), folder / name)
+        t = float(frames.time.values[k])
+        rows.append(f'    <DataSet timestep="{t!r}" group="" part="0" file={quoteattr(f"{folder.name}/{name}")}/>')
+    text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+            "  <Collection>\n" + "\n".join(rows) + "\n  </Collection>\n</VTKFile>\n")
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    return path
 
 
 def _grid_index(values: np.ndarray, tol: float):

@@ -55,6 +55,7 @@ class FrameRecorder:
         self._done = False
         self.stride = 1
         self.times, self.container_z, self.x, self.v = [], [], [], []
+        self.w, self.wall_force = [], []
 
     @property
     def done(self) -> bool:
@@ -86,6 +87,8 @@ class FrameRecorder:
         self.container_z.append(zc)
         self.x.append(x.astype(np.float32))
         self.v.append(np.asarray(s.v, dtype=np.float32))
+        self.w.append(np.asarray(s.w, dtype=np.float32))
+        self.wall_force.append(np.asarray(s.wall_force_on_particles, dtype=np.float64).sum(axis=1).astype(np.float32))
 
     def dataset(self) -> xr.Dataset:
         """frames.nc: dims frame, particle, component; SI units in ``units`` attributes."""
@@ -94,6 +97,8 @@ class FrameRecorder:
         t = np.array(self.times, dtype=np.float64)
         x = np.stack(self.x) if k else np.zeros((0, n, 3), np.float32)
         v = np.stack(self.v) if k else np.zeros((0, n, 3), np.float32)
+        w = np.stack(self.w) if k else np.zeros((0, n, 3), np.float32)
+        fw = np.stack(self.wall_force) if k else np.zeros((0, n, 3), np.float32)
         v64 = v.astype(np.float64)
         speed2 = np.einsum("fij,fij->fi", v64, v64)
         ke = 0.5 * self.mass[None, :] * speed2
@@ -119,6 +124,10 @@ class FrameRecorder:
                           a("m s-1", "particle speed (lab frame)")),
                 "kinetic_energy": (("frame", "particle"), ke.astype(np.float32),
                                    a("J", "translational kinetic energy of each particle, m |v|^2 / 2 (lab frame)")),
+                "spin": (("frame", "particle", "component"), w, a("rad s-1", "particle angular velocity")),
+                "wall_contact_force": (("frame", "particle", "component"), fw,
+                                       a("N", "force of the walls (bottom, side, lid) on each particle at the frame; "
+                                         "particle-particle contact forces are not recorded per frame")),
                 "container_z": (("frame",), np.array(self.container_z, dtype=np.float64),
                                 a("m", "container displacement z_c (lab frame)")),
                 "radius": (("particle",), self.radius.copy(), a("m", "particle radius")),

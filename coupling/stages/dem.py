@@ -243,8 +243,9 @@ def _case_key(case) -> str:
 # stored under their modules' new names (coupling.record, coupling.stages). 5: the series and
 # window recorders moved to coupling.record, the sound recorder's plan is a SoundPlan, the
 # Simulation's predicted velocities and spins are stored as v_pred, w_pred, and the sound
-# recorder holds its propagation medium (acoustic.sources.Air, the case's air).
-CHECKPOINT_FORMAT = 5
+# recorder holds its propagation medium (acoustic.sources.Air, the case's air). 6: the frame
+# recorder keeps spins and wall contact forces.
+CHECKPOINT_FORMAT = 6
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
 

@@ -200,6 +200,29 @@ def test_particles_vtu_round_trip(run):
     np.testing.assert_allclose(m.point_data["kinetic_energy"], f.kinetic_energy.values, rtol=1e-7)
     assert m.point_data["velocity"].shape == (n, 3)
     np.testing.assert_array_equal(m.point_data["temperature"], th.particle_temperature_final.values)
+    np.testing.assert_array_equal(m.point_data["id"], np.arange(n))
+    np.testing.assert_array_equal(m.point_data["spin"], f.spin.values)
+    np.testing.assert_array_equal(m.point_data["wall_contact_force"], f.wall_contact_force.values)
+
+
+def test_particles_pvd_is_every_frame_in_time_order(run):
+    import xml.etree.ElementTree as ET
+    case, result = run
+    d = result.directory
+    frames = xr.load_dataset(d / "frames.nc")
+    sets = ET.parse(d / "particles.pvd").getroot().find("Collection").findall("DataSet")
+    assert len(sets) == frames.sizes["frame"] > 1
+    assert [float(s.get("timestep")) for s in sets] == frames.time.values.tolist()
+    for k in (0, len(sets) - 1):
+        m = meshio.read(d / sets[k].get("file"))
+        np.testing.assert_allclose(m.points, frames.position.values[k], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(m.point_data["spin"], frames.spin.values[k])
+        assert "temperature" not in m.point_data   # the heat run's end belongs to the last frame only
+    # frames.nc's wall forces are the walls' force on the balls (not the balls' on the walls):
+    # contacts only push, so with this shallow bed never at the lid their z sum is never downward
+    fz = frames.wall_contact_force.sel(component="z").sum("particle").values
+    weight = float(frames.mass.sum()) * case.dem.gravity
+    assert fz.mean() > 0 and (fz >= -1e-9 * weight).all()
 
 
 def _signed(p, a, b, c, d):

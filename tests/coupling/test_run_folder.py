@@ -117,7 +117,7 @@ def test_a_dem_only_rerun_removes_what_an_earlier_run_left(finished, tmp_path):
     r = run_case(resolve_case(small_case("done")), tmp_path / "out", progress=False)
     left = {p.name for p in folder.iterdir()}
     assert left == {".lock", "dem.nc", "energy.nc", "frames.nc", "ke_profile.png", "manifest.json",
-                    "particles.vtu"}, left
+                    "particles.vtu", "particles.pvd", "particles"}, left
     assert r.manifest["status"] == "ok"
 
 
