@@ -1,5 +1,7 @@
 # graindamp: bootstrap a local virtual environment and run the project from it.
-#   make venv   create .venv (if missing) and install -e '.[test]' (only when pyproject.toml changed)
+#   make venv   create .venv (if missing) and install requirements.lock, then -e . (only when
+#               pyproject.toml or requirements.lock changed); uv installs them, pip if uv cannot
+#   make lock   re-resolve requirements.lock from pyproject.toml (after changing a dependency)
 #   make run    quickstart case
 #   make test   pytest (never runs bench/)
 #   make bench  every bench/*.py script, one after another
@@ -12,7 +14,7 @@ VPY   := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
 .DEFAULT_GOAL := test
-.PHONY: venv run test bench clean distclean
+.PHONY: venv lock run test bench clean distclean
 
 venv: $(STAMP)
 
@@ -21,10 +23,22 @@ venv: $(STAMP)
 $(VPY):
 	$(PY) -m venv $(VENV)
 
-$(STAMP): pyproject.toml | $(VPY)
-	$(VPY) -m pip install --upgrade pip
-	$(VPY) -m pip install -e '.[test]'
+# requirements.lock pins every package, direct or not, to what pip resolved from pyproject.toml's
+# pins (uv pip compile --universal: one file for Python 3.11 and 3.12): a cold install is the
+# same set on every machine. uv installs it 8x faster than pip on this machine (docs in README).
+UV_VERSION := 0.13.15
+UV         := $(VENV)/bin/uv
+
+$(STAMP): pyproject.toml requirements.lock | $(VPY)
+	$(VPY) -m pip install -q uv==$(UV_VERSION) \
+	  && $(UV) pip install --python $(VPY) -r requirements.lock \
+	  && $(UV) pip install --python $(VPY) --no-deps -e . \
+	  || { $(VPY) -m pip install -r requirements.lock && $(VPY) -m pip install --no-deps -e .; }
 	touch $@
+
+lock: | $(VPY)
+	$(VPY) -m pip install -q uv==$(UV_VERSION)
+	$(UV) pip compile pyproject.toml --extra test --universal --python-version 3.11 -o requirements.lock
 
 run: venv
 	$(VENV)/bin/graindamp run cases/quickstart.toml
