@@ -53,7 +53,7 @@ def ir_image(container, temperature: np.ndarray, n_height: int = 48,
         coords={"height": ("height", z, {"units": "m", "long_name": "height above the inner bottom face"}),
                 "angle": ("angle", angle, {"units": "degree", "long_name": "azimuth"})},
         attrs={"units": "K", "long_name": "outer side-wall surface temperature (virtual IR)",
-               "note": "axisymmetric model: values do not depend on angle"})
+               "note": "axisymmetric model: values do not depend on angle", "outer_radius": g.outer_radius})
 
 
 def bed_top_image(positions: np.ndarray, radius, temperature: np.ndarray,
@@ -93,18 +93,36 @@ def save_ir_png(image: xr.DataArray, path, title: str | None = None,
     path.parent.mkdir(parents=True, exist_ok=True)
     fig = Figure(figsize=(6.0, 4.0), dpi=120)
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
     dim_y, dim_x = image.dims
     xs, ys = image[dim_x].values, image[dim_y].values
-    scale_x = 1.0 if dim_x == "angle" else 1e3
     data = image.values - 273.15
-    mesh = ax.pcolormesh(xs * scale_x, ys * 1e3, data, shading="nearest", cmap="inferno",
-                         vmin=None if vmin is None else vmin - 273.15,
-                         vmax=None if vmax is None else vmax - 273.15)
-    ax.set_xlabel("angle (degree)" if dim_x == "angle" else f"{dim_x} (mm)")
-    ax.set_ylabel(f"{dim_y} (mm)")
-    if dim_x != "angle":
+    lim = dict(vmin=None if vmin is None else vmin - 273.15, vmax=None if vmax is None else vmax - 273.15)
+    if dim_x == "angle" and "outer_radius" in image.attrs:
+        # an axisymmetric wall seen by a camera: the front half of the cylinder projected onto
+        # the image plane (x = R sin θ), beside the temperature against height that it shows
+        fig.set_size_inches(7.5, 4.0)
+        ax, side = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 2]})
+        r = float(image.attrs["outer_radius"])
+        theta = (np.arange(96) + 0.5) / 96 * math.pi - 0.5 * math.pi
+        prof = data.mean(axis=1)
+        mesh = ax.pcolormesh(r * np.sin(theta) * 1e3, ys * 1e3, np.repeat(prof[:, None], theta.size, axis=1),
+                             shading="nearest", cmap="inferno", **lim)
         ax.set_aspect("equal")
+        ax.set_xlabel("projected width, camera view (mm)")
+        ax.set_ylabel(f"{dim_y} (mm)")
+        side.plot(prof, ys * 1e3, color="k", lw=1.2)
+        side.set_xlabel("temperature (°C)")
+        side.set_ylim(ax.get_ylim())
+        side.grid(True, alpha=0.3)
+        side.set_title("profile (axisymmetric model:\nthe same at every angle)", fontsize=8)
+    else:
+        ax = fig.add_subplot(1, 1, 1)
+        mesh = ax.pcolormesh(xs * (1.0 if dim_x == "angle" else 1e3), ys * 1e3, data, shading="nearest",
+                             cmap="inferno", **lim)
+        ax.set_xlabel("angle (degree)" if dim_x == "angle" else f"{dim_x} (mm)")
+        ax.set_ylabel(f"{dim_y} (mm)")
+        if dim_x != "angle":
+            ax.set_aspect("equal")
     fig.colorbar(mesh, ax=ax, label="temperature (°C)")
     ax.set_title(title or image.attrs.get("long_name", ""), fontsize=9)
     fig.tight_layout()

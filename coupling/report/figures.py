@@ -282,6 +282,18 @@ def map_axes(sweep: xr.Dataset):
     return x, y
 
 
+def axis_label(dim: str) -> str:
+    """An axis title for a swept key: the quantity's symbol and unit, not the key's words."""
+    d = dim.lower()
+    if "frequency" in d:
+        return "drive frequency f (Hz)"
+    if "gamma" in d:
+        return "reduced acceleration Γ = Aω²/g"
+    if "diameter" in d:
+        return "particle diameter d (m)"
+    return _label(dim)
+
+
 def _coord_label(dim: str, value) -> str:
     short = {"frequency": "f", "gamma": "Γ"}
     name = next((v for k, v in short.items() if k in dim.lower()), _label(dim.split("_")[-1]))
@@ -327,11 +339,11 @@ def state_map_figure(sweep: xr.Dataset, path, title: str = "") -> Path:
                     va="center", fontsize=7)
     xv = sweep[xd].values
     ax.set_xticks(range(nx), [f"{v:g}" if np.issubdtype(np.asarray(xv).dtype, np.number) else str(v) for v in xv])
-    ax.set_xlabel(_label(xd) + (" (Hz)" if "frequency" in xd.lower() else ""))
+    ax.set_xlabel(axis_label(xd))
     if yd is not None:
         yv = sweep[yd].values
         ax.set_yticks(range(ny), [f"{v:g}" if np.issubdtype(np.asarray(yv).dtype, np.number) else str(v) for v in yv])
-        ax.set_ylabel(_label(yd))
+        ax.set_ylabel(axis_label(yd))
     else:
         ax.set_yticks([])
     sub = ", ".join(_coord_label(d, sweep[d].values[0]) for d in other)
