@@ -640,6 +640,7 @@ def combine(sweep: Sweep, out_dir, records: list[dict]):
     status = np.full(shape, "", dtype=object)
     message = np.full(shape, "", dtype=object)
     state = np.full(shape, "", dtype=object)
+    reason = np.full(shape, "", dtype=object)
     wall = np.full(shape, np.nan)
     pieces = []
     for point, rec in zip(sweep.points, records):
@@ -652,6 +653,7 @@ def combine(sweep: Sweep, out_dir, records: list[dict]):
         except (OSError, ValueError, RuntimeError) as exc:
             raise run_folder.OutputError(path, f"cannot read ({' '.join(str(exc).split())[:160]})") from None
         state[point.index] = str(energy.attrs.get("vibration_state", ""))
+        reason[point.index] = str(energy.attrs.get("share_reason", ""))
         energy.attrs = {}
         # dims without labels (e.g. period) get integer labels, so that points with more or
         # fewer entries (a sweep over drive.analysis_periods) align and pad with NaN
@@ -667,6 +669,8 @@ def combine(sweep: Sweep, out_dir, records: list[dict]):
         status=(dims, status.astype(str), {"long_name": "point status: ok | unstable | failed | interrupted"}),
         message=(dims, message.astype(str), {"long_name": "instability diagnosis or error of a point that is not ok"}),
         vibration_state=(dims, state.astype(str), {"long_name": "vibration state (energy.nc attribute); '' when not ok"}),
+        share_reason=(dims, reason.astype(str), {"long_name": "why the point's shares are NaN (energy.nc "
+                                                  "attribute share_reason); '' when defined or not ok"}),
         wall_time=(dims, wall, {"units": "s", "long_name": "wall time of the point's run (manifest wall_time.total)"}),
     )
     for a in sweep.axes:

@@ -5,8 +5,10 @@ and contact, stored energy, spring exchange, closure) from dem.nc's series; the 
 stages read it (window bounds, input power). :func:`energy_file` then assembles the file in a
 fixed order: the books, the impedance-head response and the vibration state
 (coupling.analysis.vibration, .states), the sound radiated by band and path (from
-acoustic.nc), the heat terms (from the heat stage), and the shares in both views
-(coupling.analysis.share). A new energy.nc variable goes into one of these steps here.
+acoustic.nc), the heat terms (from the heat stage), the 95 % half-widths of the powers from the
+window's response blocks (coupling.analysis.blocks), the paper's ratios
+(coupling.analysis.paper_ratios) and the energy distribution (coupling.analysis.share). A new
+energy.nc variable goes into one of these steps here.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from coupling.analysis.share import input_energy_paper, with_share
+from coupling.analysis.blocks import response_blocks, window_verdict, with_power_intervals
+from coupling.analysis.paper_ratios import input_energy_paper, with_paper_ratios
+from coupling.analysis.share import with_share
 from coupling.analysis.states import classify, state_metrics
 from coupling.analysis.vibration import response_variables
 from dem.ledger import CONTACTS, MECHANISMS
@@ -108,10 +112,16 @@ def energy_file(books: xr.Dataset, series: xr.Dataset, case, *, bed_mass: float,
     driven = case.drive.frequency > 0
     if driven and case.drive.analysis_periods >= 1:
         energy = with_response(energy, series, case, bed_mass=bed_mass, samples_per_period=samples_per_period)
+    verdict = window_verdict(energy)
+    blocks = response_blocks(series, samples_per_period, verdict.multiple) if driven else None
+    if blocks is not None and blocks.count:
+        energy = with_power_intervals(energy, blocks)
     if acoustic is not None:
         energy = with_sound(energy, acoustic)
     if heat is not None:
         energy = with_heat(energy, heat)
     if driven:
-        energy = with_share(energy, case, input_energy_paper(series, bed_mass, case.drive.frequency))
+        energy = with_paper_ratios(energy, case, input_energy_paper(series, bed_mass, case.drive.frequency))
+    if blocks is not None:
+        energy = with_share(energy, blocks, verdict)
     return energy

@@ -1,20 +1,40 @@
-"""The energy distribution share[view, form] (docs/physics.md §7): the paper's view and the ledger's.
+"""The energy distribution of a steady analysis window, from the ledger (docs/physics.md §7).
 
-The two views answer different questions and are never forced to agree:
+Over the window the ledger balances exactly as
 
-* paper: the shares as the paper measures them: α_c = cot φ (eq. 19), α_a = Q_A / Q
-  (eq. 28), α_h = Q_H / Q (eq. 36) with Q_H from virtual thermometers, α_o = 1 − the rest;
-  Q is the paper's eq. 38 input energy, Σ over periods of ½ m v̄² (m the bed mass, v̄ the
-  container's mean speed over the period), not the work the shaker does.
-* ledger: fractions of the true input work W_in from the DEM ledger: collision = contact
-  dissipation less the part radiated as sound, acoustic = sound radiated to the room,
-  other = W_in − dissipation (change of stored mechanical energy, spring exchange, closure
-  residual), and thermal = heat still stored at the end of the heat run over the input
-  energy of that run. Collision, acoustic and other sum to 1; thermal is the part of the
-  collision share that stays as heat, so it is not added to them.
+    W_in = ΣD + ΔE + X + r
 
-A share whose physics did not run is NaN, and so is the paper view's α_o then; with no input
-work (a bed the container never touches) every ledger share is NaN too.
+(input work, dissipation by mechanism and contact, stored-energy change, net spring-stiffness
+exchange of the Mindlin tangential springs, closure residual). X < 0 is energy the springs
+*release* (their stiffness rises with the overlap while they are loaded): a source beside the
+input work, not a sink. So the distribution is taken over the energy supplied
+
+    E = W_in + max(−X, 0)
+
+and its rows (``share[form]``), which sum to 1 exactly, are
+
+    collision        (ΣD − Q_A) / E, broken down as ``collision_share[mechanism, contact]``
+    acoustic         Q_A / E (sound radiated to the room; NaN when acoustics did not run, and
+                     then collision keeps the whole ΣD)
+    spring_exchange  max(X, 0) / E  (energy the springs absorbed; 0 when they released)
+    other            (ΔE + r) / E   (stored-energy change and closure residual)
+
+``spring_release_share`` = max(−X, 0) / E is the part of E the springs supplied (the input work
+supplied the rest). The sound model does not resolve mechanisms, so Q_A is taken out of every
+collision entry in proportion to its dissipation. ``thermal_share`` = heat_stored /
+heat_generated at the end of the heat run is the part of the collision share still stored as
+heat; it is not added to the rows.
+
+Each row has a 95 % half-width (``share_half_width[form]``, ``collision_share_half_width``):
+the delta-method interval of a ratio (coupling.analysis.intervals.ratio_interval) over the
+window's response blocks (coupling.analysis.blocks), every row of a window with the batch size
+of the block supplies. Q_A is known only for the whole window, so the acoustic row's blocks
+take it in proportion to each block's dissipation: its half-width leaves out how the
+sound-to-dissipation ratio itself varies.
+
+A distribution is a property of a steady state: where the window is not steady, or the input
+work is ≤ 0, every share and half-width is NaN and the global attribute ``share_reason`` says
+why ("" where the shares are defined).
 """
 
 from __future__ import annotations
@@ -22,55 +42,100 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-VIEWS = ["paper", "ledger"]
-FORMS = ["collision", "acoustic", "thermal", "other"]
+from coupling.analysis.blocks import HALF_WIDTH_SUFFIX, Blocks, Verdict, half_width_attrs
+from coupling.analysis.intervals import batch_size, ratio_interval
+
+FORMS = ["collision", "acoustic", "spring_exchange", "other"]
 
 DEFINITIONS = {
-    "paper/collision": "loss_factor = cot(phi), paper eq. 19",
-    "paper/acoustic": "acoustic_energy (all bands, both paths) / input_energy_paper over the analysis window, eq. 28",
-    "paper/thermal": "heat_stored_paper / (input_energy_paper scaled to thermal.duration), eq. 36",
-    "paper/other": "1 - the three above, eq. 37",
-    "ledger/collision": "(sum of dissipation - acoustic_energy) / input_work over the analysis window",
-    "ledger/acoustic": "acoustic_energy / input_work over the analysis window",
-    "ledger/thermal": "heat_stored / heat_input_energy at the end of the heat run (part of collision)",
-    "ledger/other": "(input_work - sum of dissipation) / input_work",
+    "energy_supplied": "input_work + max(-sum(spring_stiffness_exchange), 0)",
+    "collision": "(sum of dissipation - sum of acoustic_energy) / energy_supplied",
+    "acoustic": "sum of acoustic_energy / energy_supplied (NaN when acoustics did not run)",
+    "spring_exchange": "max(sum(spring_stiffness_exchange), 0) / energy_supplied",
+    "other": "(stored_energy_change + closure_residual) / energy_supplied",
 }
 
 
-def input_energy_paper(series: xr.Dataset, bed_mass: float, frequency: float) -> float:
-    """Eq. 38 over the analysis window: n periods × ½ m v̄², v̄ = mean |v_c| over the window."""
-    v = np.abs(series.container_v.values[:-1])  # samples span whole periods: drop the closing one
-    t = series.time.values
-    periods = (t[-1] - t[0]) * frequency
-    return float(periods * 0.5 * bed_mass * np.mean(v) ** 2) if v.size else float("nan")
+def share_reason(energy: xr.Dataset, verdict: Verdict) -> str:
+    """Why the window has no distribution ("" when it has one)."""
+    reasons = []
+    if not verdict.steady:
+        reasons.append(f"window not steady ({verdict.reason})")
+    w_in = float(energy.input_work)
+    if not w_in > 0:
+        reasons.append(f"input work {w_in:.3g} J ≤ 0: the container did no net work on the bed over the window")
+    return "; ".join(reasons)
 
 
-def share_variables(energy: xr.Dataset, case, q_paper: float) -> dict:
-    """``share`` and ``input_energy_paper`` for energy.nc."""
+def _sum(energy: xr.Dataset, name: str) -> float:
+    return float(energy[name].sum()) if name in energy else float("nan")
+
+
+def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
+    """``energy_supplied``, ``share[form]``, ``collision_share[mechanism, contact]``,
+    ``spring_release_share``, ``thermal_share`` and the half-widths (module docstring)."""
     nan = float("nan")
-    get = lambda name: float(energy[name]) if name in energy else nan
-    w_in = get("input_work")
-    dissipated = float(energy.dissipation.sum())
-    sound = float(energy.acoustic_energy.sum()) if "acoustic_energy" in energy else nan
-    window = float(energy.attrs.get("window_end", nan)) - float(energy.attrs.get("window_start", nan))
-    q_run = q_paper * case.thermal.duration / window if window > 0 else nan
-    # a share of nothing is undefined, not an error: a zero-gravity bed the container never
-    # touches gets no input work and no heat
-    ratio = lambda a, b: a / b if b else nan
-    paper = [get("loss_factor"), ratio(sound, q_paper), ratio(get("heat_stored_paper"), q_run)]
-    paper.append(1.0 - sum(paper))
-    heat_in = get("heat_input_energy")
-    sound_or_zero = 0.0 if np.isnan(sound) else sound
-    ledger = [ratio(dissipated - sound_or_zero, w_in), ratio(sound, w_in), ratio(get("heat_stored"), heat_in),
-              ratio(w_in - dissipated, w_in)]
-    attrs = {"units": "1", "long_name": "energy distribution: share of the input energy by form",
-             **{f"definition_{k.replace('/', '_')}": v for k, v in DEFINITIONS.items()}}
+    diss = energy.dissipation
+    d_total = float(diss.sum())
+    x = float(energy.spring_stiffness_exchange.sum())
+    released = max(-x, 0.0)
+    supplied = float(energy.input_work) + released
+    sound = _sum(energy, "acoustic_energy")
+    sound0 = 0.0 if np.isnan(sound) else sound
+    keep = 1.0 - sound0 / d_total if d_total > 0 else 1.0  # part of each dissipation term not radiated
+    heat = (float(energy.heat_stored) / float(energy.heat_generated)
+            if {"heat_stored", "heat_generated"} <= set(energy.variables) and float(energy.heat_generated) > 0
+            else nan)
+    values = {"collision": (d_total - sound0) / supplied, "acoustic": sound / supplied,
+              "spring_exchange": max(x, 0.0) / supplied,
+              "other": float(energy.stored_energy_change + energy.closure_residual) / supplied}
+    by_mechanism = diss.values * keep / supplied
+    hw = {f: nan for f in FORMS}
+    hw_mech = np.full(diss.shape, nan)
+    batch = 0
+    if blocks.count:
+        b_x = blocks.spring_exchange.sum(axis=1)
+        b_d = blocks.dissipation.sum(axis=(1, 2))
+        denominator = blocks.input_work + (-b_x if x < 0 else 0.0)
+        batch = batch_size(denominator)
+        interval = lambda numerator: ratio_interval(numerator, denominator, size=batch).half_width
+        numerators = {"collision": b_d * keep, "spring_exchange": b_x if x > 0 else np.zeros_like(b_x),
+                      "other": blocks.input_work - b_d - b_x,
+                      "acoustic": sound * b_d / d_total if d_total > 0 and np.isfinite(sound) else None}
+        hw.update({f: interval(n) for f, n in numerators.items() if n is not None})
+        for i in np.ndindex(*diss.shape):
+            hw_mech[i] = interval(blocks.dissipation[(slice(None),) + i] * keep)
+    if reason:
+        values = {f: nan for f in values}
+        hw = {f: nan for f in hw}
+        by_mechanism, hw_mech, heat = by_mechanism * nan, hw_mech * nan, nan
+    share_attrs = {"units": "1", "long_name": "energy distribution of the analysis window: share of the energy "
+                   "supplied by form (rows sum to 1)", "ancillary_variables": "share" + HALF_WIDTH_SUFFIX,
+                   **{f"definition_{k}": v for k, v in DEFINITIONS.items()}}
+    mech_attrs = {"units": "1", "long_name": "collision share by mechanism and contact class: dissipation less "
+                  "its part of the radiated sound, over energy_supplied (sums to share[collision])",
+                  "ancillary_variables": "collision_share" + HALF_WIDTH_SUFFIX}
+    hw_extra = {"batch_size": batch, "denominator": "energy supplied per response block"}
     return {
-        "share": (("view", "form"), np.array([paper, ledger]), attrs),
-        "input_energy_paper": ((), q_paper, {"units": "J", "long_name": "paper eq. 38 input energy Q over the "
-                                             "analysis window: periods x 1/2 m_bed mean(|v_c|)^2"}),
+        "energy_supplied": ((), supplied, {"units": "J", "long_name": "energy supplied over the analysis window: "
+                                           "input work + energy released by the tangential springs",
+                                           "definition": DEFINITIONS["energy_supplied"]}),
+        "share": (("form",), np.array([values[f] for f in FORMS]), share_attrs),
+        "share" + HALF_WIDTH_SUFFIX: (("form",), np.array([hw[f] for f in FORMS]),
+                                      half_width_attrs(share_attrs, **hw_extra)),
+        "collision_share": (diss.dims, by_mechanism, mech_attrs),
+        "collision_share" + HALF_WIDTH_SUFFIX: (diss.dims, hw_mech, half_width_attrs(mech_attrs, **hw_extra)),
+        "spring_release_share": ((), nan if reason else released / supplied,
+                                 {"units": "1", "long_name": "part of energy_supplied released by the tangential "
+                                  "springs (a source beside the input work, not a row of share)"}),
+        "thermal_share": ((), heat, {"units": "1", "long_name": "heat still stored at the end of the heat run over "
+                                     "heat_generated: the part of the collision share that stays as heat (not "
+                                     "added to share)"}),
     }
 
 
-def with_share(energy: xr.Dataset, case, q_paper: float) -> xr.Dataset:
-    return energy.assign(share_variables(energy, case, q_paper)).assign_coords(view=VIEWS, form=FORMS)
+def with_share(energy: xr.Dataset, blocks: Blocks, verdict: Verdict) -> xr.Dataset:
+    reason = share_reason(energy, verdict)
+    energy = energy.assign(share_variables(energy, blocks, reason)).assign_coords(form=FORMS)
+    energy.attrs["share_reason"] = reason
+    return energy

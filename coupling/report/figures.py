@@ -16,7 +16,8 @@ import xarray as xr  # noqa: E402
 
 from coupling.output.figures import save_figure  # noqa: E402
 
-FORM_COLOURS = {"collision": "tab:blue", "acoustic": "tab:orange", "thermal": "tab:red", "other": "tab:gray"}
+FORM_COLOURS = {"collision": "tab:blue", "acoustic": "tab:orange", "spring_exchange": "tab:olive",
+                "thermal": "tab:red", "other": "tab:gray"}
 CONTACT_LABELS = {"particle_particle": "particle–particle", "particle_wall": "particle–wall"}
 STATES = ["solid-like", "micro-vibration", "intermediate", "strong", "gas-like"]
 STATE_COLOURS = ["#4c72b0", "#64b5cd", "#55a868", "#dd8452", "#c44e52"]
@@ -93,53 +94,54 @@ def _forms(share: xr.DataArray):
     return [str(f) for f in share.form.values]
 
 
-def thermal_is_nested(values: dict) -> bool:
-    """Whether a view's thermal share is part of its collision share rather than beside it.
-
-    The ledger view's collision, acoustic and other close to 1 on their own and its thermal
-    share is the part of collision still stored as heat (coupling/analysis/share.py); the paper's
-    four forms sum to 1 (α_o = 1 − the rest). Read from the numbers, not from the view name,
-    so that a view defined either way is drawn truthfully."""
-    rest = [values.get(f, np.nan) for f in ("collision", "acoustic", "other")]
-    finite = [v for v in rest if np.isfinite(v)]
-    t = values.get("thermal", np.nan)
-    return bool(finite) and np.isfinite(t) and abs(sum(finite) - 1.0) < 1e-6 and abs(t) > 1e-12
-
-
-def _share_bar(ax, x: float, values: dict, forms, width: float, legend: bool, labels: bool = False):
-    """One view's shares (fractions) as a stacked bar in per cent."""
-    nested = thermal_is_nested(values)
-    parts = [(_label(f), 100.0 * values[f], FORM_COLOURS.get(f, f"C{k}")) for k, f in enumerate(forms)
-             if not (nested and f == "thermal")]
+def _share_bar(ax, x: float, values: dict, errors: dict, thermal: float, width: float, legend: bool,
+               labels: bool = False):
+    """One window's distribution (fractions) as a stacked bar in per cent, each row's 95 %
+    half-width as an error bar at the top of its segment, and the thermal share (part of
+    collision, coupling.analysis.share) as a hatched bar inside the collision segment."""
+    forms = list(values)
+    parts = [(_label(f), 100.0 * values[f], FORM_COLOURS.get(f, f"C{k}")) for k, f in enumerate(forms)]
     _stack(ax, x, parts, width=width, legend=legend)
-    if nested:
-        t = 100.0 * values["thermal"]
+    up = 0.0
+    for f, (lab, val, _) in zip(forms, parts):
+        if not np.isfinite(val) or val <= 0:
+            continue
+        e = 100.0 * errors.get(f, np.nan)
+        if np.isfinite(e) and e > 0:
+            ax.errorbar(x + 0.25 * width, up + val, yerr=e, fmt="none", ecolor="black", elinewidth=0.8, capsize=2)
+        if labels and val >= 4.0:
+            ax.text(x, up + val / 2, f"{val:.1f}", ha="center", va="center", fontsize=7, color="white")
+        up += val
+    if np.isfinite(thermal) and thermal > 0 and np.isfinite(values.get("collision", np.nan)):
+        t = 100.0 * thermal * values["collision"]
         ax.bar(x, t, width * 0.5, bottom=0.0, facecolor="none", edgecolor=FORM_COLOURS["thermal"], hatch="///",
                linewidth=1.0, label="thermal (part of collision)" if legend else None)
-    if labels:
-        up = 0.0
-        for lab, val, _ in parts:
-            if np.isfinite(val) and val > 0:
-                if val >= 4.0:
-                    ax.text(x + 0.32 * width if nested and lab == "collision" else x, up + val / 2, f"{val:.1f}",
-                            ha="center", va="center", fontsize=7, color="white")
-                up += val
-    return nested
 
 
-def share_figure(share: xr.DataArray, path, title: str = "") -> Path:
-    """Stacked shares of the input energy, one bar per view (paper, ledger): paper Fig. 5d."""
+def _point(energy: xr.Dataset) -> tuple[dict, dict, float]:
+    share = energy.share
+    err = energy.get("share_half_width")
+    values = {f: float(share.sel(form=f)) for f in _forms(share)}
+    errors = {f: float(err.sel(form=f)) for f in _forms(share)} if err is not None else {}
+    thermal = float(energy.thermal_share) if "thermal_share" in energy else float("nan")
+    return values, errors, thermal
+
+
+def share_figure(energy: xr.Dataset, path, title: str = "") -> Path:
+    """The ledger's energy distribution of the window as one stacked bar with 95 % intervals
+    (paper Fig. 5d's bar; the paper's own ratios are not a distribution and are not drawn)."""
     path = Path(path)
     fig, ax = plt.subplots(figsize=(4.8, 4.4))
-    views = [str(v) for v in share.view.values]
-    forms = _forms(share)
-    for i, v in enumerate(views):
-        values = {f: float(share.sel(view=v, form=f)) for f in forms}
-        _share_bar(ax, i, values, forms, 0.6, legend=True, labels=True)
+    values, errors, thermal = _point(energy)
+    _share_bar(ax, 0, values, errors, thermal, 0.6, legend=True, labels=True)
+    reason = str(energy.attrs.get("share_reason", ""))
+    if reason:
+        ax.text(0, 50.0, "no distribution:\n" + reason[:120], ha="center", va="center", fontsize=7, wrap=True)
     ax.axhline(0.0, color="black", lw=0.6)
     ax.axhline(100.0, color="black", lw=0.6, ls=":")
-    ax.set_xticks(range(len(views)), [f"{v} view" for v in views])
-    ax.set_ylabel("share of the input energy (%)")
+    ax.set_xticks([0], ["ledger"])
+    ax.set_xlim(-1.0, 1.0)
+    ax.set_ylabel("share of the energy supplied (%)")
     ax.set_title(title or "energy distribution", fontsize=9)
     _dedup_legend(ax)
     ax.grid(True, axis="y", alpha=0.3)
@@ -322,40 +324,41 @@ def state_map_figure(sweep: xr.Dataset, path, title: str = "") -> Path:
 
 
 def sweep_share_figure(sweep: xr.Dataset, path, title: str = "") -> Path:
-    """Stacked shares per sweep point, one panel per view (paper Fig. 6/7)."""
+    """The energy distribution at every sweep point, stacked, with 95 % intervals (paper Fig. 6/7);
+    a point without one (not steady, no input work, no result) is labelled so."""
     path = Path(path)
     share = sweep.share
-    dims = [d for d in share.dims if d not in ("view", "form")]
-    flat = share.stack(point=dims) if dims else share.expand_dims(point=[0])
+    dims = [d for d in share.dims if d != "form"]
+    stack = lambda v: v.stack(point=dims) if dims else v.expand_dims(point=[0])
+    keep = [v for v in ("share", "share_half_width", "thermal_share", "share_reason", "status") if v in sweep]
+    flat = stack(sweep[keep])
     n = flat.sizes["point"]
-    views = [str(v) for v in share.view.values]
-    forms = _forms(share)
-    fig, axes = plt.subplots(len(views), 1, figsize=(max(5.0, 0.55 * n + 2.5), 3.2 * len(views)),
-                             squeeze=False, sharex=True)
+    fig, ax = plt.subplots(1, 1, figsize=(max(5.0, 0.55 * n + 2.5), 3.6))
     # ticks name the inner swept parameters; the outer one labels each group of bars
     tick_dims = dims[1:] if len(dims) > 1 else dims
     ticks = ["\n".join(_coord_label(d, flat.isel(point=k)[d].values) for d in tick_dims) for k in range(n)]
     inner = int(np.prod([share.sizes[d] for d in dims[1:]])) if len(dims) > 1 else n
-    for ax, v in zip(axes[:, 0], views):
-        for k in range(n):
-            pt = flat.isel(point=k).sel(view=v)
-            values = {f: float(pt.sel(form=f)) for f in forms}
-            if not any(np.isfinite(x) for x in values.values()):
-                ax.text(k, 2.0, "no result", rotation=90, ha="center", va="bottom", fontsize=7)
-            _share_bar(ax, k, values, forms, 0.7, legend=True)
-        if len(dims) > 1:
-            for b in range(inner, n, inner):
-                ax.axvline(b - 0.5, color="black", lw=0.6)
-            if ax is axes[0, 0]:
-                for g, b in enumerate(range(0, n, inner)):
-                    ax.text(b + (inner - 1) / 2, 1.01, _coord_label(dims[0], share[dims[0]].values[g]),
-                            transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=8)
-        ax.axhline(0.0, color="black", lw=0.6)
-        ax.axhline(100.0, color="black", lw=0.6, ls=":")
-        ax.set_ylabel(f"{v} view: share (%)")
-        ax.grid(True, axis="y", alpha=0.3)
-        _dedup_legend(ax)
-    axes[-1, 0].set_xticks(range(n), ticks, fontsize=7)
+    for k in range(n):
+        pt = flat.isel(point=k)
+        values, errors, thermal = _point(pt)
+        if not any(np.isfinite(x) for x in values.values()):
+            ok = "status" not in pt or str(pt.status.values) in ("ok", "")
+            note = "not steady" if ok and "share_reason" in pt and "steady" in str(pt.share_reason.values) else (
+                "no distribution" if ok else "no result")
+            ax.text(k, 2.0, note, rotation=90, ha="center", va="bottom", fontsize=7)
+        _share_bar(ax, k, values, errors, thermal, 0.7, legend=True)
+    if len(dims) > 1:
+        for b in range(inner, n, inner):
+            ax.axvline(b - 0.5, color="black", lw=0.6)
+        for g, b in enumerate(range(0, n, inner)):
+            ax.text(b + (inner - 1) / 2, 1.01, _coord_label(dims[0], share[dims[0]].values[g]),
+                    transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=8)
+    ax.axhline(0.0, color="black", lw=0.6)
+    ax.axhline(100.0, color="black", lw=0.6, ls=":")
+    ax.set_ylabel("share of the energy supplied (%)")
+    ax.grid(True, axis="y", alpha=0.3)
+    _dedup_legend(ax)
+    ax.set_xticks(range(n), ticks, fontsize=7)
     fig.suptitle(title or "energy distribution across the sweep", fontsize=10, y=1.0 if len(dims) > 1 else None)
     fig.tight_layout()
     save_figure(fig, path)

@@ -85,6 +85,60 @@ def _pct(x) -> str:
     return f"{100.0 * v:.2f} %" if math.isfinite(v) else "n/a"
 
 
+def _pm(x, hw) -> str:
+    """A share and its 95 % half-width in per cent: '41.20 ± 0.35 %' (no half-width: as _pct)."""
+    try:
+        v, h = float(x), float(hw)
+    except (TypeError, ValueError):
+        return _pct(x)
+    if not math.isfinite(v) or not math.isfinite(h):
+        return _pct(v)
+    return f"{100.0 * v:.2f} ± {100.0 * h:.2f} %"
+
+
+def share_mark(reason: str) -> str:
+    """What a table shows in place of a share that is undefined: 'n/a (reason)'."""
+    return f"n/a ({reason})" if reason else "n/a"
+
+
+def distribution_rows(e: xr.Dataset) -> list[list[str]]:
+    """The ledger's energy distribution of one window: each row with its 95 % interval, the
+    collision share by mechanism and contact, the springs' release, the thermal share, the closure."""
+    if "share" not in e or "form" not in e.share.dims:
+        return []
+    reason = str(e.attrs.get("share_reason", ""))
+    hw = e.get("share_half_width")
+    cell = lambda v, h: share_mark(reason) if reason else _pm(v, h)
+    rows = [[str(f).replace("_", " "), cell(e.share.sel(form=f), hw.sel(form=f) if hw is not None else math.nan)]
+            for f in e.share.form.values]
+    rows.append(["sum of the rows", share_mark(reason) if reason else _pct(float(e.share.sum()))])
+    if "collision_share" in e:
+        c, ch = e.collision_share, e.get("collision_share_half_width")
+        for m in c.mechanism.values:
+            for k in c.contact.values:
+                h = ch.sel(mechanism=m, contact=k) if ch is not None else math.nan
+                rows.append([f"  collision: {str(m).replace('_', ' ')}, {rf.CONTACT_LABELS.get(str(k), str(k))}",
+                             cell(c.sel(mechanism=m, contact=k), h)])
+    for name, label in (("spring_release_share", "released by the tangential springs (a source, not a row)"),
+                        ("thermal_share", "thermal: still stored as heat (part of collision)")):
+        if name in e:
+            rows.append([label, share_mark(reason) if reason else _pct(e[name])])
+    if "closure_relative" in e:
+        rows.append(["closure residual / input work (inside other)", _num(e.closure_relative, digits=3)])
+    return rows
+
+
+def paper_ratio_rows(e: xr.Dataset) -> list[list[str]]:
+    """The paper's ratios under their own names (coupling.analysis.paper_ratios)."""
+    out = []
+    for name, label in (("loss_factor", "loss factor cot φ (eq. 19)"),
+                        ("paper_acoustic_ratio", "Q_A / Q (eq. 28)"),
+                        ("paper_thermal_ratio", "Q_H / Q (eq. 36)")):
+        if name in e:
+            out.append([label, _num(e[name], digits=3)])
+    return out
+
+
 def _inline(text: str) -> str:
     """The two bits of Markdown the summary uses (**bold**, `code`) as HTML."""
     t = html.escape(text)
@@ -215,7 +269,9 @@ def _case_rows(case: dict, manifest: dict, energy: xr.Dataset) -> list[list[str]
 def _energy_rows(e: xr.Dataset) -> list[list[str]]:
     w_in = float(e.input_work)
     rows = [["input work W_in", _num(w_in, "J"), "over the analysis window"],
-            ["input power", _num(e.input_power, "W"), "ledger, W_in / window"]]
+            ["input power", _num(e.input_power, "W") + (f" ± {_num(e.input_power_half_width, 'W', 2)}"
+                                                         if "input_power_half_width" in e else ""),
+             "ledger, W_in / window (± 95 % half-width over response blocks)"]]
     for name, unit, note in (("input_power_eq15", "W", "paper eq. 15"), ("loss_factor", "1", "paper eq. 19"),
                              ("dynamic_mass", "kg", "paper eq. 18")):
         if name in e:
@@ -291,11 +347,12 @@ def _run_report(d: Path) -> list[Path]:
     fig(rf.ledger_figure(energy, out / "ledger.png", head),
         "where the input work of the analysis window went: dissipation by mechanism and contact, "
         "stored energy and the closure residual")
-    if "share" in energy and {"view", "form"} <= set(energy.share.dims):
-        fig(rf.share_figure(energy.share, out / "shares.png", head),
-            "shares of the input energy, paper view and ledger view side by side (paper Fig. 5d)")
+    if "share" in energy and energy.share.dims == ("form",):
+        fig(rf.share_figure(energy, out / "shares.png", head),
+            "energy distribution of the window, ledger rows with 95 % intervals; hatched: the part of "
+            "collision still stored as heat (paper Fig. 5d)")
     else:
-        skipped.append("share bars (paper Fig. 5d): energy.nc has no `share` variable with dims (view, form)")
+        skipped.append("share bars (paper Fig. 5d): energy.nc has no `share` variable with dim (form)")
     if acoustic is None:
         skipped.append("sound spectra: no acoustic.nc (the case's physics has no \"acoustic\", or its stage did not run)")
     elif "spectrum" in acoustic or "band_energy" in acoustic:
@@ -342,13 +399,16 @@ def _run_report(d: Path) -> list[Path]:
     page.table(["", ""], _case_rows(case, manifest, energy))
     page.h(2, "Key numbers")
     page.table(["quantity", "value", "note"], _energy_rows(energy))
-    if "share" in energy and {"view", "form"} <= set(energy.share.dims):
-        s = energy.share
-        page.h(3, "Energy distribution (share of the input energy)")
-        page.table(["view"] + [str(f) for f in s.form.values],
-                   [[str(v)] + [_pct(s.sel(view=v, form=f)) for f in s.form.values] for v in s.view.values])
-        page.items(f"{k[len('definition_'):].replace('_', ' ', 1)}: {v}" for k, v in s.attrs.items()
+    dist = distribution_rows(energy)
+    if dist:
+        page.h(3, "Energy distribution (share of the energy supplied, ± 95 % half-width)")
+        page.table(["row", "share"], dist)
+        page.items(f"{k[len('definition_'):].replace('_', ' ')}: {v}" for k, v in energy.share.attrs.items()
                    if k.startswith("definition_"))
+    ratios = paper_ratio_rows(energy)
+    if ratios:
+        page.h(3, "The paper's ratios (not a distribution: they need not lie in 0–1 nor sum to 1)")
+        page.table(["ratio", "value"], ratios)
     vtu = [f for f in ("particles.vtu", "container.vtu") if (d / f).exists()]
     if vtu:
         page.p("ParaView snapshots in the run directory: " + ", ".join(vtu)
@@ -384,13 +444,13 @@ def _sweep_report(d: Path) -> list[Path]:
     else:
         skipped.append("state map: sweep.nc has no `vibration_state`" if "vibration_state" not in sweep
                        else "state map: sweep.nc has no swept dimensions")
-    if "share" in sweep and {"view", "form"} <= set(sweep.share.dims):
+    if "share" in sweep and "form" in sweep.share.dims:
         p = rf.sweep_share_figure(sweep, out / "shares.png", f"{name}: energy distribution")
         written.append(p)
-        figures.append((p.name, "shares of the input energy at every sweep point, paper and ledger views "
+        figures.append((p.name, "energy distribution at every sweep point with 95 % intervals "
                                 "(paper Fig. 6/7)"))
     else:
-        skipped.append("share bars (paper Fig. 6/7): sweep.nc has no `share` variable with dims (view, form)")
+        skipped.append("share bars (paper Fig. 6/7): sweep.nc has no `share` variable with dim (form)")
 
     page = _Page()
     page.h(1, f"graindamp sweep report: {name}")
@@ -400,10 +460,10 @@ def _sweep_report(d: Path) -> list[Path]:
             ("loss factor", "loss_factor", "1"), ("closure", "closure_relative", "1")]
     cols = [c for c in cols if c[1] in sweep]
     share_cols = []
-    if "share" in sweep and {"view", "form"} <= set(sweep.share.dims):
-        share_cols = [(str(v), str(f)) for v in sweep.share.view.values for f in sweep.share.form.values]
+    if "share" in sweep and "form" in sweep.share.dims:
+        share_cols = [str(f) for f in sweep.share.form.values]
     header = list(dims) + [c[0] + (f" ({c[2]})" if c[2] and c[2] != "1" else "") for c in cols] \
-        + [f"{f} share, {v} view" for v, f in share_cols]
+        + [f"{f.replace('_', ' ')} share" for f in share_cols]
     rows = []
     for idx in np.ndindex(*[sweep.sizes[dim] for dim in dims]):
         sel = dict(zip(dims, idx))
@@ -416,8 +476,12 @@ def _sweep_report(d: Path) -> list[Path]:
                 row.append("no result" + (f" ({status})" if status else ""))
             else:
                 row.append(str(v) if unit is None else _num(v))
-        for v, f in share_cols:
-            row.append(_pct(sweep.share.isel(sel).sel(view=v, form=f)))
+        reason = str(sweep.share_reason.isel(sel).values) if "share_reason" in sweep else ""
+        hw = sweep.get("share_half_width")
+        for f in share_cols:
+            v = sweep.share.isel(sel).sel(form=f)
+            row.append(share_mark(reason) if reason and not np.isfinite(float(v))
+                       else _pm(v, hw.isel(sel).sel(form=f) if hw is not None else math.nan))
         rows.append(row)
     page.h(2, "Points")
     page.table(header, rows)

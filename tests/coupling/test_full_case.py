@@ -30,9 +30,10 @@ def test_every_output_is_written_and_finite_where_defined(full):
                  "particles.vtu", "container.vtu", "ke_profile.png", "ir_outer_surface.png"):
         assert (d / name).exists(), name
     e = xr.load_dataset(d / "energy.nc")
-    # every physics ran, so every share of both views is defined
-    assert np.isfinite(e.share.values).all()
-    assert e.share.dims == ("view", "form")
+    # every physics ran: the paper's ratios are defined; the distribution is, or says why not
+    assert np.isfinite([float(e[v]) for v in ("loss_factor", "paper_acoustic_ratio", "paper_thermal_ratio")]).all()
+    assert e.share.dims == ("form",)
+    assert np.isfinite(e.share.values).all() != bool(e.attrs["share_reason"])
     assert e.acoustic_energy.dims == ("band", "path")
     a = xr.load_dataset(d / "acoustic.nc")
     assert a.attrs["method"] == "field" and "field_ratio" in a and "level_iso3744" in a
@@ -43,15 +44,15 @@ def test_every_output_is_written_and_finite_where_defined(full):
         assert m["wall_time"][stage] > 0 and m["cpu_time"][stage] > 0, stage
 
 
-def test_shares_follow_their_definitions(full):
+def test_paper_ratios_follow_their_definitions(full):
     e = full.energy
-    led, pap = e.share.sel(view="ledger"), e.share.sel(view="paper")
-    w_in = float(e.input_work)
     sound = float(e.acoustic_energy.sum())
-    assert float(led.sel(form="acoustic")) == pytest.approx(sound / w_in)
-    assert float(led.sel(form="thermal")) == pytest.approx(float(e.heat_stored / e.heat_input_energy))
-    assert float(pap.sel(form="acoustic")) == pytest.approx(sound / float(e.input_energy_paper))
-    assert float(pap.sum()) == pytest.approx(1.0)
+    q = float(e.input_energy_paper)
+    assert float(e.paper_acoustic_ratio) == pytest.approx(sound / q, rel=1e-12)
+    window = e.attrs["window_end"] - e.attrs["window_start"]
+    q_run = q * 600.0 / window  # thermal.duration of the fixture
+    assert float(e.paper_thermal_ratio) == pytest.approx(float(e.heat_stored_paper) / q_run, rel=1e-12)
+    assert "view" not in e.dims  # the paper's ratios are not a row of the distribution
 
 
 def test_report_draws_the_run(full):

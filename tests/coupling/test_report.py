@@ -18,7 +18,7 @@ from coupling.cli import main
 from coupling.record.frames import FrameRecorder
 from coupling.pipeline import run_case
 from coupling.report.summary import make_report
-from coupling.report.figures import STATES, state_codes, thermal_is_nested
+from coupling.report.figures import STATES, state_codes
 
 R, H, T_WALL = 7.0e-3, 12.0e-3, 3.0e-3
 
@@ -260,7 +260,10 @@ def test_report_writes_figures_and_says_what_it_skipped(run, report):
         assert f"({name})" in md and f'src="{name}"' in html, name
     # no acoustic stage in this run: named, not silently missing
     assert "sound spectra: no acoustic.nc" in md
-    assert ("| paper |" in md) == has_share
+    assert ("Energy distribution (share of the energy supplied" in md) == has_share
+    reason = result.energy.attrs.get("share_reason", "")
+    if has_share and reason:  # a short window: the table says why it has no distribution
+        assert f"n/a ({reason})" in md
 
 
 def test_report_skips_an_absent_share(run, tmp_path):
@@ -273,7 +276,7 @@ def test_report_skips_an_absent_share(run, tmp_path):
     written = {p.name for p in make_report(d)}
     assert written == {"ke_profile.png", "ledger.png", "summary.md", "summary.html"}
     md = (d / "report" / "summary.md").read_text()
-    assert "share bars (paper Fig. 5d): energy.nc has no `share`" in md
+    assert "share bars (paper Fig. 5d): energy.nc has no `share` variable with dim (form)" in md
     assert "no thermal.nc" in md and "no frames.nc" in md
 
 
@@ -283,9 +286,12 @@ def test_report_draws_shares_and_sound_when_present(run, tmp_path):
     d.mkdir()
     shutil.copy(src / "manifest.json", d)
     e = xr.load_dataset(src / "energy.nc")
-    share = np.array([[0.40, 0.01, 0.35, 0.24], [0.70, 0.02, 0.50, 0.28]])
-    e["share"] = (("view", "form"), share, {"units": "1", "definition_ledger_thermal": "part of collision"})
-    e = e.assign_coords(view=["paper", "ledger"], form=["collision", "acoustic", "thermal", "other"])
+    forms = ["collision", "acoustic", "spring_exchange", "other"]
+    e["share"] = (("form",), np.array([0.70, 0.02, 0.0, 0.28]), {"units": "1", "definition_other": "stored + closure"})
+    e["share_half_width"] = (("form",), np.array([0.031, 0.0012, 0.0, 0.029]), {"units": "1"})
+    e["thermal_share"] = ((), 0.5)
+    e = e.assign_coords(form=forms)
+    e.attrs["share_reason"] = ""
     e.to_netcdf(d / "energy.nc")
     f = np.linspace(10.0, 80e3, 400)
     xr.Dataset(
@@ -298,11 +304,11 @@ def test_report_draws_shares_and_sound_when_present(run, tmp_path):
     assert {"ledger.png", "shares.png", "sound_spectra.png", "summary.md", "summary.html"} <= written
     assert not written & {"temperature.png", "camera.gif", "ke_profile.png"}
     md = (d / "report" / "summary.md").read_text()
-    assert "| ledger | 70.00 % | 2.00 % | 50.00 % | 28.00 % |" in md
+    assert "| collision | 70.00 ± 3.10 % |" in md and "| acoustic | 2.00 ± 0.12 % |" in md
+    assert "| sum of the rows | 100.00 % |" in md
+    assert "| thermal: still stored as heat (part of collision) | 50.00 % |" in md
+    assert "- other: stored + closure" in md
     assert "no thermal.nc" in md and "no frames.nc" in md and "no dem.nc" in md
-    # the ledger's thermal share is inside collision (c + a + o = 1), the paper's beside it
-    assert thermal_is_nested(dict(zip(["collision", "acoustic", "thermal", "other"], share[1])))
-    assert not thermal_is_nested(dict(zip(["collision", "acoustic", "thermal", "other"], share[0])))
 
 
 def _sweep(directory):
@@ -312,17 +318,22 @@ def _sweep(directory):
                        ["solid-like", "micro-vibration", "strong", "gas-like"],
                        ["solid-like", "", "intermediate", "gas-like"]])
     status = np.where(states == "", "unstable", "ok")
-    share = np.random.default_rng(0).uniform(0.0, 0.5, (3, 4, 2, 4))
-    share[1, 2, 0] = [0.6, 0.01, 0.3, 0.39]
+    share = np.random.default_rng(0).dirichlet(np.ones(4), (3, 4))
+    share[1, 2] = [0.6, 0.01, 0.0, 0.39]
+    reason = np.full(states.shape, "", dtype="<U40")
+    reason[0, 0] = "window not steady (drifts)"
     share[states == ""] = np.nan
+    share[0, 0] = np.nan
     ds = xr.Dataset(
         {"vibration_state": (("drive_frequency", "drive_gamma"), states),
          "status": (("drive_frequency", "drive_gamma"), status),
+         "share_reason": (("drive_frequency", "drive_gamma"), reason),
          "input_power": (("drive_frequency", "drive_gamma"), np.where(states == "", np.nan, 0.1),
                          {"units": "W"}),
-         "share": (("drive_frequency", "drive_gamma", "view", "form"), share, {"units": "1"})},
-        coords={"drive_frequency": f, "drive_gamma": g, "view": ["paper", "ledger"],
-                "form": ["collision", "acoustic", "thermal", "other"]},
+         "share": (("drive_frequency", "drive_gamma", "form"), share, {"units": "1"}),
+         "share_half_width": (("drive_frequency", "drive_gamma", "form"), 0.05 * share, {"units": "1"})},
+        coords={"drive_frequency": f, "drive_gamma": g,
+                "form": ["collision", "acoustic", "spring_exchange", "other"]},
         attrs={"sweep": "fig6"})
     directory.mkdir(parents=True, exist_ok=True)
     ds.to_netcdf(directory / "sweep.nc")
@@ -344,7 +355,9 @@ def test_sweep_report_gives_the_state_map(tmp_path):
         rgb = np.array([int(hexc[i:i + 2], 16) for i in (1, 3, 5)])
         assert (np.abs(a - rgb).max(axis=2) <= 3).mean() > 0.003, hexc
     md = written["summary.md"].read_text()
-    assert "| 50 | 2.5 | strong | 0.1 | 60.00 % | 1.00 % | 30.00 % | 39.00 % |" in md
+    assert "| 50 | 2.5 | strong | 0.1 | 60.00 ± 3.00 % | 1.00 ± 0.05 % | 0.00 ± 0.00 % | 39.00 ± 1.95 % |" in md
+    # a point without a distribution says why, in every share column
+    assert "| 20 | 0.8 | solid-like | 0.1 | " + " | ".join(["n/a (window not steady (drifts))"] * 4) + " |" in md
     assert "| 100 | 1.2 | no result (unstable) |" in md
 
 

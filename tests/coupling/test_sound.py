@@ -137,11 +137,10 @@ def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
     assert e.acoustic_energy.dims == ("band", "path") and e.acoustic_energy.attrs["units"] == "J"
     np.testing.assert_allclose(e.acoustic_energy.values, a.band_energy.values)
     assert (a.band_energy.values >= 0).all() and float(a.band_energy.sum()) > 0
-    # the ledger view's exclusive forms add up to the input work
-    led = e.share.sel(view="ledger")
-    assert float(led.sel(form="collision") + led.sel(form="acoustic") + led.sel(form="other")) == pytest.approx(1.0)
-    assert np.isnan(float(led.sel(form="thermal")))  # no heat stage in this case
-    assert float(e.share.sel(view="paper", form="collision")) == pytest.approx(float(e.loss_factor))
+    # the paper's eq. 28 ratio: all bands and both paths over its eq. 38 Q
+    assert float(e.paper_acoustic_ratio) == pytest.approx(float(a.band_energy.sum()) / float(e.input_energy_paper),
+                                                          rel=1e-12)
+    assert np.isnan(float(e.paper_thermal_ratio)) and np.isnan(float(e.thermal_share))  # no heat stage
     for v in a.data_vars:
         if a[v].dtype.kind == "f":
             assert np.isfinite(a[v].values).all(), v

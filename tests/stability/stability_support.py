@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from coupling.analysis.intervals import MIN_BATCHES
+
 CLOSURE_AT_HALF = 5e-3
 
 
@@ -64,8 +66,17 @@ def same_restitution(e: float) -> dict:
 
 UNDEFINED = {
     "dem.nc:bed_force_mean": "the record-interval mean force has no interval before the first sample",
-    "energy.nc:share": "the share of a form whose physics did not run (and the paper's 'other', "
-                       "1 minus the rest), and with no input work every ledger share",
+    "energy.nc:share": "every share of a window without a distribution (share_reason: not steady, "
+                       "or no input work), and the acoustic row where acoustics did not run",
+    "energy.nc:share_half_width": "as share, and where the window has fewer than MIN_BATCHES blocks",
+    "energy.nc:collision_share": "as share",
+    "energy.nc:collision_share_half_width": "as share_half_width",
+    "energy.nc:spring_release_share": "as share",
+    "energy.nc:thermal_share": "as share, and where the heat stage did not run",
+    "energy.nc:input_power_half_width": "a window of fewer than MIN_BATCHES response blocks",
+    "energy.nc:dissipation_power_half_width": "a window of fewer than MIN_BATCHES response blocks",
+    "energy.nc:paper_acoustic_ratio": "Q_A / Q where acoustics did not run, or Q = 0",
+    "energy.nc:paper_thermal_ratio": "Q_H / Q where the heat stage did not run, or Q = 0",
     "thermal.nc:ir_bed_top": "pixels of the bed-top view under which there is no particle",
     # only when the container never does work on the bed (no_work=True)
     "energy.nc:closure_relative": "residual / input work with no input work",
@@ -78,7 +89,11 @@ UNDEFINED = {
     "acoustic.nc:level_1m": "dB of zero power is -inf",
     "acoustic.nc:level_near_10mm": "dB of zero power is -inf",
 }
-_NO_WORK_ONLY = {k for k in UNDEFINED if k.split(":")[1] not in ("bed_force_mean", "share", "ir_bed_top")}
+_SHARES = ("share", "share_half_width", "collision_share", "collision_share_half_width", "spring_release_share",
+           "thermal_share")
+_ALWAYS = ("bed_force_mean", "ir_bed_top", "input_power_half_width", "dissipation_power_half_width",
+           "paper_acoustic_ratio", "paper_thermal_ratio") + _SHARES
+_NO_WORK_ONLY = {k for k in UNDEFINED if k.split(":")[1] not in _ALWAYS}
 
 
 def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np.ndarray | bool:
@@ -93,17 +108,24 @@ def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np
         if ds[name].dims[0] == "time":
             mask[0, ...] = True
         return mask
-    if key == "energy.nc:share":
-        share = ds[name]
-        mask = xr.zeros_like(share, dtype=bool)
-        missing = [f for f in ("acoustic", "thermal") if f not in physics]
-        for form in missing:
-            mask.loc[{"form": form}] = True
-        if missing:
-            mask.loc[{"view": "paper", "form": "other"}] = True
-        if no_work:
-            mask.loc[{"view": "ledger"}] = True
-        return mask.transpose(*share.dims).values
+    name_only = key.split(":")[1]
+    if file == "energy.nc" and name_only in _SHARES:
+        if ds.attrs.get("share_reason", ""):
+            return True  # no distribution: share_reason says why
+        mask = np.zeros(ds[name].shape, bool)
+        if name_only in ("share", "share_half_width") and "acoustic" not in physics:
+            mask[list(ds.form.values).index("acoustic")] = True
+        if name_only == "thermal_share":
+            mask[...] = "thermal" not in physics
+        if name_only.endswith("_half_width"):
+            mask[...] |= int(ds.attrs.get("response_blocks", 0)) < MIN_BATCHES
+        return mask
+    if key in ("energy.nc:input_power_half_width", "energy.nc:dissipation_power_half_width"):
+        return int(ds.attrs.get("response_blocks", 0)) < MIN_BATCHES
+    if key == "energy.nc:paper_acoustic_ratio":
+        return "acoustic" not in physics or no_work
+    if key == "energy.nc:paper_thermal_ratio":
+        return "thermal" not in physics or no_work
     if key == "thermal.nc:ir_bed_top":
         return True  # the finite pixels are checked against the particle temperatures
     return False
