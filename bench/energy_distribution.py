@@ -5,8 +5,9 @@
 Each run is STATE:FIDELITY:TRANSIENT:ANALYSIS on the case file cases/state_*.toml (557 g of
 2 mm steel balls, 17,048 particles, the paper's cup) with physics dem + thermal + acoustic.
 Finished runs are reused (their manifest must match). Writes docs/energy_distribution.md
-(the share table of both views, inputs, sound by band, heat, costs) and the README's
-energy-distribution table between its markers.
+(the energy distribution with 95 % intervals, the paper's ratios, inputs, sound by band, heat,
+costs) and the README's energy-distribution table between its markers. A window without a
+distribution (not steady, or no input work) shows its shares as "n/a" and its share_reason.
 """
 
 from __future__ import annotations
@@ -78,7 +79,7 @@ def fidelity_comparison(rows):
         if "fast" not in runs or hi == "fast":
             continue
         (tf, af, ef, acf), (th, ah, eh, ach) = runs["fast"], runs[hi]
-        ledger = lambda e, f: float(e.share.sel(view="ledger", form=f))
+        ledger = lambda e, f: float(e.thermal_share) if f == "thermal" else float(e.share.sel(form=f))
         lw = lambda ac: 10 * np.log10(float(ac.band_power.sum()) / 1e-12)
         steady = all(float(x.input_work) > 0 and abs(float(x.stored_energy_change) / float(x.input_work)) < 0.2
                      for x in (ef, eh))
@@ -117,19 +118,34 @@ def pct(x):
     return "n/a" if not np.isfinite(x) else f"{100 * x:.3g} %"
 
 
+def pm(e, form):
+    """A share with its 95 % half-width, or 'n/a' where the window has no distribution."""
+    v, h = float(e.share.sel(form=form)), float(e.share_half_width.sel(form=form))
+    if not np.isfinite(v):
+        return "n/a"
+    return f"{100 * v:.3g} ± {100 * h:.2g} %" if np.isfinite(h) else pct(v)
+
+
+FORMS = ("collision", "acoustic", "spring_exchange", "other")
+
+
 def write(rows):
-    share_head = ("| state | drive | fidelity (periods) | label | view | collision | acoustic | thermal | other |\n"
-                  "|---|---|---|---|---|---:|---:|---:|---:|")
-    share_lines = []
+    share_head = ("| state | drive | fidelity (periods) | label | steady | collision | acoustic | spring exchange | "
+                  "other | thermal (of collision) | closure | note |\n"
+                  "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---|")
+    share_lines, ratio_lines = [], []
     for key, fid, tr, an, e, a, m in rows:
         case = m["case"]
         drive = f"{case['drive']['frequency']:g} Hz, Γ {case['drive']['gamma']:.3g}"
-        for view in ("paper", "ledger"):
-            s = e.share.sel(view=view)
-            share_lines.append(f"| {key} ({PAPER[key]}) | {drive} | {fid} ({tr}+{an}) | "
-                               f"{e.attrs.get('vibration_state', '?')} | {view} | "
-                               + " | ".join(pct(float(s.sel(form=f))) for f in ("collision", "acoustic", "thermal", "other"))
-                               + " |")
+        reason = e.attrs.get("share_reason", "")
+        share_lines.append(f"| {key} ({PAPER[key]}) | {drive} | {fid} ({tr}+{an}) | "
+                           f"{e.attrs.get('vibration_state', '?')} | {'yes' if e.attrs.get('steady') else 'no'} | "
+                           + " | ".join(pm(e, f) for f in FORMS)
+                           + f" | {pct(float(e.thermal_share))} | {float(e.closure_relative):.1e} | "
+                           + (reason.replace('|', '/') if reason else "") + " |")
+        ratio_lines.append(f"| {key} | {fid} ({tr}+{an}) | {float(e.loss_factor):.3g} | "
+                           f"{float(e.paper_acoustic_ratio):.3g} | {float(e.paper_thermal_ratio):.3g} | "
+                           f"{float(e.input_energy_paper) / float(e.input_work):.3g} |")
     lines = [
         "# Energy distribution of the paper's five states",
         "",
@@ -138,12 +154,19 @@ def write(rows):
         "thermal + acoustic, 2 h of heat. Fidelity and periods per row as given (the case files ask for "
         "standard with 20 + 20 periods, which takes hours per state here: see docs/performance.md).",
         "",
-        "Shares (definitions in `coupling/analysis/share.py` and in energy.nc's `share` attributes): paper view "
-        "α_c = cot φ (eq. 19), α_a = Q_A/Q (eq. 28), α_h = Q_H/Q (eq. 36) with the paper's Q of eq. 38, "
-        "α_o = 1 − the rest; ledger view: fractions of the true input work, collision + acoustic + other = 1, "
-        "thermal = heat still stored after 2 h over the heat run's input (part of collision).",
+        "The energy distribution (docs/physics.md §7, `coupling/analysis/share.py`): shares of the energy "
+        "supplied (input work + energy released by the tangential springs), ± the 95 % half-width from batch "
+        "means over response blocks; the rows sum to 1, `other` holds the stored-energy change and the closure "
+        "residual (closure column: residual / input work). Thermal is the part of collision still stored as "
+        "heat after 2 h (heat_stored / heat_generated), not a row. A window that is not steady, or whose input "
+        "work is ≤ 0, has no distribution: n/a, with the reason in the note.",
         "",
         share_head, *share_lines, "",
+        "## The paper's ratios", "",
+        "cot φ (eq. 19, a loss factor that depends on the container mass), Q_A/Q (eq. 28) and Q_H/Q (eq. 36) "
+        "against the paper's eq. 38 Q: ratios, not a distribution (`coupling/analysis/paper_ratios.py`).", "",
+        "| state | fidelity (periods) | cot φ | Q_A / Q | Q_H / Q | Q / W_in |",
+        "|---|---|---:|---:|---:|---:|", *ratio_lines, "",
         "## Inputs, sound and heat", "",
         "| state | fidelity | input power (W) | eq. 15 (W) | Q eq. 38 / W_in | stored change / W_in | closure | sound, audible (J) | "
         "20-50 kHz (J) | > 50 kHz (J) | wall path share of sound | L_W (dB) | heat stored 2 h (J) | "
@@ -164,17 +187,13 @@ def write(rows):
             f"{pct(wall_share)} | {lw:.1f} | {float(e.heat_stored):.4g} | {m['wall_time']['total']:.0f} | {cpu:.0f} |")
     ratios = [float(e.input_energy_paper) / float(e.input_work) for *_, e, a, m in rows]
     lines += ["", f"The paper's input energy Q (eq. 38, ½ m v̄² per period) is {min(ratios):.2g}–{max(ratios):.2g} "
-              "times the work the container really does on the bed (column `Q eq. 38 / W_in`), so shares "
-              "measured against it, as the paper view's are, can exceed 100 % or go negative; the ledger "
-              "view is measured against the true input work. A negative paper-view collision share is a "
-              "negative loss factor (state b at fast fidelity: softened contacts resonate near 250 Hz, "
-              "docs/fidelity.md).",
-              "", "A ledger `other` share below zero means the bed gave back stored energy over the window "
-              "(`stored change / W_in` < 0: it was still compacting or losing the energy of the transient), "
-              "so its contacts dissipated more than the container put in; the run's steadiness warning says "
-              "so too. Longer transients fix it at a price (docs/performance.md). Where the input work itself "
-              "is negative, the relaxing bed did net work on the container over the window and no share "
-              "is meaningful.", "",
+              "times the work the container really does on the bed (column `Q eq. 38 / W_in`), so the paper's "
+              "ratios against it can exceed 1 or go negative; the distribution is taken over the true energy "
+              "supplied. A negative cot φ is a negative loss factor (state b at fast fidelity: softened contacts "
+              "resonate near 250 Hz, docs/fidelity.md).",
+              "", "`stored change / W_in` < 0 means the bed gave back stored energy over the window (it was still "
+              "compacting or losing the energy of the transient); such a window is not a steady state and its "
+              "shares are n/a. Longer transients fix it at a price (docs/performance.md).", "",
               "Sound energies are over the analysis window, radiated to the room (particles path "
               "through the wall's mass law, wall path from the plate model); `acoustic.nc` holds the "
               "spectra, L_W per band and path, and the microphone levels.", ""]
@@ -190,7 +209,7 @@ def write(rows):
                 if row[0] not in best or RANK[row[1]] > RANK[rows[best[row[0]]][1]]:
                     best[row[0]] = k
             keep = [best[k] for k in sorted(best)]
-            table = "\n".join([share_head, *(share_lines[2 * k + v] for k in keep for v in (0, 1))])
+            table = "\n".join([share_head, *(share_lines[k] for k in keep)])
             README.write_text(head + MARK[0] + "\n" + table + "\n" + MARK[1] + tail)
     print(DOC.read_text())
 

@@ -132,9 +132,11 @@ def headline(energy: xr.Dataset, acoustic: xr.Dataset | None = None) -> dict:
     for i, b in enumerate(band.values):
         out[f"acoustic_band{i}"] = float(b) / window
     out["heat_stored"] = float(energy.get("heat_stored", np.nan))
-    for view in ("paper", "ledger"):
-        for form in ("collision", "acoustic", "thermal", "other"):
-            out[f"share_{view}_{form}"] = float(energy.share.sel(view=view, form=form))
+    # the distribution (NaN off steady windows) and the paper's ratios
+    for form in [str(f) for f in energy.share.form.values]:
+        out[f"share_ledger_{form}"] = float(energy.share.sel(form=form))
+    for name in ("paper_acoustic_ratio", "paper_thermal_ratio"):
+        out[f"share_paper_{name}"] = float(energy.get(name, np.nan))
     return out
 
 

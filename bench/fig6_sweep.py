@@ -59,9 +59,13 @@ def _point_row(point, directory: Path) -> dict:
            "temperature_ratio": float(e.attrs["state_temperature_ratio"]),
            "wall_time": float(manifest["wall_time"]["total"]), "cpu_time": float(sum(manifest["cpu_time"].values())),
            "end": (d / "manifest.json").stat().st_mtime}
-    for view in ("ledger", "paper"):
-        for form in ("collision", "acoustic", "thermal", "other"):
-            row[f"{view}_{form}"] = float(e.share.sel(view=view, form=form))
+    for form in ("collision", "acoustic", "spring_exchange", "other"):
+        row[form] = float(e.share.sel(form=form))
+        row[f"{form}_hw"] = float(e.share_half_width.sel(form=form))
+    row["thermal"] = float(e.thermal_share)
+    row["share_reason"] = e.attrs.get("share_reason", "")
+    for name in ("loss_factor", "paper_acoustic_ratio", "paper_thermal_ratio"):
+        row[name] = float(e[name])
     row["heat_stored"] = float(e.heat_stored) if "heat_stored" in e else math.nan
     acoustic = d / "acoustic.nc"
     if acoustic.is_file():
@@ -99,6 +103,14 @@ def _g(x, digits=3) -> str:
 
 def _pct(x) -> str:
     return "–" if not math.isfinite(x) else f"{100 * x:.3g} %"
+
+
+def _share(r, form) -> str:
+    """A share ± its 95 % half-width; 'n/a' where the window has no distribution (note column says why)."""
+    v, h = r[form], r[f"{form}_hw"]
+    if not math.isfinite(v):
+        return "n/a"
+    return f"{100 * v:.3g} ± {100 * h:.2g} %" if math.isfinite(h) else _pct(v)
 
 
 def _state_map(sweep, rows: dict) -> list[str]:
@@ -204,39 +216,41 @@ def write_doc(sweep, out_dir: Path, rows: dict, missing: list[str], elapsed: flo
         "",
         "## Every point",
         "",
-        "Ledger shares are fractions of the true input work over the analysis window (collision + "
-        "acoustic + other = 1; thermal = heat still stored after 2 h over the heat run's input). "
+        "Shares: the energy distribution of the window (docs/physics.md §7), fractions of the energy "
+        "supplied ± 95 % half-width, collision + acoustic + spring exchange + other = 1; thermal = heat "
+        "still stored after 2 h over the heat generated (part of collision). n/a: the window is not steady "
+        "or its input work is ≤ 0 (note: energy.nc's share_reason). "
         "`stored / W_in` is the bed's stored-energy change over the window over the input work: near "
         "zero for a steady window, negative while the bed is still losing the transient's energy. "
         "lift: peak-to-peak excursion of the bed's centre of mass relative to the bottom, in "
         "diameters; flight: fraction of record intervals in which the bottom felt no impulse; "
         "coordination: particle-particle contacts per particle.",
         "",
-        "| f (Hz) | Γ | state | P_in (W) | loss factor | collision | acoustic | thermal | other | stored / W_in "
-        "| L_W (dB) | heat 2 h (J) | lift / d | flight | coordination | wall (s) |",
-        "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| f (Hz) | Γ | state | P_in (W) | loss factor | collision | acoustic | spring exchange | other | thermal "
+        "| stored / W_in | L_W (dB) | heat 2 h (J) | lift / d | flight | coordination | wall (s) | note |",
+        "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     stale = [k for k, r in rows.items() if r.get("sound_prefix")]
     for (f, g) in sorted(rows):
         r = rows[(f, g)]
         lw = _g(r["L_W"]) + ("†" if r.get("sound_prefix") else "")
         out.append(f"| {f:g} | {g:g} | {r['state']} | {_g(r['input_power'], 4)} | {_g(r['loss_factor'])} | "
-                   f"{_pct(r['ledger_collision'])} | {_pct(r['ledger_acoustic'])} | {_pct(r['ledger_thermal'])} | "
-                   f"{_pct(r['ledger_other'])} | {_g(r['stored_over_input'])} | {lw} | "
+                   + " | ".join(_share(r, k) for k in ("collision", "acoustic", "spring_exchange", "other"))
+                   + f" | {_pct(r['thermal'])} | {_g(r['stored_over_input'])} | {lw} | "
                    f"{_g(r['heat_stored'], 4)} | {_g(r['lift'])} | {_g(r['flight'])} | {_g(r['coordination'])} | "
-                   f"{r['wall_time']:.0f} |")
+                   f"{r['wall_time']:.0f} | {r['share_reason'].replace('|', '/')} |")
     if stale:
         out += ["", f"† {len(stale)} point(s) ran before the sound stage kept held wall contacts off the compressed "
                 "clock (coupling.stages.wall_events): at the fast preset their sound power level and acoustic share read "
                 "about 7 dB (5 times) high (docs/held_contacts.md). The motion, the other shares and the heat are "
                 "not affected."]
-    out += ["", "Paper-view shares (α_c = cot φ, α_a and α_h against the paper's Q of eq. 38; "
-            "docs/energy_distribution.md says why they leave 0–100 %):", "",
-            "| f (Hz) | Γ | collision | acoustic | thermal | other |", "|---:|---:|---:|---:|---:|---:|"]
+    out += ["", "The paper's ratios (cot φ, a loss factor; Q_A/Q and Q_H/Q against the paper's Q of eq. 38): "
+            "ratios, not a distribution (docs/energy_distribution.md says why they leave 0–1):", "",
+            "| f (Hz) | Γ | cot φ | Q_A / Q | Q_H / Q |", "|---:|---:|---:|---:|---:|"]
     for (f, g) in sorted(rows):
         r = rows[(f, g)]
-        out.append(f"| {f:g} | {g:g} | " + " | ".join(_pct(r[f'paper_{k}']) for k in
-                                                      ("collision", "acoustic", "thermal", "other")) + " |")
+        out.append(f"| {f:g} | {g:g} | " + " | ".join(_g(r[k]) for k in
+                                                      ("loss_factor", "paper_acoustic_ratio", "paper_thermal_ratio")) + " |")
     text = "\n".join(out) + "\n"
     tmp = doc.with_suffix(".md.tmp")
     tmp.write_text(text)

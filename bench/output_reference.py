@@ -55,8 +55,10 @@ FILES = {
     "energy.nc": "The energy distribution of the analysis window: input work and power (ledger and "
                  "impedance head), dissipation by mechanism and contact class, stored-energy change, "
                  "spring exchange, closure, loss factor and dynamic mass, sound by band and path, the "
-                 "heat books of the heat run, and `share[view, form]`. Global attributes carry the "
-                 "vibration state, the steadiness verdict and the heat stage's diagnostics.",
+                 "heat books of the heat run, 95 % half-widths (`*_half_width`, named by each variable's "
+                 "`ancillary_variables`), the energy distribution `share[form]` and the paper's ratios. "
+                 "Global attributes carry the vibration state, the steadiness verdict, why the shares are "
+                 "NaN (`share_reason`) and the heat stage's diagnostics.",
     "dem.nc": "Time series of the analysis window at the record rate (container motion, bed force, "
               "energies, cumulative ledger, contacts), kinetic-energy profiles against height at "
               "the chosen phases, and the granular temperature.",
@@ -243,7 +245,8 @@ def render(directory: Path, meta: dict) -> str:
         "in energy.nc; one without `acoustic` no acoustic.nc and no `acoustic_energy`; with "
         "`acoustic.method = \"analytic\"` acoustic.nc has no `field_ratio`, `level_iso3744` or "
         "`level_near_field_mic` (its `level_1m` and `level_near_10mm` are there either way). "
-        "A share or ratio whose physics did not run is NaN. `docs/physics.md` says what each "
+        "A share or ratio whose physics did not run is NaN, and so is every share of a window that is not "
+        "steady (this one is too short: `share_reason` says so). `docs/physics.md` says what each "
         "quantity means; in Python, `graindamp.load_result(DIR)` opens them all.",
         "",
         "Files: " + ", ".join(f"[{n}](#{n.replace('.', '')})" for n in names) + ".",

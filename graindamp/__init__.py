@@ -6,7 +6,7 @@ The functions a notebook or a script needs, in one place::
 
     case = graindamp.check_case("cases/quickstart.toml", ["drive.gamma=2.5"])   # no compute
     r = graindamp.run_case("cases/quickstart.toml", "out", ["drive.gamma=2.5"])
-    r.energy.share.sel(view="ledger")
+    r.energy.share              # the energy distribution (share_half_width: its 95 % intervals)
     r = graindamp.load_result("out/quickstart")                                  # a finished run
 
 A case is a path to a TOML case file, a dict of the same tables (the parsed TOML), or a
