@@ -86,10 +86,11 @@ def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
     heat = (float(energy.heat_stored) / float(energy.heat_generated)
             if {"heat_stored", "heat_generated"} <= set(energy.variables) and float(energy.heat_generated) > 0
             else nan)
-    values = {"collision": (d_total - sound0) / supplied, "acoustic": sound / supplied,
-              "spring_exchange": max(x, 0.0) / supplied,
-              "other": float(energy.stored_energy_change + energy.closure_residual) / supplied}
-    by_mechanism = diss.values * keep / supplied
+    per = 1.0 / supplied if supplied > 0 else nan  # no energy supplied: no distribution (share_reason)
+    values = {"collision": (d_total - sound0) * per, "acoustic": sound * per,
+              "spring_exchange": max(x, 0.0) * per,
+              "other": float(energy.stored_energy_change + energy.closure_residual) * per}
+    by_mechanism = diss.values * keep * per
     hw = {f: nan for f in FORMS}
     hw_mech = np.full(diss.shape, nan)
     batch = 0
@@ -125,7 +126,7 @@ def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
                                       half_width_attrs(share_attrs, **hw_extra)),
         "collision_share": (diss.dims, by_mechanism, mech_attrs),
         "collision_share" + HALF_WIDTH_SUFFIX: (diss.dims, hw_mech, half_width_attrs(mech_attrs, **hw_extra)),
-        "spring_release_share": ((), nan if reason else released / supplied,
+        "spring_release_share": ((), nan if reason else released * per,
                                  {"units": "1", "long_name": "part of energy_supplied released by the tangential "
                                   "springs (a source beside the input work, not a row of share)"}),
         "thermal_share": ((), heat, {"units": "1", "long_name": "heat still stored at the end of the heat run over "

@@ -324,6 +324,8 @@ def test_a_ball_the_container_never_touches(run):
     e = r.energy
     assert float(e.input_work) == 0.0 and float(e.closure_residual) == 0.0
     assert float(e.dissipation.sum()) == 0.0
+    # no input work: no distribution, and energy.nc says why
+    assert "input work 0 J ≤ 0" in e.attrs["share_reason"] and np.isnan(e.share.values).all()
     assert audit(r.directory, ALL, no_work=True) == []
 
 
