@@ -59,7 +59,11 @@ def test_frame_recorder_keeps_one_period_at_a_steady_rate():
         zc = 1e-4 * math.sin(2 * math.pi * 100 * t)
         x = np.column_stack([np.zeros(n), np.zeros(n), 1e-3 * np.arange(1, n + 1) + zc])
         v = np.tile([0.0, 0.0, 0.1 * (k + 2)], (n, 1))
-        rec(SimpleNamespace(time=t, container_z=zc, x=x, v=v))  # the Sample fields a frame reads
+        w = np.tile([0.0, 10.0 * k, 0.0], (n, 1))
+        fw = np.zeros((n, 3, 3))
+        fw[:, 0, 2], fw[:, 1, 0] = 0.5 * k, 0.25  # bottom pushes up, side sideways
+        rec(SimpleNamespace(time=t, container_z=zc, x=x, v=v, w=w,    # the Sample fields a frame reads
+                            wall_force_on_particles=fw))
     ds = rec.dataset()
     # stride round(10 / 5) = 2: frames at 0, 2, 4, 6, 8 ms of the period, not at 10 ms
     np.testing.assert_allclose(ds.time.values, 0.01 + np.arange(0, 10, 2) * 1e-3, rtol=0, atol=1e-12)
@@ -69,6 +73,10 @@ def test_frame_recorder_keeps_one_period_at_a_steady_rate():
     speed = 0.1 * (np.arange(0, 10, 2) + 2)
     np.testing.assert_allclose(ds.kinetic_energy.values, 0.5 * mass[None, :] * speed[:, None] ** 2, rtol=1e-6)
     assert ds.kinetic_energy.attrs["units"] == "J" and ds.position.attrs["units"] == "m"
+    kept = np.arange(0, 10, 2)
+    np.testing.assert_allclose(ds.spin.values[:, :, 1], np.tile(10.0 * kept[:, None], (1, n)))
+    np.testing.assert_allclose(ds.wall_contact_force.values[:, 0, :], np.column_stack(
+        [np.full(5, 0.25), np.zeros(5), 0.5 * kept]))   # summed over the walls
 
 
 def test_frames_nc_spans_one_period_in_the_container_frame(run):
@@ -118,7 +126,8 @@ def _synthetic_frames(ys, kes, radius=2.0e-3):
                         container={"inner_radius": R, "inner_height": H, "wall_thickness": T_WALL, "lid": True})
     x = np.column_stack([np.zeros(n), ys, np.full(n, 5.0e-3)])
     v = np.column_stack([np.sqrt(2.0 * np.asarray(kes)), np.zeros(n), np.zeros(n)])
-    rec(SimpleNamespace(time=0.0, container_z=0.0, x=x, v=v))
+    rec(SimpleNamespace(time=0.0, container_z=0.0, x=x, v=v, w=np.zeros_like(v),
+                        wall_force_on_particles=np.zeros((n, 3, 3))))
     return rec.dataset()
 
 
