@@ -307,13 +307,52 @@ def _energy_rows(e: xr.Dataset) -> list[list[str]]:
     return rows
 
 
+# the classifier's measures (coupling.analysis.states) with what they are measured in
+STATE_METRICS = {
+    "flight_fraction": ("flight", "of the record intervals without bottom contact"),
+    "temperature_ratio": ("granular temperature", "× (Aω)²"),
+    "granular_temperature": ("T_g", "m²/s²"),
+    "lift": ("lift of the centre of mass", "particle diameters"),
+    "coordination": ("coordination", "contacts per particle"),
+}
+
+
 def _state_text(e: xr.Dataset) -> str:
     state = e.attrs.get("vibration_state")
     if state is None:
         return "vibration state: not classified (no drive, or an analysis window too short)"
     metrics = {k[len("state_"):]: v for k, v in e.attrs.items() if k.startswith("state_")}
-    shown = ", ".join(f"{k.replace('_', ' ')} {_num(v, digits=3)}" for k, v in metrics.items())
+    shown = ", ".join(f"{STATE_METRICS.get(k, (k.replace('_', ' '), ''))[0]} {_num(v, digits=3)}"
+                      + (f" {STATE_METRICS[k][1]}" if k in STATE_METRICS else "") for k, v in metrics.items())
     return f"vibration state: **{state}**" + (f" ({shown})" if shown else "")
+
+
+def _verdict_text(e: xr.Dataset) -> str:
+    """The window's steadiness, as the shares read it (coupling.analysis.blocks.window_verdict)."""
+    from coupling.analysis.blocks import window_verdict
+    v = window_verdict(e)
+    if v.steady:
+        return f"analysis window: **steady** (response period {v.multiple} drive period(s))"
+    return f"analysis window: **not steady**: {v.reason}; its shares are not a distribution"
+
+
+def _sound_rows(acoustic: xr.Dataset | None) -> list[list[str]]:
+    """L_W and L_WA by path and in total, from acoustic.nc."""
+    if acoustic is None:
+        return []
+    db = lambda x: f"{float(x):.1f} dB re 1 pW" if math.isfinite(float(x)) else "n/a"
+    rows = []
+    if "sound_power_level" in acoustic:
+        for p in acoustic.path.values:
+            rows.append([f"L_W, {p} path", db(acoustic.sound_power_level.sel(path=p)),
+                         "all bands, paper eq. 25"])
+    if "sound_power_level_a" in acoustic:
+        for p in acoustic.path.values:
+            rows.append([f"L_WA, {p} path", db(acoustic.sound_power_level_a.sel(path=p)),
+                         "A-weighted, 20 Hz-20 kHz"])
+        rows.append(["L_WA, both paths", db(acoustic.sound_power_level_a_total),
+                     "A-weighted, 20 Hz-20 kHz"])
+    return rows
 
 
 def _run_report(d: Path) -> list[Path]:
@@ -395,10 +434,13 @@ def _run_report(d: Path) -> list[Path]:
     page = _Page()
     page.h(1, f"graindamp report: {name}")
     page.p(_state_text(energy))
+    if "share" in energy or "steady" in energy.variables or "steady" in energy.attrs:
+        page.p(_verdict_text(energy))
+    page.items(f"**warning**: {w}" for w in case.get("warnings", ()))
     page.h(2, "Case")
     page.table(["", ""], _case_rows(case, manifest, energy))
     page.h(2, "Key numbers")
-    page.table(["quantity", "value", "note"], _energy_rows(energy))
+    page.table(["quantity", "value", "note"], _energy_rows(energy) + _sound_rows(acoustic))
     dist = distribution_rows(energy)
     if dist:
         page.h(3, "Energy distribution (share of the energy supplied, ± 95 % half-width)")

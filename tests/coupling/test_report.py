@@ -1,5 +1,6 @@
 """Frames, the virtual camera, VTU snapshots and ``graindamp report``, on a tiny run."""
 
+import json
 import math
 import shutil
 import subprocess
@@ -296,6 +297,9 @@ def test_report_writes_figures_and_says_what_it_skipped(run, report):
     reason = result.energy.attrs.get("share_reason", "")
     if has_share and reason:  # a short window: the table says why it has no distribution
         assert f"n/a ({reason})" in md
+    # the window's verdict is at the top, and the classifier's measures carry their units
+    assert "analysis window: **steady**" in md or "analysis window: **not steady**: " in md
+    assert "contacts per particle" in md and "particle diameters" in md
 
 
 def test_report_skips_an_absent_share(run, tmp_path):
@@ -331,7 +335,11 @@ def test_report_draws_shares_and_sound_when_present(run, tmp_path):
                       {"units": "J Hz-1"}),
          "band_energy": (("band", "path"), np.array([[1e-7, 2e-6], [3e-6, 1e-6]]), {"units": "J"})},
         coords={"path": ["particles", "wall"], "frequency": f, "band": ["20 Hz-20 kHz", "20-50 kHz"]},
-    ).to_netcdf(d / "acoustic.nc")
+    ).assign(sound_power_level=("path", [41.2, 63.74]), sound_power_level_a=("path", [30.0, 55.5]),
+             sound_power_level_a_total=((), 55.6)).to_netcdf(d / "acoustic.nc")
+    m = json.loads((d / "manifest.json").read_text())
+    m["case"]["warnings"] = ["fidelity fast: softened contacts are 32 % off on input power at 250 Hz"]
+    (d / "manifest.json").write_text(json.dumps(m))
     written = {p.name for p in make_report(d)}
     assert {"ledger.png", "shares.png", "sound_spectra.png", "summary.md", "summary.html"} <= written
     assert not written & {"temperature.png", "camera.gif", "ke_profile.png"}
@@ -341,6 +349,8 @@ def test_report_draws_shares_and_sound_when_present(run, tmp_path):
     assert "| thermal: still stored as heat (part of collision) | 50.00 % |" in md
     assert "- other: stored + closure" in md
     assert "no thermal.nc" in md and "no frames.nc" in md and "no dem.nc" in md
+    assert "| L_W, wall path | 63.7 dB re 1 pW |" in md and "| L_WA, both paths | 55.6 dB re 1 pW |" in md
+    assert "- **warning**: fidelity fast: softened contacts are 32 % off" in md
 
 
 def _sweep(directory):
