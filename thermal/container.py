@@ -29,6 +29,12 @@ Forms, one per physical term, each with the axisymmetric weight 2πr (a ring of 
 * :data:`radiation_load`  ∫ [4εσ T_ref³ θ_lin − εσ(T_lin⁴ − T∞⁴)] v 2πr ds
 * :data:`heat_flux`       ∫ q v 2πr ds                           (a prescribed flux)
 
+A face in contact with another body at a fixed temperature T_c (the cup's bottom on the
+shaker table) exchanges h_c (T − T_c) through a contact conductance h_c (W/(m² K),
+:attr:`SurfaceExchange.contact`): the convection forms with h = h_c, whose known part is
+h_c (T_c − T∞) v for the excess unknown below. A face with neither convection, radiation
+nor contact is insulated.
+
 The solver's unknown is the excess temperature θ = T − T∞ (a few K rather than ~300 K, so
 rounding in long runs is a hundred times smaller); the loads above are written for it.
 
@@ -193,17 +199,33 @@ PMMA = Solid(conductivity=0.19, density=1190.0, heat_capacity=1420.0, emissivity
 
 @dataclass(frozen=True)
 class SurfaceExchange:
-    """Heat exchange of one outer face with the room.
+    """Heat exchange of one outer face with its surroundings.
 
     ``convection``: ``"natural"`` (correlation, :mod:`thermal.convection`), a constant h
     in W/(m² K), or ``None`` (no convection). ``emissivity``: ``None`` takes the
     material's, 0 switches radiation off. ``orientation`` and ``length`` of the natural
-    convection correlation default from the face."""
+    convection correlation default from the face. ``contact``: conductance h_c (W/(m² K))
+    to a body in contact at ``contact_temperature`` (K; ``None``: the room's T∞), e.g. the
+    shaker table under the bottom; 0 for none. ``SurfaceExchange(None, 0.0)`` insulates."""
 
     convection: float | str | None = "natural"
     emissivity: float | None = None
     orientation: str | None = None
     length: float | None = None
+    contact: float = 0.0
+    contact_temperature: float | None = None
+
+    def __post_init__(self):
+        if not (self.contact >= 0.0 and math.isfinite(self.contact)):
+            raise ValueError(f"SurfaceExchange.contact = {self.contact}: must be >= 0 W/(m2 K)")
+        t = self.contact_temperature
+        if t is not None and not (t > 0.0 and math.isfinite(t)):
+            raise ValueError(f"SurfaceExchange.contact_temperature = {t}: must be > 0 K")
+
+    @property
+    def insulated(self) -> bool:
+        """No convection, no radiation, no contact: no heat crosses the face."""
+        return self.convection is None and not self.emissivity and not self.contact
 
 
 def container_mesh(geometry: ContainerGeometry, element_size: float = 2.0e-3,
@@ -257,8 +279,9 @@ class ContainerModel:
     default PMMA), ``element_size`` (m, default 2 mm), ``wall_elements`` (elements across
     each wall thickness, default 3), ``exchange``: per outer face a
     :class:`SurfaceExchange` (defaults: natural convection + radiation on all three
-    outer faces; pass ``SurfaceExchange(None, 0.0)`` to insulate a face, e.g. a bottom
-    bolted to the shaker's head)."""
+    outer faces; ``SurfaceExchange(None, 0.0)`` insulates a face,
+    ``SurfaceExchange(None, 0.0, contact=h_c, contact_temperature=T_c)`` puts it on a body
+    at T_c, e.g. a bottom on the shaker's table)."""
 
     def __init__(self, geometry: ContainerGeometry = ContainerGeometry(),
                  material: Solid = PMMA, element_size: float = 2.0e-3,

@@ -37,6 +37,21 @@ stale J̃ costs neither order nor stability: the error term is
 (J − J̃)(T¹ − T*) = O(Δt²) per step, and the iteration is stable for any Δt while
 0 < J < 2J̃ (J/J̃ ≤ 1.25 for h ∝ ΔT^{1/4}, ≈ 1 ± tol for radiation).
 
+Contact with a body at a fixed temperature (the shaker table) is linear and constant:
+h_c M_f on the matrix and h_c (T_c − T∞) 1ᵀM_f on the right-hand side of the face, booked as
+``conducted`` (positive out of the cup).
+
+Thermal time constant
+---------------------
+:meth:`ThermalSolver.time_constant` is τ = C / G at the current temperatures: C the total heat
+capacity (1ᵀM1: Σ C of the network nodes plus ∫ρc dV of the container), G the total
+conductance to the surroundings, :meth:`ThermalSolver.outer_conductance`: per outer face
+A (h_conv(ΔT̄) + h_rad + h_c) with the face's area-mean excess ΔT̄, the secant radiation
+coefficient h_rad = εσ(T̄² + T∞²)(T̄ + T∞) (so that A h_rad ΔT̄ = εσA(T̄⁴ − T∞⁴); 4εσT∞³ at
+ΔT̄ = 0), and the ambient links' Σ H. For a body that is isothermal and whose G does not
+change, the excess rises as (P/G)(1 − e^{−t/τ}); with internal resistance or a G that grows
+with the excess (natural convection) it is an estimate of the time to equilibrium.
+
 Energy budget that closes
 -------------------------
 Summing the scheme over all nodes, the internal conduction cancels exactly (every row of
@@ -69,7 +84,7 @@ from .network import ParticleNetwork, WallLinks
 __all__ = ["EnergyBudget", "ThermalSolver", "SCHEMES", "wall_coupling"]
 
 SCHEMES = ("be", "bdf2")
-COMPONENTS = ("source", "convected", "radiated", "ambient")
+COMPONENTS = ("source", "convected", "radiated", "ambient", "conducted")
 # W/(m² K): drift below relinearise_tol × this never refactorises (a face whose natural
 # convection starts from h = 0 with no radiation would otherwise refactorise every step)
 COEF_FLOOR = 0.5
@@ -83,6 +98,7 @@ class EnergyBudget:
     convected: float = 0.0        # to the room by convection from the outer faces
     radiated: float = 0.0         # to the room by radiation from the outer faces
     ambient: float = 0.0          # to ambient through the ambient links (particle–air)
+    conducted: float = 0.0        # to bodies in contact with the outer faces (shaker table)
     stored_particles: float = 0.0
     stored_container: float = 0.0
 
@@ -92,7 +108,7 @@ class EnergyBudget:
 
     @property
     def lost(self) -> float:
-        return self.convected + self.radiated + self.ambient
+        return self.convected + self.radiated + self.ambient + self.conducted
 
     @property
     def residual(self) -> float:
@@ -107,7 +123,7 @@ class EnergyBudget:
     def as_dict(self) -> dict:
         return {"source": self.source, "convected": self.convected,
                 "radiated": self.radiated, "ambient": self.ambient,
-                "stored": self.stored, "stored_particles": self.stored_particles,
+                "conducted": self.conducted, "stored": self.stored, "stored_particles": self.stored_particles,
                 "stored_container": self.stored_container, "residual": self.residual}
 
 
@@ -138,6 +154,8 @@ class _Face:
     emissivity: float
     orientation: str
     length: float
+    contact: float = 0.0          # W/(m² K), to a body at a fixed temperature
+    contact_excess: float = 0.0   # K, that body's T_c − T∞
     h_ref: float = 0.0
     t_ref: np.ndarray | None = None
     coef_ref: float = -1.0
@@ -196,14 +214,17 @@ class ThermalSolver:
         self._faces: list[_Face] = []
         if container is not None:
             for name, ex in container.exchange.items():
-                if ex.convection is None and not ex.emissivity:
+                if ex.insulated:
                     continue
                 mf = container.face_mass(name)
+                t_c = self.ambient_temperature if ex.contact_temperature is None \
+                    else ex.contact_temperature
                 self._faces.append(_Face(
                     name=name, basis=container.facet_basis[name], mass=mf,
                     mrow=np.asarray(mf.sum(axis=0)).ravel(), area=container.face_area(name),
                     convection=ex.convection, emissivity=float(ex.emissivity or 0.0),
-                    orientation=ex.orientation, length=ex.length))
+                    orientation=ex.orientation, length=ex.length, contact=float(ex.contact),
+                    contact_excess=float(t_c) - self.ambient_temperature))
         self.set_links(network, wall_links)
         self.particle_source = np.zeros(self.n_particles)
         self.wall_source = np.zeros(self.n_container)
@@ -322,7 +343,7 @@ class ThermalSolver:
                 face.rad_row = np.asarray(face.rad_matrix.sum(axis=0)).ravel()
         s = sp.csr_matrix((self.n_container, self.n_container))
         for face in self._faces:
-            s = s + face.h_ref * face.mass
+            s = s + (face.h_ref + face.contact) * face.mass
             if face.rad_matrix is not None:
                 s = s + face.rad_matrix
         self._S = sp.block_diag([sp.csr_matrix((self.n_particles, self.n_particles)), s],
@@ -381,6 +402,8 @@ class ThermalSolver:
                         f, f.basis.interpolate(f.t_ref), f.basis.interpolate(thc_star), t_inf))
                     rc += b_rad
                 rc += b_conv
+                if f.contact:
+                    rc += (f.contact * f.contact_excess) * f.mrow
                 surf_loads.append((b_conv, b_rad))
             rhs[npart:] += rc
         th_new = lu.solve(rhs)
@@ -389,11 +412,13 @@ class ThermalSolver:
         thc_new = th_new[npart:]
         p = {"source": float(self.particle_source.sum() + self.wall_source.sum()),
              "ambient": float(self._amb @ th_new[:npart]),
-             "convected": 0.0, "radiated": 0.0}
+             "convected": 0.0, "radiated": 0.0, "conducted": 0.0}
         for f, (b_conv, b_rad) in zip(self._faces, surf_loads):
             p["convected"] += f.h_ref * float(f.mrow @ thc_new) - float(b_conv.sum())
             if b_rad is not None:
                 p["radiated"] += float(f.rad_row @ thc_new) - float(b_rad.sum())
+            if f.contact:
+                p["conducted"] += f.contact * (float(f.mrow @ thc_new) - f.contact_excess * f.area)
         if self._wall_probe is not None:
             dtw = th_new[self.wall_links.particle] - self._wall_probe @ thc_new
             p["bed_to_wall"] = float(self.wall_links.conductance @ dtw)
@@ -442,6 +467,32 @@ class ThermalSolver:
             if on_step is not None:
                 on_step(self, k, len(steps))
 
+    # ------------------------------------------------------------ time constant
+    @property
+    def heat_capacity(self) -> float:
+        """Total heat capacity 1ᵀM1 (network nodes + container), J/K."""
+        return float(self._mrow.sum())
+
+    def outer_conductance(self) -> dict:
+        """Conductance to the surroundings at the current temperatures, W/K: per outer face
+        that exchanges heat A (h_conv + h_rad + h_c) (module docstring), and ``"ambient"``,
+        the ambient links' Σ H."""
+        t_inf = self.ambient_temperature
+        thc = self.theta[self.n_particles:]
+        out = {}
+        for f in self._faces:
+            t = float(f.mrow @ thc) / f.area + t_inf
+            h_rad = f.emissivity * STEFAN_BOLTZMANN * (t * t + t_inf * t_inf) * (t + t_inf)
+            out[f.name] = f.area * (self._h_conv(f, thc) + h_rad + f.contact)
+        out["ambient"] = float(self._amb.sum())
+        return out
+
+    def time_constant(self) -> float:
+        """τ = C / G at the current temperatures, s (module docstring); inf when nothing
+        leaves (every face insulated, no ambient links)."""
+        g = sum(self.outer_conductance().values())
+        return self.heat_capacity / g if g > 0.0 else math.inf
+
     # ------------------------------------------------------------ checkpoints
     def state(self) -> dict:
         """Everything needed to resume (with the same network, container and sources)."""
@@ -461,10 +512,11 @@ class ThermalSolver:
         self.time = float(state["time"])
         self._dt_prev = state["dt_prev"]
         self._restart = bool(state["restart"])
-        self._e_prev = dict(state["e_prev"])
+        self._e_prev = dict.fromkeys(COMPONENTS, 0.0) | dict(state["e_prev"])
         b = state["budget"]
         self.budget = EnergyBudget(source=b["source"], convected=b["convected"],
                                    radiated=b["radiated"], ambient=b["ambient"],
+                                   conducted=b.get("conducted", 0.0),
                                    stored_particles=b["stored_particles"],
                                    stored_container=b["stored_container"])
         faces = state.get("faces", {})
