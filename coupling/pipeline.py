@@ -167,7 +167,7 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
             write_dataset(acoustic, out / "acoustic.nc")
     if "thermal" in case.physics:
         with _timed("heat", wall, cpu):
-            heat = heat_stage(case, dem, books, prog)
+            heat = heat_stage(case, dem, books, prog, acoustic=acoustic)
             _write_heat_outputs(case, heat, out)
     energy = energy_file(books, series, case, bed_mass=float(dem.model.mass.sum()),
                          samples_per_period=dem.plan.samples_per_period, acoustic=acoustic, heat=heat)
@@ -219,15 +219,20 @@ def _write_heat_outputs(case, heat, out: Path):
         heat.ir_image, tmp, f"{case.name}: outer surface after {case.thermal.duration:g} s"))
 
 
-def heat_stage(case, dem, energy, progress):
-    """DEM window -> heat sources, links and hours of heat (coupling.stages.heat)."""
+def heat_stage(case, dem, energy, progress, acoustic=None):
+    """DEM window -> heat sources, links and hours of heat (coupling.stages.heat). The sources
+    carry the window's input power less the sound ``acoustic`` (acoustic.nc) radiated over it."""
     from coupling.stages.heat import HeatWindow, run_heat
 
     w = dem.window.dataset()
+    sound = 0.0
+    if acoustic is not None:
+        span = float(energy.attrs["window_end"] - energy.attrs["window_start"])
+        sound = float(acoustic.band_energy.sum()) / span if span > 0 else 0.0
     window = HeatWindow(positions=w.position.values, times=w.snapshot_time.values,
                         radius=dem.model.radius, particle_power=w.particle_power.values,
                         wall_power=w.wall_power.values, input_power=float(energy.input_power),
-                        stiffness_scale=case.dem.stiffness_scale)
+                        stiffness_scale=case.dem.stiffness_scale, acoustic_power=sound)
     return run_heat(case, window, progress=progress, element_size=case.thermal.element_size)
 
 

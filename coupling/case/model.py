@@ -91,6 +91,12 @@ class ThermalSettings:
     ambient_temperature: float  # K
     time_step: float            # s
     element_size: float = 2.0e-3  # m, container FEM mesh
+    # outer faces (coupling.case.schema FACE_BOUNDARIES, BOTTOM_BOUNDARIES)
+    bottom: str = "room"
+    side: str = "room"
+    top: str = "room"
+    contact_conductance: float | None = None  # W/(m² K), bottom–table, with bottom = "shaker"
+    shaker_temperature: float | None = None   # K, the table; None: ambient_temperature
 
 
 @dataclass(frozen=True)

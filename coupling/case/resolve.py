@@ -551,7 +551,7 @@ class _Resolver:
             interactions=interactions,
             dem=dem,
             thermal=ThermalSettings(duration=t_duration, ambient_temperature=t_ambient, time_step=t_step,
-                                    element_size=ttab.get("element_size")),
+                                    element_size=ttab.get("element_size"), **self._heat_boundary(ttab, t_ambient)),
             acoustic=acoustic,
             warnings=tuple(self.warnings),
             base_dir=self.base_dir,
@@ -686,6 +686,21 @@ class _Resolver:
         if name not in materials:
             raise CaseError(path, name, "unknown material; known materials (built-in or [materials.NAME]): "
                             + ", ".join(sorted(materials)))
+
+    def _heat_boundary(self, ttab, t_ambient: float) -> dict:
+        """The cup's outer faces: thermal.boundary for all, each face's own key over it; the
+        shaker's contact conductance (required with bottom = "shaker") and table temperature."""
+        every = ttab.get("boundary")
+        faces = {f: ttab.get(f, every) for f in ("bottom", "side", "top")}
+        shaker = faces["bottom"] == "shaker"
+        h_c = ttab.get("contact_conductance", required=shaker)
+        t_table = ttab.get("shaker_temperature", t_ambient)
+        if not shaker:
+            for k in ("contact_conductance", "shaker_temperature"):
+                if ttab.has(k):
+                    self.warnings.append(f'thermal.{k} is unused: it applies with thermal.bottom = "shaker"')
+            h_c = t_table = None
+        return {**faces, "contact_conductance": h_c, "shaker_temperature": t_table}
 
     def _require_thermal(self, material: Material, names):
         for k in names:

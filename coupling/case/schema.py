@@ -25,13 +25,18 @@ from coupling.case.errors import MISSING, CaseError, format_key
 from coupling.case.materials import DEFAULT_INTERACTION
 
 __all__ = ["Key", "KEYS", "SECTIONS", "Table", "PHYSICS_CHOICES", "FIDELITY_CHOICES", "RESTITUTION_MAPPINGS",
-           "ACOUSTIC_METHODS", "WALL_MODELS", "range_text", "check_number"]
+           "ACOUSTIC_METHODS", "WALL_MODELS", "FACE_BOUNDARIES", "BOTTOM_BOUNDARIES", "range_text",
+           "check_number"]
 
 PHYSICS_CHOICES = ("dem", "thermal", "acoustic")
 FIDELITY_CHOICES = ("fast", "standard", "reference")
 RESTITUTION_MAPPINGS = ("edem", "calibrated")
 ACOUSTIC_METHODS = ("analytic", "field")
 WALL_MODELS = ("plate", "infinite_plate")
+# outer faces of the cup: "room" natural convection + radiation, "insulated" no heat,
+# "shaker" (bottom only) conduction through thermal.contact_conductance to the shaker table
+FACE_BOUNDARIES = ("room", "insulated")
+BOTTOM_BOUNDARIES = FACE_BOUNDARIES + ("shaker",)
 
 DEFAULT_GRAVITY = 9.79              # m/s² (paper)
 DEFAULT_WALL_THICKNESS = 5.0e-3     # m (paper does not give it; docs/physics.md §1)
@@ -57,6 +62,9 @@ MAX_SETTLE_TIME = 60.0              # s: 200x the default; a bed that is not sti
 MAX_THERMAL_DURATION = 30 * 86400.0  # s
 # PMMA's glass transition is 378 K: above 400 K the built-in cup would be soft.
 MAX_AMBIENT_TEMPERATURE = 400.0     # K
+# Contact conductances of dry to greased metal joints are 1e2-1e5 W/(m² K); at 1e6 a 5 mm PMMA
+# bottom (t/k = 0.026 m² K/W) already sees the table as an ideal heat sink.
+MAX_CONTACT_CONDUCTANCE = 1.0e6     # W/(m² K)
 # DEM time-step bound in Rayleigh times t_R (docs/stability.md; coupling.case.resolve says why)
 MAX_TIME_STEP_FRACTION = 1.0
 DEFAULT_F_MAX = 150e3               # Hz
@@ -184,6 +192,20 @@ _TABLE = (
     Key("thermal", "time_step", "float", "heat-model time step", "s", default=10.0, gt=0,
         default_text="≤ duration, at most 1e6 steps"),
     Key("thermal", "element_size", "float", "container FEM element size", "m", default=2.0e-3, ge=2.5e-4, le=2.0e-2),
+    Key("thermal", "boundary", "choice",
+        "outer faces: room (natural convection + radiation) | insulated; thermal.bottom, .side, .top override it",
+        choices=FACE_BOUNDARIES, default="room"),
+    Key("thermal", "bottom", "choice",
+        "outer bottom: room | insulated | shaker (conduction through thermal.contact_conductance to the table)",
+        choices=BOTTOM_BOUNDARIES, default_text="thermal.boundary"),
+    Key("thermal", "side", "choice", "outer side wall: room | insulated", choices=FACE_BOUNDARIES,
+        default_text="thermal.boundary"),
+    Key("thermal", "top", "choice", "lid top (the wall's rim without a lid): room | insulated",
+        choices=FACE_BOUNDARIES, default_text="thermal.boundary"),
+    Key("thermal", "contact_conductance", "float", "contact conductance h_c between the cup's bottom and the shaker table",
+        "W/(m² K)", gt=0, le=MAX_CONTACT_CONDUCTANCE, default_text='required with thermal.bottom = "shaker"'),
+    Key("thermal", "shaker_temperature", "float", "shaker table temperature", "K", gt=0, le=MAX_AMBIENT_TEMPERATURE,
+        default_text="thermal.ambient_temperature"),
 
     Key("acoustic", "band_edges", "list", "band edges, Hz, strictly increasing", default=(20.0, 20.0e3, 50.0e3)),
     Key("acoustic", "method", "choice",

@@ -132,7 +132,7 @@ from thermal.air import Air
 from thermal.conductance import (effective_modulus,
                                  particle_air_conductance, particle_particle_conductance,
                                  particle_wall_conductance)
-from thermal.container import ContainerGeometry, ContainerModel, Solid
+from thermal.container import ContainerGeometry, ContainerModel, Solid, SurfaceExchange
 from thermal.instruments import Probes, ThermalRecorder, bed_probes, bed_top_image, ir_image
 from thermal.network import (AmbientLinks, Links, ParticleNetwork, WallLinks,
                              mixing_conductance)
@@ -141,6 +141,8 @@ from thermal.solver import ThermalSolver
 
 __all__ = [
     "HeatWindow",
+    "HeatSources",
+    "heat_sources",
     "PairLinks",
     "WallContacts",
     "SelfDiffusion",
@@ -170,6 +172,7 @@ AIR_FACE_SEGMENTS = 16              # rings on the lid, bands on the wetted side
 RELINEARISE_TOL = 0.15              # solver default 0.05: same T to 4e-8 K, half the factorisations
 MIN_EXPOSURE = 1e-6                 # exposures below this get no air link
 WALL_FACES = WALLS                         # order of HeatWindow.wall_power's columns (the DEM's)
+OUTER_FACE_OF = {"bottom": "outer_bottom", "side": "outer_side", "top": "outer_top"}  # case key -> FEM face
 
 
 def _f64(x) -> np.ndarray:
@@ -190,6 +193,7 @@ class HeatWindow:
                                # with bottom, side, lid (the wall's share)
     input_power: float         # W, mean input power of the window (ledger)
     stiffness_scale: float     # E_sim / E_real of the DEM
+    acoustic_power: float = 0.0  # W, sound radiated to the room over the window / its duration
 
     def __post_init__(self):
         x = _f64(self.positions)
@@ -224,11 +228,14 @@ class HeatWindow:
             raise ValueError(f"HeatWindow.input_power = {self.input_power}: must be finite (W)")
         if not (float(self.stiffness_scale) > 0.0 and math.isfinite(float(self.stiffness_scale))):
             raise ValueError(f"HeatWindow.stiffness_scale = {self.stiffness_scale}: must be > 0")
+        if not (float(self.acoustic_power) >= 0.0 and math.isfinite(float(self.acoustic_power))):
+            raise ValueError(f"HeatWindow.acoustic_power = {self.acoustic_power}: must be finite and >= 0 W")
         for name, a in (("positions", x), ("times", t), ("radius", r), ("particle_power", p),
                         ("wall_power", w)):
             object.__setattr__(self, name, a)
         object.__setattr__(self, "input_power", float(self.input_power))
         object.__setattr__(self, "stiffness_scale", float(self.stiffness_scale))
+        object.__setattr__(self, "acoustic_power", float(self.acoustic_power))
 
     @property
     def n(self) -> int:
@@ -247,6 +254,52 @@ class HeatWindow:
     def mean_positions(self) -> np.ndarray:
         """(N, 3) time-mean positions over the snapshots, m."""
         return self.positions.mean(axis=0)
+
+    @property
+    def booked_power(self) -> float:
+        """Σ particle_power + Σ wall_power: the heat rate the DEM booked, W."""
+        return float(self.particle_power.sum() + self.wall_power.sum())
+
+
+# ------------------------------------------------------------------------ sources
+
+@dataclass(frozen=True)
+class HeatSources:
+    """The heat run's sources (W): the window's per-body booking scaled to the dissipated part
+    of the input work (module docstring, **Sources**). ``scale`` = dissipated / booked;
+    ``reason`` says why there are none (then every source is 0 and ``scale`` is NaN), else "".
+    """
+
+    particle_power: np.ndarray   # (N,) W
+    wall_power: np.ndarray       # (N, 3) W
+    booked_power: float          # W, Σ of the window's booking
+    dissipated_power: float      # W, input_power − acoustic_power
+    scale: float
+    reason: str = ""
+
+    @property
+    def total(self) -> float:
+        return float(self.particle_power.sum() + self.wall_power.sum())
+
+
+def heat_sources(window: HeatWindow) -> HeatSources:
+    """Scale the window's per-body heat booking so that it sums to the input power less the
+    radiated sound; none (with the reason) where that is not positive or nothing was booked."""
+    booked = window.booked_power
+    dissipated = window.input_power - window.acoustic_power
+    reason = ""
+    if not window.input_power > 0.0:
+        reason = (f"input power {window.input_power:.6g} W <= 0: the window did no work on the bed, "
+                  "so there is no steady dissipation to heat with")
+    elif not dissipated > 0.0:
+        reason = (f"radiated sound {window.acoustic_power:.6g} W >= input power {window.input_power:.6g} W: "
+                  "nothing left to dissipate")
+    elif not booked > 0.0:
+        reason = f"the window booked no heat ({booked:.6g} W): no split between the bodies to scale"
+    if reason:
+        return HeatSources(np.zeros(window.n), np.zeros((window.n, 3)), booked, dissipated, math.nan, reason)
+    scale = dissipated / booked
+    return HeatSources(window.particle_power * scale, window.wall_power * scale, booked, dissipated, scale)
 
 
 # ------------------------------------------------------------------------ links
@@ -577,6 +630,7 @@ class HeatModel:
     particle_capacity: np.ndarray        # (N,) J/K
     mean_positions: np.ndarray           # (N, 3) m
     final_positions: np.ndarray          # (N, 3) m, last snapshot
+    sources: HeatSources | None = None   # what particle_source and wall_source were made from
     gap_cutoff: float = GAP_CUTOFF       # link cutoff used, fraction of the smaller radius
     rule: str = SOFTENING_RULE           # softening rule used
     timings: dict = field(default_factory=dict)
@@ -599,13 +653,31 @@ def _container(case, element_size: float, wall_elements: int) -> ContainerModel:
                              wall_thickness=c.wall_thickness, lid=c.lid)
     solid = Solid(conductivity=wm.thermal_conductivity, density=wm.density,
                   heat_capacity=wm.heat_capacity, emissivity=wm.emissivity)
-    return ContainerModel(geom, solid, element_size=element_size, wall_elements=wall_elements)
+    return ContainerModel(geom, solid, element_size=element_size, wall_elements=wall_elements,
+                          exchange=outer_exchange(case.thermal))
 
 
-def _wall_source(case, window: HeatWindow, container: ContainerModel) -> np.ndarray:
+def outer_exchange(th) -> dict:
+    """The case's outer boundaries (``thermal.bottom``, ``.side``, ``.top``) as
+    :class:`thermal.container.SurfaceExchange` per outer face; "room" faces keep the model's
+    default (natural convection + radiation)."""
+    out = {}
+    for key, face in OUTER_FACE_OF.items():
+        kind = getattr(th, key)
+        if kind == "insulated":
+            out[face] = SurfaceExchange(None, 0.0)
+        elif kind == "shaker":
+            out[face] = SurfaceExchange(None, 0.0, contact=th.contact_conductance,
+                                        contact_temperature=th.shaker_temperature)
+    return out
+
+
+def _wall_source(case, window: HeatWindow, container: ContainerModel,
+                 w: np.ndarray | None = None) -> np.ndarray:
+    """Point loads (W per dof) of the wall heat ``w`` ((N, 3) W; default the window's)."""
     c = case.container
-    w = window.wall_power
-    if not c.lid and np.any(w[:, LID] != 0.0):
+    w = window.wall_power if w is None else w
+    if not c.lid and np.any(window.wall_power[:, LID] != 0.0):
         raise ValueError("HeatWindow.wall_power[:, 2] (lid): must be 0 when container.lid = false")
     xm = window.mean_positions
     rr = np.minimum(np.hypot(xm[:, 0], xm[:, 1]), c.inner_radius)
@@ -682,10 +754,11 @@ def build_heat_model(case, window: HeatWindow, *, gap_cutoff: float = GAP_CUTOFF
                            np.concatenate(wl_h))
     t1 = _time.perf_counter()
     container = _container(case, element_size, wall_elements)
-    source = window.particle_power[order]
+    sources = heat_sources(window)
+    source = sources.particle_power[order]
     if air_node is not None:
         source = np.concatenate([source, [0.0]])
-    wall_source = _wall_source(case, window, container)
+    wall_source = _wall_source(case, window, container, sources.wall_power)
     xm = window.mean_positions
     probes = bed_probes(xm, float(window.radius.mean()))
     t_cont = _time.perf_counter() - t1
@@ -695,7 +768,8 @@ def build_heat_model(case, window: HeatWindow, *, gap_cutoff: float = GAP_CUTOFF
                      mixing=mixing,
                      diffusion=diffusion, exposure=exposure, air_conductance=h_air, air=head,
                      probes=probes, particle_capacity=cap, mean_positions=xm,
-                     final_positions=window.positions[-1].copy(), gap_cutoff=gap_cutoff,
+                     final_positions=window.positions[-1].copy(), sources=sources,
+                     gap_cutoff=gap_cutoff,
                      rule=rule, timings={"links": t_links, "container": t_cont})
 
 
@@ -789,13 +863,20 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: Th
         if m.air_node is not None else 0.0
     stored_container = b.stored_container
     stored = b.stored
-    p_total = float(window.particle_power.sum() + window.wall_power.sum())
+    src = m.sources if m.sources is not None else heat_sources(window)
+    p_total = src.total
     generated = p_total * duration
     convected_container = b.convected
     convected_bed = b.ambient                 # open bed surface to the room (0 under a lid)
     convected = convected_container + convected_bed
     radiated = b.radiated
-    residual = generated - stored - convected - radiated
+    conducted = b.conducted                   # to the shaker table (0 unless bottom = "shaker")
+    residual = generated - stored - convected - radiated - conducted
+    share = stored / generated if generated > 0.0 else math.nan
+    share_reason = src.reason or ("" if generated > 0.0 else "no heat generated")
+    conductance = solver.outer_conductance()
+    g_total = float(sum(conductance.values()))
+    tau = solver.time_constant()
     ir = ir_image(c, solver.theta[solver.n_particles:])   # from the excess: exact at zero
     ir_rise = float(ir.values.mean())                      # (the start is at T∞)
     ir = ir.copy(data=ir.values + t_inf)
@@ -807,15 +888,32 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: Th
     paper = paper_bed + paper_cup
     q_in = window.input_power * duration
     alpha_paper = paper / q_in if q_in > 0 else math.nan
-    alpha_budget = (stored + convected + radiated) / q_in if q_in > 0 else math.nan
-    scale = max(abs(generated), abs(stored), abs(convected) + abs(radiated), 1e-300)
+    alpha_budget = (stored + convected + radiated + conducted) / q_in if q_in > 0 else math.nan
+    scale = max(abs(generated), abs(stored), abs(convected) + abs(radiated) + abs(conducted), 1e-300)
 
     def e(units, long_name, definition):
         return {"units": units, "long_name": long_name, "definition": definition}
 
     energy = {
         "heat_generated": ((), generated, e("J", "heat put into the heat model by the sources",
-                                            "(sum particle_power + sum wall_power) x thermal duration")),
+                                            "(input_power - radiated sound power) x thermal duration: the "
+                                            "window's per-body booking scaled by heat_source_scale")),
+        "heat_source_power": ((), p_total, e("W", "heat rate of the sources",
+                                             "input_power (ledger) - acoustic power radiated over the window; "
+                                             "0 when that or input_power is <= 0")),
+        "heat_booked_power": ((), src.booked_power, e("W", "heat rate the DEM window booked to the bodies",
+                                                      "sum particle_power + sum wall_power, window mean")),
+        "heat_source_scale": ((), src.scale, e("1", "source scale: heat_source_power / heat_booked_power",
+                                               "far from 1: the window released or absorbed stored energy "
+                                               "(not steady); NaN without sources")),
+        "thermal_share": ((), share, {**e("1", "thermal share: heat still stored at the end of the heat run "
+                                           "over the heat generated",
+                                           "heat_stored / heat_generated (<= 1); NaN without sources"),
+                                      "reason": share_reason}),
+        "thermal_time_constant": ((), tau, e("s", "thermal time constant of the damper at the end of the heat run",
+                                             "total heat capacity / total outer conductance (natural convection + "
+                                             "secant radiation + shaker contact + open-surface air links); "
+                                             "inf when insulated")),
         "heat_stored": ((), stored, e("J", "heat stored (particles + interior air + container)",
                                       "sum C (T_end - T_start) over every node and FEM dof (solver)")),
         "heat_stored_particles": ((), stored_particles, e("J", "heat stored in the particles",
@@ -833,8 +931,12 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: Th
                                                             "particle-air links to ambient; 0 under a lid")),
         "heat_radiated": ((), radiated, e("J", "heat radiated to the room",
                                           "eps sigma (T^4 - T_inf^4) over the outer faces, solver budget")),
+        "heat_conducted": ((), conducted, e("J", "heat conducted to the shaker table",
+                                            "h_c (T - T_table) over the outer bottom, solver budget; "
+                                            "0 unless thermal.bottom = shaker")),
         "heat_budget_residual": ((), residual, e("J", "heat budget residual",
-                                                 "heat_generated - heat_stored - heat_convected - heat_radiated")),
+                                                 "heat_generated - heat_stored - heat_convected - heat_radiated "
+                                                 "- heat_conducted")),
         "heat_stored_paper": ((), paper, e("J", "heat stored as the paper measures it (Q_H)",
                                            "C_bed x (mean probe rise) + C_container x (mean rise of the "
                                            "outer-side IR map); C_bed = sum m c, C_container = FEM integral rho c dV")),
@@ -845,8 +947,9 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: Th
                                           "input_power (window ledger) x thermal duration")),
         "alpha_h_paper": ((), alpha_paper, e("1", "thermal share, paper method (eq. 36)",
                                              "heat_stored_paper / heat_input_energy")),
-        "alpha_h_budget": ((), alpha_budget, e("1", "thermal share, whole heat budget",
-                                               "(heat_stored + heat_convected + heat_radiated) / heat_input_energy")),
+        "alpha_h_budget": ((), alpha_budget, e("1", "whole heat budget over the input energy of the heat run",
+                                               "(heat_stored + heat_convected + heat_radiated + heat_conducted) "
+                                               "/ heat_input_energy")),
     }
 
     # ---------------------------------------------------------------- thermal.nc
@@ -869,14 +972,18 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: Th
         "heat_convected": _var(("time",), col("q_convected") + col("q_ambient"), "J",
                                "cumulative heat convected to the room (outer faces + open bed surface)"),
         "heat_radiated": _var(("time",), col("q_radiated"), "J", "cumulative heat radiated to the room"),
+        "heat_conducted": _var(("time",), col("q_conducted"), "J",
+                               "cumulative heat conducted to the shaker table"),
         "power_convected": _var(("time",), col("p_convected") + col("p_ambient"), "W", "convected power"),
         "power_radiated": _var(("time",), col("p_radiated"), "W", "radiated power"),
+        "power_conducted": _var(("time",), col("p_conducted"), "W", "power conducted to the shaker table"),
         "power_bed_to_wall": _var(("time",), col("p_bed_to_wall"), "W",
                                   "power from the particles (and interior air) into the container"),
         "particle_temperature_final": _var(("particle",), tp.copy(), "K", "particle temperature at the end"),
         "particle_position": _var(("particle", "component"), m.mean_positions, "m",
                                   "time-mean particle position over the DEM window (container frame)"),
-        "particle_source": _var(("particle",), window.particle_power, "W", "heat source of each particle"),
+        "particle_source": _var(("particle",), src.particle_power, "W",
+                                "heat source of each particle (the window's booking x heat_source_scale)"),
         "particle_air_exposure": _var(("particle",), m.exposure, "1",
                                       "fraction of the particle's surface open to the head space or in flight"),
         "container_temperature_final": _var(("dof",), tc.copy(), "K",
@@ -924,8 +1031,19 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: Th
         "heat_budget_relative_residual": abs(residual) / scale,
         "solver_relative_residual": float(b.relative_residual),
         "input_power_W": window.input_power, "source_power_W": p_total,
+        "acoustic_power_W": window.acoustic_power, "booked_power_W": src.booked_power,
+        "source_scale": src.scale, "thermal_share_reason": share_reason,
+        "thermal_time_constant_s": tau, "heat_capacity_total_J_K": solver.heat_capacity,
+        "outer_conductance_W_K": g_total,
+        **{f"outer_conductance_{k}_W_K": v for k, v in conductance.items()},
+        "boundary_bottom": th.bottom, "boundary_side": th.side, "boundary_top": th.top,
+        **({"contact_conductance_W_m2K": th.contact_conductance,
+            "shaker_temperature_K": th.shaker_temperature} if th.bottom == "shaker" else {}),
         "alpha_h_paper_definition": "heat_stored_paper / (input_power x duration), paper eq. 36 with Q the input energy",
-        "alpha_h_budget_definition": "(heat_stored + heat_convected + heat_radiated) / (input_power x duration)",
+        "alpha_h_budget_definition": "(heat_stored + heat_convected + heat_radiated + heat_conducted) / "
+                                     "(input_power x duration)",
+        "thermal_share_definition": "heat_stored / heat_generated, heat_generated = (input_power - "
+                                    "radiated sound power) x duration",
         "heat_stored_paper_definition": "bed heat capacity x mean probe rise + container heat capacity x "
                                         "mean rise of the outer-side IR map (paper: IR camera + two probes)",
     }

@@ -61,15 +61,20 @@ def lattice(layers=3, overlap=1e-7, rmax=6.0e-3):
     return np.vstack([np.column_stack([xy, np.full(len(xy), zi)]) for zi in z])
 
 
-def window(positions, *, k=None, times=None, power=0.0, wall=None, input_power=1.0,
-           scale=0.01):
+def window(positions, *, k=None, times=None, power=0.0, wall=None, input_power=None,
+           scale=0.01, sound=0.0):
+    """A HeatWindow; ``input_power`` defaults to the booked heat plus ``sound`` (a steady
+    window: the sources need no scaling)."""
     x = np.asarray(positions, float)
     if x.ndim == 2:
         x = np.repeat(x[None], k or 4, axis=0)
     kk, n, _ = x.shape
     t = np.linspace(0.0, 0.02 * (kk - 1), kk) if times is None else times
     w = np.zeros((n, 3)) if wall is None else wall
-    return HeatWindow(x, t, np.full(n, R), np.broadcast_to(power, (n,)), w, input_power, scale)
+    p = np.broadcast_to(power, (n,))
+    if input_power is None:
+        input_power = float(p.sum() + np.sum(w)) + sound
+    return HeatWindow(x, t, np.full(n, R), p, w, input_power, scale, sound)
 
 
 def moving_window(k=6, seed=0, step=2e-5, lid_power=True):
@@ -99,8 +104,9 @@ def test_energy_budget_closes_to_rounding(lid):
     res = run_heat(make_case(win.n, lid=lid), win)
     e = {k: v[1] for k, v in res.energy.items()}
     heat_in = e["heat_generated"]
-    assert heat_in == pytest.approx((win.particle_power.sum() + win.wall_power.sum()) * 600.0,
-                                    rel=1e-14)
+    # the booking is scaled to the window's input power (0.5 W, no sound)
+    assert heat_in == pytest.approx(0.5 * 600.0, rel=1e-14)
+    assert e["heat_source_scale"] == pytest.approx(0.5 / win.booked_power, rel=1e-14)
     # the solver's budget closes to the direct solver's residual (1e-12 or better)
     out = e["heat_stored"] + e["heat_convected"] + e["heat_radiated"]
     assert abs(heat_in - out) <= 1e-8 * heat_in
@@ -115,6 +121,7 @@ def test_energy_budget_closes_to_rounding(lid):
     assert e["heat_input_energy"] == pytest.approx(q_in, rel=1e-14)
     assert e["alpha_h_paper"] == pytest.approx(e["heat_stored_paper"] / q_in, rel=1e-14)
     assert e["alpha_h_budget"] == pytest.approx(out / q_in, rel=1e-14)
+    assert e["thermal_share"] == pytest.approx(e["heat_stored"] / heat_in, rel=1e-14)
     for name, (dims, _, attrs) in res.energy.items():
         assert dims == () and attrs["units"] and attrs["long_name"] and attrs["definition"], name
 
@@ -292,10 +299,11 @@ def test_open_lid_has_no_air_node_and_air_links_go_to_ambient():
 def test_wall_power_goes_into_the_container_at_the_contact_points():
     win = moving_window()
     m = build_heat_model(make_case(win.n), win)
+    scale = m.sources.scale
     # point loads through the face shape functions conserve power (rows sum to one)
-    assert m.wall_source.sum() == pytest.approx(win.wall_power.sum(), rel=1e-12)
-    np.testing.assert_allclose(m.particle_source[m.node_of_particle], win.particle_power,
-                               rtol=0, atol=0)
+    assert m.wall_source.sum() == pytest.approx(scale * win.wall_power.sum(), rel=1e-12)
+    np.testing.assert_allclose(m.particle_source[m.node_of_particle], scale * win.particle_power,
+                               rtol=1e-15, atol=0)
     assert m.particle_source[m.air_node] == 0.0
 
 
