@@ -1,7 +1,9 @@
 """The heat stage: from a DEM analysis window to hours of heat (docs/physics.md §5 and §7).
 
 Plain functions. The DEM gives a :class:`HeatWindow` (K position snapshots in the container
-frame, the per-body heat it booked, the input power); :func:`build_heat_model` turns it into
+frame, the per-body heat it booked, the input power, and the sound power radiated over the
+window when the sound stage ran); :func:`heat_sources` scales the booking to the dissipated
+work; :func:`build_heat_model` turns it into
 a :mod:`thermal` network (particles, one interior air node under a lid, the PMMA cup) and
 :func:`run_heat` integrates it for ``case.thermal.duration`` seconds and reads the virtual
 thermometers. This module is the only place that knows both the case (``coupling.case.resolve``)
@@ -76,14 +78,34 @@ D_max = 2 Σ_c Var(x_c) / (6 Δt), the value for a bed fully scrambled within th
 two independent draws of the positions); the estimate is a lower bound there and the bed is
 well mixed on heat time scales either way. Zero D (a bed at rest): no mixing links at all.
 
-**Sources.** ``particle_power`` per particle; ``wall_power`` (the wall's effusivity share of
-the particle–wall dissipation) as point loads of the container FEM
+**Sources: the steady dissipation.** The heat run lasts hours, so its sources must be the
+dissipation of the steady state, which is the input power less the sound radiated to the
+room: P_heat = P_in − P_sound, P_in the window's ledger input power, P_sound the acoustic
+stage's radiated energy over the window / the window's duration (0 without the sound stage).
+The window's heat booking (Σ particle_power + Σ wall_power, the mean over the window) also
+contains energy a relaxing bed releases (or a compacting one absorbs): driven for 2 h and
+divided by the input, it gave state b a thermal share of 135 %. So the booking keeps only its
+split between the bodies: each particle's and each wall contact's power is multiplied by
+``heat_source_scale`` = P_heat / booked (:func:`heat_sources`), and the heat generated equals
+the dissipated part of the input work. A scale far from 1 says the window was not steady.
+With P_in ≤ 0, P_heat ≤ 0 or nothing booked there are no sources, the thermal share is NaN,
+and ``HeatSources.reason`` (energy.nc ``thermal_share`` attribute ``reason``) says why.
+``particle_power`` goes to its particle; ``wall_power`` (the wall's effusivity share of the
+particle–wall dissipation) as point loads of the container FEM
 (:meth:`thermal.container.ContainerModel.point_load`) at the particle's time-mean contact
 points: bottom (r̄_i, 0), side (R, z̄_i), lid (r̄_i, H).
 
+**Outer boundaries** (:func:`outer_exchange`, ``case.thermal``): per outer face (``bottom``,
+``side``, ``top``, which is the lid's top or, without a lid, the wall's rim; each defaults to
+``boundary``) "room": natural convection and radiation (ε of the wall material), the
+default; "insulated": no heat crosses it; and for the bottom "shaker": the cup stands on the
+shaker's table, conduction h_c (T − T_table) through ``contact_conductance`` h_c to a table
+at ``shaker_temperature`` (default the room's), without convection or radiation there
+(:class:`thermal.container.SurfaceExchange`).
+
 **Solver.** :class:`thermal.solver.ThermalSolver`, BDF2 with ``case.thermal.time_step`` (the
 last step shortened to end at ``duration``), the container from the case geometry and wall
-material, natural convection and radiation (ε of the wall material) on all outer faces. Gas
+material, the outer boundaries above. Gas
 properties at the ambient temperature. Nodes: the particles numbered by geometric nested
 dissection (:func:`thermal.ordering.fill_reducing_order`), then the air node; ``ThermalSolver(ordering="NATURAL")``
 factorises in that order (2.5–3× faster factorisations than SuperLU's minimum degree on the
@@ -99,21 +121,38 @@ the four particles nearest to its point at their time-mean positions
 paper's camera saw (:func:`thermal.instruments.bed_top_image`). Time series every
 ``sample_every`` seconds (default 60 s).
 
-**Heat books** (energy.nc variables; all in J but the α's): ``heat_generated`` = (Σ
-particle_power + Σ wall_power) × duration; ``heat_stored`` = Σ C ΔT over particles, air node
-and container from the solver; ``heat_convected`` (outer faces' natural convection, plus the
-open bed surface's air links without a lid) and ``heat_radiated`` from the solver's budget,
-which closes to rounding; ``heat_budget_residual`` = generated − stored − convected −
-radiated. ``heat_stored_paper``: the paper's Q_H "by testing the temperature change of the
+**Heat books** (energy.nc variables; J unless said): ``heat_generated`` = P_heat × duration
+(the scaled sources; ``heat_source_power`` P_heat in W, ``heat_booked_power`` the window's raw
+Σ in W, ``heat_source_scale``); ``heat_stored`` = Σ C ΔT over particles, air node and
+container from the solver; ``heat_convected`` (outer faces' natural convection, plus the open
+bed surface's air links without a lid), ``heat_radiated`` and ``heat_conducted`` (to the
+shaker table) from the solver's budget, which closes to rounding; ``heat_budget_residual`` =
+generated − stored − convected − radiated − conducted.
+``thermal_share`` = heat_stored / heat_generated (units 1): the part of the heat generated
+that is still in the damper at the end of the duration, so at most 1 (it is 1 to the budget
+residual when every face is insulated); NaN without sources. ``thermal_time_constant`` (s) =
+C / G at the end state (:meth:`thermal.solver.ThermalSolver.time_constant`): C the total heat
+capacity (particles, air node, ∫ρc dV of the cup), G the total conductance to the
+surroundings, Σ over outer faces of A (h_conv + h_rad + h_c) with h_conv the natural-convection
+coefficient at the face's mean excess, h_rad = εσ(T̄² + T∞²)(T̄ + T∞) the secant radiation
+coefficient, h_c the shaker contact, plus the open bed surface's air links. A lumped damper
+with a constant G rises as (P/G)(1 − e^{−t/τ}): with the cup on the table and the other faces
+insulated a fit of the stored heat finds τ to 1.2e-3 (tests/coupling/test_heat_share.py); in
+room air, where G grows with the rise, a fit over 5.8 τ of a lumped cup found τ 5.7 % shorter
+(tests/thermal/test_boundaries.py). For a lumped damper the share after a duration T is
+(τ/T)(1 − e^{−T/τ}): it says how long the damper holds its heat, not how the bed dissipates
+(that is P_heat). ``heat_stored_paper``: the paper's Q_H "by testing the temperature change of the
 granular assemblies" (eq. 36 and the test section: IR camera + two probes), here
 C_bed ΔT̄_probes + C_cup ΔT̄_IR: bed heat capacity (Σ m c) times the rise of the probes'
 mean, plus the cup's heat capacity (∫ρc dV of the FEM body, not ``container.mass``, which is
 the rigid mass for the impedance head and may include fixtures) times the rise of the mean
 of the outer-side IR map. The paper's camera looked at the bed top with the lid opened; that
 view's mean is in thermal.nc (``ir_bed_top_mean``) but Q_H uses the outer wall, which is
-where the cup's share of the heat shows. ``alpha_h_paper`` = heat_stored_paper / (P_in ×
-duration) (eq. 36 with Q the input energy of the heat run, P_in the window's ledger input
-power); ``alpha_h_budget`` = (stored + convected + radiated) / (P_in × duration).
+where the cup's share of the heat shows. ``heat_input_energy`` = P_in × duration;
+``alpha_h_paper`` = heat_stored_paper / heat_input_energy (the paper's eq. 36 ratio, with Q
+the input energy of the heat run, P_in the window's ledger input power: a ratio, not the
+thermal share); ``alpha_h_budget`` = (stored + convected + radiated + conducted) /
+heat_input_energy (= 1 − P_sound/P_in to the residual, when there are sources).
 """
 
 from __future__ import annotations
