@@ -70,3 +70,14 @@ def test_result_carries_every_dataset_it_wrote(full):
         assert set(ran.data_vars) == set(loaded.data_vars), name
     xr.testing.assert_equal(again.thermal, full.thermal)
     np.testing.assert_array_equal(again.acoustic.band_energy.values, full.acoustic.band_energy.values)
+
+
+def test_heat_is_driven_by_the_input_less_the_radiated_sound(full):
+    """The pipeline hands the sound stage's radiated power to the heat stage."""
+    e = full.energy
+    sound_power = float(e.acoustic_energy.sum()) / (float(e.window_end) - float(e.window_start))
+    assert 0.0 < sound_power < float(e.input_power)
+    assert float(e.heat_source_power) == pytest.approx(float(e.input_power) - sound_power, rel=1e-12)
+    duration = float(full.thermal.attrs["duration"])
+    assert float(e.heat_generated) == pytest.approx(float(e.heat_source_power) * duration, rel=1e-12)
+    assert 0.0 < float(e.thermal_share) <= 1.0

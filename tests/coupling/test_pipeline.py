@@ -133,10 +133,14 @@ def test_dem_and_heat_through_the_pipeline(tmp_path):
     assert generated > 0
     # the heat model's books close to rounding (thermal.solver), whatever the DEM did
     assert abs(float(e.heat_budget_residual)) <= 1e-8 * generated
-    # the DEM's per-body heat booking and its energy ledger agree at O(dt): the heat the
-    # thermal stage receives is the window's dissipation
+    # the DEM's per-body heat booking and its energy ledger agree at O(dt)
     window_power = float(e.dissipation.sum()) / (float(e.window_end) - float(e.window_start))
-    assert generated / 600.0 == pytest.approx(window_power, rel=0.05)
+    assert float(e.heat_booked_power) == pytest.approx(window_power, rel=0.05)
+    # the heat stage is driven by the dissipated part of the input work (no sound stage here)
+    assert generated == pytest.approx(float(e.input_power) * 600.0, rel=1e-12)
+    assert float(e.heat_source_scale) == pytest.approx(float(e.input_power) / float(e.heat_booked_power),
+                                                       rel=1e-12)
+    assert 0.0 < float(e.thermal_share) <= 1.0 and float(e.thermal_time_constant) > 0.0
     assert r.manifest["wall_time"]["heat"] > 0
 
 
