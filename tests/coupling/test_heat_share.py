@@ -143,6 +143,25 @@ def test_time_constant_matches_a_fit_of_the_rise(on_shaker):
     assert tau_fit == pytest.approx(books(res)["thermal_time_constant"], rel=0.01)
 
 
+def test_time_constant_on_steel_and_pmma_is_the_surface_time_scale():
+    """Real steel and PMMA in room air, 0.1 W for 4800 s: τ = C/G (measured 360 s) is the time
+    scale of the surface-limited rise, which the bed's thermometers follow (a fit of the probes'
+    mean rise: measured +1.7 %; within 10 %). The stored heat's fit is slower (measured +44 %):
+    the bed's weak links to the wall (it ends 30 K above the room) add a slow part that C/G,
+    which counts only the outer conductance, leaves out."""
+    win = window(lattice(layers=3, overlap=1e-6), k=4, power=0.1 / 63)
+    res = run_heat(make_case(win.n, duration=4800.0), win)
+    tau = books(res)["thermal_time_constant"]
+    t = res.thermal.time.values
+    probes = res.thermal.probe_temperature.values.mean(axis=1) - T_INF
+    f = lambda x, a, b: a * (1 - np.exp(-x / b))
+    (_, tau_probes), _ = curve_fit(f, t, probes, p0=(probes[-1], t[-1] / 10))
+    (_, tau_stored), _ = curve_fit(f, t, res.thermal.heat_stored.values, p0=(1.0, t[-1] / 10))
+    assert t[-1] > 10 * tau
+    assert tau_probes == pytest.approx(tau, rel=0.10)
+    assert tau_stored > 1.2 * tau
+
+
 # ------------------------------------------------------------------- case keys
 
 @pytest.mark.parametrize("thermal, key", [
