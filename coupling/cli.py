@@ -174,6 +174,9 @@ def format_case(case: Case) -> str:
     if "thermal" in case.physics:
         t = case.thermal
         lines.append(f"thermal     {t.duration:g} s of shaking, ambient {t.ambient_temperature:g} K, step {t.time_step:g} s")
+        bottom = (f"shaker (h_c {t.contact_conductance:g} W/(m² K), table {t.shaker_temperature:g} K)"
+                  if t.bottom == "shaker" else t.bottom)
+        lines.append(f"            outer faces: bottom {bottom}, side {t.side}, top {t.top}")
     if "acoustic" in case.physics:
         a = case.acoustic
         lines.append(f"acoustic    band edges {', '.join(f'{x:g}' for x in a.band_edges)} Hz, records to {a.f_max:g} Hz, "

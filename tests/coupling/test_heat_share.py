@@ -198,3 +198,13 @@ def test_check_exits_2_naming_the_contact_conductance():
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.startswith("error: thermal.contact_conductance") and "-5" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_check_prints_the_outer_faces():
+    proc = subprocess.run([sys.executable, "-m", "coupling.cli", "check", "cases/quickstart.toml",
+                           "--set", 'thermal.boundary="insulated"', "--set", 'thermal.bottom="shaker"',
+                           "--set", "thermal.contact_conductance=500"],
+                          cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "outer faces: bottom shaker (h_c 500 W/(m² K), table 293.15 K), side insulated, top insulated" \
+        in proc.stdout
