@@ -141,9 +141,9 @@ insulated a fit of the stored heat finds τ to 1.2e-3 (tests/coupling/test_heat_
 room air, where G grows with the rise, a fit over 5.8 τ of a lumped cup found τ 5.7 % shorter
 (tests/thermal/test_boundaries.py). τ counts only the outer conductance: on a 63-ball bed of
 real steel in a 14 mm PMMA cup (τ = 360 s) a fit of the probes' mean rise gives +1.7 %, one of
-the stored heat +44 % (the bed's weak links to the wall add a slower part). For a lumped damper the share after a duration T is
-(τ/T)(1 − e^{−T/τ}): it says how long the damper holds its heat, not how the bed dissipates
-(that is P_heat). ``heat_stored_paper``: the paper's Q_H "by testing the temperature change of the
+the stored heat +44 % (the bed's weak links to the wall add a slower part). For a lumped
+damper the share after a duration T is (τ/T)(1 − e^{−T/τ}): it says how long the damper holds
+its heat, not how the bed dissipates (that is P_heat). ``heat_stored_paper``: the paper's Q_H "by testing the temperature change of the
 granular assemblies" (eq. 36 and the test section: IR camera + two probes), here
 C_bed ΔT̄_probes + C_cup ΔT̄_IR: bed heat capacity (Σ m c) times the rise of the probes'
 mean, plus the cup's heat capacity (∫ρc dV of the FEM body, not ``container.mass``, which is
@@ -199,6 +199,7 @@ __all__ = [
     "self_diffusion",
     "interior_air",
     "build_heat_model",
+    "outer_exchange",
     "bed_surface_height",
     "run_heat",
     "WALL_FACES",
