@@ -21,9 +21,9 @@ and its rows (``share[form]``), which sum to 1 exactly, are
 
 ``spring_release_share`` = max(−X, 0) / E is the part of E the springs supplied (the input work
 supplied the rest). The sound model does not resolve mechanisms, so Q_A is taken out of every
-collision entry in proportion to its dissipation. ``thermal_share`` = heat_stored /
-heat_generated at the end of the heat run is the part of the collision share still stored as
-heat; it is not added to the rows.
+collision entry in proportion to its dissipation. ``thermal_share`` (written by the heat
+stage, coupling.stages.heat) = heat_stored / heat_generated at the end of the heat run is the
+part of the collision share still stored as heat; it is not added to the rows.
 
 Each row has a 95 % half-width (``share_half_width[form]``, ``collision_share_half_width``):
 the delta-method interval of a ratio (coupling.analysis.intervals.ratio_interval) over the
@@ -73,7 +73,7 @@ def _sum(energy: xr.Dataset, name: str) -> float:
 
 def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
     """``energy_supplied``, ``share[form]``, ``collision_share[mechanism, contact]``,
-    ``spring_release_share``, ``thermal_share`` and the half-widths (module docstring)."""
+    ``spring_release_share`` and the half-widths (module docstring)."""
     nan = float("nan")
     diss = energy.dissipation
     d_total = float(diss.sum())
@@ -83,9 +83,6 @@ def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
     sound = _sum(energy, "acoustic_energy")
     sound0 = 0.0 if np.isnan(sound) else sound
     keep = 1.0 - sound0 / d_total if d_total > 0 else 1.0  # part of each dissipation term not radiated
-    heat = (float(energy.heat_stored) / float(energy.heat_generated)
-            if {"heat_stored", "heat_generated"} <= set(energy.variables) and float(energy.heat_generated) > 0
-            else nan)
     per = 1.0 / supplied if supplied > 0 else nan  # no energy supplied: no distribution (share_reason)
     values = {"collision": (d_total - sound0) * per, "acoustic": sound * per,
               "spring_exchange": max(x, 0.0) * per,
@@ -109,7 +106,7 @@ def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
     if reason:
         values = {f: nan for f in values}
         hw = {f: nan for f in hw}
-        by_mechanism, hw_mech, heat = by_mechanism * nan, hw_mech * nan, nan
+        by_mechanism, hw_mech = by_mechanism * nan, hw_mech * nan
     share_attrs = {"units": "1", "long_name": "energy distribution of the analysis window: share of the energy "
                    "supplied by form (rows sum to 1)", "ancillary_variables": "share" + HALF_WIDTH_SUFFIX,
                    **{f"definition_{k}": v for k, v in DEFINITIONS.items()}}
@@ -129,9 +126,6 @@ def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
         "spring_release_share": ((), nan if reason else released * per,
                                  {"units": "1", "long_name": "part of energy_supplied released by the tangential "
                                   "springs (a source beside the input work, not a row of share)"}),
-        "thermal_share": ((), heat, {"units": "1", "long_name": "heat still stored at the end of the heat run over "
-                                     "heat_generated: the part of the collision share that stays as heat (not "
-                                     "added to share)"}),
     }
 
 

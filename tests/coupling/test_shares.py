@@ -119,7 +119,7 @@ def test_a_window_without_a_distribution_gives_nan_and_the_reason(verdict, work,
     s = with_share(e, blocks, verdict)
     assert needle in s.attrs["share_reason"]
     for v in ("share", "share_half_width", "collision_share", "collision_share_half_width",
-              "spring_release_share", "thermal_share"):
+              "spring_release_share"):
         assert np.isnan(s[v].values).all(), v
 
 

@@ -140,7 +140,7 @@ def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
     # the paper's eq. 28 ratio: all bands and both paths over its eq. 38 Q
     assert float(e.paper_acoustic_ratio) == pytest.approx(float(a.band_energy.sum()) / float(e.input_energy_paper),
                                                           rel=1e-12)
-    assert np.isnan(float(e.paper_thermal_ratio)) and np.isnan(float(e.thermal_share))  # no heat stage
+    assert np.isnan(float(e.paper_thermal_ratio)) and "thermal_share" not in e  # no heat stage
     resolved = a.third_octave_resolved.values.astype(bool)
     assert resolved.any() and not resolved[a.third_octave_bounds.diff("bounds").values[:, 0]
                                            < float(a.frequency.diff("frequency").max())].any()

@@ -72,7 +72,10 @@ UNDEFINED = {
     "energy.nc:collision_share": "as share",
     "energy.nc:collision_share_half_width": "as share_half_width",
     "energy.nc:spring_release_share": "as share",
-    "energy.nc:thermal_share": "as share, and where the heat stage did not run",
+    "acoustic.nc:third_octave_power": "one-third-octave bands narrower than the spectrum's bins, or "
+                                      "beyond its top (third_octave_resolved = 0)",
+    "acoustic.nc:third_octave_level": "as third_octave_power, and -inf for a band of zero power",
+    "acoustic.nc:third_octave_level_a": "as third_octave_level",
     "energy.nc:input_power_half_width": "a window of fewer than MIN_BATCHES response blocks",
     "energy.nc:dissipation_power_half_width": "a window of fewer than MIN_BATCHES response blocks",
     "energy.nc:paper_acoustic_ratio": "Q_A / Q where acoustics did not run, or Q = 0",
@@ -83,16 +86,22 @@ UNDEFINED = {
     "energy.nc:closure_relative_throughput": "residual / work moved with no work moved",
     "energy.nc:alpha_h_paper": "heat share of no input energy",
     "energy.nc:alpha_h_budget": "heat share of no input energy",
+    "energy.nc:thermal_share": "heat stored over no heat generated (no sources without input power)",
+    "energy.nc:heat_source_scale": "no input power to scale the window's heat booking to",
+    "energy.nc:@heat_source_scale": "no input power to scale the window's heat booking to",
+    "thermal.nc:@source_scale": "no input power to scale the window's heat booking to",
     "energy.nc:@eq15_relative_to_ledger": "eq. 15 against a ledger input power of 0",
     "acoustic.nc:sound_power_level": "dB of zero power is -inf",
     "acoustic.nc:sound_power_level_band": "dB of zero power is -inf",
     "acoustic.nc:level_1m": "dB of zero power is -inf",
     "acoustic.nc:level_near_10mm": "dB of zero power is -inf",
+    "acoustic.nc:sound_power_level_a": "dB of zero power is -inf",
+    "acoustic.nc:sound_power_level_a_total": "dB of zero power is -inf",
 }
-_SHARES = ("share", "share_half_width", "collision_share", "collision_share_half_width", "spring_release_share",
-           "thermal_share")
+_SHARES = ("share", "share_half_width", "collision_share", "collision_share_half_width", "spring_release_share")
 _ALWAYS = ("bed_force_mean", "ir_bed_top", "input_power_half_width", "dissipation_power_half_width",
-           "paper_acoustic_ratio", "paper_thermal_ratio") + _SHARES
+           "paper_acoustic_ratio", "paper_thermal_ratio", "third_octave_power", "third_octave_level",
+           "third_octave_level_a") + _SHARES
 _NO_WORK_ONLY = {k for k in UNDEFINED if k.split(":")[1] not in _ALWAYS}
 
 
@@ -115,8 +124,6 @@ def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np
         mask = np.zeros(ds[name].shape, bool)
         if name_only in ("share", "share_half_width") and "acoustic" not in physics:
             mask[list(ds.form.values).index("acoustic")] = True
-        if name_only == "thermal_share":
-            mask[...] = "thermal" not in physics
         if name_only.endswith("_half_width"):
             mask[...] |= int(ds.attrs.get("response_blocks", 0)) < MIN_BATCHES
         return mask
@@ -128,6 +135,10 @@ def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np
         return "thermal" not in physics or no_work
     if key == "thermal.nc:ir_bed_top":
         return True  # the finite pixels are checked against the particle temperatures
+    if file == "acoustic.nc" and name_only.startswith("third_octave_"):
+        unresolved = ds.third_octave_resolved.values == 0
+        return unresolved | (no_work & ~np.isfinite(ds[name].values)) if name_only != "third_octave_power" \
+            else np.broadcast_to(unresolved, ds[name].shape)
     return False
 
 
