@@ -293,7 +293,9 @@ def _energy_rows(e: xr.Dataset) -> list[list[str]]:
             ("heat_convected", "J", ""), ("heat_radiated", "J", ""),
             ("heat_stored_paper", "J", "Q_H as the paper measures it"),
             ("alpha_h_paper", "1", "thermal share, paper eq. 36"),
-            ("alpha_h_budget", "1", "thermal share, whole heat budget"))
+            ("alpha_h_budget", "1", "thermal share, whole heat budget"),
+            ("heat_source_scale", "1", "heat sources over the window's booked heat (far from 1: not steady)"),
+            ("thermal_time_constant", "s", "heat capacity / outer conductance at the end"))
     for name, unit, note in heat:
         if name in e:
             rows.append([name.replace("_", " "), _num(e[name], unit), note])
