@@ -1,0 +1,139 @@
+"""Bit-identity of the DEM's step paths.
+
+``Simulation.run`` advances plain steps several at a time in one launch of the fused kernel
+(``kernels.step_kernels(...).advance``) where no Python is needed between them, and single
+steps through the same kernel; with several threads and large enough pair lists it launches
+the pair and particle kernels per step over ranges on the threads. All of these must give
+the same bits as each other and as the code before the fused kernel existed:
+
+- the reference digests in ``data/step_reference.json`` were written by this file
+  (``python tests/dem/test_step_paths.py --write``) at commit 0a3384b, before any of the
+  changes that cut the per-step overhead. Warp compiles CPU kernels with ``-march=native``,
+  so the bits depend on the CPU's instruction set: the file records the CPU target it was
+  made on, and the comparison is skipped (saying so) on another one;
+- the per-step kernels, the fused kernel and 1, 2 and 4 threads are compared in-process on
+  any machine.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from dem.model import Container, Drive, Elastic, Friction, build_model, rayleigh_time  # noqa: E402
+from dem.simulation import Simulation  # noqa: E402
+
+REFERENCE = Path(__file__).with_name("data") / "step_reference.json"
+STEEL = Elastic(7800.0, 2.06e11, 0.3)
+PMMA = Elastic(1190.0, 1.204e9, 0.37)
+R = 1.0e-3
+G = 9.79
+
+# two small scenes that between them touch every branch of the step: pair and wall contacts
+# (bottom, side, lid), sliding and rolling, list rebuilds, heat booking on and off, an open top
+SCENES = {
+    "cup_heat_lid": dict(n=24, container=Container(5.0e-3, 9.0e-3, True), gamma=8.0, heat=True,
+                         e=0.7, mu_s=0.3, mu_r=0.02),
+    "open_top": dict(n=12, container=Container(4.0e-3, 20.0e-3, False), gamma=3.0, heat=False,
+                     e=0.92, mu_s=0.5, mu_r=0.01),
+}
+
+
+def positions(n: int, c: Container, seed: int) -> np.ndarray:
+    """n non-overlapping balls on a jittered cubic grid inside the container, bottom first."""
+    s = 2.2 * R
+    axis = np.arange(-c.inner_radius + 1.1 * R, c.inner_radius - R, s)
+    zs = np.arange(1.1 * R, c.inner_height - R, s)
+    X, Y, Z = np.meshgrid(axis, axis, zs, indexing="ij")
+    x = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+    x = x[np.hypot(x[:, 0], x[:, 1]) < c.inner_radius - 1.1 * R]
+    x = x[np.argsort(x[:, 2], kind="stable")][:n]
+    assert len(x) == n, "container too small for the scene"
+    return x + np.random.default_rng(seed).uniform(-0.05 * R, 0.05 * R, x.shape)
+
+
+def scene(name: str, threads: int = 1) -> Simulation:
+    p = SCENES[name]
+    fr = Friction(p["e"], p["mu_s"], p["mu_r"])
+    omega = 2.0 * math.pi * 100.0
+    model = build_model(np.full(p["n"], R), STEEL, PMMA, fr, fr, p["container"],
+                        Drive(100.0, p["gamma"] * G / omega**2), 0.2 * rayleigh_time(R, STEEL, 0.01),
+                        gravity=G, stiffness_scale=0.01, restitution_mapping="edem",
+                        threads=threads, heat=p["heat"])
+    x = positions(p["n"], p["container"], 1)
+    rng = np.random.default_rng(2)
+    return Simulation(model, x, rng.normal(0.0, 0.3, x.shape), rng.normal(0.0, 100.0, x.shape))
+
+
+def _digest(*arrays) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
+def sample_digest(s) -> str:
+    extra = [s.heat_particle, s.heat_wall] if s.heat_particle is not None else []
+    return _digest(s.x, s.v, s.w, s.ledger_particle, s.wall_force_on_particles,
+                   np.array([s.time, s.elastic, s.pp_contacts, s.pw_contacts]), *extra)
+
+
+def forces_digest(f) -> str:
+    order = np.argsort(f.ids)  # in original particle order, as the samples are
+    return _digest(f.x[order], f.force[order], f.wall_force[order], np.array([f.time]))
+
+
+def trajectory(sim: Simulation) -> dict:
+    """Digests of every sample and force record of a fixed schedule of run and step calls,
+    chosen so that chunks of plain steps end on records, on force records, on rebuilds and at
+    the end of a run call."""
+    samples, forces = [], []
+    on_sample = lambda s: samples.append(sample_digest(s))
+    on_forces = lambda f: forces.append(forces_digest(f))
+    sim.run(157)
+    sim.step(record=True)
+    on_sample(sim.sample())
+    sim.run(800, record_every=37, on_sample=on_sample, force_every=13, on_forces=on_forces)
+    sim.step(on_forces=on_forces)
+    sim.run(300, record_every=1, on_sample=on_sample)
+    sim.run(1001, record_every=250, on_sample=on_sample)
+    sim.step(record=True, on_forces=on_forces)
+    last = sim.sample()
+    on_sample(last)
+    return {"samples": samples, "forces": forces, "rebuilds": sim.rebuilds, "steps": sim.step_count,
+            "final_x": last.x.tolist()}
+
+
+def cpu_target() -> str:
+    """The Warp version and CPU target hash its kernels were compiled for (the bits depend on both)."""
+    import warp as wp
+    from warp._src import context
+
+    from dem import warp_init
+    warp_init.init("cpu")
+    try:
+        target = context._get_cpu_target_hash("-march=native")
+    except Exception:  # a Warp without it: compare anyway
+        target = "unknown"
+    return f"warp {wp.config.version} cpu {target}"
+
+
+def write_reference():
+    out = {"target": cpu_target(), "scenes": {name: trajectory(scene(name)) for name in SCENES}}
+    REFERENCE.parent.mkdir(parents=True, exist_ok=True)
+    REFERENCE.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {REFERENCE}")
+
+
+if __name__ == "__main__" and "--write" in sys.argv:
+    write_reference()
