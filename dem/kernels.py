@@ -46,6 +46,18 @@ from .ledger import (BOTTOM, EXCHANGE_PP, EXCHANGE_PW, IMPULSE_BOTTOM, IMPULSE_L
 RECORD_SAMPLE = 1  # energies, synchronised velocities and the ledger of a full sample
 RECORD_FORCES = 2  # contact forces and positions only (dem.ForceSample)
 
+# slots of the int32 control array the host writes before a launch (the kernels' packed
+# arguments then never change between rebuilds) and the fused kernel answers in
+CTRL_STEPS = 0   # steps the fused kernel may take
+CTRL_FIRST = 1   # 1 before the very first step (no kick to finish)
+CTRL_RECORD = 2  # RECORD_* bits of the step (of the fused kernel's last step)
+CTRL_ROW = 3     # row of the drive table holding this (the first) step
+CTRL_DONE = 4    # steps the fused kernel took
+NCTRL = 5
+# columns of the drive table, one row per step: the container bottom's position, its velocity
+# and its mean velocity over the step before, computed by the host as dem.model.Drive does
+DRIVE_Z, DRIVE_V, DRIVE_V_HALF = 0, 1, 2
+
 # per-pair record written by pair_forces and gathered by particle_update, one 128-byte row
 # per pair so that a gather touches two cache lines instead of one line in each of five arrays;
 # the slots (a vector slot or the first of three):
@@ -192,9 +204,8 @@ def add_impulse(b: ledger_vec, hdt: wp.float64, fz_wall: wp.vec3d) -> ledger_vec
 
 @wp.struct
 class Walls:
-    z_bottom: wp.float64  # container bottom position at this step, m
-    v_wall: wp.float64  # container velocity at this step (exact), m/s
-    v_half: wp.float64  # mean container velocity over the last step, m/s
+    """The container's fixed geometry; where it is at each step comes in the drive table."""
+
     height: wp.float64
     radius: wp.float64
     lid: int
@@ -228,17 +239,17 @@ def step_kernels(heat: bool = False):
     ``heat``: also book each contact's dissipation per body (for the heat model). Off, the
     extra arrays are never read or written and the code for them is not generated.
     """
-    @wp.kernel(enable_backward=False, module="unique")
-    def pair_forces(offset: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
-                    x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
-                    v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
-                    radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
-                    law: Law, dt: wp.float64, record: int,
-                    hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
-                    p_energy: wp.array(dtype=wp.float64),
-                    p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64),
-                    touched: wp.array(dtype=wp.int32)):
-        p = wp.tid() + offset
+    @wp.func(module="unique")
+    def pair_body(p: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
+                  x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
+                  v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
+                  radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
+                  law: Law, dt: wp.float64,
+                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
+                  p_energy: wp.array(dtype=wp.float64),
+                  p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64),
+                  touched: wp.array(dtype=wp.int32), record: int):
+        """The contact of pair slot p at this step (see the module docstring)."""
         i = pair_i[p]
         j = pair_j[p]
         d = x[i] - x[j]
@@ -290,27 +301,29 @@ def step_kernels(heat: bool = False):
             q += law.mu_r * (c.f_ne + c.f_nd) * (ri * wp.length(w_star[i]) + rj * wp.length(w_star[j])) * dt
             p_heat[p] = q
 
-    @wp.kernel(enable_backward=False, module="unique")
-    def particle_update(offset: int,
-                        x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
-                        v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
-                        radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
-                        pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
-                        j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=vec16d),
-                        p_on: wp.array(dtype=wp.int32),
-                        walls: Walls, law: Law, whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
-                        gravity: wp.float64, dt: wp.float64, first: int, record: int,
-                        x_build: wp.array(dtype=wp.vec3d), half_skin: wp.float64, lookahead: wp.float64,
-                        rebuild: wp.array(dtype=wp.int32),
-                        ledger: wp.array(dtype=ledger_vec), ledger_sync: wp.array(dtype=ledger_vec),
-                        x_sync: wp.array(dtype=wp.vec3d), v_sync: wp.array(dtype=wp.vec3d),
-                        w_sync: wp.array(dtype=wp.vec3d), f_wall: wp.array2d(dtype=wp.vec3d),
-                        e_wall: wp.array(dtype=wp.float64), f_contact: wp.array(dtype=wp.vec3d),
-                        p_heat: wp.array(dtype=wp.float64),
-                        heat_share_pp: wp.float64, heat_share_pw: wp.float64,
-                        heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
-                        touched: wp.array(dtype=wp.int32)):
-        i = wp.tid() + offset
+    @wp.func(module="unique")
+    def particle_body(i: int,
+                  x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
+                  v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
+                  radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
+                  pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
+                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=vec16d),
+                  p_on: wp.array(dtype=wp.int32),
+                  walls: Walls, law: Law, whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
+                  gravity: wp.float64, dt: wp.float64,
+                  x_build: wp.array(dtype=wp.vec3d), half_skin: wp.float64, lookahead: wp.float64,
+                  rebuild: wp.array(dtype=wp.int32),
+                  ledger: wp.array(dtype=ledger_vec), ledger_sync: wp.array(dtype=ledger_vec),
+                  x_sync: wp.array(dtype=wp.vec3d), v_sync: wp.array(dtype=wp.vec3d),
+                  w_sync: wp.array(dtype=wp.vec3d), f_wall: wp.array2d(dtype=wp.vec3d),
+                  e_wall: wp.array(dtype=wp.float64), f_contact: wp.array(dtype=wp.vec3d),
+                  p_heat: wp.array(dtype=wp.float64),
+                  heat_share_pp: wp.float64, heat_share_pw: wp.float64,
+                  heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
+                  touched: wp.array(dtype=wp.int32), first: int, record: int,
+                      z_bottom: wp.float64, v_wall: wp.float64, v_half_wall: wp.float64):
+        """Walls, gather, kicks and drift of particle i; the container's bottom is at z_bottom,
+        moving at v_wall now and at v_half_wall on average over the last step."""
         xi = x[i]
         ri = radius[i]
         mi = mass[i]
@@ -433,18 +446,18 @@ def step_kernels(heat: bool = False):
         exch_pw = ZERO
         e_w = ZERO
         ez = wp.vec3d(ZERO, ZERO, ONE)
-        vw_pred = walls.v_wall * ez
-        vw_half = walls.v_half * ez
+        vw_pred = v_wall * ez
+        vw_half = v_half_wall * ez
         rxy = wp.sqrt(xi[0] * xi[0] + xi[1] * xi[1])
         # bit k set: wall k touched this particle last step (so its spring must be cleared when
         # it lets go); interior particles then never touch the wall springs in memory
         mask = wmask[i]
         new_mask = int(0)
-        d_bot = ri - (xi[2] - walls.z_bottom)
+        d_bot = ri - (xi[2] - z_bottom)
         d_side = rxy + ri - walls.radius
         d_lid = ZERO
         if walls.lid != 0:
-            d_lid = xi[2] + ri - (walls.z_bottom + walls.height)
+            d_lid = xi[2] + ri - (z_bottom + walls.height)
         # a particle touching no wall and holding no wall spring skips the loop (on plain steps:
         # record steps write its zero wall forces)
         if mask != 0 or record != 0 or d_bot > ZERO or d_side > ZERO or d_lid > ZERO:
@@ -565,4 +578,96 @@ def step_kernels(heat: bool = False):
         if disp > half_skin:
             rebuild[0] = 1
 
-    return pair_forces, particle_update
+    @wp.kernel(enable_backward=False, module="unique")
+    def pair_forces(offset: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
+                  x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
+                  v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
+                  radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
+                  law: Law, dt: wp.float64,
+                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
+                  p_energy: wp.array(dtype=wp.float64),
+                  p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64),
+                  touched: wp.array(dtype=wp.int32), ctrl: wp.array(dtype=wp.int32)):
+        pair_body(wp.tid() + offset,
+                  pair_i, pair_j, x, v, w, v_star, w_star, radius, mass, law, dt, hist, p_f, p_energy,
+                  p_on, p_heat, touched, ctrl[CTRL_RECORD])
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def particle_update(offset: int,
+                  x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
+                  v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
+                  radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
+                  pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
+                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=vec16d),
+                  p_on: wp.array(dtype=wp.int32),
+                  walls: Walls, law: Law, whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
+                  gravity: wp.float64, dt: wp.float64,
+                  x_build: wp.array(dtype=wp.vec3d), half_skin: wp.float64, lookahead: wp.float64,
+                  rebuild: wp.array(dtype=wp.int32),
+                  ledger: wp.array(dtype=ledger_vec), ledger_sync: wp.array(dtype=ledger_vec),
+                  x_sync: wp.array(dtype=wp.vec3d), v_sync: wp.array(dtype=wp.vec3d),
+                  w_sync: wp.array(dtype=wp.vec3d), f_wall: wp.array2d(dtype=wp.vec3d),
+                  e_wall: wp.array(dtype=wp.float64), f_contact: wp.array(dtype=wp.vec3d),
+                  p_heat: wp.array(dtype=wp.float64),
+                  heat_share_pp: wp.float64, heat_share_pw: wp.float64,
+                  heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
+                  touched: wp.array(dtype=wp.int32),
+                  ctrl: wp.array(dtype=wp.int32), drive: wp.array2d(dtype=wp.float64)):
+        row = ctrl[CTRL_ROW]
+        particle_body(wp.tid() + offset,
+                      x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f, p_on,
+                      walls, law, whist, wmask, gravity, dt, x_build, half_skin, lookahead, rebuild,
+                      ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall, e_wall, f_contact, p_heat,
+                      heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched,
+                      ctrl[CTRL_FIRST], ctrl[CTRL_RECORD], drive[row, DRIVE_Z], drive[row, DRIVE_V], drive[row, DRIVE_V_HALF])
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def advance(npairs: int, n: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
+                x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
+                v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
+                radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64), pp_law: Law,
+                dt: wp.float64, hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
+                p_energy: wp.array(dtype=wp.float64), p_on: wp.array(dtype=wp.int32),
+                p_heat: wp.array(dtype=wp.float64), touched: wp.array(dtype=wp.int32),
+                pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
+                j_pairs: wp.array(dtype=wp.int32), walls: Walls, pw_law: Law,
+                whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
+                gravity: wp.float64, x_build: wp.array(dtype=wp.vec3d), half_skin: wp.float64,
+                lookahead: wp.float64, rebuild: wp.array(dtype=wp.int32),
+                ledger: wp.array(dtype=ledger_vec), ledger_sync: wp.array(dtype=ledger_vec),
+                x_sync: wp.array(dtype=wp.vec3d), v_sync: wp.array(dtype=wp.vec3d),
+                w_sync: wp.array(dtype=wp.vec3d), f_wall: wp.array2d(dtype=wp.vec3d),
+                e_wall: wp.array(dtype=wp.float64), f_contact: wp.array(dtype=wp.vec3d),
+                heat_share_pp: wp.float64, heat_share_pw: wp.float64,
+                heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
+                ctrl: wp.array(dtype=wp.int32), drive: wp.array2d(dtype=wp.float64)):
+        """Up to ctrl[CTRL_STEPS] whole steps on one thread: every pair, then every particle, per
+        step, exactly as the two kernels launched one after the other do. It stops after a step
+        that asks for a list rebuild, records only at the last step (ctrl[CTRL_RECORD]) and
+        leaves the number of steps done in ctrl[CTRL_DONE]."""
+        k = ctrl[CTRL_STEPS]
+        first = ctrl[CTRL_FIRST]
+        row = ctrl[CTRL_ROW]
+        done = int(0)
+        for s in range(k):
+            record = int(0)
+            if s == k - 1:
+                record = ctrl[CTRL_RECORD]
+            for p in range(npairs):
+                pair_body(p, pair_i, pair_j, x, v, w, v_star, w_star, radius, mass, pp_law, dt, hist, p_f,
+                          p_energy, p_on, p_heat, touched, record)
+            for i in range(n):
+                particle_body(i, x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f,
+                              p_on, walls, pw_law, whist, wmask, gravity, dt, x_build, half_skin,
+                              lookahead, rebuild, ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall,
+                              e_wall, f_contact, p_heat, heat_share_pp, heat_share_pw, heat_particle,
+                              heat_wall, touched,
+                              first, record, drive[row + s, DRIVE_Z], drive[row + s, DRIVE_V],
+                              drive[row + s, DRIVE_V_HALF])
+            first = 0
+            done = s + 1
+            if rebuild[0] != 0:
+                break
+        ctrl[CTRL_DONE] = done
+
+    return pair_forces, particle_update, advance

@@ -10,6 +10,7 @@ know which exist.
 """
 
 from concurrent.futures import ThreadPoolExecutor
+import ctypes
 import math
 
 import numpy as np
@@ -27,6 +28,8 @@ from .samples import ForceSample, Sample
 
 # the "few diameters" above the free-flight apex at which a ball over an open top has escaped
 ESCAPE_DIAMETERS = 5.0
+# steps of the drive table the host fills at once (1024 x 3 doubles: 24 kB)
+DRIVE_ROWS = 1024
 
 
 def _law(p) -> K.Law:
@@ -74,7 +77,16 @@ class Simulation:
         self.rebuild_flag = wp.zeros(1, dtype=wp.int32, device=dev)
         self.touched = wp.zeros(n, dtype=wp.int32, device=dev)  # in contact with a particle this step
         self.heat = bool(model.heat)
-        self.pair_kernel, self.particle_kernel = K.step_kernels(self.heat)
+        self.pair_kernel, self.particle_kernel, self.advance_kernel = K.step_kernels(self.heat)
+        # what the host tells a launch (K.CTRL_*) and where the container is at each step: the
+        # packed launches point at these arrays, so nothing is re-packed between rebuilds
+        self.ctrl = wp.zeros(K.NCTRL, dtype=wp.int32, device=dev)
+        self.drive_table = wp.zeros((DRIVE_ROWS, 3), dtype=wp.float64, device=dev)
+        self._ctrl_host = np.zeros(K.NCTRL, dtype=np.int32)
+        # on the CPU the host writes and reads them through NumPy views of their memory
+        self._ctrl_view = self.ctrl.numpy() if self.device.is_cpu else None
+        self._table_view = self.drive_table.numpy() if self.device.is_cpu else None
+        self._table_start = -1  # step of the drive table's first row (-1: not filled)
         hn = n if self.heat else 1  # without heat the arrays are placeholders, never touched
         self.heat_particle = wp.zeros(hn, dtype=wp.float64, device=dev)
         self.heat_wall = wp.zeros((hn, 3), dtype=wp.float64, device=dev)
@@ -82,7 +94,7 @@ class Simulation:
         self.j_start = wp.zeros(n + 1, dtype=wp.int32, device=dev)
         self._alloc_pairs(0)
         self.pp_law, self.pw_law = _law(model.pp), _law(model.pw)
-        self.walls = K.Walls()
+        self.walls = K.Walls()  # fixed geometry: the drive table says where the container is
         self.walls.height = model.container.inner_height
         self.walls.radius = model.container.inner_radius
         self.walls.lid = int(model.container.lid)
@@ -92,6 +104,10 @@ class Simulation:
         self.rebuilds = 0
         self.threads = max(1, int(model.threads)) if self.device.is_cpu else 1
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
+        # False: every step launches the pair and particle kernels (bench/dem_throughput.py
+        # times them apart that way); the fused kernel gives the same bits
+        self.fuse_steps = True
+        self._fused = False  # whether the packed launch is the fused kernel's (set by _commands)
         # on a GPU reading the flag costs a transfer, so look ahead and check less often
         self.check_every = 1 if self.device.is_cpu else 10
         self._synced_step = -1
@@ -104,12 +120,15 @@ class Simulation:
     # ------------------------------------------------------------ checkpoints
     _STATE_SCALARS = ("step_count", "t0", "first", "rebuilds", "npairs", "cap", "_synced_step")
 
+    # rewritten before they are read: the per-pair force records for every contact at each
+    # step, the control array and the drive table before each launch
+    _TRANSIENT_ARRAYS = ("p_f", "ctrl", "drive_table")
+
     def state(self) -> dict:
         """Everything the next steps depend on, as NumPy copies: ``restore`` continues bit for bit."""
         out = {k: getattr(self, k) for k in self._STATE_SCALARS}
-        # the per-pair force records are rewritten for every contact before they are read
         out["arrays"] = {k: a.numpy().copy() for k, a in vars(self).items()
-                         if isinstance(a, wp.array) and k != "p_f"}
+                         if isinstance(a, wp.array) and k not in self._TRANSIENT_ARRAYS}
         return out
 
     def restore(self, state: dict):
@@ -125,6 +144,7 @@ class Simulation:
         self._cmds = None   # the packed launches point at the old arrays
         self._flag_view = None
         self._sample = None
+        self._table_start = -1  # the table's rows were for the old step count
 
     # ------------------------------------------------------------------ time
     @property
@@ -237,38 +257,58 @@ class Simulation:
             self.heat_wall = dst
 
     # ------------------------------------------------------------ stepping
-    def _commands(self):
-        """Launches with their arguments packed once, per contiguous range of each kernel.
+    # ranges of at least this many pairs or particles are split over the threads
+    SPLIT_MIN = 2048
 
-        Packing ~40 arguments costs more than a small step's kernels, so it is done once per
-        neighbour-list build (the arrays only change then); each step only updates the few
-        scalars that change. Ranges run on the CPU threads (Warp releases the GIL).
+    def _commands(self):
+        """Launches with their arguments packed once per neighbour-list build.
+
+        Packing ~40 arguments costs more than a small step's kernels, and the arrays only
+        change at a rebuild; what changes from step to step goes through ``ctrl`` and the
+        drive table, so a step only writes a few numbers and launches. On the CPU, where no
+        launch is split over the threads (one thread, or lists too short to split), the one
+        launch is the fused kernel's, which takes any number of steps; otherwise the pair and
+        particle kernels are launched per step, over ranges run on the threads (Warp releases
+        the GIL).
         """
         if self._cmds is not None:
             return self._cmds
         m, dt = self.model, self.dt
+        split = self._pool is not None and max(self.npairs, self.n) >= self.SPLIT_MIN
+        self._fused = self.device.is_cpu and self.fuse_steps and not split
         pair_inputs = [
             self.pair_i, self.pair_j, self.x, self.v, self.w, self.v_pred, self.w_pred, self.radius,
-            self.mass, self.pp_law, dt, 0, self.hist, self.p_f, self.p_energy, self.p_on,
+            self.mass, self.pp_law, dt, self.hist, self.p_f, self.p_energy, self.p_on,
             self.p_heat, self.touched]
         particle_inputs = [
             self.x, self.v, self.w, self.v_pred, self.w_pred, self.radius, self.mass, self.pair_start,
             self.j_start, self.j_pairs, self.p_f, self.p_on,
-            self.walls, self.pw_law, self.whist, self.wmask, m.gravity, dt, self.first, 0, self.x_build,
+            self.walls, self.pw_law, self.whist, self.wmask, m.gravity, dt, self.x_build,
             0.5 * m.skin, (self.check_every - 1) * dt, self.rebuild_flag, self.ledger,
             self.ledger_sync, self.x_sync, self.v_sync, self.w_sync, self.f_wall, self.e_wall, self.f_contact,
             self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall, self.touched]
-        self._cmds = (self._ranges(self.pair_kernel, self.npairs, pair_inputs),
-                      self._ranges(self.particle_kernel, self.n, particle_inputs))
+        control = [self.ctrl, self.drive_table]
+        if self._fused:  # the fused kernel takes both kernels' arguments, by name
+            by_name = {"npairs": self.npairs, "n": self.n, "ctrl": self.ctrl, "drive": self.drive_table}
+            for kernel, inputs, law in ((self.particle_kernel, particle_inputs, "pw_law"),
+                                        (self.pair_kernel, pair_inputs, "pp_law")):
+                names = [a.label for a in kernel.adj.args][1:1 + len(inputs)]  # after the offset
+                by_name.update({law if k == "law" else k: v for k, v in zip(names, inputs)})
+            inputs = [by_name[a.label] for a in self.advance_kernel.adj.args]
+            self._cmds = [_replay(wp.launch(self.advance_kernel, 1, inputs=inputs, device=self.device,
+                                            record_cmd=True))]
+        else:
+            self._cmds = (self._ranges(self.pair_kernel, self.npairs, pair_inputs + control[:1]),
+                          self._ranges(self.particle_kernel, self.n, particle_inputs + control))
         return self._cmds
 
     def _ranges(self, kernel, count, inputs):
         if count == 0:
             return []
-        parts = self.threads if (self._pool is not None and count >= 2048) else 1
+        parts = self.threads if (self._pool is not None and count >= self.SPLIT_MIN) else 1
         chunk = (count + parts - 1) // parts
-        return [wp.launch(kernel, min(chunk, count - o), inputs=[o] + inputs, device=self.device,
-                          record_cmd=True) for o in range(0, count, chunk)]
+        return [_replay(wp.launch(kernel, min(chunk, count - o), inputs=[o] + inputs, device=self.device,
+                                  record_cmd=True)) for o in range(0, count, chunk)]
 
     def _run(self, cmds):
         if len(cmds) > 1:  # the last range runs on this thread: one hand-off fewer per launch
@@ -279,6 +319,67 @@ class Simulation:
         elif cmds:
             cmds[0].launch()
 
+    def _drive_row(self, step: int, k: int) -> int:
+        """Row of the drive table that holds step ``step``, refilling the table from there when
+        steps step .. step + k - 1 are not all in it. Each row is what the container does at
+        that step, computed as the per-step code always did (so the bits are the same)."""
+        start = self._table_start
+        if start < 0 or step < start or step + k > start + DRIVE_ROWS:
+            d, dt, t0 = self.model.drive, self.dt, self.t0
+            rows = []
+            for s in range(step, step + DRIVE_ROWS):
+                t = t0 + s * dt
+                z = d.position(t)
+                rows.append((z, d.velocity(t), (z - d.position(t - dt)) / dt))
+            table = np.array(rows, dtype=np.float64)
+            if self._table_view is not None:
+                self._table_view[:] = table
+            else:
+                self.drive_table.assign(table)
+            self._table_start = start = step
+        return step - start
+
+    def _advance(self, k: int, record: bool, on_forces) -> int:
+        """Take up to k steps, recording (``record``) and handing out forces (``on_forces``) at
+        the last; fewer only when a step asks for a list rebuild (it is then rebuilt). Returns
+        the steps taken."""
+        sc = self.step_count
+        rec = (K.RECORD_SAMPLE if record else 0) | (K.RECORD_FORCES if on_forces is not None else 0)
+        c = self._ctrl_host
+        c[K.CTRL_STEPS], c[K.CTRL_FIRST], c[K.CTRL_RECORD] = k, self.first, rec
+        c[K.CTRL_ROW] = self._drive_row(sc, k)
+        cmds = self._commands()
+        if self._ctrl_view is not None:
+            self._ctrl_view[:] = c
+        else:
+            self.ctrl.assign(c)
+        if self._fused:
+            if self.n:
+                cmds[0].launch()
+                done = int(self._ctrl_view[K.CTRL_DONE])
+            else:
+                done = k
+        else:
+            assert k == 1, "the per-step kernels take one step per launch"
+            self._run(cmds[0])
+            self._run(cmds[1])
+            done = 1
+        last = sc + done - 1
+        self.step_count = last  # while its forces are handed out, the last step is this step
+        if done == k:
+            if record:
+                self._synced_step = last
+                self._sample = None
+            if on_forces is not None:
+                on_forces(self._forces(self.time))
+        self.first = 0
+        self.step_count = last + 1
+        if self.n and self.step_count % self.check_every == 0 and self._rebuild_requested():
+            if record and done == k:  # the synchronised arrays are in the pre-rebuild order
+                self._sample = self._take_sample()
+            self.rebuild()
+        return done
+
     def step(self, record: bool = False, on_forces=None):
         """Advance one time step; with ``record`` the synchronised state is kept for ``sample``.
 
@@ -287,33 +388,7 @@ class Simulation:
         the synchronised velocities of a full sample (RECORD_SAMPLE), so sampling forces at an
         acoustic rate costs little.
         """
-        m, dt = self.model, self.dt
-        t = self.time
-        d = m.drive
-        self.walls.z_bottom = d.position(t)
-        self.walls.v_wall = d.velocity(t)
-        self.walls.v_half = (d.position(t) - d.position(t - dt)) / dt
-        rec = (K.RECORD_SAMPLE if record else 0) | (K.RECORD_FORCES if on_forces is not None else 0)
-        pair_cmds, particle_cmds = self._commands()
-        for c in pair_cmds:
-            c.set_param_by_name("record", rec)
-        for c in particle_cmds:
-            c.set_param_by_name("walls", self.walls)
-            c.set_param_by_name("first", self.first)
-            c.set_param_by_name("record", rec)
-        self._run(pair_cmds)
-        self._run(particle_cmds)
-        if record:
-            self._synced_step = self.step_count
-            self._sample = None
-        if on_forces is not None:
-            on_forces(self._forces(t))
-        self.first = 0
-        self.step_count += 1
-        if self.n and self.step_count % self.check_every == 0 and self._rebuild_requested():
-            if record:  # the synchronised arrays are in the pre-rebuild particle and pair order
-                self._sample = self._take_sample()
-            self.rebuild()
+        self._advance(1, record, on_forces)
 
     def _rebuild_requested(self) -> bool:
         # on the CPU a NumPy view of the flag is read in place: wp.array.numpy() costs ~0.1 ms,
@@ -326,12 +401,30 @@ class Simulation:
 
     def run(self, n_steps: int, record_every: int = 0, on_sample=None, force_every: int = 0, on_forces=None):
         """Advance n_steps, calling on_sample(sample) every record_every steps (0: never) and
-        on_forces(forces) every force_every steps (0: never)."""
-        for s in range(n_steps):
-            rec = record_every > 0 and (self.step_count % record_every == 0)
-            frc = on_forces if force_every > 0 and self.step_count % force_every == 0 else None
-            self.step(rec, frc)
-            if rec and on_sample is not None:
+        on_forces(forces) every force_every steps (0: never).
+
+        The steps up to the next record, force record or list rebuild go in one launch where
+        the fused kernel runs (see ``_commands``), one at a time otherwise.
+        """
+        left = n_steps
+        while left > 0:
+            sc = self.step_count
+            self._commands()  # decides whether the fused kernel runs
+            k = left if self._fused else 1
+            if record_every > 0:
+                k = min(k, (-sc) % record_every + 1)  # up to and including the next recorded step
+            if force_every > 0 and on_forces is not None:
+                k = min(k, (-sc) % force_every + 1)
+            # within the drive table's rows when it holds this step: refilling it ahead of a step
+            # that a rebuild then stops short of would compute rows twice
+            start = self._table_start
+            k = min(k, start + DRIVE_ROWS - sc if 0 <= start <= sc < start + DRIVE_ROWS else DRIVE_ROWS)
+            last = sc + k - 1
+            rec = record_every > 0 and last % record_every == 0
+            frc = on_forces if force_every > 0 and last % force_every == 0 else None
+            done = self._advance(k, rec, frc)
+            left -= done
+            if done == k and rec and on_sample is not None:
                 on_sample(self.sample())
 
     def _forces(self, t: float) -> ForceSample:
@@ -467,6 +560,42 @@ class Simulation:
             f"A ω = {d.amplitude * d.omega:.3g} m/s reaches ((A ω)²/2g + 2A + {ESCAPE_DIAMETERS:g} d); "
             "the drive throws balls out of the open cup: close the lid or drive it more gently",
             time=s.time, step=self._synced_step)
+
+
+class _Replay:
+    """A recorded CPU launch whose packed argument struct is built once.
+
+    ``wp.Launch.launch`` on the CPU builds a ctypes struct of the ~45 arguments at every call
+    (~20 µs, more than a small step's kernels); the arguments of the step kernels never change
+    between rebuilds (what changes goes through ``ctrl`` and the drive table), so the struct is
+    built here once and the kernel's entry point called with it, as ``launch`` itself does.
+    ctypes releases the GIL for the call, so ranges still run at once on the threads.
+    """
+
+    def __init__(self, cmd):
+        self.cmd = cmd  # keeps the compiled module loaded
+        params = cmd.params
+        fields = [(a.label, type(params[1 + i])) for i, a in enumerate(cmd.kernel.adj.args)]
+        self._args = type("Args", (ctypes.Structure,), {"_fields_": fields})()
+        for i, (name, _) in enumerate(fields):
+            setattr(self._args, name, params[1 + i])
+        self._bounds = ctypes.byref(params[0])
+        self._ref = ctypes.byref(self._args)
+        self._forward = cmd.hooks.forward
+
+    def launch(self):
+        self._forward(self._bounds, self._ref)
+
+
+def _replay(cmd):
+    """``_Replay(cmd)`` where Warp launches the recorded command that way (a CPU kernel of one
+    thread per item, no graph capture), else the command itself."""
+    plain = (cmd.device.is_cpu and getattr(cmd, "block_dim", 1) <= 1 and not getattr(cmd, "adjoint", False)
+             and getattr(wp._src.context.runtime, "_apic_capture", None) is None)
+    try:
+        return _Replay(cmd) if plain else cmd
+    except AttributeError:  # another Warp's Launch: its own launch works everywhere
+        return cmd
 
 
 @wp.kernel
