@@ -135,5 +135,102 @@ def write_reference():
     print(f"wrote {REFERENCE}")
 
 
+@pytest.fixture(scope="module")
+def reference() -> dict:
+    return json.loads(REFERENCE.read_text())
+
+
+@pytest.fixture(scope="module")
+def fused_runs() -> dict:
+    return {name: trajectory(scene(name)) for name in SCENES}
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_matches_the_code_before_the_fused_kernel(name, reference, fused_runs):
+    """Every sample and force record of the default path (the fused kernel) is the one the
+    per-step code of 0a3384b gave, bit for bit."""
+    if reference["target"] != cpu_target():
+        pytest.skip(f"reference made for {reference['target']}, this machine is {cpu_target()}: "
+                    "-march=native bits differ between CPUs (the in-process comparisons still run)")
+    got, ref = fused_runs[name], reference["scenes"][name]
+    assert got["steps"] == ref["steps"] and got["rebuilds"] == ref["rebuilds"]
+    assert len(ref["samples"]) > 300 and len(ref["forces"]) > 50
+    bad = [k for k, (a, b) in enumerate(zip(got["samples"], ref["samples"])) if a != b]
+    assert not bad, f"samples differ from record {bad[0]} on"
+    assert got["forces"] == ref["forces"]
+    assert got["final_x"] == ref["final_x"]
+
+
+def test_scenes_cover_the_step():
+    """The reference is only worth its bits if the scenes touch what a step does: contacts
+    between particles and with all three walls (the open top has no lid), rebuilds, heat."""
+    seen = {}
+    for name in SCENES:
+        sim = scene(name)
+        walls = np.zeros(3, int)
+        pp = [0]
+
+        def on(s):
+            walls[:] += (np.abs(s.wall_force_on_particles).sum(axis=2) > 0).sum(axis=0)
+            pp[0] = max(pp[0], s.pp_contacts)
+        sim.run(2000, record_every=10, on_sample=on)
+        seen[name] = (walls.copy(), pp[0], sim.rebuilds, sim.sample())
+    walls, pp, rebuilds, last = seen["cup_heat_lid"]
+    assert (walls > 0).all() and pp >= 2 and rebuilds > 10
+    assert last.heat_particle.sum() > 0 and last.ledger[:8].min() > 0
+    walls, pp, rebuilds, _ = seen["open_top"]
+    assert walls[0] > 0 and walls[1] > 0 and walls[2] == 0 and pp >= 1 and rebuilds > 10
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_per_step_kernels_give_the_fused_kernels_bits(name, fused_runs):
+    sim = scene(name)
+    sim.fuse_steps = False
+    sim.run(5)
+    assert not sim._fused
+    sim = scene(name)
+    sim.fuse_steps = False
+    assert trajectory(sim) == fused_runs[name]
+
+
+def test_threads_give_identical_bits(monkeypatch, fused_runs):
+    """With the split threshold lowered to 8, the 24-ball scene's pair and particle kernels are
+    split over 2 and 4 threads (per-step launches); each pair writes its own slot and each
+    particle its own rows, so every bit matches one thread's fused kernel."""
+    monkeypatch.setattr(Simulation, "SPLIT_MIN", 8)
+    for threads in (2, 4):
+        sim = scene("cup_heat_lid", threads=threads)
+        sim.run(1)
+        pair_cmds, particle_cmds = sim._commands()
+        assert not sim._fused and len(pair_cmds) == threads and len(particle_cmds) == threads
+        sim = scene("cup_heat_lid", threads=threads)
+        assert trajectory(sim) == fused_runs["cup_heat_lid"], f"{threads} threads"
+
+
+def test_plain_steps_take_one_launch_per_rebuild(monkeypatch):
+    """run(n) launches the fused kernel once per stretch between rebuilds (and once per
+    drive-table refill), not once per step; each record and each force record ends a stretch."""
+    from dem import simulation as S
+
+    sim = scene("cup_heat_lid")
+    launches = [0]
+    real = S._Replay.launch
+
+    def counted(self):
+        launches[0] += 1
+        real(self)
+    monkeypatch.setattr(S._Replay, "launch", counted)
+    r0 = sim.rebuilds
+    sim.run(3000)
+    plain = launches[0]
+    rebuilds = sim.rebuilds - r0
+    assert rebuilds > 10
+    assert plain <= rebuilds + 3000 // S.DRIVE_ROWS + 2, (plain, rebuilds)
+    launches[0], r0, s0 = 0, sim.rebuilds, sim.step_count
+    sim.run(1000, record_every=50, force_every=20, on_forces=lambda f: None)
+    ends = sum(1 for s in range(s0, s0 + 1000) if s % 50 == 0 or s % 20 == 0)
+    assert launches[0] <= ends + (sim.rebuilds - r0) + 2, (launches[0], ends)
+
+
 if __name__ == "__main__" and "--write" in sys.argv:
     write_reference()
