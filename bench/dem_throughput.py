@@ -49,9 +49,13 @@ def timed_steps(sim, n_steps):
     """Wall time per kernel family over n_steps (launches are synchronous on the CPU).
 
     With several threads the launches overlap, so only the total is meaningful: the split is
-    reported for one thread only.
+    reported for one thread only, where the steps run through the per-step pair and particle
+    kernels to be timed apart (``fuse_steps`` off: a one-thread run otherwise takes its plain
+    steps in the fused kernel, the same bits at less launch overhead, docs/performance_overhead.md).
     """
-    orig, orig_cmd = wp.launch, wp.Launch.launch
+    from dem import simulation as S
+
+    orig, orig_replay = wp.launch, S._Replay.launch
     acc = {"forces": 0.0, "integration": 0.0, "neighbours": 0.0}
     fam = {id(sim.pair_kernel): "forces", id(sim.particle_kernel): "integration"}
 
@@ -61,14 +65,15 @@ def timed_steps(sim, n_steps):
         acc[fam.get(id(kernel), "neighbours")] += time.perf_counter() - t
         return r
 
-    def timed_cmd(cmd, *a, **kw):  # the step kernels run as pre-packed launch commands
+    def timed_replay(rec):  # the step kernels run as pre-packed launches
         t = time.perf_counter()
-        r = orig_cmd(cmd, *a, **kw)
-        acc[fam.get(id(cmd.kernel), "neighbours")] += time.perf_counter() - t
-        return r
+        orig_replay(rec)
+        acc[fam.get(id(rec.cmd.kernel), "neighbours")] += time.perf_counter() - t
 
     if sim.threads == 1:
-        wp.launch, wp.Launch.launch = timed, timed_cmd
+        sim.fuse_steps = False
+        sim.step()  # compiles the per-step kernels before the clock starts
+        wp.launch, S._Replay.launch = timed, timed_replay
     try:
         rb0 = sim.rebuilds
         t0 = time.perf_counter()
@@ -76,7 +81,8 @@ def timed_steps(sim, n_steps):
             sim.step()
         total = time.perf_counter() - t0
     finally:
-        wp.launch, wp.Launch.launch = orig, orig_cmd
+        wp.launch, S._Replay.launch = orig, orig_replay
+        sim.fuse_steps = True
     acc["other"] = total - sum(acc.values())
     if sim.threads > 1:
         acc = dict.fromkeys(acc, float("nan"))
@@ -199,7 +205,9 @@ def write_doc(path, rows, expo, args):
               "*integration + walls* is the particle kernel (wall contacts, gathering the pair forces, "
               "velocity-Verlet kicks and drift, the energy ledger); *neighbours* is every kernel of the "
               "Verlet-list rebuilds (cell sort, re-ordering, pair search, history transfer); *other* is "
-              "Python-side overhead.", "",
+              "Python-side overhead. The one-thread rows run the per-step kernels so that the stages can "
+              "be timed apart; by default a one-thread run takes its plain steps in one fused kernel (the "
+              "same bits, less launch overhead: `bench/dem_overhead.py`, docs/performance_overhead.md).", "",
               "Threads split each kernel launch into ranges run at once. On this machine that pays on a "
               "dense bed, where the contact law dominates, and loses on the shaken bed, where both kernels "
               "mostly stream memory: there two independent runs (sweep workers) are the way to use both "

@@ -1,4 +1,4 @@
-"""Warp kernels of one DEM step: a pair kernel and a particle kernel.
+"""Warp kernels of a DEM step: a pair kernel, a particle kernel, and both fused over many steps.
 
 Step k (positions x_k, half-step velocities v_{k-1/2}, predicted velocities v*_k):
 
@@ -10,6 +10,17 @@ Step k (positions x_k, half-step velocities v_{k-1/2}, predicted velocities v*_k
 2. ``particle_update``: every particle computes its wall contacts, gathers its pair slots
    (as first and as second body), completes the velocity-Verlet kick to v_k, kicks again to
    v_{k+1/2}, drifts to x_{k+1} and predicts v*_{k+1}.
+
+Both are written once, as ``pair_body`` and ``particle_body`` (Warp functions), and launched
+two ways: ``pair_forces`` and ``particle_update`` take one step over a range of pairs or
+particles (ranges run on several CPU threads, or a GPU); ``advance`` runs on one thread and
+takes whole steps, all pairs then all particles, until it has done the steps asked for or a
+step asks for a neighbour-list rebuild. Per launch, a small kernel costs less than Python
+takes to launch it, so on one CPU thread the steps between two records go in one launch. What
+changes from step to step (the first-step flag, the record bits, the steps to take, the
+container's position and velocity) is read from the control array ``ctrl`` (``CTRL_*``) and
+the drive table, one row per step, which the host fills; the launches' packed arguments then
+stay the same until the list is rebuilt.
 
 Energy ledger (docs/physics.md §3). Each half kick changes the kinetic energy by exactly
 F · (v_before + v_after)/2 · dt/2, which is linear in F, so the work of each force component is
@@ -234,10 +245,12 @@ def contact_energy(delta: wp.float64, r_eff: wp.float64, law: Law, spring: wp.ve
 
 @functools.lru_cache(maxsize=None)
 def step_kernels(heat: bool = False):
-    """The pair and particle kernels, specialised when the module is built.
+    """The pair, particle and fused kernels, specialised when the module is built.
 
     ``heat``: also book each contact's dissipation per body (for the heat model). Off, the
-    extra arrays are never read or written and the code for them is not generated.
+    extra arrays are never read or written and the code for them is not generated. Each
+    kernel is a module of its own, compiled when it is first launched: a run compiles only
+    the kernels it launches (the fused one alone on one CPU thread).
     """
     @wp.func(module="unique")
     def pair_body(p: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
@@ -619,7 +632,8 @@ def step_kernels(heat: bool = False):
                       walls, law, whist, wmask, gravity, dt, x_build, half_skin, lookahead, rebuild,
                       ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall, e_wall, f_contact, p_heat,
                       heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched,
-                      ctrl[CTRL_FIRST], ctrl[CTRL_RECORD], drive[row, DRIVE_Z], drive[row, DRIVE_V], drive[row, DRIVE_V_HALF])
+                      ctrl[CTRL_FIRST], ctrl[CTRL_RECORD],
+                      drive[row, DRIVE_Z], drive[row, DRIVE_V], drive[row, DRIVE_V_HALF])
 
     @wp.kernel(enable_backward=False, module="unique")
     def advance(npairs: int, n: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),

@@ -6,7 +6,9 @@ synchronised state of the last recorded step as NumPy arrays, and raises Instabi
 when that state is non-finite, a particle has tunnelled through a wall, or particles have
 been thrown out of an open top for good (above ``escape_height``). Recorders read samples
 (``dem.Sample``) and force records (``dem.ForceSample``) at their own rate; the loop does not
-know which exist.
+know which exist. On the CPU, the plain steps up to the next record, force record or
+neighbour-list rebuild run in one launch of the fused kernel (dem/kernels.py) unless the
+launches are split over threads; either way the bits are the same.
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -104,8 +106,6 @@ class Simulation:
         self.rebuilds = 0
         self.threads = max(1, int(model.threads)) if self.device.is_cpu else 1
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
-        # False: every step launches the pair and particle kernels (bench/dem_throughput.py
-        # times them apart that way); the fused kernel gives the same bits
         self.fuse_steps = True
         self._fused = False  # whether the packed launch is the fused kernel's (set by _commands)
         # on a GPU reading the flag costs a transfer, so look ahead and check less often
@@ -145,6 +145,17 @@ class Simulation:
         self._flag_view = None
         self._sample = None
         self._table_start = -1  # the table's rows were for the old step count
+
+    @property
+    def fuse_steps(self) -> bool:
+        """Whether the fused kernel may run (see ``_commands``). False: every step launches the
+        pair and particle kernels, which bench/dem_throughput.py times apart; same bits."""
+        return self._fuse_steps
+
+    @fuse_steps.setter
+    def fuse_steps(self, on: bool):
+        self._fuse_steps = bool(on)
+        self._cmds = None
 
     # ------------------------------------------------------------------ time
     @property
