@@ -10,7 +10,9 @@ Measured, each in a fresh process (imports and compiled kernels as a user's run 
   through ``coupling.stages.dem.run_dem`` with an empty settled-bed cache: imports, the model
   (restitution mapping), settle, transient, analysis;
 - particle-steps per second on 2000-ball lattice beds (resting, dt 1e-6 with the real
-  stiffness; and the same lattice shaken), to show the larger beds lost nothing.
+  stiffness; and the same lattice shaken), to show the larger beds lost nothing;
+- compiling: a first Simulation and 5 steps of 10 balls with an empty Warp kernel cache (what
+  the first run after installing graindamp, or a new Warp, pays once).
 
 With ``--baseline DIR`` (a checkout of older code, e.g. ``git worktree add /tmp/base 0a3384b``)
 each measurement runs for the old code and this one in turn, ``--repeat`` times, and the table
@@ -78,6 +80,21 @@ elif what == "case":
         out[k] = run.times.get(k, 0.0)
     out["setup"] = out["dem"] - sum(out[k] for k in ("settle", "build", "transient", "analysis"))
     out["steps"] = run.sim.step_count
+elif what == "compile":
+    import tempfile
+    import warp as wp
+    wp.config.kernel_cache_dir = tempfile.mkdtemp(prefix="warp-cold-")  # nothing compiled yet
+    import numpy as np
+    from dem.model import Container, Drive, Elastic, Friction, build_model, rayleigh_time
+    from dem.packing import lattice_positions
+    from dem.simulation import Simulation
+    steel, pmma, fr = Elastic(7800.0, 2.06e11, 0.3), Elastic(1190.0, 1.204e9, 0.37), Friction(0.92, 0.3, 0.01)
+    m = build_model(np.full(10, 1e-3), steel, pmma, fr, fr, Container(0.036, 0.0375, True),
+                    Drive(100.0, 1e-4), 0.5 * rayleigh_time(1e-3, steel, 0.01), stiffness_scale=0.01,
+                    restitution_mapping="edem")
+    t, c = time.perf_counter(), cpu()
+    Simulation(m, lattice_positions(10, 1e-3, m.container, 0)).run(5)
+    out["cold"], out["cold_cpu"] = time.perf_counter() - t, cpu() - c
 elif what == "throughput":
     import numpy as np
     from dataclasses import replace
@@ -145,12 +162,13 @@ def main():
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "performance_overhead.md")
     args = ap.parse_args()
     codes = {"before": args.baseline.resolve(), "after": ROOT} if args.baseline else {"now": ROOT}
-    results = {c: {w: [] for w in ("floor", "case", "throughput")} for c in codes}
+    measures = ("floor", "case", "throughput", "compile")
+    results = {c: {w: [] for w in measures} for c in codes}
     with tempfile.TemporaryDirectory() as tmp:
         case = Path(tmp) / "ten.toml"
         case.write_text(TEN_BALLS)
         for rep in range(args.repeat):
-            for what in ("floor", "case", "throughput"):
+            for what in measures:
                 for code, root in codes.items():
                     r = measure(root, what, args.quick, case)
                     results[code][what].append(r)
@@ -200,6 +218,9 @@ def write_doc(args, codes, results):
         lines.append(row(f"10-ball case: {label}, s", "case", key, ".3g"))
     for key, label in (("resting", "resting lattice, dt 1e-6"), ("shaken", "shaken lattice, 100 Hz Γ 6, dt 1e-6")):
         lines.append(row(f"2000 balls, {label}: particle-steps/s", "throughput", key, ".3g", inverse=True))
+    lines.append(row("first Simulation and 5 steps with an empty Warp kernel cache (compiling): CPU s",
+                     "compile", "cold_cpu", ".3g"))
+    lines.append(row("the same, wall s", "compile", "cold", ".3g"))
     steps = int(results[names[-1]]["case"][0]["steps"])
     lines += ["", f"The 10-ball case drives the bed for {steps} DEM steps (10 + 10 periods at dt = 0.5 t_R) "
               "after the settle. Speed-ups are old time / new time, or new rate / old rate. The per-step "

@@ -8,8 +8,10 @@ memory, and the tangential spring of every pair that survives is carried over fr
 
 import warp as wp
 
-# nothing here is differentiated: skipping the adjoints halves compile time
-wp.set_module_options({"enable_backward": False})
+# nothing here is differentiated: skipping the adjoints halves compile time. Unrolled, the
+# 3 x 3 x 3 cell loops of build_pairs made 27 copies of its search (380 kB of C++, most of
+# the compiling a first run does); rolled (53 kB) they run in the same order, the same bits
+wp.set_module_options({"enable_backward": False, "max_unroll": 1})
 
 ZERO = wp.constant(wp.float64(0.0))
 
