@@ -55,9 +55,11 @@ FILES = {
     "energy.nc": "The energy distribution of the analysis window: input work and power (ledger and "
                  "impedance head), dissipation by mechanism and contact class, stored-energy change, "
                  "spring exchange, closure, loss factor and dynamic mass, sound by band and path, the "
-                 "heat books of the heat run, and `share[view, form]`. Global attributes carry the "
-                 "vibration state and the heat stage's diagnostics; the steadiness verdict is in "
-                 "variables (`steady`, `converged`, `steady_reason`, the periods used).",
+                 "heat books of the heat run, 95 % half-widths (`*_half_width`, named by each variable's "
+                 "`ancillary_variables`), the energy distribution `share[form]`, the paper's ratios and "
+                 "the steadiness verdict (`steady`, `converged`, `steady_reason`, the periods used). "
+                 "Global attributes carry the vibration state, why the shares are NaN (`share_reason`) "
+                 "and the heat stage's diagnostics.",
     "dem.nc": "Time series of the analysis window at the record rate (container motion, bed force, "
               "energies, cumulative ledger, contacts), kinetic-energy profiles against height at "
               "the chosen phases, and the granular temperature.",
@@ -72,8 +74,12 @@ FILES = {
     "manifest.json": "The resolved case, versions, seed, status, wall and CPU time per stage, "
                      "fidelity knobs, settling report and DEM statistics.",
     "particles.vtu": "The particles at the last frame of frames.nc, for ParaView (one vertex per "
-                     "particle, in the container frame; with the heat run's final temperature when "
+                     "particle, in the container frame, with its id, radius, velocity, speed, kinetic "
+                     "energy, spin and wall contact force; with the heat run's final temperature when "
                      "the heat stage ran).",
+    "particles.pvd": "Every frame of frames.nc (one drive period) as a ParaView time series: a "
+                     "collection of `particles/particles_NNNN.vtu` with the frames' times and the "
+                     "point data of particles.vtu but the temperature.",
     "container.vtu": "The container's final temperature field for ParaView: the axisymmetric "
                      "finite-element solution revolved about the axis (same frame as particles.vtu).",
     "ke_profile.png": "Kinetic energy against height at the recorded phases (paper Fig. 2).",
@@ -244,7 +250,8 @@ def render(directory: Path, meta: dict) -> str:
         "in energy.nc; one without `acoustic` no acoustic.nc and no `acoustic_energy`; with "
         "`acoustic.method = \"analytic\"` acoustic.nc has no `field_ratio`, `level_iso3744` or "
         "`level_near_field_mic` (its `level_1m` and `level_near_10mm` are there either way). "
-        "A share or ratio whose physics did not run is NaN. `docs/physics.md` says what each "
+        "A share or ratio whose physics did not run is NaN, and so is every share of a window that is not "
+        "steady (this one is too short: `share_reason` says so). `docs/physics.md` says what each "
         "quantity means; in Python, `graindamp.load_result(DIR)` opens them all.",
         "",
         "Files: " + ", ".join(f"[{n}](#{n.replace('.', '')})" for n in names) + ".",

@@ -9,7 +9,7 @@ locked before any compute, cleared of an earlier run's files but its checkpoint)
    the DEM on from where the window ended) writes acoustic.nc;
 3. the heat stage (coupling.stages.heat) writes thermal.nc, container.vtu and the IR image;
 4. energy.nc (coupling.analysis.energy.energy_file) joins the DEM's books with the two stages;
-5. dem.nc, frames.nc, particles.vtu and the KE profile figure, and manifest.json last: a run
+5. dem.nc, frames.nc, particles.vtu (the last frame), particles.pvd (every frame) and the KE profile figure, and manifest.json last: a run
    folder with status "ok" in its manifest is complete.
 
 Each output file's schema has one home: dem.nc coupling.record.series (+ .profiles),
@@ -38,7 +38,8 @@ from coupling.output.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
 from coupling.output.files import atomic_write, package_version, write_dataset, write_json
 from coupling.progress import Progress
-from coupling.output.vtu import has_container_field, write_container_vtu, write_particles_vtu
+from coupling.output.vtu import (has_container_field, write_container_vtu, write_particles_series,
+                                 write_particles_vtu)
 
 
 @dataclass
@@ -167,7 +168,7 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
             write_dataset(acoustic, out / "acoustic.nc")
     if "thermal" in case.physics:
         with _timed("heat", wall, cpu):
-            heat = heat_stage(case, dem, books, prog)
+            heat = heat_stage(case, dem, books, prog, acoustic=acoustic)
             _write_heat_outputs(case, heat, out)
     energy = energy_file(books, series, case, bed_mass=float(dem.model.mass.sum()),
                          samples_per_period=dem.plan.samples_per_period, acoustic=acoustic, heat=heat,
@@ -181,6 +182,7 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         write_dataset(frames, out / "frames.nc")
         if frames.sizes["frame"]:
             write_particles_vtu(frames, out / "particles.vtu", thermal=None if heat is None else heat.thermal)
+            write_particles_series(frames, out / "particles.pvd")
     wall.pop("cpu", None)
     wall["total"] = _time.perf_counter() - wall0
     sim = dem.sim
@@ -222,15 +224,20 @@ def _write_heat_outputs(case, heat, out: Path):
         heat.ir_image, tmp, f"{case.name}: outer surface after {case.thermal.duration:g} s"))
 
 
-def heat_stage(case, dem, energy, progress):
-    """DEM window -> heat sources, links and hours of heat (coupling.stages.heat)."""
+def heat_stage(case, dem, energy, progress, acoustic=None):
+    """DEM window -> heat sources, links and hours of heat (coupling.stages.heat). The sources
+    carry the window's input power less the sound ``acoustic`` (acoustic.nc) radiated over it."""
     from coupling.stages.heat import HeatWindow, run_heat
 
     w = dem.window.dataset()
+    sound = 0.0
+    if acoustic is not None:
+        span = float(energy.attrs["window_end"] - energy.attrs["window_start"])
+        sound = float(acoustic.band_energy.sum()) / span if span > 0 else 0.0
     window = HeatWindow(positions=w.position.values, times=w.snapshot_time.values,
                         radius=dem.model.radius, particle_power=w.particle_power.values,
                         wall_power=w.wall_power.values, input_power=float(energy.input_power),
-                        stiffness_scale=case.dem.stiffness_scale)
+                        stiffness_scale=case.dem.stiffness_scale, acoustic_power=sound)
     return run_heat(case, window, progress=progress, element_size=case.thermal.element_size)
 
 

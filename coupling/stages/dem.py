@@ -338,10 +338,11 @@ def _case_key(case) -> str:
 # stored under their modules' new names (coupling.record, coupling.stages). 5: the series and
 # window recorders moved to coupling.record, the sound recorder's plan is a SoundPlan, the
 # Simulation's predicted velocities and spins are stored as v_pred, w_pred, and the sound
-# recorder holds its propagation medium (acoustic.sources.Air, the case's air).
-# 6: the steadiness monitor (coupling.analysis.steady.SteadyMonitor) and the transient's period
-# count among the recorders, and the window recorder's adaptive thinning.
-CHECKPOINT_FORMAT = 6
+# recorder holds its propagation medium (acoustic.sources.Air, the case's air). 6: the frame
+# recorder keeps spins and wall contact forces. 7: the steadiness monitor
+# (coupling.analysis.steady.SteadyMonitor) and the transient's period count among the
+# recorders, and the window recorder's adaptive thinning.
+CHECKPOINT_FORMAT = 7
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
 

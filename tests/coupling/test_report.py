@@ -1,5 +1,6 @@
 """Frames, the virtual camera, VTU snapshots and ``graindamp report``, on a tiny run."""
 
+import json
 import math
 import shutil
 import subprocess
@@ -18,7 +19,7 @@ from coupling.cli import main
 from coupling.record.frames import FrameRecorder
 from coupling.pipeline import run_case
 from coupling.report.summary import make_report
-from coupling.report.figures import STATES, state_codes, thermal_is_nested
+from coupling.report.figures import STATES, state_codes
 
 R, H, T_WALL = 7.0e-3, 12.0e-3, 3.0e-3
 
@@ -59,7 +60,11 @@ def test_frame_recorder_keeps_one_period_at_a_steady_rate():
         zc = 1e-4 * math.sin(2 * math.pi * 100 * t)
         x = np.column_stack([np.zeros(n), np.zeros(n), 1e-3 * np.arange(1, n + 1) + zc])
         v = np.tile([0.0, 0.0, 0.1 * (k + 2)], (n, 1))
-        rec(SimpleNamespace(time=t, container_z=zc, x=x, v=v))  # the Sample fields a frame reads
+        w = np.tile([0.0, 10.0 * k, 0.0], (n, 1))
+        fw = np.zeros((n, 3, 3))
+        fw[:, 0, 2], fw[:, 1, 0] = 0.5 * k, 0.25  # bottom pushes up, side sideways
+        rec(SimpleNamespace(time=t, container_z=zc, x=x, v=v, w=w,    # the Sample fields a frame reads
+                            wall_force_on_particles=fw))
     ds = rec.dataset()
     # stride round(10 / 5) = 2: frames at 0, 2, 4, 6, 8 ms of the period, not at 10 ms
     np.testing.assert_allclose(ds.time.values, 0.01 + np.arange(0, 10, 2) * 1e-3, rtol=0, atol=1e-12)
@@ -69,6 +74,10 @@ def test_frame_recorder_keeps_one_period_at_a_steady_rate():
     speed = 0.1 * (np.arange(0, 10, 2) + 2)
     np.testing.assert_allclose(ds.kinetic_energy.values, 0.5 * mass[None, :] * speed[:, None] ** 2, rtol=1e-6)
     assert ds.kinetic_energy.attrs["units"] == "J" and ds.position.attrs["units"] == "m"
+    kept = np.arange(0, 10, 2)
+    np.testing.assert_allclose(ds.spin.values[:, :, 1], np.tile(10.0 * kept[:, None], (1, n)))
+    np.testing.assert_allclose(ds.wall_contact_force.values[:, 0, :], np.column_stack(
+        [np.full(5, 0.25), np.zeros(5), 0.5 * kept]))   # summed over the walls
 
 
 def test_frames_nc_spans_one_period_in_the_container_frame(run):
@@ -118,7 +127,8 @@ def _synthetic_frames(ys, kes, radius=2.0e-3):
                         container={"inner_radius": R, "inner_height": H, "wall_thickness": T_WALL, "lid": True})
     x = np.column_stack([np.zeros(n), ys, np.full(n, 5.0e-3)])
     v = np.column_stack([np.sqrt(2.0 * np.asarray(kes)), np.zeros(n), np.zeros(n)])
-    rec(SimpleNamespace(time=0.0, container_z=0.0, x=x, v=v))
+    rec(SimpleNamespace(time=0.0, container_z=0.0, x=x, v=v, w=np.zeros_like(v),
+                        wall_force_on_particles=np.zeros((n, 3, 3))))
     return rec.dataset()
 
 
@@ -200,6 +210,29 @@ def test_particles_vtu_round_trip(run):
     np.testing.assert_allclose(m.point_data["kinetic_energy"], f.kinetic_energy.values, rtol=1e-7)
     assert m.point_data["velocity"].shape == (n, 3)
     np.testing.assert_array_equal(m.point_data["temperature"], th.particle_temperature_final.values)
+    np.testing.assert_array_equal(m.point_data["id"], np.arange(n))
+    np.testing.assert_array_equal(m.point_data["spin"], f.spin.values)
+    np.testing.assert_array_equal(m.point_data["wall_contact_force"], f.wall_contact_force.values)
+
+
+def test_particles_pvd_is_every_frame_in_time_order(run):
+    import xml.etree.ElementTree as ET
+    case, result = run
+    d = result.directory
+    frames = xr.load_dataset(d / "frames.nc")
+    sets = ET.parse(d / "particles.pvd").getroot().find("Collection").findall("DataSet")
+    assert len(sets) == frames.sizes["frame"] > 1
+    assert [float(s.get("timestep")) for s in sets] == frames.time.values.tolist()
+    for k in (0, len(sets) - 1):
+        m = meshio.read(d / sets[k].get("file"))
+        np.testing.assert_allclose(m.points, frames.position.values[k], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(m.point_data["spin"], frames.spin.values[k])
+        assert "temperature" not in m.point_data   # the heat run's end belongs to the last frame only
+    # frames.nc's wall forces are the walls' force on the balls (not the balls' on the walls):
+    # contacts only push, so with this shallow bed never at the lid their z sum is never downward
+    fz = frames.wall_contact_force.sel(component="z").sum("particle").values
+    weight = float(frames.mass.sum()) * case.dem.gravity
+    assert fz.mean() > 0 and (fz >= -1e-9 * weight).all()
 
 
 def _signed(p, a, b, c, d):
@@ -260,7 +293,13 @@ def test_report_writes_figures_and_says_what_it_skipped(run, report):
         assert f"({name})" in md and f'src="{name}"' in html, name
     # no acoustic stage in this run: named, not silently missing
     assert "sound spectra: no acoustic.nc" in md
-    assert ("| paper |" in md) == has_share
+    assert ("Energy distribution (share of the energy supplied" in md) == has_share
+    reason = result.energy.attrs.get("share_reason", "")
+    if has_share and reason:  # a short window: the table says why it has no distribution
+        assert f"n/a ({reason})" in md
+    # the window's verdict is at the top, and the classifier's measures carry their units
+    assert "analysis window: **steady**" in md or "analysis window: **not steady**: " in md
+    assert "contacts per particle" in md and "particle diameters" in md
 
 
 def test_report_skips_an_absent_share(run, tmp_path):
@@ -273,7 +312,7 @@ def test_report_skips_an_absent_share(run, tmp_path):
     written = {p.name for p in make_report(d)}
     assert written == {"ke_profile.png", "ledger.png", "summary.md", "summary.html"}
     md = (d / "report" / "summary.md").read_text()
-    assert "share bars (paper Fig. 5d): energy.nc has no `share`" in md
+    assert "share bars (paper Fig. 5d): energy.nc has no `share` variable with dim (form)" in md
     assert "no thermal.nc" in md and "no frames.nc" in md
 
 
@@ -283,9 +322,12 @@ def test_report_draws_shares_and_sound_when_present(run, tmp_path):
     d.mkdir()
     shutil.copy(src / "manifest.json", d)
     e = xr.load_dataset(src / "energy.nc")
-    share = np.array([[0.40, 0.01, 0.35, 0.24], [0.70, 0.02, 0.50, 0.28]])
-    e["share"] = (("view", "form"), share, {"units": "1", "definition_ledger_thermal": "part of collision"})
-    e = e.assign_coords(view=["paper", "ledger"], form=["collision", "acoustic", "thermal", "other"])
+    forms = ["collision", "acoustic", "spring_exchange", "other"]
+    e["share"] = (("form",), np.array([0.70, 0.02, 0.0, 0.28]), {"units": "1", "definition_other": "stored + closure"})
+    e["share_half_width"] = (("form",), np.array([0.031, 0.0012, 0.0, 0.029]), {"units": "1"})
+    e["thermal_share"] = ((), 0.5)
+    e = e.assign_coords(form=forms)
+    e.attrs["share_reason"] = ""
     e.to_netcdf(d / "energy.nc")
     f = np.linspace(10.0, 80e3, 400)
     xr.Dataset(
@@ -293,16 +335,22 @@ def test_report_draws_shares_and_sound_when_present(run, tmp_path):
                       {"units": "J Hz-1"}),
          "band_energy": (("band", "path"), np.array([[1e-7, 2e-6], [3e-6, 1e-6]]), {"units": "J"})},
         coords={"path": ["particles", "wall"], "frequency": f, "band": ["20 Hz-20 kHz", "20-50 kHz"]},
-    ).to_netcdf(d / "acoustic.nc")
+    ).assign(sound_power_level=("path", [41.2, 63.74]), sound_power_level_a=("path", [30.0, 55.5]),
+             sound_power_level_a_total=((), 55.6)).to_netcdf(d / "acoustic.nc")
+    m = json.loads((d / "manifest.json").read_text())
+    m["case"]["warnings"] = ["fidelity fast: softened contacts are 32 % off on input power at 250 Hz"]
+    (d / "manifest.json").write_text(json.dumps(m))
     written = {p.name for p in make_report(d)}
     assert {"ledger.png", "shares.png", "sound_spectra.png", "summary.md", "summary.html"} <= written
     assert not written & {"temperature.png", "camera.gif", "ke_profile.png"}
     md = (d / "report" / "summary.md").read_text()
-    assert "| ledger | 70.00 % | 2.00 % | 50.00 % | 28.00 % |" in md
+    assert "| collision | 70.00 ± 3.10 % |" in md and "| acoustic | 2.00 ± 0.12 % |" in md
+    assert "| sum of the rows | 100.00 % |" in md
+    assert "| thermal: still stored as heat (part of collision) | 50.00 % |" in md
+    assert "- other: stored + closure" in md
     assert "no thermal.nc" in md and "no frames.nc" in md and "no dem.nc" in md
-    # the ledger's thermal share is inside collision (c + a + o = 1), the paper's beside it
-    assert thermal_is_nested(dict(zip(["collision", "acoustic", "thermal", "other"], share[1])))
-    assert not thermal_is_nested(dict(zip(["collision", "acoustic", "thermal", "other"], share[0])))
+    assert "| L_W, wall path | 63.7 dB re 1 pW |" in md and "| L_WA, both paths | 55.6 dB re 1 pW |" in md
+    assert "- **warning**: fidelity fast: softened contacts are 32 % off" in md
 
 
 def _sweep(directory):
@@ -312,17 +360,22 @@ def _sweep(directory):
                        ["solid-like", "micro-vibration", "strong", "gas-like"],
                        ["solid-like", "", "intermediate", "gas-like"]])
     status = np.where(states == "", "unstable", "ok")
-    share = np.random.default_rng(0).uniform(0.0, 0.5, (3, 4, 2, 4))
-    share[1, 2, 0] = [0.6, 0.01, 0.3, 0.39]
+    share = np.random.default_rng(0).dirichlet(np.ones(4), (3, 4))
+    share[1, 2] = [0.6, 0.01, 0.0, 0.39]
+    reason = np.full(states.shape, "", dtype="<U40")
+    reason[0, 0] = "window not steady (drifts)"
     share[states == ""] = np.nan
+    share[0, 0] = np.nan
     ds = xr.Dataset(
         {"vibration_state": (("drive_frequency", "drive_gamma"), states),
          "status": (("drive_frequency", "drive_gamma"), status),
+         "share_reason": (("drive_frequency", "drive_gamma"), reason),
          "input_power": (("drive_frequency", "drive_gamma"), np.where(states == "", np.nan, 0.1),
                          {"units": "W"}),
-         "share": (("drive_frequency", "drive_gamma", "view", "form"), share, {"units": "1"})},
-        coords={"drive_frequency": f, "drive_gamma": g, "view": ["paper", "ledger"],
-                "form": ["collision", "acoustic", "thermal", "other"]},
+         "share": (("drive_frequency", "drive_gamma", "form"), share, {"units": "1"}),
+         "share_half_width": (("drive_frequency", "drive_gamma", "form"), 0.05 * share, {"units": "1"})},
+        coords={"drive_frequency": f, "drive_gamma": g,
+                "form": ["collision", "acoustic", "spring_exchange", "other"]},
         attrs={"sweep": "fig6"})
     directory.mkdir(parents=True, exist_ok=True)
     ds.to_netcdf(directory / "sweep.nc")
@@ -344,7 +397,9 @@ def test_sweep_report_gives_the_state_map(tmp_path):
         rgb = np.array([int(hexc[i:i + 2], 16) for i in (1, 3, 5)])
         assert (np.abs(a - rgb).max(axis=2) <= 3).mean() > 0.003, hexc
     md = written["summary.md"].read_text()
-    assert "| 50 | 2.5 | strong | 0.1 | 60.00 % | 1.00 % | 30.00 % | 39.00 % |" in md
+    assert "| 50 | 2.5 | strong | 0.1 | 60.00 ± 3.00 % | 1.00 ± 0.05 % | 0.00 ± 0.00 % | 39.00 ± 1.95 % |" in md
+    # a point without a distribution says why, in every share column
+    assert "| 20 | 0.8 | solid-like | 0.1 | " + " | ".join(["n/a (window not steady (drifts))"] * 4) + " |" in md
     assert "| 100 | 1.2 | no result (unstable) |" in md
 
 
