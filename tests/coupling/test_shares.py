@@ -144,13 +144,12 @@ def run(tmp_path_factory):
     from coupling.pipeline import run_case
     c = small_case("blocks")
     c["drive"].update(transient_periods=1, analysis_periods=10)
-    with pytest.warns(UserWarning, match="not steady"):
-        return run_case(resolve_case(c), tmp_path_factory.mktemp("blocks"), progress=False)
+    return run_case(resolve_case(c), tmp_path_factory.mktemp("blocks"), progress=False)
 
 
 def test_blocks_of_a_run_add_up_to_its_window(run):
     e, d = run.energy, run.dem
-    m = int(e.attrs["response_period_multiple"])
+    m = int(e.response_period_multiple)
     blocks = response_blocks(d, 50, m)
     assert blocks.count == 10 // m and e.attrs["response_blocks"] == blocks.count
     if blocks.count * m == 10:  # whole window in blocks: their books are the window's
@@ -166,7 +165,7 @@ def test_blocks_of_a_run_add_up_to_its_window(run):
 
 def test_a_relaxing_run_has_nan_shares_and_says_why(run):
     e = run.energy
-    assert e.attrs["steady"] == 0
+    assert int(e.steady) == 0 and "stored energy changes by" in str(e.steady_reason.values)
     assert e.attrs["share_reason"].startswith("window not steady (")
     assert np.isnan(e.share.values).all() and np.isnan(e.collision_share.values).all()
     # the books and the paper's ratios stay: they do not need a steady window
