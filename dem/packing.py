@@ -132,9 +132,14 @@ def settle(model: Model, positions: np.ndarray, *, tolerance: float = 1e-5, max_
     report = {}
     x = np.asarray(positions, dtype=np.float64)
     # the stiff phase starts from overlaps ~20x too large; quenching (zeroing velocities
-    # every 0.5 ms) drains the released elastic energy far faster than contact damping
+    # every 0.5 ms) drains the released elastic energy far faster than contact damping. Its
+    # budget is a fifth of the settle time: the paper's 17k bed at the fast preset's softened
+    # contacts still had 2.5e-5 m g d per ball after the tenth it had before (30 ms), so it was
+    # never quiescent, never cached, and every run settled it again (its decay, ~13 ms per
+    # factor e, reaches 1e-5 in about 42 ms). A bed that comes to rest sooner stops there, so
+    # beds that were quiescent before are unchanged.
     phases = (("soft", _soft(still, 0.01, 0.3), max_time, 2e-3, False),
-              ("stiff", _soft(still, 1.0, 0.3), max(0.02, 0.1 * max_time), 5e-4, True))
+              ("stiff", _soft(still, 1.0, 0.3), max(0.02, 0.2 * max_time), 5e-4, True))
     for phase, mdl, budget, every, quench in phases:
         sim = Simulation(mdl, x)
         chunk = max(2, int(round(every / mdl.time_step)))
