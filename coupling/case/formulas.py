@@ -121,11 +121,11 @@ def dem_cost(case) -> dict:
     drive_steps = ceil_steps(case.drive.total_periods / case.drive.frequency / dt)
     fewest_steps = ceil_steps(case.drive.fewest_periods / case.drive.frequency / dt)
     # dem.packing settles at 0.2 t_R: first 100x softened (t_R 10x longer) for up to
-    # settle_time, then at the run's stiffness for up to max(0.02, 0.1 settle_time);
+    # settle_time, then at the run's stiffness for up to max(0.02, 0.2 settle_time);
     # an upper bound, and zero when the bed is cached or read from a packing file
     t_r = case.dem.rayleigh_time
     settle_steps = 0 if case.particles.packing is not None else (
-        ceil_steps(case.dem.settle_time / (2.0 * t_r)) + ceil_steps(max(0.02, 0.1 * case.dem.settle_time) / (0.2 * t_r)))
+        ceil_steps(case.dem.settle_time / (2.0 * t_r)) + ceil_steps(max(0.02, 0.2 * case.dem.settle_time) / (0.2 * t_r)))
     n_steps = drive_steps + settle_steps
     particle_steps = n_steps * case.particles.count
     fewest_particle_steps = (fewest_steps + settle_steps) * case.particles.count

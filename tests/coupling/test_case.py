@@ -310,8 +310,8 @@ def test_cost_estimate():
     cost = case.cost_estimate()
     dt, t_r = case.dem.time_step, case.dem.rayleigh_time
     # driven steps at dt; settling (dem.packing) at 0.2 t_R of 100x softened contacts for up to
-    # settle_time = 0.3 s, then at 0.2 t_R of the real ones for up to max(0.02, 0.03) s
-    settle = 0.3 / (0.2 * t_r * 10) + 0.03 / (0.2 * t_r)
+    # settle_time = 0.3 s, then at 0.2 t_R of the real ones for up to max(0.02, 0.2 × 0.3) s
+    settle = 0.3 / (0.2 * t_r * 10) + 0.06 / (0.2 * t_r)
     assert cost["n_steps"] == pytest.approx(40 / 100.0 / dt + settle, abs=3)
     assert cost["particle_steps"] == cost["n_steps"] * 17048
     assert cost["estimated_seconds"] == pytest.approx(cost["particle_steps"] / ASSUMED_PARTICLE_STEPS_PER_S)
