@@ -54,6 +54,17 @@ def test_a_shaken_bed_with_auto_windows_ends_steady_and_converged_within_its_cap
     # the window is n whole periods: its first and last samples are n periods apart
     assert abs(float(d.time[-1] - d.time[0]) * c.drive.frequency - n) < 1e-6
     assert abs(float(e.closure_relative)) < 5e-3
+    # a steady window has a distribution: its rows sum to 1, collision and the springs' row lie
+    # in [0, 1], and other (stored change + closure) is 0 within its 95 % half-width
+    assert e.attrs["share_reason"] == ""
+    share, hw = e.share.to_series(), e.share_half_width.to_series()
+    defined = share.dropna()
+    assert set(defined.index) >= {"collision", "spring_exchange", "other"}
+    assert abs(defined.sum() - 1.0) < 1e-12
+    for form in ("collision", "spring_exchange"):
+        assert 0.0 <= share[form] <= 1.0, form
+    # (measured here: collision 0.962 ± 0.100, other 0.038 ± 0.100, at the window's 10 % tolerance)
+    assert abs(share["other"]) <= max(hw["other"], abs(float(e.closure_relative))) and 0 < hw["other"] < 0.2
 
 
 def test_the_window_recorder_thins_evenly_when_the_window_length_is_not_known():
