@@ -156,3 +156,17 @@ class CaseFileError(CaseError):
 
     def __reduce__(self):
         return (type(self), (self.key, self.allowed))
+
+
+class CaseErrors(CaseError):
+    """Several independent errors of one case file, reported together (the first is this
+    error's key, value and allowed text); ``str`` gives one line per error."""
+
+    def __init__(self, errors):
+        self.errors = list(errors)
+        first = self.errors[0]
+        super().__init__(first.key, first.value, first.allowed)
+
+    def __str__(self) -> str:
+        # the CLI prefixes "error: " to the first line; each further line gets its own
+        return "\nerror: ".join(str(e) for e in self.errors)

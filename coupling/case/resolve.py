@@ -66,7 +66,7 @@ from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 
-from coupling.case.errors import MISSING, CaseError, CaseFileError, format_value
+from coupling.case.errors import MISSING, CaseError, CaseErrors, CaseFileError, format_value
 from coupling.case.formulas import (CONTACT_SPEED, MIN_SAMPLES_PER_PERIOD, MIN_STEPS_PER_DRIVE_PERIOD,
                                     RECORD_SAMPLES_PER_PERIOD, SOUND_SPEED_AIR, hertz_contact_time,
                                     min_steps_per_contact, run_time_step, sphere_volume, workable_record_rate)
@@ -76,7 +76,7 @@ from coupling.case.model import AcousticSettings, Case, Container, Convergence, 
 from coupling.case.overrides import apply_overrides
 from coupling.case.presets import ACOUSTIC_PRESETS, FIDELITY_PRESETS, SOFT_CONTACT_MAX_FREQUENCY
 from coupling.case.schema import (DEFAULT_GRAVITY, KEYS, MAX_CONTAINER_MASS, MAX_COUNT, MAX_GAMMA,
-                                  MAX_TIME_STEP_FRACTION, PHYSICS_CHOICES, SECTIONS, Table)
+                                  MAX_TIME_STEP_FRACTION, PHYSICS_CHOICES, SECTIONS, Table, table_errors)
 from dem.files import read_regular_file
 from dem.model import Elastic, rayleigh_time
 
@@ -190,6 +190,9 @@ def resolve_case(data: Mapping, base_dir: Path | None = None, overrides=(), *, s
     if not isinstance(data, Mapping):
         raise CaseError("(case)", data, "a case must be a table of sections: " + ", ".join(SECTIONS))
     data = apply_overrides(data, overrides)
+    errors = table_errors(data)
+    if len(errors) > 1:  # one error alone is the resolver's, which says the same
+        raise CaseErrors(errors)
     base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
     source = Path(source) if source is not None else None
     return _Resolver(data, base_dir, source).resolve()

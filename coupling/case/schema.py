@@ -371,3 +371,46 @@ class Table:
         if not isinstance(v, (list, tuple)):
             raise CaseError(path, v, f"must be a list ({spec.what})")
         return list(v)
+
+
+# sections whose tables are tables of NAME -> keys ([materials.steel], [interactions."a/b"])
+NESTED_SECTIONS = ("materials", "interactions")
+REQUIRED_SECTIONS = ("particles", "container", "drive")
+
+
+def table_errors(data: Mapping) -> list[CaseError]:
+    """Every error the key table alone can find, in file order: unknown sections and keys,
+    required sections and keys that are missing, and values of the wrong type or out of their
+    range. ``check`` reports them all at once; what depends on several keys (the resolver's
+    cross-checks) is found after these are fixed."""
+    errors: list[CaseError] = []
+
+    def table(value, path, keys):
+        if not isinstance(value, Mapping):
+            try:
+                Table(value, path, keys)
+            except CaseError as exc:
+                errors.append(exc)
+            return
+        unknown = [k for k in value if k not in keys]
+        errors.extend(CaseError(path + (k,), value[k], f"unknown key; allowed keys: {', '.join(keys)}")
+                      for k in unknown)
+        t = Table({k: v for k, v in value.items() if k in keys}, path, keys)
+        for k in list(value) + [k for k, spec in keys.items() if spec.required and k not in value]:
+            if k in keys:
+                try:
+                    t.get(k)
+                except CaseError as exc:
+                    errors.append(exc)
+
+    for name, value in data.items():
+        if name not in SECTIONS:
+            errors.append(CaseError((name,), value, "unknown section; allowed sections: " + ", ".join(SECTIONS)))
+        elif name in NESTED_SECTIONS and isinstance(value, Mapping):
+            for sub, spec in value.items():
+                table(spec, (name, sub), KEYS[name])
+        elif name not in NESTED_SECTIONS:
+            table(value, (name,), KEYS[name])
+    errors.extend(CaseError((name,), MISSING, f"required section [{name}] ({SECTIONS[name]})")
+                  for name in REQUIRED_SECTIONS if name not in data)
+    return errors

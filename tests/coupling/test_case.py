@@ -778,9 +778,11 @@ def test_mutated_case_loads_or_raises_case_error(muts):
     try:
         case = resolve_case(data, REPO)
     except CaseError as err:
-        msg = str(err)
-        assert err.key and err.key in msg
-        assert "\n" not in msg and len(msg) <= MAX_MESSAGE_CHARS, msg
+        # several independent errors come together (CaseErrors), each its own one-line message
+        for e in getattr(err, "errors", [err]):
+            msg = str(e)
+            assert e.key and e.key in msg
+            assert "\n" not in msg and len(msg) <= MAX_MESSAGE_CHARS, msg
     else:
         assert isinstance(case, Case)
         json.dumps(case.to_dict(), allow_nan=False)

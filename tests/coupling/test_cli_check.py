@@ -63,6 +63,26 @@ def test_check_unknown_key_exits_2(tmp_path):
     assert_bad_case(graindamp("check", bad), "drive.gama", "allowed keys")
 
 
+def test_check_reports_every_error_of_the_key_table_at_once(tmp_path):
+    """A minimal case with three independent mistakes: one run of check names all three,
+    one line each, in file order, and exits 2."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[case]\nname = "x"\n\n[particles]\ndiameter = 2e-3\ncount = 10\n\n'
+                   '[container]\nmaterial = "pmma"\ninner_diameter = 0.02\ninner_height = 0.02\nlids = true\n\n'
+                   '[drive]\nfrequency = 100\ngamma = -1\ntransient_periods = 2\nanalysis_periods = 2\n')
+    proc = graindamp("check", bad)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 3 and all(line.startswith("error: ") for line in lines), proc.stderr
+    assert "particles.material" in lines[0] and "required" in lines[0]
+    assert "container.lids" in lines[1] and "unknown key" in lines[1]
+    assert "drive.gamma" in lines[2] and "-1" in lines[2]
+    # fixed, the case checks
+    good = bad.read_text().replace("diameter = 2e-3\n", 'material = "steel_304"\ndiameter = 2e-3\n', 1)
+    bad.write_text(good.replace("lids = true", "lid = true").replace("gamma = -1", "gamma = 2"))
+    assert graindamp("check", bad).returncode == 0
+
+
 def test_check_bad_toml_exits_2(tmp_path):
     bad = tmp_path / "syntax.toml"
     bad.write_text("[drive\nfrequency = 100\n")
