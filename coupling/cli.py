@@ -194,7 +194,8 @@ def format_case(case: Case) -> str:
         f"{cost['particle_steps']:.4g} particle-steps",
         f"cost        DEM ≈ {_duration(cost['estimated_seconds_shaken'])} (a shaken, mostly flying bed) to "
         f"{_duration(cost['estimated_seconds'])} (a dense bed, {cost['assumed_particle_steps_per_s']:.3g} particle-steps/s) "
-        f"on one core (bench/dem_throughput.py)",
+        f"on one core, with {1e6 * cost['step_floor_s']:.3g} µs per step of overhead (bench/dem_throughput.py, "
+        f"bench/dem_overhead.py)",
     ]
     if "thermal" in case.physics:
         t = case.thermal

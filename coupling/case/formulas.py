@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["CONTACT_SPEED", "MIN_STEPS_PER_CONTACT", "ASSUMED_PARTICLE_STEPS_PER_S", "SHAKEN_PARTICLE_STEPS_PER_S",
+__all__ = ["CONTACT_SPEED", "MIN_STEPS_PER_CONTACT", "ASSUMED_PARTICLE_STEPS_PER_S", "SHAKEN_PARTICLE_STEPS_PER_S", "STEP_FLOOR_S",
            "MEMORY_CAP_BYTES", "RECORD_SAMPLES_PER_PERIOD", "MIN_SAMPLES_PER_PERIOD", "MIN_STEPS_PER_DRIVE_PERIOD",
            "SOUND_SPEED_AIR", "hertz_contact_time", "min_steps_per_contact", "run_time_step", "workable_record_rate",
            "sphere_volume", "ceil_steps", "dem_cost", "run_memory"]
@@ -46,6 +46,11 @@ MIN_SAMPLES_PER_PERIOD = 3
 # the shaken-bed one (a lower bound).
 ASSUMED_PARTICLE_STEPS_PER_S = 2e6
 SHAKEN_PARTICLE_STEPS_PER_S = 1.3e7
+# The per-step floor: what a step costs beyond its particles (launch and Python overhead),
+# which rules small beds. docs/performance_overhead.md (bench/dem_overhead.py, 2026-12-17):
+# 6.0, 9.9 and 15.9 µs per plain step at 1, 10 and 100 balls after the fused kernel; the
+# estimate adds the largest per step of the drive and the settle.
+STEP_FLOOR_S = 16e-6
 # Estimated memory of a run (Case.memory_estimate) must stay below this: a third of a 48 GB
 # workstation, and 100x the paper's 17k bed with sound (about 0.3 GB).
 MEMORY_CAP_BYTES = 16 * 2**30
@@ -115,7 +120,8 @@ def ceil_steps(x: float):
 
 
 def dem_cost(case) -> dict:
-    """Rough DEM cost: steps, particle-steps, and seconds at an *assumed* throughput."""
+    """Rough DEM cost: steps, particle-steps, and seconds at an *assumed* throughput plus the
+    per-step floor (STEP_FLOOR_S per step, which rules beds of a few hundred balls or fewer)."""
     dt = case.dem.time_step
     # "auto" periods: the most they can take (their caps); "fewest" the least
     drive_steps = ceil_steps(case.drive.total_periods / case.drive.frequency / dt)
@@ -132,14 +138,16 @@ def dem_cost(case) -> dict:
     return {
         "fewest_drive_steps": fewest_steps,
         "fewest_particle_steps": fewest_particle_steps,
-        "fewest_estimated_seconds_shaken": fewest_particle_steps / SHAKEN_PARTICLE_STEPS_PER_S,
+        "fewest_estimated_seconds_shaken": fewest_particle_steps / SHAKEN_PARTICLE_STEPS_PER_S
+        + (fewest_steps + settle_steps) * STEP_FLOOR_S,
         "n_steps": n_steps,
         "settle_steps": settle_steps,
         "drive_steps": drive_steps,
         "particle_steps": particle_steps,
-        "estimated_seconds": particle_steps / ASSUMED_PARTICLE_STEPS_PER_S,
+        "estimated_seconds": particle_steps / ASSUMED_PARTICLE_STEPS_PER_S + n_steps * STEP_FLOOR_S,
         "assumed_particle_steps_per_s": ASSUMED_PARTICLE_STEPS_PER_S,
-        "estimated_seconds_shaken": particle_steps / SHAKEN_PARTICLE_STEPS_PER_S,
+        "estimated_seconds_shaken": particle_steps / SHAKEN_PARTICLE_STEPS_PER_S + n_steps * STEP_FLOOR_S,
+        "step_floor_s": STEP_FLOOR_S,
     }
 
 

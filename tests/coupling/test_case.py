@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from coupling.case import (
     ASSUMED_PARTICLE_STEPS_PER_S,
+    STEP_FLOOR_S,
     FIDELITY_PRESETS,
     Case,
     OverrideError,
@@ -314,7 +315,8 @@ def test_cost_estimate():
     settle = 0.3 / (0.2 * t_r * 10) + 0.06 / (0.2 * t_r)
     assert cost["n_steps"] == pytest.approx(40 / 100.0 / dt + settle, abs=3)
     assert cost["particle_steps"] == cost["n_steps"] * 17048
-    assert cost["estimated_seconds"] == pytest.approx(cost["particle_steps"] / ASSUMED_PARTICLE_STEPS_PER_S)
+    assert cost["estimated_seconds"] == pytest.approx(cost["particle_steps"] / ASSUMED_PARTICLE_STEPS_PER_S
+                                                      + cost["n_steps"] * STEP_FLOOR_S)
 
 
 def test_with_overrides_re_resolves():
