@@ -190,7 +190,11 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         status="ok",
         wall_time=wall,
         cpu_time=cpu,
-        fidelity_knobs={**asdict(dem.plan), "stiffness_scale": case.dem.stiffness_scale,
+        fidelity_knobs={**asdict(dem.plan), "requested_time_step": case.dem.time_step,
+                        "time_step_note": "time_step is the step the run took: the requested dem.time_step "
+                                          "lengthened so that each record interval holds a whole number of "
+                                          "steps and each drive period a whole number of records",
+                        "stiffness_scale": case.dem.stiffness_scale,
                         "skin": case.dem.skin_length,
                         "restitution_mapping": case.dem.restitution_mapping},
         settle=dem.settle,

@@ -142,6 +142,11 @@ def test_dem_and_heat_through_the_pipeline(tmp_path):
                                                        rel=1e-12)
     assert 0.0 < float(e.thermal_share) <= 1.0 and float(e.thermal_time_constant) > 0.0
     assert r.manifest["wall_time"]["heat"] > 0
+    # the manifest says why the step run differs from the case's: lengthened to fit the records
+    knobs = r.manifest["fidelity_knobs"]
+    assert knobs["requested_time_step"] == r.manifest["case"]["dem"]["time_step"]
+    assert knobs["requested_time_step"] <= knobs["time_step"] <= 1.05 * knobs["requested_time_step"]
+    assert "lengthened" in knobs["time_step_note"]
 
 
 def test_run_from_an_imported_packing(tmp_path):
