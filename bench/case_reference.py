@@ -62,7 +62,8 @@ def reference() -> str:
         "from `coupling/case/schema.py` (one `Key` per key) and `coupling/case/presets.py`; do not edit by hand.",
         "",
         "A case is a TOML file of the sections below. Unknown sections and keys are errors. Ranges are "
-        "checked per key; rules between keys (either/or pairs, N from mass, A from Γ, the time step "
+        "checked per key, and `check` reports every unknown key, missing key and out-of-range value "
+        "at once, one line each; rules between keys (either/or pairs, N from mass, A from Γ, the time step "
         "from the Rayleigh time, memory and cost bounds) are in `coupling/case/resolve.py`, whose "
         "docstring lists them. `--set dotted.key=value` overrides any key.",
         "",
