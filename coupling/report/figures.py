@@ -158,6 +158,14 @@ def _dedup_legend(ax):
     ax.legend(list(seen.values()), list(seen), fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
 
 
+def _path_axes(ax, xlabel: str, ylabel: str, title: str):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+
+
 def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
     """Sound power level per one-third-octave band by path (dB re 1 pW, with L_WA), and band energies.
 
@@ -186,11 +194,8 @@ def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
             ax.axvline(20.0e3, color="0.5", lw=0.6, ls=":")
             ax.text(0.02, 0.02, f"bands from {f[0]:g} Hz (narrower ones are below the spectrum's resolution)",
                     transform=ax.transAxes, fontsize=7, color="0.3")
-        ax.set_xlabel("one-third-octave band, nominal mid-band frequency (Hz)")
-        ax.set_ylabel("sound power level per band (dB re 1 pW)")
-        ax.set_title("sound power by path", fontsize=9)
-        ax.legend(fontsize=8)
-        ax.grid(True, which="both", alpha=0.3)
+        _path_axes(ax, "one-third-octave band, nominal mid-band frequency (Hz)",
+                   "sound power level per band (dB re 1 pW)", "sound power by path")
     elif has_spec:
         ax = axes.pop(0)
         s = acoustic.spectrum
@@ -199,11 +204,7 @@ def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
             y = s.sel(path=p).values
             ok = (f > 0) & np.isfinite(y) & (y > 0)
             ax.loglog(f[ok], y[ok], lw=1.0, label=_label(p))
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("power spectral density (W/Hz)")
-        ax.set_title("sound by path", fontsize=9)
-        ax.legend(fontsize=8)
-        ax.grid(True, which="both", alpha=0.3)
+        _path_axes(ax, "frequency (Hz)", "power spectral density (W/Hz)", "sound by path")
     if has_band:
         ax = axes.pop(0)
         b = acoustic.band_energy
