@@ -4,7 +4,7 @@
 #   make lock   re-resolve requirements.lock from pyproject.toml (after changing a dependency)
 #   make run    quickstart case
 #   make test   pytest (never runs bench/)
-#   make bench  every bench/*.py script, one after another
+#   make bench  every bench/*.py script, one after another (not bench/_*.py, which they import)
 #   make clean  remove outputs and test caches (keeps .venv; `make distclean` also removes .venv
 #               and the settled beds, $GRAINDAMP_CACHE/beds or ~/.cache/graindamp/beds)
 
@@ -49,6 +49,7 @@ test: venv
 bench: venv
 	@set -e; for script in bench/*.py; do \
 	  [ -e "$$script" ] || { echo "no bench/*.py scripts"; break; }; \
+	  case "$$script" in bench/_*) continue;; esac; \
 	  echo "== $$script"; \
 	  $(VPY) "$$script"; \
 	done

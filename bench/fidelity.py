@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import datetime
 import json
 import math
 import sys
@@ -43,6 +42,7 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench._provenance import stamp  # noqa: E402
 from coupling.output import checkpoint  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import heat_stage, recorded_case_matches, run_case  # noqa: E402
@@ -276,8 +276,7 @@ def write(states, rows, heat, sound, labels):
     lines = [
         "# Fidelity: speed against accuracy, measured",
         "",
-        f"Made by `bench/fidelity.py` on {datetime.date.today().isoformat()} (2-core CPU machine, no GPU). "
-        "Scene: the quickstart bed (2000 steel balls of 2 mm in the paper's cup), 5 transient + 10 analysis "
+        stamp("bench/fidelity.py") + " Scene: the quickstart bed (2000 steel balls of 2 mm in the paper's cup), 5 transient + 10 analysis "
         "periods, at two of the paper's drive points: "
         + ", ".join(f"{s} ({' '.join(o.split('=')[1] for o in STATES[s])}; classified {labels[s]})" for s in states)
         + ". Each knob is changed alone; errors are against that knob's reference row. Relative errors; "

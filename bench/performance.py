@@ -10,17 +10,14 @@ Measures, in one run on this machine:
   dem + thermal, dem + acoustic and all three (the kernels are specialised for heat, the sound
   recorder samples forces), CPU time of the analysis periods against the DEM-only run;
 * k-Wave steps on 64³ and 128³ grids and the share spent in FFTs;
-and embeds the DEM throughput table of docs/performance_dem.md (bench/dem_throughput.py, run
-by `make bench` just before this script). No GPU was lent to this project's sessions so far:
+and links the DEM throughput page, docs/performance_dem.md (bench/dem_throughput.py). No GPU was lent to this project's sessions so far:
 the CUDA row is absent until one is.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
-import platform
 import sys
 import time
 from pathlib import Path
@@ -30,6 +27,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench._provenance import stamp  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import run_case  # noqa: E402
 
@@ -103,8 +101,8 @@ def main(argv=None):
     lines = [
         "# Performance",
         "",
-        f"Made by `bench/performance.py` on {datetime.date.today().isoformat()}, {platform.processor() or 'CPU'}, "
-        "2 cores, no GPU. Wall time is what a user waits on this shared machine; CPU time (process "
+        stamp("bench/performance.py" + (" --quick" if args.quick else "")) + " Wall time is what a user "
+        "waits on this shared machine; CPU time (process "
         "time of the DEM, sound and heat stages) is what the other load on it does not inflate.",
         "",
         "## Stages",
@@ -152,10 +150,11 @@ def main(argv=None):
         per, fft = kwave_steps(n, steps)
         lines.append(f"| {n}³ | {per * 1e3:.0f} ms | {100 * fft:.0f} % | {streamed_step(n, steps) * 1e3:.0f} ms |")
 
-    dem_doc = ROOT / "docs" / "performance_dem.md"
-    if dem_doc.exists():
-        lines += ["", "## DEM throughput (from docs/performance_dem.md)", "",
-                  *[ln for ln in dem_doc.read_text().splitlines()[1:]]]
+    # linked, not copied: bench/dem_throughput.py regenerates that page on its own schedule
+    lines += ["", "## DEM throughput", "", "Particle-steps per second on the bench scenes and the paper's "
+              "closed cup, beside LIGGGHTS where it is installed, and thread scaling: "
+              "[performance_dem.md](performance_dem.md) (`bench/dem_throughput.py`). The per-step floor: "
+              "[performance_overhead.md](performance_overhead.md) (`bench/dem_overhead.py`)."]
     lines += ["", "## GPU", "", "No GPU has been lent to this project's sessions: the kernels have not yet "
               "been timed with `device=\"cuda\"` (the 3e8 particle-steps/s aim at 136k particles is unverified)."]
     DOC.write_text("\n".join(lines) + "\n")
