@@ -123,8 +123,9 @@ def main(argv=None):
         per_period = (c.get("transient", 0.0) + c.get("analysis", 0.0)) / 3
         extrap.append((preset, per_period, 40 * per_period + c.get("acoustic", 0.0) + c.get("heat", 0.0),
                        m["fidelity_knobs"]["steps_per_period"]))
-    lines += ["", "State e as its case file runs it (20 + 20 periods), extrapolated from the per-period "
-              "CPU time above:", "", "| preset | DEM steps per period | CPU s per period | full case (h) |",
+    lines += ["", "State e over a fixed 20 + 20-period window, extrapolated from the per-period CPU time "
+              "above (an `\"auto\"` window runs as many periods as its interval needs: see the time to "
+              "answer in docs/energy_distribution.md):", "", "| preset | DEM steps per period | CPU s per period | full case (h) |",
               "|---|---:|---:|---:|"]
     for preset, pp, full, steps in extrap:
         lines.append(f"| {preset} | {steps:.0f} | {pp:.1f} | {full / 3600:.2f} |")
