@@ -33,7 +33,7 @@ PHYSICS_CHOICES = ("dem", "thermal", "acoustic")
 FIDELITY_CHOICES = ("fast", "standard", "reference")
 RESTITUTION_MAPPINGS = ("edem", "calibrated")
 ACOUSTIC_METHODS = ("analytic", "field")
-WALL_MODELS = ("plate", "infinite_plate")
+WALL_MODELS = ("plate", "infinite_plate", "modal")
 # outer faces of the cup: "room" natural convection + radiation, "insulated" no heat,
 # "shaker" (bottom only) conduction through thermal.contact_conductance to the shaker table
 FACE_BOUNDARIES = ("room", "insulated")
@@ -240,7 +240,8 @@ _TABLE = (
     Key("acoustic", "wall_loss_factor", "float", "loss factor of the container wall's bending vibration",
         default=0.03, gt=0, le=1),
     Key("acoustic", "wall_model", "choice",
-        "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections)",
+        "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections) | "
+        "modal (the clamped cup's modes below 20 kHz, finite-plate radiation efficiency)",
         default="plate", choices=WALL_MODELS),
 
     Key("convergence", "tolerance", "float", '95 % half-width of the mean input power over its magnitude at which an '

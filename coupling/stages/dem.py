@@ -352,9 +352,10 @@ def checkpoint_classes() -> dict:
     from acoustic.fastpath import Plate
     from acoustic.sources import Air
     from coupling.stages.sound import SoundPlan, SoundRecorder, WallPatches
+    from acoustic.modal_response import ModalWallResponse
     from coupling.stages.wall_events import WallImpactSeparator
     classes = (SeriesRecorder, WindowRecorder, ProfileRecorder, FrameRecorder, SteadyMonitor,
-               SoundRecorder, SoundPlan, WallPatches, WallImpactSeparator, Plate, Air)
+               SoundRecorder, SoundPlan, WallPatches, WallImpactSeparator, Plate, Air, ModalWallResponse)
     return {f"{c.__module__}.{c.__qualname__}": c for c in classes}
 
 

@@ -12,7 +12,9 @@ Two paths (docs/physics.md §6):
   drive the wall as a thin plate: ``acoustic.wall_model = "plate"`` (default) a finite plate
   of each wall's area and loss factor (acoustic.fastpath: drive-point radiation plus the
   reverberant bending field), or ``"infinite_plate"`` (acoustic.plate: the damped infinite
-  plate, whose bending waves never return: a lower bound for a closed cup). Both hold above
+  plate, whose bending waves never return: a lower bound for a closed cup), or ``"modal"``
+  (coupling.stages.sound_modal: the patch forces drive the modes of the clamped cup, whose outer
+  faces radiate through a finite-plate radiation efficiency). The plate models hold above
   the wall's first bending mode; below it (a clamped disc's fundamental for bottom and lid, the
   ring frequency for the side: about 2.0 and 4.8 kHz for the paper's 5 mm PMMA cup) the wall
   is stiffness-controlled and its radiation falls as (f/f1)^4. Without this the bed's
@@ -175,6 +177,10 @@ class SoundRecorder:
         self.wall_model = case.acoustic.wall_model
         self.mode_frequency = wall_mode_frequencies(c.inner_radius, wall)
         self.wall_f2 = np.zeros((len(WALLS), self.freq.size))  # sum over patches and segments of |F(ω)|², N² s²
+        self.modal = None
+        if self.wall_model == "modal":
+            from coupling.stages.sound_modal import modal_recorder
+            self.modal = modal_recorder(case, self.patches, self.plan)
         self.duration = 0.0
         self.segments = 0
         self.radius = None
@@ -228,6 +234,8 @@ class SoundRecorder:
         f2 = np.abs(np.fft.rfft(patch_force, axis=0)) ** 2 * dt * dt
         for wall in range(3):
             self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
+        if self.modal is not None:
+            self.modal.add_segment(patch_force)
         self.wall_duration += covered
 
     def flush(self):
@@ -276,8 +284,12 @@ class SoundRecorder:
 
         ``plate``: a finite plate of the wall's area (drive-point radiation below coincidence
         plus the reverberant bending field, acoustic.fastpath); ``infinite_plate``: the damped
-        infinite plate (acoustic.plate), whose bending waves never come back.
+        infinite plate (acoustic.plate), whose bending waves never come back; ``modal``: the
+        cup's modes (coupling.stages.sound_modal), for a recorder built with that model.
         """
+        if model == "modal":
+            from coupling.stages.sound_modal import modal_wall_spectra
+            return modal_wall_spectra(self.modal, self.plates, self.medium)
         out = np.zeros((3, self.freq.size))
         for wall in range(3):
             f2 = self.wall_f2[wall]
@@ -400,6 +412,10 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
                                       f"{rec.separator.held_contacts} held contacts"),
                "method": "field" if field is not None else "analytic"},
     )
+    if rec.modal is not None:
+        from coupling.stages.sound_modal import modal_variables
+        variables, coords = modal_variables(rec.modal, rec.wall_duration)
+        ds = ds.assign_coords(coords).assign(variables)
     return ds.assign(acoustician_variables(spectrum / window, freq, edges,
                                            None if field is None else field["ratio"]))
 

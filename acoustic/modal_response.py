@@ -1,0 +1,251 @@
+"""The cup's modal response to contact forces on its inner faces, in the frequency domain.
+
+Forces and modes (:class:`acoustic.cup_modes.CupModes`, unit modal mass ∫ρ|φ_k|² dV = 1):
+point forces F_p(t) act at points x_p of the inner faces along the unit vector n_p (normal
+forces of the balls, pointing out of the cavity into the wall). With the DFT convention of
+the sound stage, F(ω) = Δt Σ f(t) e^(−iωt) (N s), mode k is driven by the generalized force
+
+    Q_k(ω) = Σ_p F_p(ω) φ_k(x_p)·n_p
+
+and answers with the amplitude (hysteretic modal damping, loss factor η, time factor e^(iωt))
+
+    q_k(ω) = H_k(ω) Q_k(ω),   H_k = 1 / (ω_k² (1 + iη) − ω²).
+
+The outer surface moves normal to itself with v_n(ω, x) = iω Σ_k q_k φ_k(x)·n(x)
+(:func:`normal_velocity`). A clamped cup has no rigid-body mode, and a free
+cup's are excluded from :class:`CupModes`: the drive's rigid motion is not a source.
+
+Spectra are one-sided energy densities, as the sound stage keeps them: for a record x(t) the
+density S_x(f) satisfies ∫x² dt = Σ_b S_x(f_b) Δf over the segment's bins b (Δf = 1/(N Δt)).
+:class:`ModalWallResponse` accumulates, over segments of N samples,
+
+* ``velocity_energy[face]``: the density of ∫⟨v_n²⟩ dt, ⟨⟩ the mean over the outer face
+  (m² s⁻¹ Hz⁻¹; over the window's duration it is the mean-square velocity's PSD, m² s⁻² Hz⁻¹);
+* ``kinetic_energy[k]``: the density of ∫ ½ q̇_k² dt (J s Hz⁻¹; its integral over frequency
+  over the duration is mode k's time-averaged kinetic energy).
+
+Both are quadratic in q and so in Q: S = Σ_jk Q_j Q̄_k K_jk(f_b) C_jk, with C_jk the face's
+Gram matrix ∫ φ_j·n φ_k·n dS / S_face (by a 3-point Gauss rule on each mesh edge along the face
+and the exact θ integral: modes of different harmonic or orientation are orthogonal on a face
+of revolution) or ½δ_jk for the kinetic energy, and K_jk a velocity kernel ω² H_j H̄_k:
+
+* ``kernel="bin"`` (the sound stage's): K_jk = (2/Δf) ∫ Λ_b(f) ω² H_j H̄_k df, Λ_b the hat
+  function of bin b (1 at f_b, 0 at its neighbours), in closed form (partial fractions,
+  ∫dω/(a − ω²) = artanh(ω/√a)/√a, ∫ω dω/(a − ω²) = −½ ln(a − ω²)). A mode's peak is η f_k wide
+  (40 Hz at the paper cup's first mode), far narrower than the 1/segment bins (1 kHz), so the
+  products Q_j Q̄_k are interpolated linearly between the bins and the response is integrated
+  exactly against that: Σ_b S(f_b) Δf = 2∫ (Q_j Q̄_k)_lin ω² H_j H̄_k df over 0 to Nyquist. Over
+  many segments this is the Welch estimate of a stationary response to stationary forcing; the
+  energy of a peak lies with the bins next to it.
+* ``kernel="point"``: K_jk = w_b ω_b² H_j(ω_b) H̄_k(ω_b) at the bin frequencies (w_b = 2, 1 at 0 Hz
+  and Nyquist): the periodic steady state of a segment repeated forever (a harmonic force of a
+  whole number of cycles).
+
+:func:`radiated_energy` turns the faces' velocity into radiated energy with a radiation
+efficiency per face (see there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .cup_modes import CupModes
+from .fastpath import Plate, plate_radiation_efficiency
+from .sources import AIR, Air
+
+__all__ = ["ContactPoints", "ModalWallResponse", "modal_coupling", "receptance", "normal_velocity",
+           "velocity_kernel", "face_gram", "radiated_energy", "KERNELS"]
+
+KERNELS = ("bin", "point")
+_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(3)
+
+
+@dataclass(frozen=True)
+class ContactPoints:
+    """Points on the inner faces, (r, θ, z) (m, rad, m), each with the section unit vector
+    (n_r, n_z) its force acts along (P, 2)."""
+
+    r: np.ndarray
+    theta: np.ndarray
+    z: np.ndarray
+    normal: np.ndarray
+
+
+def modal_coupling(modes: CupModes, points: ContactPoints) -> np.ndarray:
+    """φ_k(x_p)·n_p, the generalized force on mode k of a unit force at point p: (modes, P)."""
+    u = modes.shapes_at(points.r, points.theta, points.z)
+    n = np.asarray(points.normal, dtype=float)
+    return u[:, 0] * n[None, :, 0] + u[:, 2] * n[None, :, 1]
+
+
+def receptance(freq, mode_frequency, eta: float) -> np.ndarray:
+    """H_k(ω) = 1/(ω_k²(1 + iη) − ω²) (s² per unit modal mass): (frequencies, modes)."""
+    w = 2 * np.pi * np.asarray(freq, dtype=float)[:, None]
+    wk2 = (2 * np.pi * np.asarray(mode_frequency, dtype=float))[None, :] ** 2
+    return 1.0 / (wk2 * (1 + 1j * eta) - w**2)
+
+
+def _antiderivative(a, w):
+    """∫₀^ω dω'/(a − ω'²) for complex a off the positive real axis, real ω ≥ 0."""
+    s = np.sqrt(a)
+    return np.arctanh(w / s) / s
+
+
+def _moments(a, b, w0, w1):
+    """∫ K dω and ∫ (ω − w0) K dω over [w0, w1] for K = ω²/((a − ω²)(b − ω²)), by partial
+    fractions K = [a/(a − ω²) − b/(b − ω²)]/(b − a) and ∫ω dω/(c − ω²) = −½ ln(c − ω²); Im(c − ω²)
+    keeps its sign along the real axis, so neither artanh nor the log of the ratio crosses a cut."""
+    m0 = (a * (_antiderivative(a, w1) - _antiderivative(a, w0))
+          - b * (_antiderivative(b, w1) - _antiderivative(b, w0))) / (b - a)
+    m1 = (-0.5 * a * np.log((a - w1**2) / (a - w0**2))
+          + 0.5 * b * np.log((b - w1**2) / (b - w0**2))) / (b - a)
+    return m0, m1 - w0 * m0
+
+
+def velocity_kernel(n_samples: int, dt: float, mode_frequency, eta: float, j, k,
+                    kernel: str = "bin") -> np.ndarray:
+    """K_jk per bin of an N-sample segment (module doc) for mode pairs (j[i], k[i]): (bins, pairs)."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+    wk2 = (2 * np.pi * np.asarray(mode_frequency, dtype=float)) ** 2
+    j, k = np.asarray(j), np.asarray(k)
+    if kernel == "point":
+        freq = np.fft.rfftfreq(n_samples, dt)
+        H = receptance(freq, mode_frequency, eta)
+        weight = np.full(freq.size, 2.0)
+        weight[0] = 1.0
+        if n_samples % 2 == 0:
+            weight[-1] = 1.0
+        w2 = (2 * np.pi * freq) ** 2
+        return (weight * w2)[:, None] * H[:, j] * np.conj(H[:, k])
+    freq = np.fft.rfftfreq(n_samples, dt)
+    df = 1.0 / (n_samples * dt)
+    a = (wk2[j] * (1 + 1j * eta))[None, :]
+    b = (wk2[k] * (1 - 1j * eta))[None, :]
+    w = 2 * np.pi * freq[:, None]
+    dw = 2 * np.pi * df
+    m0, m1 = _moments(a, b, w[:-1], w[1:])           # the intervals between neighbouring bins
+    out = np.zeros((freq.size, j.size), dtype=complex)
+    out[:-1] += m0 - m1 / dw                         # falling half of bin b's hat
+    out[1:] += m1 / dw                               # rising half of bin b + 1's
+    f_top = 0.5 / dt
+    if f_top > freq[-1]:                             # odd N: the last bin also holds up to f_s/2
+        out[-1] += _moments(a, b, w[-1:], np.full((1, 1), 2 * np.pi * f_top))[0][0]
+    return (2.0 / df) * out / (2 * np.pi)            # dω = 2π df
+
+
+def _face_points(modes: CupModes, face):
+    """Gauss points (r, z) and weights r ds (m²/rad) along one section segment of the outer
+    surface, three per mesh edge on it."""
+    _, (r0, z0), (r1, z1), _ = face
+    p = modes.mesh.p
+    d = np.array([r1 - r0, z1 - z0])
+    length = float(np.hypot(*d))
+    rel = p - np.array([[r0], [z0]])
+    along = d @ rel / length
+    across = np.abs(d[0] * rel[1] - d[1] * rel[0]) / length
+    tol = 1e-9 * max(length, modes.cup.wall_thickness)
+    s = np.unique(np.round(along[(across < tol) & (along > -tol) & (along < length + tol)], 12))
+    mid, half = 0.5 * (s[1:] + s[:-1]), 0.5 * np.diff(s)
+    sg = (mid[:, None] + half[:, None] * _GAUSS_X[None, :]).ravel()
+    wg = (half[:, None] * _GAUSS_W[None, :]).ravel()
+    r = r0 + d[0] * sg / length
+    z = z0 + d[1] * sg / length
+    return r, z, wg * r
+
+
+def face_gram(modes: CupModes, face) -> tuple[np.ndarray, float]:
+    """∫ φ_j·n φ_k·n dS over one outer face (section segment (name, p0, p1, normal) of
+    ``cup.outer_faces()``, revolved): (modes, modes), and the face's area (m²)."""
+    r, z, w = _face_points(modes, face)
+    normal = face[3]
+    sv = modes.section_values(r, z)  # (section modes, 3, G)
+    psi = normal[0] * sv[:, 0] + normal[1] * sv[:, 2]
+    g_sec = (psi * w[None, :]) @ psi.T
+    sec, n, ori = modes.section, modes.harmonic, modes.orientation
+    same = (n[:, None] == n[None, :]) & (ori[:, None] == ori[None, :])
+    theta = np.where(n == 0, 2 * np.pi, np.pi)[:, None]
+    return np.where(same, theta * g_sec[np.ix_(sec, sec)], 0.0), float(2 * np.pi * w.sum())
+
+
+class ModalWallResponse:
+    """Accumulates the modal response of ``modes`` to segments of force records at ``points``.
+
+    Each segment holds ``n_samples`` samples ``dt`` apart. :meth:`add_segment` (a record, samples ×
+    points, N) or :meth:`add_spectra` (its DFT ×Δt, bins × points, N s) adds to ``velocity_energy``
+    (faces × bins, m² s⁻¹ Hz⁻¹) and ``kinetic_energy`` (modes × bins, J s Hz⁻¹); ``faces`` are the
+    names of ``cup.outer_faces()``, ``face_area`` their areas (m²). See the module doc. It keeps
+    arrays only, not the modes, so that a run's checkpoint can hold it."""
+
+    def __init__(self, modes: CupModes, points: ContactPoints, n_samples: int, dt: float,
+                 eta: float, kernel: str = "bin"):
+        self.n_samples, self.dt, self.eta, self.kernel = n_samples, dt, eta, kernel
+        self.mode_frequency, self.mode_harmonic = modes.frequency.copy(), modes.harmonic.copy()
+        self.freq = np.fft.rfftfreq(n_samples, dt)
+        self.coupling = modal_coupling(modes, points)               # (modes, P)
+        faces = modes.cup.outer_faces()
+        self.faces = [f[0] for f in faces]
+        grams, areas = zip(*(face_gram(modes, f) for f in faces))
+        self.face_area = np.array(areas)
+        mean_gram = np.stack(grams) / self.face_area[:, None, None]  # (faces, modes, modes)
+        K = modes.frequency.size
+        j, k = np.triu_indices(K)
+        keep = np.any(mean_gram[:, j, k] != 0.0, axis=0) | (j == k)
+        self._j, self._k = j[keep], k[keep]
+        twice = np.where(self._j == self._k, 1.0, 2.0)             # Σ_jk = Σ_j=k + 2 Re Σ_j<k
+        self._face_weight = mean_gram[:, self._j, self._k] * twice[None, :]  # (faces, pairs)
+        self._kern = velocity_kernel(n_samples, dt, modes.frequency, eta, self._j, self._k, kernel)
+        self._diag = np.flatnonzero(self._j == self._k)              # pairs (k, k) in mode order
+        self.velocity_energy = np.zeros((len(faces), self.freq.size))
+        self.kinetic_energy = np.zeros((K, self.freq.size))
+        self.segments = 0
+
+    def generalized_forces(self, spectra) -> np.ndarray:
+        """Q_k(ω) (N s per √kg): (bins, modes) from point force spectra (bins, P)."""
+        return np.asarray(spectra) @ self.coupling.T
+
+    def add_segment(self, forces) -> None:
+        forces = np.asarray(forces, dtype=float)
+        if forces.shape[0] != self.n_samples:
+            raise ValueError(f"a segment holds {self.n_samples} samples, got {forces.shape[0]}")
+        self.add_spectra(np.fft.rfft(forces, axis=0) * self.dt)
+
+    def add_spectra(self, spectra) -> None:
+        Q = self.generalized_forces(spectra)
+        qq = (Q[:, self._j] * np.conj(Q[:, self._k]) * self._kern).real  # (bins, pairs)
+        self.velocity_energy += self._face_weight @ qq.T
+        self.kinetic_energy += 0.5 * qq[:, self._diag].T
+        self.segments += 1
+
+
+def normal_velocity(modes: CupModes, points: ContactPoints, spectra, freq, eta: float,
+                    at: ContactPoints) -> np.ndarray:
+    """v_n(ω, x) = iω Σ_k H_k Q_k φ_k(x)·n (m/s · s) at the points ``at`` (along their normals),
+    for force spectra (frequencies, P) at ``points``, at the frequencies ``freq`` (Hz):
+    (frequencies, points of ``at``)."""
+    Q = np.asarray(spectra) @ modal_coupling(modes, points).T
+    q = Q * receptance(freq, modes.frequency, eta)
+    return 1j * 2 * np.pi * np.asarray(freq)[:, None] * (q @ modal_coupling(modes, at))
+
+
+def radiated_energy(freq, velocity_energy, faces, face_area, plates: dict[str, Plate],
+                    medium: Air = AIR) -> np.ndarray:
+    """dE/df (J/Hz) radiated by each face named in ``plates``: ρc S σ(f) × ``velocity_energy``.
+
+    σ(f) is the radiation efficiency of a baffled finite plate of the face's size
+    (:func:`acoustic.fastpath.plate_radiation_efficiency`: Maidanik's edge and corner modes below
+    coincidence, piston-like 4S(f/c)² below the plate's first mode), applied to the modal
+    velocity the cup really has. It is a band average over a plate's many modes: it neglects what
+    a single mode's shape does to its radiation (the net volume velocity of an n = 0 lid mode,
+    the cancellation between the lobes of an n ≥ 2 side mode), the curvature of the side and the
+    coupling of the faces through the air; faces without a plate (an open cup's rim and inner
+    faces) are left out, as the plate models leave them. Returns (len(plates), bins) in the
+    order of ``plates``."""
+    out = []
+    for name, plate in plates.items():
+        i = list(faces).index(name)
+        sigma = plate_radiation_efficiency(np.maximum(freq, 1e-9), plate, medium)
+        out.append(medium.rho * medium.c * face_area[i] * sigma * velocity_energy[i])
+    return np.array(out)

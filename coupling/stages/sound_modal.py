@@ -1,0 +1,115 @@
+"""The wall path through the cup's modes (``acoustic.wall_model = "modal"``).
+
+The sound recorder's wall-patch forces (coupling.stages.sound: held contacts on the real
+clock, impacts time-compressed for softened contacts) act at the patch centres on the inner
+faces, along the face's normal out of the cavity, and drive the modes of the case's cup
+(acoustic.cup_modes: the case's inner radius and height, wall thickness, wall material and lid,
+the outer bottom face clamped to the shaker table, every mode below :data:`MODAL_F_MAX`). Forces
+within a patch add coherently, and so do the patches: all of them drive the same modes.
+acoustic.modal_response accumulates the outer faces' normal-velocity spectra and each mode's
+kinetic energy; each face radiates ρc S σ(f) ⟨v_n²⟩ with the finite-plate radiation efficiency of
+the plate model's plate for that wall (acoustic.modal_response.radiated_energy says what that
+neglects).
+
+Above the highest mode the modal model has no response at all (no residual stiffness term):
+with the default 20 kHz it covers the audible band only. The modes are solved once per cup and
+cached in $GRAINDAMP_CACHE/cup_modes (else ~/.cache/graindamp/cup_modes).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from acoustic.axisym_elastic import Solid
+from acoustic.cup_modes import Cup, cup_modes
+from acoustic.modal_response import ContactPoints, ModalWallResponse, radiated_energy
+from dem.ledger import WALLS
+
+MODAL_F_MAX = 20e3   # Hz, highest mode solved (issue 17: all modes to 20 kHz)
+SUPPORT = "clamped"  # the paper's cup is bolted to the shaker table
+
+
+def modes_cache_dir() -> Path:
+    """Where cup modes are kept: $GRAINDAMP_CACHE/cup_modes, else ~/.cache/graindamp/cup_modes."""
+    return Path(os.environ.get("GRAINDAMP_CACHE", Path.home() / ".cache" / "graindamp")) / "cup_modes"
+
+
+def case_cup_modes(case):
+    """The modes of the case's cup below :data:`MODAL_F_MAX` (cached)."""
+    c, wm = case.container, case.wall_material
+    cup = Cup(c.inner_radius, c.inner_height, c.wall_thickness, c.lid)
+    solid = Solid(wm.youngs_modulus, wm.poisson_ratio, wm.density)
+    return cup_modes(cup, solid, SUPPORT, f_max=MODAL_F_MAX, cache_dir=modes_cache_dir())
+
+
+def patch_points(patches) -> ContactPoints:
+    """Centre of each wall patch (coupling.stages.sound.WallPatches) on its inner face, with the
+    face normal out of the cavity: −z on the bottom, +r on the side, +z on the lid. A square
+    patch whose centre lies outside the disc is moved radially onto its rim."""
+    R, H, p = patches.R, patches.H, patches.p
+    edge = -R + p * np.arange(patches.nb)
+    cx = 0.5 * (edge + np.minimum(edge + p, R))
+    X, Y = np.meshgrid(cx, cx, indexing="ij")  # flat index ix * nb + iy, as WallPatches
+    r_disc = np.minimum(np.hypot(X, Y).ravel(), R)
+    th_disc = np.arctan2(Y, X).ravel()
+    arc = p * np.arange(patches.ns) / R
+    th_side = 0.5 * (arc + np.minimum(arc + p / R, 2 * math.pi))
+    zc = p * np.arange(patches.nz)
+    z_side = 0.5 * (zc + np.minimum(zc + p, H))
+    TH, Z = np.meshgrid(th_side, z_side, indexing="ij")  # offsets[1] + js * nz + jz
+    parts = [(r_disc, th_disc, np.zeros_like(r_disc), (0.0, -1.0)),
+             (np.full(TH.size, R), TH.ravel(), Z.ravel(), (1.0, 0.0))]
+    if patches.lid:
+        parts.append((r_disc, th_disc, np.full_like(r_disc, H), (0.0, 1.0)))
+    r, th, z = (np.concatenate([q[i] for q in parts]) for i in range(3))
+    normal = np.concatenate([np.tile(q[3], (q[0].size, 1)) for q in parts])
+    return ContactPoints(r, th, z, normal)
+
+
+def modal_recorder(case, patches, plan) -> ModalWallResponse:
+    """The modal response the sound recorder feeds, on its segment grid."""
+    modes = case_cup_modes(case)
+    return ModalWallResponse(modes, patch_points(patches), plan.segment_samples, plan.dt,
+                             case.acoustic.wall_loss_factor, kernel="bin")
+
+
+def modal_wall_spectra(response: ModalWallResponse, plates, medium) -> np.ndarray:
+    """dE/df (J/Hz) radiated by bottom, side and lid, (3, bins), summed over the segments."""
+    named = {w: plates[i] for i, w in enumerate(WALLS) if w in response.faces}
+    out = np.zeros((len(WALLS), response.freq.size))
+    rad = radiated_energy(response.freq, response.velocity_energy, response.faces,
+                          response.face_area, named, medium)
+    for row, w in zip(rad, named):
+        out[WALLS.index(w)] = row
+    return out
+
+
+def modal_variables(response: ModalWallResponse, duration: float) -> tuple[dict, dict]:
+    """acoustic.nc's modal variables and coordinates: the outer faces' mean-square normal-velocity
+    PSD and each mode's time-averaged kinetic energy over ``duration`` (s of wall record)."""
+    scale = 1.0 / duration if duration > 0 else 0.0
+    df = 1.0 / (response.n_samples * response.dt)
+    area = response.face_area
+    surface = (response.velocity_energy * area[:, None]).sum(axis=0) / area.sum()
+    variables = {
+        "wall_velocity_psd": (("outer_face", "frequency"), response.velocity_energy * scale, {
+            "units": "m2 s-2 Hz-1", "long_name": "one-sided PSD of the outer face's normal velocity, "
+            "mean square over the face (modal wall model)"}),
+        "wall_velocity_psd_surface": (("frequency",), surface * scale, {
+            "units": "m2 s-2 Hz-1", "long_name": "one-sided PSD of the normal velocity, mean square over "
+            "the whole outer surface (modal wall model)"}),
+        "modal_kinetic_energy": (("mode",), response.kinetic_energy.sum(axis=1) * df * scale, {
+            "units": "J", "long_name": "time-averaged kinetic energy of each mode of the cup "
+            "(unit modal mass; cos and sin orientations of a pair are separate modes)"}),
+    }
+    coords = {"outer_face": response.faces,
+              "outer_face_area": (("outer_face",), area, {"units": "m2"}),
+              "mode": np.arange(response.mode_frequency.size),
+              "mode_frequency": (("mode",), response.mode_frequency, {"units": "Hz"}),
+              "mode_harmonic": (("mode",), response.mode_harmonic,
+                                {"units": "1", "long_name": "circumferential harmonic n"})}
+    return variables, coords

@@ -1,0 +1,167 @@
+"""The cup's modal response (acoustic.modal_response) against analytic answers.
+
+One small clamped cup with a lid (radius and height 12 mm, 3 mm PMMA walls) is solved once, to
+20 kHz: 26 modes, about 2.5 s. Its 5954 Hz mode is the lid's n = 0 flexural mode, which peaks at
+the lid's centre; the next n = 0 mode moving the centre is at 13.3 kHz.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from acoustic.axisym_elastic import Solid
+from acoustic.cup_modes import Cup, solve_cup_modes
+from acoustic.fastpath import Plate, plate_radiation_efficiency
+from acoustic.modal_response import (ContactPoints, ModalWallResponse, normal_velocity, radiated_energy,
+                                     receptance, velocity_kernel)
+from acoustic.sources import AIR
+
+PMMA = Solid(1.204e9, 0.37, 1190.0)
+CUP = Cup(inner_radius=0.012, inner_height=0.012, wall_thickness=0.003, lid=True)
+LID_CENTRE = ContactPoints(np.array([0.0]), np.array([0.0]), np.array([CUP.inner_height]), np.array([[0.0, 1.0]]))
+
+
+@pytest.fixture(scope="module")
+def modes():
+    return solve_cup_modes(CUP, PMMA, "clamped", f_max=20e3, mesh_size=0.0015)
+
+
+def lid_mode(modes):
+    k = int(np.flatnonzero((modes.harmonic == 0) & (modes.frequency > 5e3))[0])
+    assert modes.frequency[k] == pytest.approx(5954, rel=0.01)
+    return k
+
+
+def harmonic_record(f0, amplitude, cycles=20, n=256):
+    """cos(2π f0 t) over exactly ``cycles`` periods in n samples: all of it in one DFT bin."""
+    dt = cycles / (n * f0)
+    t = np.arange(n) * dt
+    return dt, amplitude * np.cos(2 * math.pi * f0 * t), cycles
+
+
+def test_point_force_on_an_antinode_drives_a_single_degree_of_freedom_oscillator(modes):
+    """A harmonic force F cos ωt at the lid's centre, at the lid mode's resonance (η = 0.01): the
+    drive point moves as one oscillator of mass 1/φ_k(x)² (unit modal mass) and stiffness ω_k²
+    times it, within 0.5 %; the mode's time-averaged kinetic energy is ω²|q_k|²/4."""
+    k, eta, F = lid_mode(modes), 0.01, 0.2
+    fk = modes.frequency[k]
+    dt, force, b = harmonic_record(fk, F)
+    n = force.size
+    resp = ModalWallResponse(modes, LID_CENTRE, n, dt, eta, kernel="point")
+    spectra = np.fft.rfft(force)[:, None] * dt
+    resp.add_spectra(spectra)
+    v = normal_velocity(modes, LID_CENTRE, spectra, resp.freq, eta, LID_CENTRE)[b, 0]
+    w = 2 * math.pi * fk
+    u_amplitude = 2 * v / (1j * w * n * dt)      # u(t) = Re(U e^{iωt})
+    phi = float(modes.shapes_at(np.array([0.0]), np.array([0.0]), np.array([CUP.inner_height]))[k, 2, 0])
+    m_eff = 1 / phi**2
+    sdof = F / (m_eff * (w**2 * (1 + 1j * eta) - w**2))
+    assert abs(u_amplitude / sdof - 1) < 5e-3
+    q = F * phi / (w**2 * (1 + 1j * eta) - w**2)
+    mean_ke = resp.kinetic_energy[k].sum() / (n * dt) ** 2   # Σ_b S Δf over the record's length
+    assert mean_ke == pytest.approx(0.25 * w**2 * abs(q) ** 2, rel=1e-9)
+
+
+def test_a_force_on_a_node_does_not_excite_the_mode(modes):
+    """On the axis a force along z cannot move an n ≥ 1 mode; a radial force on the side at
+    θ = π/(2n) cannot move the cos nθ orientation of harmonic n, and moves the sin one."""
+    resp = ModalWallResponse(modes, LID_CENTRE, 64, 1e-5, 0.03)
+    rng = np.random.default_rng(3)
+    resp.add_segment(rng.normal(size=(64, 1)))
+    ke = resp.kinetic_energy.sum(axis=1)
+    assert ke[modes.harmonic == 0].max() > 0
+    assert ke[modes.harmonic >= 1].max() < 1e-20 * ke.max()
+    for n in (1, 2, 3):
+        side = ContactPoints(np.array([CUP.inner_radius]), np.array([math.pi / (2 * n)]),
+                             np.array([0.6 * CUP.inner_height]), np.array([[1.0, 0.0]]))
+        resp = ModalWallResponse(modes, side, 64, 1e-5, 0.03)
+        resp.add_segment(rng.normal(size=(64, 1)))
+        ke = resp.kinetic_energy.sum(axis=1)
+        cos_n = (modes.harmonic == n) & (modes.orientation == 0)
+        sin_n = (modes.harmonic == n) & (modes.orientation == 1)
+        assert ke[cos_n].max() < 1e-20 * ke.max()
+        assert ke[sin_n].max() > 1e-6 * ke.max()
+
+
+def test_injected_power_equals_the_modes_hysteretic_dissipation(modes):
+    """Steady state under F cos ωt at a side point, radial and at an angle, between modes (many
+    respond, η = 0.03): the time-averaged input power ½ Re(F̄ V(x)) equals the modes' dissipation
+    Σ_k ½ η ω_k² ω |q_k|² = Σ_k 2 η (ω_k²/ω) ⟨T_k⟩, ⟨T_k⟩ each mode's mean kinetic energy, to 1 %."""
+    eta, F, f0 = 0.03, 0.5, 12.1e3
+    dt, force, b = harmonic_record(f0, F)
+    n = force.size
+    pt = ContactPoints(np.array([CUP.inner_radius]), np.array([0.7]), np.array([0.4 * CUP.inner_height]),
+                       np.array([[1.0, 0.0]]))
+    resp = ModalWallResponse(modes, pt, n, dt, eta, kernel="point")
+    spectra = np.fft.rfft(force)[:, None] * dt
+    resp.add_spectra(spectra)
+    v_amplitude = 2 * normal_velocity(modes, pt, spectra, resp.freq, eta, pt)[b, 0] / (n * dt)
+    p_in = 0.5 * (F * v_amplitude).real
+    w, wk = 2 * math.pi * f0, 2 * math.pi * modes.frequency
+    mean_ke = resp.kinetic_energy.sum(axis=1) / (n * dt) ** 2
+    dissipated = (2 * eta * wk**2 / w * mean_ke).sum()
+    assert (mean_ke > 1e-3 * mean_ke.max()).sum() >= 5
+    assert p_in > 0
+    assert dissipated == pytest.approx(p_in, rel=0.01)
+
+
+def test_bin_averaged_kernel_integrates_the_resonance_exactly():
+    """Summed over the bins to 1000 f_k, the bin kernel of one mode integrates to
+    2∫ω²|H|² df = Re√(1+iη)/(2ηω_k) (the closed form by residues; the tail above is 2e-5 of it),
+    although one bin is 1000 times wider than the peak; and a cross term ω² H_j H̄_k weighted by a
+    bin's hat function matches a fine trapezoid rule."""
+    fk, eta, df = 5.0e3, 0.005, 1.0e3
+    n = 2000
+    dt = 1 / (n * df)
+    kern = velocity_kernel(n, dt, [fk, 6.2e3], eta, [0, 0], [0, 1])
+    wk = 2 * math.pi * fk
+    exact = (np.sqrt(1 + 1j * eta)).real / (2 * eta * wk)
+    assert kern[:, 0].real.sum() * df == pytest.approx(exact, rel=1e-3)
+    assert np.abs(kern[:, 0].imag).max() < 1e-9 * np.abs(kern[:, 0]).max()
+    for b in (5, 6, 7):
+        f = np.linspace((b - 1) * df, (b + 1) * df, 400001)
+        H = receptance(f, [fk, 6.2e3], eta)
+        y = (1 - np.abs(f / df - b)) * (2 * math.pi * f) ** 2 * H[:, 0] * np.conj(H[:, 1])
+        fine = 2 * np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(f)) / df
+        assert kern[b, 1] == pytest.approx(fine, rel=1e-4)
+
+
+def test_face_mean_square_velocity_is_the_surface_average_of_v_n(modes):
+    """Random forces at random inner points: the lid's and side's accumulated ⟨v_n²⟩ equal the
+    mean of w_b|v_n(ω_b, x)|² over a fine (r, θ) grid on the face (point kernel, midpoint rule in
+    r, z and θ, 0.5 %); the clamped bottom face does not move."""
+    rng = np.random.default_rng(7)
+    P, n, dt, eta = 5, 64, 8e-6, 0.03
+    z = np.array([0.0, 0.3, 0.8, 1.0, 1.0]) * CUP.inner_height
+    r = np.array([0.5, 1.0, 1.0, 0.2, 0.7]) * CUP.inner_radius
+    normal = np.array([[0.0, -1.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
+    pts = ContactPoints(r, rng.uniform(0, 2 * math.pi, P), z, normal)
+    resp = ModalWallResponse(modes, pts, n, dt, eta, kernel="point")
+    forces = rng.normal(size=(n, P))
+    spectra = np.fft.rfft(forces, axis=0) * dt
+    resp.add_spectra(spectra)
+    weight = np.full(resp.freq.size, 2.0)
+    weight[[0, -1]] = 1.0
+    Ro, H, t = CUP.outer_radius, CUP.inner_height, CUP.wall_thickness
+    m, nt = 80, 64
+    th = (np.arange(nt) + 0.5) * 2 * math.pi / nt
+    rr = (np.arange(m) + 0.5) * Ro / m
+    R_, T_ = np.meshgrid(rr, th, indexing="ij")
+    lid = ContactPoints(R_.ravel(), T_.ravel(), np.full(R_.size, H + t), np.tile([0.0, 1.0], (R_.size, 1)))
+    v = normal_velocity(modes, pts, spectra, resp.freq, eta, lid)
+    lid_ms = (weight[:, None] * np.abs(v) ** 2 * R_.ravel()[None, :]).sum(axis=1) / R_.ravel().sum()
+    zz = -t + (np.arange(m) + 0.5) * (H + 2 * t) / m
+    Z_, T_ = np.meshgrid(zz, th, indexing="ij")
+    side = ContactPoints(np.full(Z_.size, Ro), T_.ravel(), Z_.ravel(), np.tile([1.0, 0.0], (Z_.size, 1)))
+    v = normal_velocity(modes, pts, spectra, resp.freq, eta, side)
+    side_ms = (weight[:, None] * np.abs(v) ** 2).mean(axis=1)
+    faces = resp.faces
+    np.testing.assert_allclose(resp.velocity_energy[faces.index("lid")], lid_ms, rtol=5e-3)
+    np.testing.assert_allclose(resp.velocity_energy[faces.index("side")], side_ms, rtol=5e-3)
+    assert resp.face_area[faces.index("lid")] == pytest.approx(math.pi * Ro**2, rel=1e-12)
+    assert resp.velocity_energy[faces.index("bottom")].max() < 1e-20 * side_ms.max()
+    plate = Plate(E=PMMA.youngs_modulus, nu=PMMA.poisson_ratio, rho=PMMA.density, h=t, lx=0.02, ly=0.02)
+    rad = radiated_energy(resp.freq, resp.velocity_energy, faces, resp.face_area, {"lid": plate}, AIR)
+    sigma = plate_radiation_efficiency(np.maximum(resp.freq, 1e-9), plate, AIR)
+    np.testing.assert_allclose(rad[0], AIR.rho * AIR.c * math.pi * Ro**2 * sigma * lid_ms, rtol=5e-3)
