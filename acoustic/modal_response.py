@@ -210,10 +210,14 @@ class ModalWallResponse:
         forces = np.asarray(forces, dtype=float)
         if forces.shape[0] != self.n_samples:
             raise ValueError(f"a segment holds {self.n_samples} samples, got {forces.shape[0]}")
-        self.add_spectra(np.fft.rfft(forces, axis=0) * self.dt)
+        on = np.flatnonzero(np.any(forces != 0.0, axis=0))  # few patches are touched in a segment
+        # projected before the transform: the DFT is linear, and there are fewer modes than patches
+        self._accumulate(np.fft.rfft(forces[:, on] @ self.coupling[:, on].T, axis=0) * self.dt)
 
     def add_spectra(self, spectra) -> None:
-        Q = self.generalized_forces(spectra)
+        self._accumulate(self.generalized_forces(spectra))
+
+    def _accumulate(self, Q) -> None:
         qq = (Q[:, self._j] * np.conj(Q[:, self._k]) * self._kern).real  # (bins, pairs)
         self.velocity_energy += self._face_weight @ qq.T
         self.kinetic_energy += 0.5 * qq[:, self._diag].T

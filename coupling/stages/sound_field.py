@@ -238,7 +238,8 @@ def field_windows(case, sim: Simulation, progress=None) -> dict:
     ratio[ok] = field_e[ok] / analytic_e[ok]
     method = np.where(ok, "k-Wave calibrated", "analytic").astype(object)
     if not wall_field:
-        method[1] = "analytic (finite-plate wall model; the field needs acoustic.wall_model = infinite_plate)"
+        model = "finite-plate" if a.wall_model == "plate" else a.wall_model
+        method[1] = f"analytic ({model} wall model; the field needs acoustic.wall_model = infinite_plate)"
     return {"ratio": ratio, "band_method": method, "field_energy": field_e, "analytic_energy": analytic_e,
             "exposure": exposure, "microphones": mics + centre, "wall_field": wall_field,
             "f_top": f_top, "windows": a.field_windows, "window": n_samples * dt, "grid_n": grid.n}
