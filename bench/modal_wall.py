@@ -161,6 +161,12 @@ def main():
     ke_free = free.kinetic_energy.sum(axis=1) / (rec.plan.segment_samples * rec.plan.dt) / dur
     lines += ["", f"All modes together: {ke.sum():.3g} J of mean kinetic energy clamped, {ke_free.sum():.3g} J "
               f"free ({free_modes.frequency.size} modes, first {free_modes.frequency[0]:.0f} Hz).", "",
+              f"Reading it: {100 * f2[0, 1] / f2[:, 1].sum():.1f} % of the audible patch-force energy is on the "
+              "bottom. The plate model lets the bottom radiate as a free plate of its area; clamped to the "
+              "table, its outer face cannot move, so those forces go into the table and the clamped modal "
+              "wall radiates through side and lid only, driven by the forces on the side (and the lid, "
+              "where balls reach it). Free, the bottom flexes and radiates; the two supports bracket a "
+              "real bolted cup, whose bottom is held at its bolts, not over its whole face.", "",
               "The modal model has no modes above 20 kHz: its ultrasonic band holds only the tails of the "
               "modes below, so it is not comparable with the plate models there.", ""]
     args.out.write_text("\n".join(lines))
