@@ -53,12 +53,14 @@ import numpy as np
 
 from .cup_modes import CupModes
 from .fastpath import Plate, plate_radiation_efficiency
+from .rayleigh import disc_radiation_matrices
 from .sources import AIR, Air
 
 __all__ = ["ContactPoints", "ModalWallResponse", "modal_coupling", "receptance", "normal_velocity",
            "velocity_kernel", "face_gram", "radiated_energy", "KERNELS"]
 
 KERNELS = ("bin", "point")
+RAYLEIGH_TOP = 2.0  # Rayleigh matrices up to twice the highest mode; radiation efficiency 1 above
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(3)
 
 
@@ -177,10 +179,16 @@ class ModalWallResponse:
     points, N) or :meth:`add_spectra` (its DFT ×Δt, bins × points, N s) adds to ``velocity_energy``
     (faces × bins, m² s⁻¹ Hz⁻¹) and ``kinetic_energy`` (modes × bins, J s Hz⁻¹); ``faces`` are the
     names of ``cup.outer_faces()``, ``face_area`` their areas (m²). See the module doc. It keeps
-    arrays only, not the modes, so that a run's checkpoint can hold it."""
+    arrays only, not the modes, so that a run's checkpoint can hold it.
+
+    With a ``medium``, each flat face facing out along z (the lid's top, the bottom's underside)
+    also accumulates its baffled Rayleigh radiation, ``rayleigh_energy`` (faces × bins, J/Hz; zero
+    for the others): Σ_jk Q_j Q̄_k K_jk R_jk(f_b) with the radiation matrices of
+    :mod:`acoustic.rayleigh` up to :data:`RAYLEIGH_TOP` × the highest mode, and above it
+    R_jk = ρc S C_jk (radiation efficiency 1), where only the modes' far tails remain."""
 
     def __init__(self, modes: CupModes, points: ContactPoints, n_samples: int, dt: float,
-                 eta: float, kernel: str = "bin"):
+                 eta: float, kernel: str = "bin", medium: Air | None = None):
         self.n_samples, self.dt, self.eta, self.kernel = n_samples, dt, eta, kernel
         self.mode_frequency, self.mode_harmonic = modes.frequency.copy(), modes.harmonic.copy()
         self.freq = np.fft.rfftfreq(n_samples, dt)
@@ -201,7 +209,28 @@ class ModalWallResponse:
         self.velocity_energy = np.zeros((len(faces), self.freq.size))
         self.kinetic_energy = np.zeros((K, self.freq.size))
         self.segments = 0
+        self.rayleigh_energy = None
+        if medium is not None:
+            self._rayleigh = np.zeros((len(faces), self.freq.size, self._j.size))
+            for i, face in enumerate(faces):
+                if face[0] in ("bottom", "lid"):
+                    self._rayleigh[i] = self._face_rayleigh(modes, face, medium, mean_gram[i] * self.face_area[i])
+            self._rayleigh *= twice[None, None, :]
+            self.rayleigh_energy = np.zeros((len(faces), self.freq.size))
 
+    def _face_rayleigh(self, modes, face, medium, gram) -> np.ndarray:
+        """R_jk(f_b) of one flat face for this response's pairs: (bins, pairs)."""
+        r, z, w = _face_points(modes, face)
+        sv = modes.section_values(r, z)
+        psi = (face[3][0] * sv[:, 0] + face[3][1] * sv[:, 2])[modes.section]
+        out = medium.rho * medium.c * gram[self._j, self._k][None, :].repeat(self.freq.size, axis=0)
+        low = self.freq <= RAYLEIGH_TOP * modes.frequency.max()
+        if np.abs(psi).max() == 0.0:
+            return np.zeros_like(out)
+        R = disc_radiation_matrices(r, w, psi, modes.harmonic, self.freq[low], medium)
+        same = modes.orientation[self._j] == modes.orientation[self._k]
+        out[low] = R[:, self._j, self._k] * same[None, :]
+        return out
     def generalized_forces(self, spectra) -> np.ndarray:
         """Q_k(ω) (N s per √kg): (bins, modes) from point force spectra (bins, P)."""
         return np.asarray(spectra) @ self.coupling.T
@@ -221,6 +250,8 @@ class ModalWallResponse:
         qq = (Q[:, self._j] * np.conj(Q[:, self._k]) * self._kern).real  # (bins, pairs)
         self.velocity_energy += self._face_weight @ qq.T
         self.kinetic_energy += 0.5 * qq[:, self._diag].T
+        if self.rayleigh_energy is not None:
+            self.rayleigh_energy += np.einsum("fbp,bp->fb", self._rayleigh, qq)
         self.segments += 1
 
 

@@ -6,7 +6,9 @@ One short run of the paper's cup (72 mm x 37.5 mm, 5 mm PMMA, lid on, bottom cla
 fast preset with acoustic.wall_model = "modal". The wall path's band energies come from the same
 SoundRecorder three ways (its patch-force spectra feed all of them): the finite plate, the
 infinite plate and the modes, with the bottom clamped (the model's support) and, as a
-bracket, free (the same forces on the modes of the unsupported cup). Also: each outer face's mean-square normal velocity by band, the
+bracket, free (the same forces on the modes of the unsupported cup); the modal flat faces by
+their Rayleigh integral (the model) and, to separate the radiation model from the velocity,
+by the plate's radiation efficiency. Also: each outer face's mean-square normal velocity by band, the
 most energetic modes, and what the modal model costs (mode solve, per-segment projection).
 """
 
@@ -68,13 +70,15 @@ def main():
     t0 = time.perf_counter()
     modes = case_cup_modes(case)
     t_modes = time.perf_counter() - t0
+    t0 = time.perf_counter()
     rec = SoundRecorder(case, step_plan(case).time_step)
+    t_init = time.perf_counter() - t0
     c, wm = case.container, case.wall_material
     free_modes = cup_modes(Cup(c.inner_radius, c.inner_height, c.wall_thickness, c.lid),
                            Solid(wm.youngs_modulus, wm.poisson_ratio, wm.density), "free",
                            f_max=modes.f_max, cache_dir=modes_cache_dir())
     free = ModalWallResponse(free_modes, patch_points(rec.patches), rec.plan.segment_samples, rec.plan.dt,
-                             case.acoustic.wall_loss_factor)
+                             case.acoustic.wall_loss_factor, medium=rec.medium)
     clamped_segment = rec.add_wall_segment
 
     def both(patch_force, covered):  # the free cup sees the very forces the clamped one does
@@ -89,8 +93,9 @@ def main():
     edges = list(case.acoustic.band_edges)
     labels = band_labels(edges)
     dur = rec.wall_duration
-    models = ("plate", "infinite_plate", "modal", "modal_free")
+    models = ("plate", "infinite_plate", "modal", "modal_sigma", "modal_free")
     by_model = {m: rec.wall_spectra(m) for m in models[:3]}  # (wall, f), J/Hz summed over segments
+    by_model["modal_sigma"] = modal_wall_spectra(rec.modal, rec.plates, rec.medium, flat="plate")
     by_model["modal_free"] = modal_wall_spectra(free, rec.plates, rec.medium)
     power = {m: band_energies(rec.freq, s, edges) / dur for m, s in by_model.items()}  # (wall, band) W
 
@@ -118,36 +123,39 @@ def main():
         f"{case.acoustic.wall_loss_factor:g}.", "",
         f"Modes: {modes.frequency.size} below {modes.f_max:g} Hz, first {modes.frequency[0]:.0f} Hz; solve "
         f"{modes.solve_seconds:.1f} s ({'read from the cache in ' + format(t_modes, '.2f') + ' s' if modes.from_cache else 'not cached before'}). "
+        f"Building the modal recorder (kernels, face matrices, Rayleigh matrices): {t_init:.1f} s. "
         f"Projection onto the modes and accumulation: {1e3 * t_seg:.1f} ms per segment "
         f"({rec.patches.count} patches), {t_seg * rec.segments:.2f} s for this run, against {t_run:.0f} s for "
         "the DEM with the recorder.", "",
         "## Wall path: radiated power by band", "",
-        "| band | plate (W) | infinite plate (W) | modal, clamped (W) | modal, free (W) | "
-        "clamped − plate (dB) | free − plate (dB) |",
-        "|---|---|---|---|---|---|---|",
+        "| band | plate (W) | infinite plate (W) | modal, clamped (W) | clamped, σ on the lid (W) | "
+        "modal, free (W) | clamped − plate (dB) | free − plate (dB) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for b, lab in enumerate(labels):
         p = {m: power[m][:, b].sum() for m in models}
         lines.append(f"| {lab} | {p['plate']:.3g} | {p['infinite_plate']:.3g} | {p['modal']:.3g} | "
-                     f"{p['modal_free']:.3g} | {db(p['modal']) - db(p['plate']):+.1f} | "
+                     f"{p['modal_sigma']:.3g} | {p['modal_free']:.3g} | {db(p['modal']) - db(p['plate']):+.1f} | "
                      f"{db(p['modal_free']) - db(p['plate']):+.1f} |")
     tot = {m: power[m].sum() for m in models}
     lines.append(f"| all | {tot['plate']:.3g} | {tot['infinite_plate']:.3g} | {tot['modal']:.3g} | "
-                 f"{tot['modal_free']:.3g} | {db(tot['modal']) - db(tot['plate']):+.1f} | "
+                 f"{tot['modal_sigma']:.3g} | {tot['modal_free']:.3g} | {db(tot['modal']) - db(tot['plate']):+.1f} | "
                  f"{db(tot['modal_free']) - db(tot['plate']):+.1f} |")
     lines += ["", "L_W of the wall path (dB re 1 pW): "
               + ", ".join(f"{m.replace('_', ' ')} {db(tot[m] / P_REF_W):.1f}" for m in models) + ".", "",
               "## By wall, audible band (20 Hz – 20 kHz)", "",
-              "| wall | patch forces ∫|F|² df (N² s) | plate (W) | modal, clamped (W) | clamped ⟨v_n²⟩ (m² s⁻²) "
-              "| modal, free (W) | free ⟨v_n²⟩ (m² s⁻²) |",
-              "|---|---|---|---|---|---|---|"]
+              "| wall | patch forces ∫|F|² df (N² s) | plate (W) | modal, clamped (W) | clamped, σ (W) "
+              "| clamped ⟨v_n²⟩ (m² s⁻²) | modal, free (W) | free, σ (W) | free ⟨v_n²⟩ (m² s⁻²) |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    free_sigma = band_energies(rec.freq, modal_wall_spectra(free, rec.plates, rec.medium, flat="plate"), edges) / dur
     v2 = band_energies(rec.freq, rec.modal.velocity_energy, edges) / dur   # (face, band)
     v2_free = band_energies(rec.freq, free.velocity_energy, edges) / dur
     f2 = band_energies(rec.freq, 2 * rec.wall_f2, edges)
     for w, name in enumerate(WALLS):
         i = rec.modal.faces.index(name)
         lines.append(f"| {name} | {f2[w, 1]:.3g} | {power['plate'][w, 1]:.3g} | {power['modal'][w, 1]:.3g} | "
-                     f"{v2[i, 1]:.3g} | {power['modal_free'][w, 1]:.3g} | {v2_free[i, 1]:.3g} |")
+                     f"{power['modal_sigma'][w, 1]:.3g} | {v2[i, 1]:.3g} | {power['modal_free'][w, 1]:.3g} | "
+                     f"{free_sigma[w, 1]:.3g} | {v2_free[i, 1]:.3g} |")
     ke = rec.modal.kinetic_energy.sum(axis=1) / (rec.plan.segment_samples * rec.plan.dt) / dur
     order = np.argsort(ke)[::-1][:10]
     labels_sec = modes.labels()

@@ -241,7 +241,7 @@ _TABLE = (
         default=0.03, gt=0, le=1),
     Key("acoustic", "wall_model", "choice",
         "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections) | "
-        "modal (the clamped cup's modes below 20 kHz, finite-plate radiation efficiency)",
+        "modal (the clamped cup's modes below 20 kHz; Rayleigh integral of lid, plate radiation efficiency of side)",
         default="plate", choices=WALL_MODELS),
 
     Key("convergence", "tolerance", "float", '95 % half-width of the mean input power over its magnitude at which an '

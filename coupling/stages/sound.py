@@ -13,8 +13,9 @@ Two paths (docs/physics.md §6):
   of each wall's area and loss factor (acoustic.fastpath: drive-point radiation plus the
   reverberant bending field), or ``"infinite_plate"`` (acoustic.plate: the damped infinite
   plate, whose bending waves never return: a lower bound for a closed cup), or ``"modal"``
-  (coupling.stages.sound_modal: the patch forces drive the modes of the clamped cup, whose outer
-  faces radiate through a finite-plate radiation efficiency). The plate models hold above
+  (coupling.stages.sound_modal: the patch forces drive the modes of the clamped cup; its flat
+  outer faces radiate by the baffled Rayleigh integral, the side through a finite-plate radiation
+  efficiency). The plate models hold above
   the wall's first bending mode; below it (a clamped disc's fundamental for bottom and lid, the
   ring frequency for the side: about 2.0 and 4.8 kHz for the paper's 5 mm PMMA cup) the wall
   is stiffness-controlled and its radiation falls as (f/f1)^4. Without this the bed's
@@ -180,7 +181,7 @@ class SoundRecorder:
         self.modal = None
         if self.wall_model == "modal":
             from coupling.stages.sound_modal import modal_recorder
-            self.modal = modal_recorder(case, self.patches, self.plan)
+            self.modal = modal_recorder(case, self.patches, self.plan, self.medium)
         self.duration = 0.0
         self.segments = 0
         self.radius = None

@@ -7,9 +7,11 @@ faces, along the face's normal out of the cavity, and drive the modes of the cas
 the outer bottom face clamped to the shaker table, every mode below :data:`MODAL_F_MAX`). Forces
 within a patch add coherently, and so do the patches: all of them drive the same modes.
 acoustic.modal_response accumulates the outer faces' normal-velocity spectra and each mode's
-kinetic energy; each face radiates ρc S σ(f) ⟨v_n²⟩ with the finite-plate radiation efficiency of
-the plate model's plate for that wall (acoustic.modal_response.radiated_energy says what that
-neglects).
+kinetic energy. The flat faces (the lid's top; the bottom's underside, still when clamped)
+radiate by the baffled Rayleigh integral of their modal velocity (acoustic.rayleigh: the
+baffle is the approximation); the side, curved, radiates ρc S σ(f) ⟨v_n²⟩ with the finite-plate
+radiation efficiency of the plate model's side plate (acoustic.modal_response.radiated_energy
+says what that neglects).
 
 Above the highest mode the modal model has no response at all (no residual stiffness term):
 with the default 20 kHz it covers the audible band only. The modes are solved once per cup and
@@ -70,21 +72,25 @@ def patch_points(patches) -> ContactPoints:
     return ContactPoints(r, th, z, normal)
 
 
-def modal_recorder(case, patches, plan) -> ModalWallResponse:
-    """The modal response the sound recorder feeds, on its segment grid."""
+def modal_recorder(case, patches, plan, medium) -> ModalWallResponse:
+    """The modal response the sound recorder feeds, on its segment grid, in air ``medium``."""
     modes = case_cup_modes(case)
     return ModalWallResponse(modes, patch_points(patches), plan.segment_samples, plan.dt,
-                             case.acoustic.wall_loss_factor, kernel="bin")
+                             case.acoustic.wall_loss_factor, kernel="bin", medium=medium)
 
 
-def modal_wall_spectra(response: ModalWallResponse, plates, medium) -> np.ndarray:
-    """dE/df (J/Hz) radiated by bottom, side and lid, (3, bins), summed over the segments."""
+def modal_wall_spectra(response: ModalWallResponse, plates, medium, flat: str = "rayleigh") -> np.ndarray:
+    """dE/df (J/Hz) radiated by bottom, side and lid, (3, bins), summed over the segments: the
+    flat faces by their Rayleigh integral (``flat="rayleigh"``, needs a response built with a
+    medium) or, like the side, by the plate's radiation efficiency (``flat="plate"``)."""
     named = {w: plates[i] for i, w in enumerate(WALLS) if w in response.faces}
     out = np.zeros((len(WALLS), response.freq.size))
     rad = radiated_energy(response.freq, response.velocity_energy, response.faces,
                           response.face_area, named, medium)
     for row, w in zip(rad, named):
         out[WALLS.index(w)] = row
+        if flat == "rayleigh" and w != "side":
+            out[WALLS.index(w)] = response.rayleigh_energy[response.faces.index(w)]
     return out
 
 

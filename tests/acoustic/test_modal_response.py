@@ -165,3 +165,71 @@ def test_face_mean_square_velocity_is_the_surface_average_of_v_n(modes):
     rad = radiated_energy(resp.freq, resp.velocity_energy, faces, resp.face_area, {"lid": plate}, AIR)
     sigma = plate_radiation_efficiency(np.maximum(resp.freq, 1e-9), plate, AIR)
     np.testing.assert_allclose(rad[0], AIR.rho * AIR.c * math.pi * Ro**2 * sigma * lid_ms, rtol=5e-3)
+
+
+def _disc_quadrature(a, edges=8, order=8):
+    x, w = np.polynomial.legendre.leggauss(order)
+    e = np.linspace(0, a, edges + 1)
+    r = ((e[:-1, None] + e[1:, None]) / 2 + (np.diff(e)[:, None] / 2) * x[None, :]).ravel()
+    return r, ((np.diff(e)[:, None] / 2) * w[None, :]).ravel() * r
+
+
+def test_rayleigh_matrix_of_a_piston_and_of_a_rocking_disc():
+    """A uniform baffled piston of radius a: R = ρcS(1 − J₁(2ka)/(ka)) (Morse & Ingard) to 1e-6
+    from ka = 0.07 to 29; a rocking disc ψ = (r/a) cos θ against a direct double sum of
+    sinc(k|x − x'|) on a polar midpoint grid (its own error about 1e-3), within 0.3 %; cos and
+    different harmonics do not couple."""
+    from scipy.special import j1
+    from acoustic.rayleigh import disc_radiation_matrices
+
+    a = 0.04
+    r, w = _disc_quadrature(a)
+    freq = np.array([100.0, 3000.0, 20000.0, 40000.0])
+    R = disc_radiation_matrices(r, w, np.vstack([np.ones_like(r), r / a]), np.array([0, 1]), freq, AIR)
+    k = 2 * math.pi * freq / AIR.c
+    piston = AIR.rho * AIR.c * math.pi * a**2 * (1 - j1(2 * k * a) / (k * a))
+    np.testing.assert_allclose(R[:, 0, 0], piston, rtol=1e-6)
+    assert np.all(R[:, 0, 1] == 0)
+    nr, nt = 30, 48
+    rr, th = (np.arange(nr) + 0.5) * a / nr, (np.arange(nt) + 0.5) * 2 * math.pi / nt
+    Rg, Tg = np.meshgrid(rr, th, indexing="ij")
+    X, Y = (Rg * np.cos(Tg)).ravel(), (Rg * np.sin(Tg)).ravel()
+    dA = (Rg * (a / nr) * (2 * math.pi / nt)).ravel()
+    psi = (Rg / a * np.cos(Tg)).ravel() * dA
+    D = np.hypot(X[:, None] - X[None, :], Y[:, None] - Y[None, :])
+    for b in range(3):
+        direct = AIR.rho * AIR.c * k[b] ** 2 / (2 * math.pi) * (psi @ np.sinc(k[b] * D / math.pi) @ psi)
+        assert R[b, 1, 1] == pytest.approx(direct, rel=3e-3)
+
+
+def test_lid_rayleigh_energy_is_the_double_integral_of_its_modal_velocity(modes):
+    """Random forces at inner points: the lid's accumulated Rayleigh energy equals
+    w_b (ρck²/2π) ∫∫ Re(V(x)V̄(x')) sinc(k|x − x'|) dS dS' over a polar grid of the lid's top,
+    V from the modal sum at each point (point kernel), within 0.5 % (0.03-0.13 % measured), at
+    the three bins where the lid radiates most."""
+    rng = np.random.default_rng(11)
+    P, n, dt, eta = 4, 64, 8e-6, 0.03
+    pts = ContactPoints(np.array([0.3, 0.9, 1.0, 1.0]) * CUP.inner_radius, rng.uniform(0, 2 * math.pi, P),
+                        np.array([1.0, 1.0, 0.5, 0.9]) * CUP.inner_height,
+                        np.array([[0.0, 1.0], [0.0, 1.0], [1.0, 0.0], [1.0, 0.0]]))
+    resp = ModalWallResponse(modes, pts, n, dt, eta, kernel="point", medium=AIR)
+    spectra = np.fft.rfft(rng.normal(size=(n, P)), axis=0) * dt
+    resp.add_spectra(spectra)
+    lid = resp.faces.index("lid")
+    Ro, top = CUP.outer_radius, CUP.inner_height + CUP.wall_thickness
+    nr, nt = 24, 48
+    rr, th = (np.arange(nr) + 0.5) * Ro / nr, (np.arange(nt) + 0.5) * 2 * math.pi / nt
+    Rg, Tg = np.meshgrid(rr, th, indexing="ij")
+    grid = ContactPoints(Rg.ravel(), Tg.ravel(), np.full(Rg.size, top), np.tile([0.0, 1.0], (Rg.size, 1)))
+    dA = (Rg * (Ro / nr) * (2 * math.pi / nt)).ravel()
+    X, Y = Rg.ravel() * np.cos(Tg.ravel()), Rg.ravel() * np.sin(Tg.ravel())
+    D = np.hypot(X[:, None] - X[None, :], Y[:, None] - Y[None, :])
+    assert resp.freq[-1] > 2 * modes.frequency.max()  # the top bins use σ = 1
+    bins = np.argsort(resp.rayleigh_energy[lid])[::-1][:3]
+    V = normal_velocity(modes, pts, spectra[bins], resp.freq[bins], eta, grid) * dA[None, :]
+    for i, b in enumerate(bins):
+        k = 2 * math.pi * resp.freq[b] / AIR.c
+        direct = 2 * AIR.rho * AIR.c * k**2 / (2 * math.pi) * (np.conj(V[i]) @ np.sinc(k * D / math.pi) @ V[i]).real
+        assert resp.rayleigh_energy[lid, b] == pytest.approx(direct, rel=5e-3)
+    assert resp.rayleigh_energy[resp.faces.index("side")].max() == 0
+    assert resp.rayleigh_energy[resp.faces.index("bottom")].max() < 1e-20 * resp.rayleigh_energy[lid].max()
