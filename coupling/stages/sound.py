@@ -158,10 +158,12 @@ class SoundRecorder:
     """``on_forces`` callback of the DEM: accumulates the energy spectra of both paths.
 
     ``spectrum`` are one-sided energy densities dE/df (J/Hz) summed over the segments seen so
-    far, on the frequency grid ``freq`` (Hz); ``duration`` the DEM time they cover (s).
+    far, on the frequency grid ``freq`` (Hz); ``duration`` the DEM time they cover (s). With
+    ``acoustic.wall_model = "modal"`` (and ``modal``) ``modal`` holds the cup's modal response
+    (coupling.stages.sound_modal), fed every wall segment.
     """
 
-    def __init__(self, case, dem_time_step: float, separate_held: bool = True):
+    def __init__(self, case, dem_time_step: float, separate_held: bool = True, modal: bool = True):
         self.plan = sample_plan(case, dem_time_step)
         self.dem_dt = dem_time_step
         c = case.container
@@ -179,7 +181,7 @@ class SoundRecorder:
         self.mode_frequency = wall_mode_frequencies(c.inner_radius, wall)
         self.wall_f2 = np.zeros((len(WALLS), self.freq.size))  # sum over patches and segments of |F(ω)|², N² s²
         self.modal = None
-        if self.wall_model == "modal":
+        if self.wall_model == "modal" and modal:  # the k-Wave windows pass False: no modes there
             from coupling.stages.sound_modal import modal_recorder
             self.modal = modal_recorder(case, self.patches, self.plan, self.medium)
         self.duration = 0.0

@@ -172,7 +172,7 @@ def field_windows(case, sim: Simulation, progress=None) -> dict:
         # the window's sources are the rows this recorder returns, compressed whole at softened
         # stiffness; its analytic side must see the same, so no held-contact separation here:
         # the band ratio then calibrates the propagation, not the source mapping
-        rec = SoundRecorder(case, sim.dt, separate_held=False)
+        rec = SoundRecorder(case, sim.dt, separate_held=False, modal=False)
         patch_series = []
         hp = {"x": None, "y": None}
 
