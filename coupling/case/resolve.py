@@ -53,6 +53,8 @@ Whatever ``check`` accepts must run: nothing may overflow, exhaust memory or run
   the arithmetic of coupling.stages.dem.step_plan); that step must stay ≤ (1 + :data:`MAX_STEP_ROUNDING`) t_R with
   at least 20 steps per period, and lengthening it by more than 5 % is a warning.
 - Acoustic band edges must lie below ``acoustic.f_max`` (given or the default 150 kHz).
+- ``acoustic.wall_model = "modal"`` needs a cup of at most :data:`MAX_MODAL_MODES` (1000) modes
+  below 20 kHz by the plate estimate :func:`estimated_cup_modes` (the paper's cup: about 150).
 - ``dem.device = "cuda"`` or ``"cuda:N"`` needs that CUDA device (Warp is asked, only then).
 """
 
@@ -103,6 +105,11 @@ MAX_THERMAL_STEPS = 10**6
 # which lengthens the step by up to 1 / (steps per record interval): 5 % with 20 steps. Beyond
 # that the case warns, and the lengthened step may not exceed the hard bound by more than this.
 MAX_STEP_ROUNDING = 0.05
+# acoustic.wall_model = "modal" solves every mode of the cup below MODAL_F_MAX (coupling.stages.sound_modal);
+# the paper's cup has about 150 by the estimate below (182 solved). The cost grows as the mode
+# count squared (pair kernels, Rayleigh matrices), so the count is bounded.
+MODAL_F_MAX = 20e3
+MAX_MODAL_MODES = 1000
 # A cost estimate (Case.cost_estimate) above a week, even for a shaken bed, is a warning.
 COST_WARNING_SECONDS = 7 * 86400.0
 # what a derived-quantity error suggests instead of a value that overflows (2 mm steel)
@@ -127,6 +134,23 @@ def _usable(fn, values) -> float | None:
     except (ArithmeticError, ValueError):
         return None
     return x if math.isfinite(x) and x > 0 else None
+
+
+def estimated_cup_modes(material, inner_radius, inner_height, wall, lid, f_max=MODAL_F_MAX) -> float:
+    """Bending modes of the cup's walls below ``f_max``: a plate's N(f) = S f √3/(h c_L),
+    c_L = √(E/(ρ(1 − ν²))), over the walls' area S (bottom, side, lid)."""
+    c_l = math.sqrt(material.youngs_modulus / (material.density * (1 - material.poisson_ratio**2)))
+    ro = inner_radius + wall
+    area = math.pi * ro**2 * (2 if lid else 1) + 2 * math.pi * (inner_radius + wall / 2) * inner_height
+    return area * f_max * math.sqrt(3) / (wall * c_l)
+
+
+def _check_modal_size(atab, material, inner_radius, inner_height, wall, lid):
+    n = estimated_cup_modes(material, inner_radius, inner_height, wall, lid)
+    if not n <= MAX_MODAL_MODES:
+        raise CaseError(atab.key("wall_model"), "modal",
+                        f"allows at most {MAX_MODAL_MODES} modes below {MODAL_F_MAX:g} Hz, this cup has about "
+                        f"{n:.0f}: use \"plate\", a thicker wall or a smaller container")
 
 
 def _derived(what: str, fn, inputs) -> float:
@@ -435,6 +459,8 @@ class _Resolver:
                             "particles or a larger container")
 
         mass = self._container_mass(ctab, given_mass, wm, inner_radius, inner_height, wall, lid)
+        if "acoustic" in physics and acoustic.wall_model == "modal":
+            _check_modal_size(atab, wm, inner_radius, inner_height, wall, lid)
 
         # drive
         omega = 2.0 * math.pi * frequency

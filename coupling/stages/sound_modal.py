@@ -29,9 +29,9 @@ import numpy as np
 from acoustic.axisym_elastic import Solid
 from acoustic.cup_modes import Cup, cup_modes
 from acoustic.modal_response import ContactPoints, ModalWallResponse, radiated_energy
+from coupling.case.resolve import MODAL_F_MAX  # Hz, highest mode solved (issue 17: all modes to 20 kHz)
 from dem.ledger import WALLS
 
-MODAL_F_MAX = 20e3   # Hz, highest mode solved (issue 17: all modes to 20 kHz)
 SUPPORT = "clamped"  # the paper's cup is bolted to the shaker table
 
 

@@ -93,3 +93,18 @@ def test_acoustic_dataset_carries_the_modal_velocity_and_energy(lid_impact):
     by_wall = rec.spectrum["wall_by_wall"]
     assert by_wall[2].sum() > 0 and by_wall[1].sum() > 0 and by_wall[0].max() < 1e-20 * by_wall[2].max()
 
+
+
+def test_a_cup_with_too_many_modes_is_refused_before_any_compute():
+    """The paper's cup (182 modes below 20 kHz; the estimate says about 150) is accepted; a 1 m cup
+    of 2 mm PMMA would have tens of thousands, and check names acoustic.wall_model."""
+    from coupling.case.errors import CaseError
+    from coupling.case.resolve import estimated_cup_modes
+
+    paper = impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=(("wall_model", "modal"),))
+    n = estimated_cup_modes(paper.wall_material, 36e-3, 37.5e-3, 5e-3, True)
+    assert 0.6 * 182 < n < 1.2 * 182
+    assert paper.acoustic.wall_model == "modal"
+    with pytest.raises(CaseError, match="acoustic.wall_model") as err:
+        impact_case(lid=True, container=(1.0, 1.0, 2e-3), acoustic=(("wall_model", "modal"),))
+    assert "at most 1000 modes below 20000 Hz" in str(err.value)
