@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from coupling.case import load_case  # noqa: E402
+from coupling.output import cf  # noqa: E402
 from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
 
 CASES = {"a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_c_intermediate",
@@ -139,7 +140,7 @@ def write(rows):
         drive = f"{case['drive']['frequency']:g} Hz, Γ {case['drive']['gamma']:.3g}"
         reason = e.attrs.get("share_reason", "")
         share_lines.append(f"| {key} ({PAPER[key]}) | {drive} | {fid} ({tr}+{an}) | "
-                           f"{e.attrs.get('vibration_state', '?')} | {'yes' if e.attrs.get('steady') else 'no'} | "
+                           f"{cf.text(e, 'vibration_state', '?')} | {'yes' if int(cf.number(e, 'steady', 0)) else 'no'} | "
                            + " | ".join(pm(e, f) for f in FORMS)
                            + f" | {pct(float(e.thermal_share))} | {float(e.closure_relative):.1e} | "
                            + (reason.replace('|', '/') if reason else "") + " |")

@@ -43,7 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench._provenance import stamp  # noqa: E402
-from coupling.output import checkpoint  # noqa: E402
+from coupling.output import cf, checkpoint  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import heat_stage, recorded_case_matches, run_case  # noqa: E402
 
@@ -124,7 +124,7 @@ def headline(energy: xr.Dataset, acoustic: xr.Dataset | None = None) -> dict:
     """The outputs a user reads, as plain floats."""
     out = {"input_power": float(energy.input_power), "loss_factor": float(energy.get("loss_factor", np.nan))}
     # rates, so that windows of different lengths (the periods knob) compare
-    window = float(energy.attrs["window_end"]) - float(energy.attrs["window_start"])
+    window = float(cf.number(energy, "window_end")) - float(cf.number(energy, "window_start"))
     diss = energy.dissipation.sum("contact") / window
     for m in MECHANISMS:
         out[f"dissipation_{m}"] = float(diss.sel(mechanism=m))
@@ -181,7 +181,7 @@ def run_row(state, row_id, overrides, keep=False, allow_run=True):
         m = json.loads(mf.read_text())
         if m.get("status") == "ok" and recorded_case_matches(m.get("case"), case):
             e = xr.load_dataset(out / case.name / "energy.nc")
-            return {"headline": headline(e), "cost": stage_cost(m), "state": e.attrs.get("vibration_state", "?"),
+            return {"headline": headline(e), "cost": stage_cost(m), "state": cf.text(e, "vibration_state", "?"),
                     "result": None}
     if not allow_run:
         return None
@@ -189,7 +189,7 @@ def run_row(state, row_id, overrides, keep=False, allow_run=True):
     r = run_case(case, out, progress=False, resume=False)
     print(f"  {state}/{row_id}: {time.perf_counter() - t0:.0f} s", flush=True)
     return {"headline": headline(r.energy), "cost": stage_cost(r.manifest),
-            "state": r.energy.attrs.get("vibration_state", "?"), "result": r if keep else None}
+            "state": cf.text(r.energy, "vibration_state", "?"), "result": r if keep else None}
 
 
 def heat_rows(state, ref_result):
@@ -215,7 +215,7 @@ def sound_rows(state, ref_result):
     dem, sound = ref_result.stages["dem"], ref_result.stages["sound"]
     sim = dem.sim
     start = sim.state()
-    window = float(ref_result.energy.attrs["window_end"] - ref_result.energy.attrs["window_start"])
+    window = float(cf.number(ref_result.energy, "window_end") - cf.number(ref_result.energy, "window_start"))
     out = {}
     for row_id, knob, setting, overrides, ref in SOUND_ROWS:
         case = case_for(state, overrides)

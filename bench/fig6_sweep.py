@@ -27,6 +27,7 @@ sys.path.insert(0, str(ROOT))
 import xarray as xr  # noqa: E402
 
 from coupling import sweep as sweep_mod  # noqa: E402
+from coupling.output import cf  # noqa: E402
 from coupling.report.figures import state_map_figure, sweep_share_figure  # noqa: E402
 
 DOC = ROOT / "docs" / "fig6.md"
@@ -50,13 +51,13 @@ def _point_row(point, directory: Path) -> dict:
     manifest = json.loads((d / "manifest.json").read_text())
     e = xr.load_dataset(d / "energy.nc")
     row = {"f": float(point.case.drive.frequency), "gamma": float(point.case.drive.gamma),
-           "state": e.attrs["vibration_state"], "steady": bool(int(e.steady)) if "steady" in e else True,
+           "state": cf.text(e, "vibration_state"), "steady": bool(int(e.steady)) if "steady" in e else True,
            "input_power": float(e.input_power), "loss_factor": float(e.loss_factor),
            "stored_over_input": float(e.stored_energy_change / e.input_work),
            "closure": float(e.closure_relative),
-           "lift": float(e.attrs["state_lift"]), "flight": float(e.attrs["state_flight_fraction"]),
-           "coordination": float(e.attrs["state_coordination"]),
-           "temperature_ratio": float(e.attrs["state_temperature_ratio"]),
+           "lift": float(cf.number(e, "state_lift")), "flight": float(cf.number(e, "state_flight_fraction")),
+           "coordination": float(cf.number(e, "state_coordination")),
+           "temperature_ratio": float(cf.number(e, "state_temperature_ratio")),
            "wall_time": float(manifest["wall_time"]["total"]), "cpu_time": float(sum(manifest["cpu_time"].values())),
            "end": (d / "manifest.json").stat().st_mtime}
     for form in ("collision", "acoustic", "spring_exchange", "other"):

@@ -34,6 +34,7 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 from acoustic.sources import band_energies  # noqa: E402
+from coupling.output import cf  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.stages.sound import SoundRecorder, band_labels, held_contact_threshold  # noqa: E402
 from coupling.stages.wall_events import WallImpactSeparator  # noqa: E402
@@ -121,9 +122,9 @@ def standard_power(state):
     runs = sorted((ROOT / "out" / "energy_distribution").glob(f"{state}_standard_*/{CASES[state]}/acoustic.nc"))
     if not runs:
         return None, None
-    best = max(runs, key=lambda p: xr.open_dataset(p).attrs["window"])
+    best = max(runs, key=lambda p: float(cf.number(xr.load_dataset(p), "window")))
     a = xr.load_dataset(best)
-    return (a.band_energy.sel(path="wall") / a.attrs["window"]).values, best.parent.parent.name
+    return (a.band_energy.sel(path="wall") / float(cf.number(a, "window"))).values, best.parent.parent.name
 
 
 def db(x):

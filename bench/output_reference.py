@@ -57,9 +57,11 @@ FILES = {
                  "spring exchange, closure, loss factor and dynamic mass, sound by band and path, the "
                  "heat books of the heat run, 95 % half-widths (`*_half_width`, named by each variable's "
                  "`ancillary_variables`), the energy distribution `share[form]`, the paper's ratios and "
-                 "the steadiness verdict (`steady`, `converged`, `steady_reason`, the periods used). "
-                 "Global attributes carry the vibration state, why the shares are NaN (`share_reason`) "
-                 "and the heat stage's diagnostics.",
+                 "the steadiness verdict (`steady`, `converged`, `steady_reason`, the periods used), "
+                 "the vibration state (`vibration_state`) and its metrics (`state_*`), and the heat "
+                 "stage's settings and diagnostics (`heat_*`, the numbers of thermal.nc). Global "
+                 "attributes carry texts only: why the shares are NaN (`share_reason`), the heat "
+                 "stage's definitions and boundaries.",
     "dem.nc": "Time series of the analysis window at the record rate (container motion, bed force, "
               "energies, cumulative ledger, contacts), kinetic-energy profiles against height at "
               "the chosen phases, and the granular temperature.",
@@ -69,7 +71,10 @@ FILES = {
                    "microphone levels.",
     "thermal.nc": "The heat run: particle, container, probe and IR temperatures over time, the heat "
                   "budget over time, per-particle sources and final temperatures, the container's "
-                  "final field at its FEM nodes, the IR maps, self-diffusion.",
+                  "final field at its FEM nodes on a UGRID mesh (`container_mesh`: the quarters of "
+                  "the biquadratic elements, whose nodes are the degrees of freedom, "
+                  "`container_face_nodes` their connectivity), the IR maps, self-diffusion, and "
+                  "the heat model's settings and diagnostics as scalar variables.",
     "frames.nc": "One drive period of particle frames for the virtual camera (`graindamp report`).",
     "manifest.json": "The resolved case, versions, seed, status, wall and CPU time per stage, "
                      "fidelity knobs, settling report and DEM statistics.",
@@ -253,6 +258,15 @@ def render(directory: Path, meta: dict) -> str:
         "A share or ratio whose physics did not run is NaN, and so is every share of a window that is not "
         "steady (this one is too short: `share_reason` says so). `docs/physics.md` says what each "
         "quantity means; in Python, `graindamp.load_result(DIR)` opens them all.",
+        "",
+        "The NetCDF files follow CF-1.10 (tests/coupling/cf_rules.py states the rules they are "
+        "checked against): every variable has `units` in UDUNITS-2 spelling (\"1\" when "
+        "dimensionless; levels `dB` with the quantity they refer to in `reference`, e.g. \"1 pW\"), "
+        "or is a text or a flag (`flag_values`, `flag_meanings`); every coordinate has a "
+        "`long_name`; numbers are scalar variables, global attributes hold texts (and the seed). "
+        "A sweep's sweep.nc stacks the points' energy.nc variables along the swept axes, which "
+        "carry their case key's units, with `steady` and `converged` per point (fill value -1 "
+        "where a point has no verdict) and `vibration_state` as text.",
         "",
         "Files: " + ", ".join(f"[{n}](#{n.replace('.', '')})" for n in names) + ".",
         "",

@@ -36,6 +36,8 @@ from coupling.analysis.energy import energy_dataset, energy_file
 from coupling.stages.dem import CHECKPOINT_NAME, run_dem
 from coupling.output.figures import ke_profile_figure
 from thermal.instruments import save_ir_png
+from coupling.output import scalars
+from coupling.output.cf import move_numbers, number
 from coupling.output.files import atomic_write, package_version, write_dataset, write_json
 from coupling.progress import Progress
 from coupling.output.vtu import (has_container_field, write_container_vtu, write_particles_series,
@@ -157,8 +159,8 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         raise
     prog.close()
     dem_steps = dem.sim.step_count  # the sound field's windows step the DEM on: not the DEM stage's
-    series = xr.merge([dem.series.dataset().assign_attrs({**attrs, "time_step": dem.plan.time_step}),
-                       dem.profiles.dataset()], combine_attrs="override")
+    series = xr.merge([move_numbers(dem.series.dataset().assign_attrs({**attrs, "time_step": dem.plan.time_step}),
+                                    scalars.DEM), dem.profiles.dataset()], combine_attrs="override")
     books = energy_dataset(series, attrs)
     wall, cpu = dict(dem.times), dict(dem.times.get("cpu", {}))
     acoustic = heat = None
@@ -236,7 +238,7 @@ def heat_stage(case, dem, energy, progress, acoustic=None):
     w = dem.window.dataset()
     sound = 0.0
     if acoustic is not None:
-        span = float(energy.attrs["window_end"] - energy.attrs["window_start"])
+        span = float(number(energy, "window_end") - number(energy, "window_start"))
         sound = float(acoustic.band_energy.sum()) / span if span > 0 else 0.0
     window = HeatWindow(positions=w.position.values, times=w.snapshot_time.values,
                         radius=dem.model.radius, particle_power=w.particle_power.values,
@@ -250,7 +252,7 @@ def sound_stage(case, dem, sound, energy, attrs, progress=None):
     from coupling.stages.sound import acoustic_dataset
 
     sound.flush()
-    window = float(energy.attrs["window_end"] - energy.attrs["window_start"])
+    window = float(number(energy, "window_end") - number(energy, "window_start"))
     calibration = None
     if case.acoustic.method == "field":
         from coupling.stages.sound_field import field_windows

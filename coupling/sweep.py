@@ -90,7 +90,7 @@ import numpy as np
 from coupling import interrupt
 from coupling.case import Case, apply_overrides, is_safe_name, resolve_case
 from coupling.case.errors import MISSING, CaseError, CaseFileError, format_key, format_value
-from coupling.output import run_folder
+from coupling.output import cf, run_folder
 from coupling.progress import one_line_warning
 from dem.files import read_regular_file
 
@@ -631,6 +631,20 @@ def run_sweep(sweep, out_dir="out", *, workers: int = 2, scheduler: str | None =
 # --------------------------------------------------------------------------------------
 
 
+FLAG_FILL = -1  # sweep.nc's flag variables (steady, converged) at points without a verdict
+
+
+def axis_units(key: str, values) -> dict:
+    """``units`` of a swept case key (UDUNITS-2, from coupling.case.schema), none for a text axis."""
+    from coupling.case.schema import KEYS
+
+    parts = key.split(".")
+    spec = KEYS.get(parts[0], {}).get(parts[-1])
+    if np.asarray(values).dtype.kind not in "biuf" or spec is None or spec.type not in ("float", "int", "periods"):
+        return {}
+    return {"units": cf.udunits(spec.unit)}
+
+
 def combine(sweep: Sweep, out_dir, records: list[dict]):
     """The sweep's Dataset from the points' energy.nc files and their status records."""
     import xarray as xr
@@ -652,8 +666,9 @@ def combine(sweep: Sweep, out_dir, records: list[dict]):
             energy = xr.load_dataset(path)
         except (OSError, ValueError, RuntimeError) as exc:
             raise run_folder.OutputError(path, f"cannot read ({' '.join(str(exc).split())[:160]})") from None
-        state[point.index] = str(energy.attrs.get("vibration_state", ""))
+        state[point.index] = cf.text(energy, "vibration_state")
         reason[point.index] = str(energy.attrs.get("share_reason", ""))
+        energy = energy.drop_vars("vibration_state", errors="ignore")  # a text: kept with "" for failed points
         energy.attrs = {}
         # dims without labels (e.g. period) get integer labels, so that points with more or
         # fewer entries (a sweep over drive.analysis_periods) align and pad with NaN
@@ -668,13 +683,20 @@ def combine(sweep: Sweep, out_dir, records: list[dict]):
     ds = ds.assign(
         status=(dims, status.astype(str), {"long_name": "point status: ok | unstable | failed | interrupted"}),
         message=(dims, message.astype(str), {"long_name": "instability diagnosis or error of a point that is not ok"}),
-        vibration_state=(dims, state.astype(str), {"long_name": "vibration state (energy.nc attribute); '' when not ok"}),
+        vibration_state=(dims, state.astype(str), {"long_name": "vibration state (energy.nc vibration_state); '' "
+                                                   "when not ok"}),
         share_reason=(dims, reason.astype(str), {"long_name": "why the point's shares are NaN (energy.nc "
                                                   "attribute share_reason); '' when defined or not ok"}),
         wall_time=(dims, wall, {"units": "s", "long_name": "wall time of the point's run (manifest wall_time.total)"}),
     )
     for a in sweep.axes:
-        ds[a.dim].attrs.update(key=a.key, long_name=f"swept case key {a.key}")
+        ds[a.dim].attrs.update(key=a.key, long_name=f"swept case key {a.key}", **axis_units(a.key, grid[a.dim]))
+    for name, var in ds.data_vars.items():
+        if "flag_values" in var.attrs:
+            # a point that is not ok has no verdict: the flag's fill value, not a NaN in a float
+            var.encoding.update(dtype=np.asarray(var.attrs["flag_values"]).dtype, _FillValue=FLAG_FILL)
+        elif var.dtype.kind == "f" and np.dtype(var.encoding.get("dtype", var.dtype)).kind in "iu":
+            var.encoding.pop("dtype")  # a count padded with NaN where a point is not ok: stored as a float
     ds = ds.transpose(*dims, ...)
     ds.attrs = {"sweep": sweep.name, "base": str(sweep.base), "set": "; ".join(sweep.settings),
                 "points_dir": str(sweep.points_dir(out_dir))}

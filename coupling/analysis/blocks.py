@@ -22,6 +22,7 @@ import numpy as np
 import xarray as xr
 
 from coupling.analysis.intervals import CONFIDENCE, mean_interval
+from coupling.output.cf import number
 
 HALF_WIDTH_SUFFIX = "_half_width"
 
@@ -105,7 +106,7 @@ def power_interval_variables(energy: xr.Dataset, blocks: Blocks) -> dict:
     """``input_power_half_width``, ``dissipation_power`` (window dissipation / duration) and its half-width."""
     nan = float("nan")
     diss = energy.dissipation
-    duration = float(energy.attrs["window_end"]) - float(energy.attrs["window_start"])
+    duration = float(number(energy, "window_end")) - float(number(energy, "window_start"))
     rate = lambda x: x / blocks.duration.reshape((-1,) + (1,) * (x.ndim - 1))
     p_in = mean_interval(rate(blocks.input_work)).half_width if blocks.count else nan
     hw = np.full(diss.shape, nan)

@@ -19,8 +19,10 @@ import xarray as xr
 from coupling.analysis.blocks import response_blocks, window_verdict, with_power_intervals
 from coupling.analysis.paper_ratios import input_energy_paper, with_paper_ratios
 from coupling.analysis.share import with_share
-from coupling.analysis.states import classify, state_metrics
+from coupling.analysis.states import STATES, classify, state_metrics
 from coupling.analysis.vibration import response_variables
+from coupling.output import scalars
+from coupling.output.cf import is_number, move_numbers
 from dem.ledger import CONTACTS, MECHANISMS
 
 
@@ -83,8 +85,8 @@ def steadiness_variables(v) -> dict:
         flag_values=np.array([0, 1], dtype=np.int8), flag_meanings=meanings))
     return {
         "steady": flag("steady", "not_steady steady"),
-        "steady_reason": ((), v.reason, a("", "which steadiness or convergence test failed, by how much, what to "
-                                          "change; empty when the window is steady and converged")),
+        "steady_reason": ((), v.reason, {"long_name": "which steadiness or convergence test failed, by how much, "
+                                         "what to change; empty when the window is steady and converged"}),
         "converged": flag("converged", "not_converged converged"),
         "transient_periods": ((), np.int32(v.transient_periods), a("1", "drive periods run before the window")),
         "analysis_periods": ((), np.int32(v.analysis_periods), a("1", "drive periods in the analysis window")),
@@ -106,7 +108,8 @@ def with_response(energy: xr.Dataset, series: xr.Dataset, case, *, bed_mass: flo
     energy = energy.assign(variables)
     energy.attrs.update(attrs)
     metrics = state_metrics(series, energy, case)
-    energy.attrs["vibration_state"] = classify(metrics)
+    energy = energy.assign(vibration_state=((), classify(metrics), {
+        "long_name": "vibration state of the bed (coupling.analysis.states)", "comment": "one of: " + ", ".join(STATES)}))
     energy.attrs.update({f"state_{k}": v for k, v in metrics.items() if k not in ("frequency", "gamma")})
     return energy
 
@@ -119,11 +122,11 @@ def with_sound(energy: xr.Dataset, acoustic: xr.Dataset) -> xr.Dataset:
 
 
 def with_heat(energy: xr.Dataset, heat) -> xr.Dataset:
-    """The heat stage's terms (coupling.stages.heat.HeatResult) and its scalar settings."""
+    """The heat stage's terms (coupling.stages.heat.HeatResult), its numbers as ``heat_*``
+    variables and its texts as ``heat_*`` attributes."""
     energy = xr.merge([energy, heat.energy_dataset()], combine_attrs="override")
-    energy.attrs.update({f"heat_{k}": v for k, v in heat.attrs.items()
-                         if isinstance(v, (int, float, str)) and not isinstance(v, bool)})
-    return energy
+    energy.attrs.update({f"heat_{k}": v for k, v in heat.attrs.items() if is_number(v) or isinstance(v, str)})
+    return move_numbers(energy, scalars.THERMAL_IN_ENERGY)
 
 
 def energy_file(books: xr.Dataset, series: xr.Dataset, case, *, bed_mass: float, samples_per_period: int,
@@ -146,4 +149,4 @@ def energy_file(books: xr.Dataset, series: xr.Dataset, case, *, bed_mass: float,
         energy = with_paper_ratios(energy, case, input_energy_paper(series, bed_mass, case.drive.frequency))
     if blocks is not None:
         energy = with_share(energy, blocks, verdict)
-    return energy
+    return move_numbers(energy, scalars.ENERGY)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from coupling.output.cf import number
+
 
 def input_energy_paper(series: xr.Dataset, bed_mass: float, frequency: float) -> float:
     """Eq. 38 over the analysis window: n periods × ½ m v̄², v̄ = mean |v_c| over the window."""
@@ -26,7 +28,7 @@ def paper_ratio_variables(energy: xr.Dataset, case, q_paper: float) -> dict:
     """``input_energy_paper``, ``paper_acoustic_ratio`` (Q_A/Q) and ``paper_thermal_ratio`` (Q_H/Q)."""
     nan = float("nan")
     ratio = lambda a, b: a / b if b else nan  # nothing moved: undefined, not an error
-    window = float(energy.attrs.get("window_end", nan)) - float(energy.attrs.get("window_start", nan))
+    window = float(number(energy, "window_end", nan)) - float(number(energy, "window_start", nan))
     q_run = q_paper * case.thermal.duration / window if window > 0 else nan
     sound = float(energy.acoustic_energy.sum()) if "acoustic_energy" in energy else nan
     stored = float(energy.heat_stored_paper) if "heat_stored_paper" in energy else nan

@@ -49,6 +49,9 @@ STRONG_FLIGHT = 0.3  # out of contact with the bottom for 30 % of the period: th
 GAS_COORDINATION = 0.9  # fewer than one contact per particle at an instant: binary collisions, a granular gas
 
 
+STATES = ("solid-like", "micro-vibration", "strong", "gas-like", "intermediate")  # what classify returns
+
+
 def classify(m: dict) -> str:
     """Label a run from ``state_metrics``: solid-like, micro-vibration, strong, gas-like or intermediate."""
     if m["temperature_ratio"] < SOLID_TEMPERATURE and m["flight_fraction"] == 0.0:

@@ -1,5 +1,9 @@
 """Writing results: one atomic writer for every output file, NetCDF with CF global attributes.
 
+The rest of CF-1.10 is in the Datasets the stages build (coupling.output.cf: numbers as scalar
+variables with units, dB levels with their reference; coupling.output.ugrid: the container mesh);
+tests/coupling/cf_rules.py states the rules the files are checked against.
+
 A file is written under a unique temporary name in its own directory and renamed into place,
 so a half-written file never looks complete (rename is atomic on POSIX file systems). The
 temporary keeps the target's suffix, since Pillow and Matplotlib pick the format from it.
@@ -19,6 +23,7 @@ import shutil
 import sys
 import tempfile
 
+from coupling.output.cf import describe_coordinates
 from coupling.output.run_folder import OutputError, cause
 
 CONVENTIONS = "CF-1.10"
@@ -92,8 +97,9 @@ def cf_global_attributes(ds) -> dict:
 
 
 def write_dataset(ds, path):
-    """Write an xarray Dataset as NetCDF4 atomically, with the CF global attributes."""
-    ds = ds.copy(deep=False)
+    """Write an xarray Dataset as NetCDF4 atomically, with the CF global attributes and a
+    ``long_name`` on each label coordinate (coupling.output.cf.describe_coordinates)."""
+    ds = describe_coordinates(ds)
     ds.attrs = {**cf_global_attributes(ds), **ds.attrs}
     try:
         atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))

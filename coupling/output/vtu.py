@@ -39,6 +39,7 @@ import meshio
 import numpy as np
 import xarray as xr
 
+from coupling.output.cf import number
 from coupling.output.files import atomic_write
 
 SECTORS = 48
@@ -205,7 +206,7 @@ def container_mesh(thermal: xr.Dataset, sectors: int = SECTORS) -> meshio.Mesh:
     z = thermal["z"].values
     temp = thermal["container_temperature_final"].values
     points, cells, node = revolve(r, z, rz_cells(r, z), sectors)
-    t_inf = thermal.attrs.get("ambient_temperature")
+    t_inf = number(thermal, "ambient_temperature", None)
     point_data = {"temperature": temp[node]}
     if t_inf is not None:
         point_data["temperature_rise"] = temp[node] - float(t_inf)

@@ -25,6 +25,9 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from coupling.output import scalars
+from coupling.output.cf import move_numbers
+
 FRAMES_PER_PERIOD = 40
 
 
@@ -115,7 +118,7 @@ class FrameRecorder:
                 attrs[f"container_{key}"] = float(c[key])
         if "lid" in c:
             attrs["container_lid"] = int(bool(c["lid"]))
-        return xr.Dataset(
+        return move_numbers(xr.Dataset(
             {
                 "position": (("frame", "particle", "component"), x,
                              a("m", "particle centre in the container frame")),
@@ -141,4 +144,4 @@ class FrameRecorder:
                 "component": ("component", ["x", "y", "z"]),
             },
             attrs=attrs,
-        )
+        ), scalars.FRAMES)

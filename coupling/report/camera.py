@@ -31,6 +31,7 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 from coupling.output.files import atomic_write  # noqa: E402
+from coupling.output.cf import number  # noqa: E402
 
 CMAP = "viridis"
 STRIP_FRAMES = 8
@@ -70,12 +71,12 @@ class SideView:
         self.zc = frames.container_z.values if self.lab else np.zeros(frames.sizes["frame"])
         self.norm = norm if norm is not None else energy_norm(self.ke)
         self.cmap = plt.get_cmap(CMAP)
-        a = frames.attrs
-        self.R = float(a.get("container_inner_radius", np.nanmax(np.hypot(self.x[..., 0], self.x[..., 1]))
-                             + self.rad.max()))
-        self.H = float(a.get("container_inner_height", np.nanmax(self.x[..., 2]) + self.rad.max()))
-        self.t = float(a.get("container_wall_thickness", 0.0))
-        self.lid = bool(a.get("container_lid", 1))
+        a = lambda name, default: number(frames, name, default)
+        self.R = float(a("container_inner_radius", np.nanmax(np.hypot(self.x[..., 0], self.x[..., 1]))
+                         + self.rad.max()))
+        self.H = float(a("container_inner_height", np.nanmax(self.x[..., 2]) + self.rad.max()))
+        self.t = float(a("container_wall_thickness", 0.0))
+        self.lid = bool(a("container_lid", 1))
         if ax is None:
             self.fig, self.ax = plt.subplots(figsize=figsize, dpi=dpi)
         else:
@@ -133,7 +134,7 @@ class SideView:
         artists = [self.coll, self.inner, self.outer]
         if self.text is not None:
             ph = float(self.ds.phase.values[k])
-            t_ms = (float(self.ds.time.values[k]) - float(self.ds.attrs.get("t_start", self.ds.time.values[0]))) * 1e3
+            t_ms = (float(self.ds.time.values[k]) - float(number(self.ds, "t_start", self.ds.time.values[0]))) * 1e3
             self.text.set_text(f"t = {ph:.3f} T  ({t_ms:.2f} ms)")
             artists.append(self.text)
         return artists

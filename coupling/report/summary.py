@@ -27,6 +27,7 @@ import numpy as np
 import xarray as xr
 
 from coupling.report import figures as rf
+from coupling.output import cf
 from coupling.output.files import atomic_write
 from coupling.output.run_folder import OutputError
 
@@ -331,10 +332,12 @@ STATE_METRICS = {
 
 
 def _state_text(e: xr.Dataset) -> str:
-    state = e.attrs.get("vibration_state")
+    state = cf.text(e, "vibration_state", "") or None
     if state is None:
         return "vibration state: not classified (no drive, or an analysis window too short)"
-    metrics = {k[len("state_"):]: v for k, v in e.attrs.items() if k.startswith("state_")}
+    # scalar variables; attributes in files written before numbers were variables
+    names = [k for k in (*e.data_vars, *e.attrs) if k.startswith("state_")]
+    metrics = {k[len("state_"):]: cf.number(e, k) for k in dict.fromkeys(names)}
     shown = ", ".join(f"{STATE_METRICS.get(k, (k.replace('_', ' '), ''))[0]} {_num(v, digits=3)}"
                       + (f" {STATE_METRICS[k][1]}" if k in STATE_METRICS else "") for k, v in metrics.items())
     return f"vibration state: **{state}**" + (f" ({shown})" if shown else "")

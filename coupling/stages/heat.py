@@ -168,6 +168,8 @@ import xarray as xr
 from scipy.spatial import cKDTree
 
 from coupling.case.materials import case_air
+from coupling.output import scalars, ugrid
+from coupling.output.cf import move_numbers
 from dem.ledger import BOTTOM, LID, SIDE, WALLS
 from thermal.air import Air
 from thermal.conductance import (effective_modulus,
@@ -819,8 +821,10 @@ def build_heat_model(case, window: HeatWindow, *, gap_cutoff: float = GAP_CUTOFF
 
 @dataclass
 class HeatResult:
-    """thermal.nc (``thermal``), the energy.nc variables (``energy``: name → (dims, data,
-    attrs)), definitions and diagnostics (``attrs``), the final IR map of the outer side
+    """thermal.nc (``thermal``: its numbers as scalar variables, coupling.output.scalars.THERMAL;
+    the container's field on a UGRID mesh, coupling.output.ugrid), the energy.nc variables
+    (``energy``: name → (dims, data, attrs)), definitions and diagnostics (``attrs``, by the
+    names they had as attributes), the final IR map of the outer side
     (``ir_image``, for a PNG) and the model it ran (``model``)."""
 
     thermal: xr.Dataset
@@ -1028,8 +1032,9 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: Th
                                 "heat source of each particle (the window's booking x heat_source_scale)"),
         "particle_air_exposure": _var(("particle",), m.exposure, "1",
                                       "fraction of the particle's surface open to the head space or in flight"),
-        "container_temperature_final": _var(("dof",), tc.copy(), "K",
-                                            "container temperature at the FEM nodes at the end"),
+        "container_temperature_final": (("dof",), tc.copy(), ugrid.on_nodes(
+            {"units": "K", "long_name": "container temperature at the FEM nodes at the end"})),
+        **ugrid.mesh_variables(c.doflocs, c.basis.element_dofs),
         "ir_outer_side": (ir.dims, ir.values, dict(ir.attrs)),
         "self_diffusion": _var((), d.d_self, "m2 s-1", "particle self-diffusion coefficient of the DEM window",
                                definition="<|dr - collective|^2>/(6 dt), first to last snapshot"),
@@ -1094,8 +1099,9 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: Th
                       "air_h_inner_W_m2K": m.air.h_inner, "air_wetted_area_m2": m.air.wetted_area,
                       "bed_surface_m": m.air.bed_surface, "head_space_m": m.air.layer,
                       "head_space_rayleigh_per_K": m.air.rayleigh_per_kelvin})
-    thermal = xr.Dataset(variables, coords=coords,
-                         attrs={k: v for k, v in attrs.items()
-                                if not k.endswith("_definition")} | {
-                             "description": "graindamp heat stage (coupling.stages.heat)"})
+    thermal = move_numbers(xr.Dataset(variables, coords=coords,
+                                      attrs={k: v for k, v in attrs.items()
+                                             if not k.endswith("_definition")} | {
+                                          "description": "graindamp heat stage (coupling.stages.heat)"}),
+                           scalars.THERMAL)
     return thermal, energy, attrs, ir

@@ -47,7 +47,13 @@ from acoustic.plate import infinite_plate_radiated_energy_spectrum
 from acoustic.sources import sphere_radiation_resistance, band_energies
 from acoustic.walls import cup_plates, stiffness_controlled, wall_mode_frequencies
 from coupling.case.materials import case_air
+from coupling.output import scalars
+from coupling.output.cf import move_numbers
 from dem.ledger import WALLS
+
+# the reference quantities of the levels (CF: units "dB" and the level's reference)
+P_REF_POWER = "1 pW"        # acoustic.power.P_REF_W
+P_REF_PRESSURE = "20 µPa"   # the 20e-6 Pa of the pressure levels below
 
 PATHS = ["particles", "wall"]
 # diffuse-field absorption of the PMMA walls seen from inside (an open lid lets out the
@@ -345,10 +351,10 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
             p2 = p2 + (rec.medium.rho * rec.medium.c * (energy[1] / window))[None, :] / (4 * math.pi * r[:, None] ** 2)
         lp = _level(p2, 20e-6**2)
         extra["level_iso3744"] = (("microphone", "band"), lp[:-1], {
-            "units": "dB re 20 uPa", "long_name": "sound pressure level at the 20 ISO 3744 positions on a 1 m sphere "
+            "units": "dB", "reference": P_REF_PRESSURE, "long_name": "sound pressure level at the 20 ISO 3744 positions on a 1 m sphere "
             "about the container (free field), Kirchhoff-Helmholtz extrapolation of the k-Wave windows"})
         extra["level_near_field_mic"] = (("band",), lp[-1], {
-            "units": "dB re 20 uPa", "long_name": "sound pressure level 10 mm off the side wall at mid height "
+            "units": "dB", "reference": P_REF_PRESSURE, "long_name": "sound pressure level 10 mm off the side wall at mid height "
             "(the paper's near-field microphone), Kirchhoff-Helmholtz extrapolation"})
         mic_coords = {"microphone": np.arange(lp.shape[0] - 1),
                       "microphone_position": (("microphone", "component"), field["microphones"][:-1],
@@ -376,20 +382,23 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
                                      "energy the balls radiate into the interior air, per second"),
             "band_energy": var(("band", "path"), energy.T, "J", "radiated energy over the analysis window"),
             "band_power": var(("band", "path"), power.T, "W", "mean radiated power"),
-            "sound_power_level": var(("path",), _level(power.sum(axis=1), P_REF_W), "dB re 1 pW",
-                                     "L_W = 10 lg(W / 1 pW), paper eq. 25"),
-            "sound_power_level_band": var(("band",), lw, "dB re 1 pW", "L_W per band, both paths"),
-            "level_1m": var(("band",), lw - 10 * np.log10(4 * math.pi), "dB re 20 uPa",
+            "sound_power_level": var(("path",), _level(power.sum(axis=1), P_REF_W), "dB",
+                                     "L_W = 10 lg(W / 1 pW), paper eq. 25", reference=P_REF_POWER),
+            "sound_power_level_band": var(("band",), lw, "dB", "L_W per band, both paths", reference=P_REF_POWER),
+            "level_1m": var(("band",), lw - 10 * np.log10(4 * math.pi), "dB",
                             "mean sound pressure level on the 1 m sphere of ISO 3744, free field "
-                            "(L_p = L_W - 10 lg(4 pi r^2 / 1 m^2); the analytic path has no directivity)"),
-            "level_near_10mm": var(("band",), lw - 10 * np.log10(s_near), "dB re 20 uPa",
+                            "(L_p = L_W - 10 lg(4 pi r^2 / 1 m^2); the analytic path has no directivity)",
+                            reference=P_REF_PRESSURE),
+            "level_near_10mm": var(("band",), lw - 10 * np.log10(s_near), "dB",
                                    "level on a surface 10 mm outside the container (the paper's near-field "
-                                   "microphone): L_W - 10 lg(S / 1 m^2)"),
-            "band_method": var(("path", "band"), np.asarray(method, dtype=object), "1",
-                               "analytic sum, or analytic sum calibrated by k-Wave windows"),
+                                   "microphone): L_W - 10 lg(S / 1 m^2)", reference=P_REF_PRESSURE),
+            "band_method": (("path", "band"), np.asarray(method, dtype=object),
+                            {"long_name": "analytic sum, or analytic sum calibrated by k-Wave windows"}),
+            "band_edges": (("band_edge",), np.array(edges, dtype=float),
+                           {"units": "Hz", "long_name": "edges between the frequency bands"}),
         } | extra,
         coords={"frequency": ("frequency", freq, {"units": "Hz"}), "band": labels, "path": PATHS, **mic_coords},
-        attrs={**attrs, "band_edges": np.array(edges), "particles_to_outside": how,
+        attrs={**attrs, "particles_to_outside": how,
                "sample_interval": rec.plan.dt, "dem_steps_per_sample": rec.plan.every,
                "time_compression": rec.plan.compression, "f_nyquist": rec.plan.f_nyquist,
                "segments": rec.segments, "window": window,
@@ -400,6 +409,7 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
                                       f"{rec.separator.held_contacts} held contacts"),
                "method": "field" if field is not None else "analytic"},
     )
+    ds = move_numbers(ds, scalars.ACOUSTIC)
     return ds.assign(acoustician_variables(spectrum / window, freq, edges,
                                            None if field is None else field["ratio"]))
 
@@ -430,21 +440,23 @@ def acoustician_variables(psd, freq, edges, ratio=None) -> dict:
         "third_octave_power": (dims, power, {"units": "W", "long_name": "radiated sound power per one-third-octave "
                                              "band (IEC 61260-1 base-10 bands)", "comment": note}),
         "third_octave_level": (dims, level_db(power, P_REF_W), {
-            "units": "dB", "reference_power": f"{P_REF_W:g} W", "long_name": "sound power level per "
+            "units": "dB", "reference": P_REF_POWER, "long_name": "sound power level per "
             "one-third-octave band, 10 lg(W_band / 1 pW)", "comment": note}),
         "third_octave_level_a": (dims, level_db(power, P_REF_W) + a_weight, {
-            "units": "dB", "reference_power": f"{P_REF_W:g} W", "long_name": "A-weighted sound power level per "
+            "units": "dB", "reference": P_REF_POWER, "long_name": "A-weighted sound power level per "
             "one-third-octave band (IEC 61672-1 weight at the exact mid-band frequency)", "comment": note}),
         "third_octave_resolved": (("third_octave",), resolved.astype(np.int8), {
             "long_name": "whether the spectrum resolves the band", "flag_values": np.array([0, 1], np.int8),
             "flag_meanings": "not_resolved resolved"}),
-        "a_weighting": (("third_octave",), a_weight, {"units": "dB", "long_name": "A-weighting at the band's "
+        "a_weighting": (("third_octave",), a_weight, {"units": "dB", "reference": "1",
+                                                      "comment": "a gain: 10 lg(weighted / unweighted power)",
+                                                      "long_name": "A-weighting at the band's "
                                                       "exact mid-band frequency (IEC 61672-1)"}),
         "sound_power_level_a": (("path",), lwa, {
-            "units": "dB", "reference_power": f"{P_REF_W:g} W", "long_name": "A-weighted sound power level L_WA, "
+            "units": "dB", "reference": P_REF_POWER, "long_name": "A-weighted sound power level L_WA, "
             "10 lg(integral of S(f) 10^(A(f)/10) df over 20 Hz-20 kHz / 1 pW), on the spectrum's own grid"}),
         "sound_power_level_a_total": ((), float(lwa_total), {
-            "units": "dB", "reference_power": f"{P_REF_W:g} W", "long_name": "A-weighted sound power level L_WA "
+            "units": "dB", "reference": P_REF_POWER, "long_name": "A-weighted sound power level L_WA "
             "of both paths together"}),
     } | {"third_octave": ("third_octave", bands["nominal"], {
             "units": "Hz", "long_name": "nominal mid-band frequency of the one-third-octave band",

@@ -285,7 +285,7 @@ def test_report_writes_figures_and_says_what_it_skipped(run, report):
     assert all(p.parent == out and p.stat().st_size > 0 for p in report)
     md = (out / "summary.md").read_text()
     html = (out / "summary.html").read_text()
-    state = result.energy.attrs["vibration_state"]
+    state = str(result.energy.vibration_state.values)
     assert f"vibration state: **{state}**" in md and f"<strong>{state}</strong>" in html
     assert f"{float(result.energy.input_work):.4g} J" in md
     assert "N = 60 × steel_304" in md

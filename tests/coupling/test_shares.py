@@ -151,7 +151,7 @@ def test_blocks_of_a_run_add_up_to_its_window(run):
     e, d = run.energy, run.dem
     m = int(e.response_period_multiple)
     blocks = response_blocks(d, 50, m)
-    assert blocks.count == 10 // m and e.attrs["response_blocks"] == blocks.count
+    assert blocks.count == 10 // m and int(e.response_blocks) == blocks.count
     if blocks.count * m == 10:  # whole window in blocks: their books are the window's
         assert blocks.input_work.sum() == pytest.approx(float(e.input_work), rel=1e-12)
         np.testing.assert_allclose(blocks.dissipation.sum(axis=0), e.dissipation.values, rtol=1e-12)

@@ -117,10 +117,36 @@ def test_combined_dataset_stacks_each_points_energy(swept):
             np.testing.assert_array_equal(at[v].values, energy[v].values, err_msg=v)
             assert at[v].attrs.get("units") == energy[v].attrs.get("units"), v
         assert str(at.status.values) == "ok" and str(at.message.values) == ""
-        assert str(at.vibration_state.values) == energy.attrs["vibration_state"]
+        assert str(at.vibration_state.values) == str(energy.vibration_state.values)
         assert float(at.wall_time) == manifest["wall_time"]["total"]
     # what was returned is what was written (strings included)
     xr.testing.assert_equal(ds, result.dataset)
+
+
+def test_sweep_file_follows_the_cf_rules_with_each_points_verdict(swept, tmp_path):
+    """sweep.nc passes tests/coupling/cf_rules.py; swept axes carry their case key's units;
+    steady is a flag per point, its fill value where a point has no verdict."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from cf_rules import file_problems
+    from coupling.output.files import write_dataset
+    from coupling.sweep import combine, load_sweep
+
+    path, out, result = swept
+    f = out / "two" / "sweep.nc"
+    assert not file_problems(f), file_problems(f)
+    ds = xr.load_dataset(f)
+    assert ds.drive_frequency.attrs["units"] == "Hz" and ds.drive_gamma.attrs["units"] == "1"
+    for rec, gamma in zip(result.records, (2.0, 3.5)):
+        energy = xr.load_dataset(out / "two" / "points" / rec["name"] / "energy.nc")
+        assert float(ds.steady.sel(drive_frequency=100, drive_gamma=gamma)) == int(energy.steady)
+    # the second point failed: no verdict there, and the file still passes
+    records = [result.records[0], {**result.records[1], "status": "failed", "message": "boom"}]
+    write_dataset(combine(load_sweep(path), out, records), tmp_path / "sweep.nc")
+    assert not file_problems(tmp_path / "sweep.nc"), file_problems(tmp_path / "sweep.nc")
+    with xr.open_dataset(tmp_path / "sweep.nc", mask_and_scale=False) as raw:
+        assert raw.steady.dtype == np.int8 and int(raw.steady.values[0, 1]) == raw.steady.attrs["_FillValue"]
+    failed = xr.load_dataset(tmp_path / "sweep.nc")
+    assert np.isnan(failed.steady.values[0, 1]) and str(failed.vibration_state.values[0, 1]) == ""
 
 
 def test_rerun_runs_nothing(swept, monkeypatch):

@@ -29,6 +29,7 @@ import numpy as np
 import xarray as xr
 
 from coupling.analysis.intervals import MIN_BATCHES
+from coupling.output.cf import number
 
 CLOSURE_AT_HALF = 5e-3
 
@@ -88,9 +89,8 @@ UNDEFINED = {
     "energy.nc:alpha_h_budget": "heat share of no input energy",
     "energy.nc:thermal_share": "heat stored over no heat generated (no sources without input power)",
     "energy.nc:heat_source_scale": "no input power to scale the window's heat booking to",
-    "energy.nc:@heat_source_scale": "no input power to scale the window's heat booking to",
-    "thermal.nc:@source_scale": "no input power to scale the window's heat booking to",
-    "energy.nc:@eq15_relative_to_ledger": "eq. 15 against a ledger input power of 0",
+    "thermal.nc:source_scale": "no input power to scale the window's heat booking to",
+    "energy.nc:eq15_relative_to_ledger": "eq. 15 against a ledger input power of 0",
     "acoustic.nc:sound_power_level": "dB of zero power is -inf",
     "acoustic.nc:sound_power_level_band": "dB of zero power is -inf",
     "acoustic.nc:level_1m": "dB of zero power is -inf",
@@ -125,10 +125,10 @@ def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np
         if name_only in ("share", "share_half_width") and "acoustic" not in physics:
             mask[list(ds.form.values).index("acoustic")] = True
         if name_only.endswith("_half_width"):
-            mask[...] |= int(ds.attrs.get("response_blocks", 0)) < MIN_BATCHES
+            mask[...] |= int(number(ds, "response_blocks", 0)) < MIN_BATCHES
         return mask
     if key in ("energy.nc:input_power_half_width", "energy.nc:dissipation_power_half_width"):
-        return int(ds.attrs.get("response_blocks", 0)) < MIN_BATCHES
+        return int(number(ds, "response_blocks", 0)) < MIN_BATCHES
     if key == "energy.nc:paper_acoustic_ratio":
         return "acoustic" not in physics or no_work
     if key == "energy.nc:paper_thermal_ratio":
