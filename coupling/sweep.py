@@ -26,8 +26,10 @@ Outputs, in ``DIR/<sweep name>/``:
   last segment; names over 100 characters are cut and end in a hash of the full name.
 - ``sweep.nc``: the combined Dataset. Each axis is a dimension named after its key with
   non-alphanumerics replaced by ``_`` (``drive_frequency``, attribute ``key`` = the dotted
-  key). Every variable of the points' ``energy.nc`` is stacked over those dimensions (keeping
-  its own, e.g. ``dissipation[mechanism, contact]``), NaN where a point is not ok. String
+  key, ``units`` the key's unit from coupling.case.schema for a number). Every variable of the
+  points' ``energy.nc`` is stacked over those dimensions (keeping its own, e.g.
+  ``dissipation[mechanism, contact]``), NaN where a point is not ok; its flags (``steady``,
+  ``converged``) are stored as int8 with fill value -1 there, its counts as floats. String
   variables ``status`` (ok | unstable | failed | interrupted), ``message`` (the diagnosis or error, "" when
   ok) and ``vibration_state`` ("" when not ok); ``wall_time`` (s, the manifest's total).
 
