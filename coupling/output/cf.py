@@ -44,7 +44,7 @@ class Number:
     """How one numeric attribute becomes a scalar variable: its ``units`` (UDUNITS-2), its
     ``long_name``, the variable's ``name`` where it differs from the attribute's (the attribute's
     name less its unit suffix), a CF ``standard_name`` where one fits, and for a 0/1 flag its
-    ``flag_meanings`` (``flag``; then ``units`` is not written)."""
+    ``flag_meanings`` (``flag``; its units are "1", as energy.nc's ``steady``)."""
 
     units: str
     long_name: str
@@ -66,12 +66,10 @@ def scalar_variable(value, spec: Number):
     """(dims, data, attrs) of the 0-d variable ``spec`` describes."""
     if not np.ndim(value) == 0:
         raise ValueError(f"{spec.name}: a scalar variable needs one number, not {value!r}")
-    attrs = {"long_name": spec.long_name}
+    attrs = {"long_name": spec.long_name, "units": spec.units}
     if spec.flag is not None:
         value = np.int8(int(value))
-        attrs.update(flag_values=np.array([0, 1], dtype=np.int8), flag_meanings=spec.flag)
-    else:
-        attrs["units"] = spec.units
+        attrs.update(units="1", flag_values=np.array([0, 1], dtype=np.int8), flag_meanings=spec.flag)
     if spec.standard_name:
         attrs["standard_name"] = spec.standard_name
     return ((), value, attrs)

@@ -117,7 +117,7 @@ def test_numbers_become_scalar_variables_and_texts_stay():
     assert float(out.duration) == 120.0 and out.duration.attrs == {"long_name": "heat run", "units": "s"}
     assert float(out.air_h_inner) == 6.4 and out.air_h_inner.attrs["units"] == "W m-2 K-1"
     assert out.air_node.dtype == np.int8 and out.air_node.attrs["flag_meanings"] == "no yes"
-    assert "units" not in out.air_node.attrs
+    assert out.air_node.attrs["units"] == "1"
 
 
 def test_a_number_already_a_variable_is_kept_once_and_must_agree():
