@@ -364,7 +364,8 @@ def test_thermal_dataset_has_units_samples_and_writes(tmp_path):
     assert calls[-1][0] == "heat" and calls[-1][1] == calls[-1][2] == 61
     assert calls[-1][3] == pytest.approx(605.0)
     for name, var in ds.data_vars.items():
-        assert "units" in var.attrs and "long_name" in var.attrs, name
+        # UGRID's mesh topology and connectivity (cf_role) are indices, not quantities
+        assert ("units" in var.attrs or "cf_role" in var.attrs) and "long_name" in var.attrs, name
     assert ds.probe_temperature.dims == ("time", "probe")
     assert list(ds.probe.values) == ["inside", "bottom"]
     assert ds.ir_outer_side.dims == ("height", "angle")
