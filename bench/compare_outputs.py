@@ -24,8 +24,9 @@ import xarray as xr
 
 # manifest keys and global attributes that describe the run, not its result
 VOLATILE = {"wall_time", "cpu_time", "versions", "history", "date_created", "resumed_from_checkpoint", "cached"}
-# attributes that time a stage (e.g. energy.nc's heat_time_solve_s)
+# attributes (older files) and scalar variables that time a stage (energy.nc's heat_time_solve)
 TIMING = re.compile(r"(^|_)time_\w*_s$")
+TIMING_VARIABLE = re.compile(r"^heat_time_(links|container|setup|solve|outputs|total)$")
 
 
 def _same_array(a, b) -> bool:
@@ -61,6 +62,8 @@ def compare_netcdf(old: Path, new: Path, ignore: set) -> list[str]:
     a, b = xr.load_dataset(old), xr.load_dataset(new)
     out = _same_attrs(a.attrs, b.attrs, ignore)
     for name in sorted(set(a.variables) | set(b.variables)):
+        if TIMING_VARIABLE.match(name) or name == "wall_time":  # sweep.nc's wall_time per point
+            continue
         if name not in a.variables or name not in b.variables:
             out.append(f"variable {name} only in {'new' if name in b.variables else 'old'}")
             continue

@@ -133,7 +133,11 @@ def test_sweep_file_follows_the_cf_rules_with_each_points_verdict(swept, tmp_pat
 
     path, out, result = swept
     f = out / "two" / "sweep.nc"
-    assert not file_problems(f), file_problems(f)
+    # the points' own files too: a run without heat and sound (test_full_case checks one with both)
+    files = [f, *sorted((out / "two" / "points").glob("*/*.nc"))]
+    assert len(files) == 1 + 2 * 3
+    problems = [p for g in files for p in file_problems(g)]
+    assert not problems, problems
     ds = xr.load_dataset(f)
     assert ds.drive_frequency.attrs["units"] == "Hz" and ds.drive_gamma.attrs["units"] == "1"
     for rec, gamma in zip(result.records, (2.0, 3.5)):
