@@ -9,6 +9,8 @@ stage), the impedance-head response and the vibration state (coupling.analysis.v
 stage), the 95 % half-widths of the powers from the window's response blocks
 (coupling.analysis.blocks), the paper's ratios (coupling.analysis.paper_ratios) and the energy
 distribution (coupling.analysis.share). A new energy.nc variable goes into one of these steps here.
+The steps keep their numbers as attributes while they build the file (they read each other's:
+the window bounds); the finished file holds them as scalar variables (coupling.output.scalars.ENERGY).
 """
 
 from __future__ import annotations

@@ -36,8 +36,8 @@ class FrameRecorder:
 
     ``frequency`` (Hz) and ``t_start`` (s, the time of the period's first sample) fix the
     period; ``mass`` (kg) and ``radius`` (m) are per particle. ``container`` (optional):
-    inner_radius, inner_height, wall_thickness (m) and lid, stored as attributes so that
-    a renderer needs nothing but frames.nc."""
+    inner_radius, inner_height, wall_thickness (m) and lid, stored as scalar variables
+    (``container_*``, coupling.output.scalars.FRAMES) so that a renderer needs nothing but frames.nc."""
 
     def __init__(self, frames_per_period: int = FRAMES_PER_PERIOD, frequency: float = 0.0,
                  t_start: float = 0.0, *, mass, radius, container: dict | None = None):
