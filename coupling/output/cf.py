@@ -6,8 +6,9 @@ with ``units`` and ``long_name``, not a global attribute with its unit in its na
 variables (coupling.output.scalars holds the tables of each file). Strings stay attributes.
 :func:`number` reads one back, also from files written before numbers were variables.
 :func:`describe_coordinates` gives each label coordinate (mechanism, contact, band, ...) its
-``long_name``; :func:`decibel` writes a level as CF asks: ``units = "dB"`` and the level's
-``reference`` quantity; :func:`udunits` turns a case key's unit (coupling.case.schema, written
+``long_name``. Levels are written as CF asks (coupling.stages.sound): ``units = "dB"`` and the
+quantity the level refers to in ``reference`` ("1 pW"), not "dB re 1 pW", which no UDUNITS
+parser reads. :func:`udunits` turns a case key's unit (coupling.case.schema, written
 for people: "kg/m³") into a UDUNITS-2 string ("kg m-3").
 """
 
@@ -127,18 +128,13 @@ def text(ds, name: str, default: str = "") -> str:
 
 
 def describe_coordinates(ds):
-    """``ds`` with a ``long_name`` on every coordinate :data:`LABELS` names that has none
-    (in place on a shallow copy's coordinate attributes)."""
+    """``ds`` with a ``long_name`` on every coordinate :data:`LABELS` names that has none (set on
+    a shallow copy: ``ds`` is untouched)."""
     out = ds.copy(deep=False)
     for name in out.coords:
         if "long_name" not in out[name].attrs and name in LABELS:
             out[name].attrs = {**out[name].attrs, "long_name": LABELS[name]}
     return out
-
-
-def decibel(reference: str, long_name: str, **extra) -> dict:
-    """Attributes of a level in dB: CF's ``units = "dB"`` and the quantity it is referred to."""
-    return {"units": "dB", "reference": reference, "long_name": long_name, **extra}
 
 
 # case-key units (coupling.case.schema, for people) in UDUNITS-2 spelling

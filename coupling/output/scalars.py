@@ -13,7 +13,7 @@ _OUTER_FACES = ("outer_side", "outer_top", "outer_bottom", "ambient")
 
 # thermal.nc (coupling.stages.heat); energy.nc carries the same numbers prefixed "heat_"
 THERMAL = {
-    "ambient_temperature": Number("K", "room temperature of the heat run"),
+    "ambient_temperature": Number("K", "room temperature of the heat run", standard_name="air_temperature"),
     "duration": Number("s", "simulated shaking time of the heat run"),
     "time_step": Number("s", "heat-model time step"),
     "stiffness_scale": Number("1", "DEM stiffness softening factor E_sim / E of the window the links come from"),
