@@ -25,6 +25,9 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+from coupling.output import scalars
+from coupling.output.cf import move_numbers
+
 FRAMES_PER_PERIOD = 40
 
 
@@ -33,8 +36,8 @@ class FrameRecorder:
 
     ``frequency`` (Hz) and ``t_start`` (s, the time of the period's first sample) fix the
     period; ``mass`` (kg) and ``radius`` (m) are per particle. ``container`` (optional):
-    inner_radius, inner_height, wall_thickness (m) and lid, stored as attributes so that
-    a renderer needs nothing but frames.nc."""
+    inner_radius, inner_height, wall_thickness (m) and lid, stored as scalar variables
+    (``container_*``, coupling.output.scalars.FRAMES) so that a renderer needs nothing but frames.nc."""
 
     def __init__(self, frames_per_period: int = FRAMES_PER_PERIOD, frequency: float = 0.0,
                  t_start: float = 0.0, *, mass, radius, container: dict | None = None):
@@ -115,7 +118,7 @@ class FrameRecorder:
                 attrs[f"container_{key}"] = float(c[key])
         if "lid" in c:
             attrs["container_lid"] = int(bool(c["lid"]))
-        return xr.Dataset(
+        return move_numbers(xr.Dataset(
             {
                 "position": (("frame", "particle", "component"), x,
                              a("m", "particle centre in the container frame")),
@@ -141,4 +144,4 @@ class FrameRecorder:
                 "component": ("component", ["x", "y", "z"]),
             },
             attrs=attrs,
-        )
+        ), scalars.FRAMES)
