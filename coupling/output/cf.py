@@ -35,6 +35,8 @@ LABELS = {
     "x": "x in the container frame",
     "y": "y in the container frame",
     "bounds": "lower and upper band edge",
+    "outer_face": "outer face of the cup (modal wall model)",
+    "mode": "mode of the cup below the frequency limit (index, by frequency)",
 }
 
 _MISSING = object()

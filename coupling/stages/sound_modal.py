@@ -113,9 +113,10 @@ def modal_variables(response: ModalWallResponse, duration: float) -> tuple[dict,
             "(unit modal mass; cos and sin orientations of a pair are separate modes)"}),
     }
     coords = {"outer_face": response.faces,
-              "outer_face_area": (("outer_face",), area, {"units": "m2"}),
+              "outer_face_area": (("outer_face",), area, {"units": "m2", "long_name": "area of the outer face"}),
               "mode": np.arange(response.mode_frequency.size),
-              "mode_frequency": (("mode",), response.mode_frequency, {"units": "Hz"}),
+              "mode_frequency": (("mode",), response.mode_frequency, {"units": "Hz",
+                                                                       "long_name": "natural frequency of the mode"}),
               "mode_harmonic": (("mode",), response.mode_harmonic,
                                 {"units": "1", "long_name": "circumferential harmonic n"})}
     return variables, coords

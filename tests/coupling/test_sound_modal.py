@@ -74,7 +74,7 @@ def test_lid_impact_rings_each_mode_with_the_energy_of_its_share_of_the_pulse(li
     assert (err < 0).all() and (err > -0.03).all(), err
 
 
-def test_acoustic_dataset_carries_the_modal_velocity_and_energy(lid_impact):
+def test_acoustic_dataset_carries_the_modal_velocity_and_energy(lid_impact, tmp_path):
     """acoustic.nc gains the faces' velocity PSD, its surface mean and each mode's mean kinetic
     energy; the lid's blow moves lid and side, which radiate, while the clamped bottom face
     cannot move."""
@@ -92,6 +92,11 @@ def test_acoustic_dataset_carries_the_modal_velocity_and_energy(lid_impact):
                                rec.modal.kinetic_energy.sum(axis=1) * df / rec.wall_duration)
     by_wall = rec.spectrum["wall_by_wall"]
     assert by_wall[2].sum() > 0 and by_wall[1].sum() > 0 and by_wall[0].max() < 1e-20 * by_wall[2].max()
+    # the modal variables follow the outputs' CF rules as written (tests/coupling/cf_rules.py)
+    from coupling.output.files import write_dataset
+    from cf_rules import file_problems
+    write_dataset(ds, tmp_path / "acoustic.nc")
+    assert file_problems(tmp_path / "acoustic.nc") == []
 
 
 
