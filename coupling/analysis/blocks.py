@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from coupling.analysis.intervals import CONFIDENCE, mean_interval
+from coupling.analysis.intervals import CONFIDENCE, balance_interval, mean_interval
 
 HALF_WIDTH_SUFFIX = "_half_width"
 
@@ -107,7 +107,7 @@ def power_interval_variables(energy: xr.Dataset, blocks: Blocks) -> dict:
     diss = energy.dissipation
     duration = float(energy.attrs["window_end"]) - float(energy.attrs["window_start"])
     rate = lambda x: x / blocks.duration.reshape((-1,) + (1,) * (x.ndim - 1))
-    p_in = mean_interval(rate(blocks.input_work)).half_width if blocks.count else nan
+    p_in = balance_interval(rate(blocks.input_work), rate(blocks.stored_change)).half_width if blocks.count else nan
     hw = np.full(diss.shape, nan)
     if blocks.count:
         per_block = rate(blocks.dissipation)

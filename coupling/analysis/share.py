@@ -28,7 +28,8 @@ part of the collision share still stored as heat; it is not added to the rows.
 Each row has a 95 % half-width (``share_half_width[form]``, ``collision_share_half_width``):
 the delta-method interval of a ratio (coupling.analysis.intervals.ratio_interval) over the
 window's response blocks (coupling.analysis.blocks), every row of a window with the batch size
-of the block supplies. Q_A is known only for the whole window, so the acoustic row's blocks
+of the block supplies less its stored-energy change, whose swings telescope over the window
+(``stored_change``, coupling.analysis.intervals docstring). Q_A is known only for the whole window, so the acoustic row's blocks
 take it in proportion to each block's dissipation: its half-width leaves out how the
 sound-to-dissipation ratio itself varies.
 
@@ -95,12 +96,14 @@ def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
         b_x = blocks.spring_exchange.sum(axis=1)
         b_d = blocks.dissipation.sum(axis=(1, 2))
         denominator = blocks.input_work + (-b_x if x < 0 else 0.0)
-        batch = batch_size(denominator)
-        interval = lambda numerator: ratio_interval(numerator, denominator, size=batch).half_width
+        de = blocks.stored_change  # the input work's stored-energy swings telescope (intervals docstring)
+        batch = batch_size(denominator - de)
+        interval = lambda numerator, holds=False: ratio_interval(
+            numerator, denominator, size=batch, stored_change=de, numerator_holds_stored=holds).half_width
         numerators = {"collision": b_d * keep, "spring_exchange": b_x if x > 0 else np.zeros_like(b_x),
-                      "other": blocks.input_work - b_d - b_x,
                       "acoustic": sound * b_d / d_total if d_total > 0 and np.isfinite(sound) else None}
         hw.update({f: interval(n) for f, n in numerators.items() if n is not None})
+        hw["other"] = interval(blocks.input_work - b_d - b_x, holds=True)  # ΔE + closure
         for i in np.ndindex(*diss.shape):
             hw_mech[i] = interval(blocks.dissipation[(slice(None),) + i] * keep)
     if reason:

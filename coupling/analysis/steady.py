@@ -10,10 +10,15 @@ Response period
 ---------------
 A bed that lifts off every second cycle takes its work in alternate periods (0.72, 0.08,
 0.64, 0.03 W, ...): that is its response, not noise. :func:`response_multiple` groups the
-last ``DETECT_PERIODS`` periods' work by phase k mod m, m = 1..4, and keeps the smallest m
-whose within-phase variance (per degree of freedom) is within ``PHASE_MARGIN`` of the
-smallest over the m tested, provided the phase means differ at significance
-``PHASE_SIGNIFICANCE`` (a one-way F test against m = 1); else m = 1. Every later test works in
+last ``DETECT_PERIODS`` periods' work by phase k mod m, m = 1..4, as nested models: an m
+replaces the one kept so far (starting from 1) where the kept one divides it and its extra
+phase means are significant (F test, p < ``PHASE_SIGNIFICANCE``). A multiple of the true
+period fits as well as the period itself, so each must beat its divisor, not m = 1: tested
+against m = 1 with a 25 % margin on the within-phase variance (the rule before), a period-2
+series of 24 periods came out as period 4 in 7.7 % of 2000 seeds at 5 % scatter, 1.0 % with
+nested tests. The price: a period-4 series (1.6, 0.2, 1.9, 0.3) at 15 % scatter is called
+period 2 in 80 % of seeds (44 % before), an error on the safe side, as blocks of two periods
+of alternating size widen the interval, never narrow it. Every later test works in
 *blocks* of m periods, counted back from the latest period, so that a block is one response.
 
 Transient over
@@ -41,10 +46,14 @@ window a large drift without significance is scatter, which the interval already
 
 Window long enough
 ------------------
-The window's mean input power ⟨P_in⟩ gets a 95 % interval from batch means over its blocks
-(:func:`coupling.analysis.intervals.mean_interval`); an "auto" window stops at the first
+The window's mean input power ⟨P_in⟩ gets a 95 % interval from batch means over its blocks,
+taken through the energy balance (:func:`coupling.analysis.intervals.balance_interval`: the
+blocks' W − ΔE, whose stored-energy swings telescope); an "auto" window stops at the first
 whole block, after at least ``MIN_ANALYSIS_BLOCKS`` blocks, where the half-width over
 |⟨P_in⟩| is at most ``convergence.tolerance``.
+The response period is detected again on the window's latest ``DETECT_PERIODS`` periods as
+the window grows (:meth:`SteadyMonitor.window_done`): a bed may fall into period doubling after
+its transient has ended.
 
 Thresholds, measured
 --------------------
@@ -78,9 +87,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from coupling.analysis.intervals import MIN_BATCHES, mean_interval
+from coupling.analysis.intervals import MIN_BATCHES, balance_interval
 
-__all__ = ["MULTIPLES", "DETECT_PERIODS", "PHASE_SIGNIFICANCE", "PHASE_MARGIN", "TEST_BLOCKS",
+__all__ = ["MULTIPLES", "DETECT_PERIODS", "PHASE_SIGNIFICANCE", "TEST_BLOCKS",
            "STORED_TOLERANCE", "DRIFT_TOLERANCE", "MIN_ANALYSIS_BLOCKS", "DEFAULT_TOLERANCE",
            "min_transient_periods", "min_analysis_periods", "response_multiple", "blocks", "BlockTest",
            "transient_test", "window_test", "Verdict", "verdict", "SteadyMonitor"]
@@ -88,7 +97,6 @@ __all__ = ["MULTIPLES", "DETECT_PERIODS", "PHASE_SIGNIFICANCE", "PHASE_MARGIN", 
 MULTIPLES = (1, 2, 3, 4)      # response periods tested, in drive periods
 DETECT_PERIODS = 24           # the latest periods the response period is detected on
 PHASE_SIGNIFICANCE = 1e-3     # F test p-value below which phase means differ
-PHASE_MARGIN = 0.25           # smallest m with within-phase variance ≤ (1 + margin) × the least
 TEST_BLOCKS = 4               # K: blocks per half of the transient's drift test
 STORED_TOLERANCE = 0.05       # |ΔE_stored| / W_in over the tested blocks
 DRIFT_TOLERANCE = 0.02        # relative change of block-mean power between the halves
@@ -110,35 +118,39 @@ def min_analysis_periods() -> int:
     return MIN_ANALYSIS_BLOCKS * max(MULTIPLES)
 
 
+def _within(w: np.ndarray, m: int) -> float:
+    """Sum of squares of ``w`` about its phase means, phases k mod m (rows: cycles)."""
+    x = w.reshape(-1, m)
+    return float(((x - x.mean(axis=0)) ** 2).sum())
+
+
 def response_multiple(work) -> int:
-    """Response period in drive periods from per-period input work (module docstring)."""
+    """Response period in drive periods from per-period input work (module docstring).
+
+    Nested phase models: starting from m = 1, each m of MULTIPLES that refines the one kept so
+    far (the kept one divides it) replaces it where its extra phase means explain the work
+    significantly better (F test, p < ``PHASE_SIGNIFICANCE``), on the latest periods both
+    models can use. A period-2 bed is then never called period 4 by chance: 4 must beat 2,
+    not just 1."""
     w = np.asarray(work, dtype=float).ravel()[-DETECT_PERIODS:]
     n = w.size
-    best = {}
-    for m in MULTIPLES:
+    kept = 1
+    for m in MULTIPLES[1:]:
+        if m % kept:
+            continue
         use = (n // m) * m
         if use < 2 * m or use - m < 2:
             continue
-        x = w[n - use:].reshape(-1, m)       # rows: cycles, columns: phases
-        within = float(((x - x.mean(axis=0)) ** 2).sum()) / (use - m)
-        best[m] = (within, x)
-    if len(best) < 2:
-        return 1
-    least = min(v[0] for v in best.values())
-    for m in sorted(best):
-        within, x = best[m]
-        if within > (1.0 + PHASE_MARGIN) * least:
+        x = w[n - use:]
+        rss_m, rss_k = _within(x, m), _within(x, kept)
+        gain = rss_k - rss_m
+        if rss_m == 0.0:
+            kept = m if gain > 0.0 else kept
             continue
-        if m == 1:
-            return 1
-        use = x.size
-        between = float((x.shape[0] * (x.mean(axis=0) - x.mean()) ** 2).sum()) / (m - 1)
-        if within == 0.0:
-            return m if between > 0.0 else 1
-        p = float(stats.f.sf(between / within, m - 1, use - m))
-        if p < PHASE_SIGNIFICANCE:
-            return m
-    return 1
+        f = (gain / (m - kept)) / (rss_m / (use - m))
+        if float(stats.f.sf(f, m - kept, use - m)) < PHASE_SIGNIFICANCE:
+            kept = m
+    return kept
 
 
 def blocks(work, stored, m: int):
@@ -252,12 +264,12 @@ class Verdict:
         return self.half_width / abs(self.mean_power) if self.mean_power else math.nan
 
 
-def power_interval(work, m: int, period_time: float):
-    """<P_in> over the whole blocks of m periods and its 95 % interval (coupling.analysis.intervals)."""
-    w = np.asarray(work, dtype=float).ravel()
-    j = w.size // m
-    bw = w[w.size - j * m:].reshape(j, m).sum(axis=1) / (m * period_time)
-    return mean_interval(bw)
+def power_interval(work, stored, m: int, period_time: float):
+    """<P_in> over the whole blocks of m periods and its 95 % interval, through the energy
+    balance (coupling.analysis.intervals.balance_interval)."""
+    bw, be = blocks(work, stored, m)
+    scale = 1.0 / (m * period_time)
+    return balance_interval(bw * scale, np.diff(be) * scale)
 
 
 def verdict(work, stored, period_time: float, *, multiple: int | None = None, tolerance: float = DEFAULT_TOLERANCE,
@@ -273,7 +285,7 @@ def verdict(work, stored, period_time: float, *, multiple: int | None = None, to
     w = np.asarray(work, dtype=float).ravel()
     m = response_multiple(w) if multiple is None else int(multiple)
     wt = window_test(w, stored, m, period_time, stored_tolerance=stored_tolerance, drift_tolerance=drift_tolerance)
-    iv = power_interval(w, m, period_time)
+    iv = power_interval(w, stored, m, period_time)
     rel = iv.relative
     converged = bool(np.isfinite(rel) and rel <= tolerance)
     reasons = []
@@ -310,6 +322,8 @@ class SteadyMonitor:
     ``window_done(work, stored)`` on the window's books so far says whether an auto window may
     stop there."""
 
+    detected_on = 0  # a checkpoint written before this attribute restores without it
+
     def __init__(self, period_time: float, tolerance: float = DEFAULT_TOLERANCE,
                  stored_tolerance: float = STORED_TOLERANCE, drift_tolerance: float = DRIFT_TOLERANCE):
         self.period_time = float(period_time)
@@ -319,6 +333,7 @@ class SteadyMonitor:
         self.work_cumulative: list = []
         self.stored: list = []
         self.multiple = 1
+        self.detected_on = 0      # periods the multiple was detected on (at most DETECT_PERIODS)
         self.transient_over = False
         self.last_test: dict | None = None
         self.relative_half_width = math.nan
@@ -334,6 +349,7 @@ class SteadyMonitor:
         w = self.transient_work
         if w.size >= 2 * MULTIPLES[0]:
             self.multiple = response_multiple(w)
+            self.detected_on = min(w.size, DETECT_PERIODS)
         test = transient_test(w, self.stored, self.multiple, self.period_time,
                               stored_tolerance=self.stored_tolerance, drift_tolerance=self.drift_tolerance)
         self.last_test = test.as_dict()
@@ -347,11 +363,19 @@ class SteadyMonitor:
         """Whether an auto window of these per-period books may stop: whole blocks, at least
         ``min_blocks`` of them, and the interval of <P_in> within the tolerance."""
         w = np.asarray(work, dtype=float).ravel()
-        if len(self.work_cumulative) - 1 < 2 * max(MULTIPLES) and w.size >= 2 * max(MULTIPLES):
-            self.multiple = response_multiple(w)  # a transient too short to tell: the window does
+        # a response detected on fewer than DETECT_PERIODS transient periods is detected again
+        # on the window while the window holds more periods than it was detected on: the
+        # paper's state e on its 17k bed (fast preset) ended its transient after 12 periods,
+        # detected as 1 T; its window's periods are 2 T, and at 1 T the interval of its
+        # 200-period window was 2.1x too wide. Detection stops at DETECT_PERIODS so that it
+        # is not retried (and falsely alarmed) every period of a long window.
+        if (self.detected_on < DETECT_PERIODS and w.size > self.detected_on
+                and w.size >= 2 * max(MULTIPLES)):
+            self.multiple = response_multiple(w)
+            self.detected_on = min(w.size, DETECT_PERIODS)
         m = self.multiple
         if w.size % m or w.size // m < min_blocks:
             return False
-        rel = power_interval(w, m, self.period_time).relative
+        rel = power_interval(w, stored, m, self.period_time).relative
         self.relative_half_width = float(rel)
         return bool(np.isfinite(rel) and rel <= self.tolerance)

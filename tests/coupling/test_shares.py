@@ -12,7 +12,7 @@ from coupling.analysis.share import FORMS, with_share
 from dem.ledger import CONTACTS, MECHANISMS
 
 # true split of the energy supplied per block: collision by (mechanism, contact), other (mean 0 +
-# noise: stored-energy change), and 1.7 % of the supply released by the springs (as in states c-e)
+# noise: stored-energy change of a bounded stored energy), and 1.7 % of the supply released by the springs (as in states c-e)
 SPLIT = np.array([[0.40, 0.15], [0.02, 0.01], [0.25, 0.10], [0.04, 0.03]])
 RELEASE = 0.017
 
@@ -22,7 +22,11 @@ def synthetic(seed, n_blocks=20, *, sound=0.0, spread=0.08):
     rng = np.random.default_rng(seed)
     supplied = 1e-3 * (1.0 + spread * rng.standard_normal(n_blocks))        # J per block
     diss = supplied[:, None, None] * SPLIT * (1.0 + 0.05 * rng.standard_normal((n_blocks, 4, 2)))
-    stored = 1e-3 * 0.02 * rng.standard_normal(n_blocks)
+    # a steady bed's stored energy fluctuates about its mean, bounded (measured on the 17k bed in
+    # state e: the spread of E_end - E_start does not grow with the window), so its block changes
+    # are differences of one stationary series and telescope; 2 % of a block's supply each
+    level = 1e-3 * 0.02 / np.sqrt(2.0) * rng.standard_normal(n_blocks + 1)
+    stored = np.diff(level)
     exchange = np.stack([-RELEASE * supplied, np.zeros(n_blocks)], axis=1)   # released, pp contacts
     w_in = diss.sum(axis=(1, 2)) + stored + exchange.sum(axis=1)          # the balance, r = 0
     blocks = Blocks(1, np.full(n_blocks, 0.01), w_in, diss, exchange, stored)
@@ -97,10 +101,14 @@ def test_power_half_widths_are_those_of_the_block_means():
     e, blocks = synthetic(3)
     out = with_power_intervals(e, blocks)
     p = blocks.input_work / blocks.duration
+    q = blocks.stored_change / blocks.duration
     from scipy import stats
-    # 20 blocks of independent noise: batches of one block (the lag-1 test passes), t(0.975, 19) s/√20
-    expect = stats.t.ppf(0.975, 19) * p.std(ddof=1) / np.sqrt(p.size)
-    assert float(out.input_power_half_width) == pytest.approx(expect, rel=1e-9)
+    # 20 blocks of independent noise: batches of one block (the lag-1 test passes); the blocks'
+    # W - ΔE give t(0.975, 19) s/√20, and the telescoped end points t √2 s_E / 20 beside it
+    t = stats.t.ppf(0.975, 19)
+    inner = t * (p - q).std(ddof=1) / np.sqrt(p.size)
+    ends = t * np.sqrt(2.0) * np.concatenate([[0.0], np.cumsum(q)]).std(ddof=1) / p.size
+    assert float(out.input_power_half_width) == pytest.approx(np.hypot(inner, ends), rel=1e-9)
     assert out.input_power.attrs["ancillary_variables"] == "input_power_half_width"
     assert out.dissipation_power.dims == ("mechanism", "contact")
     np.testing.assert_allclose(out.dissipation_power.values, e.dissipation.values / 0.2, rtol=1e-14)

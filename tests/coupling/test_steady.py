@@ -152,3 +152,27 @@ def test_case_keys_carry_the_module_thresholds():
     assert c["drift_tolerance"].default == S.DRIFT_TOLERANCE
     assert MIN_AUTO_TRANSIENT == S.min_transient_periods() == c["max_transient_periods"].ge
     assert MIN_AUTO_ANALYSIS == S.min_analysis_periods() == c["max_analysis_periods"].ge
+
+
+def test_the_balance_interval_covers_and_is_narrower_where_stored_energy_swings():
+    """A lifting bed: per-block dissipation with 5 % scatter, and a stored energy at the block
+    boundaries that swings by 30 % of a block's work about a fixed mean (bounded, as measured on
+    the 17k bed in state e). W_j = D_j + ΔE_j. Over 400 seeds of 40 blocks the balance interval
+    covers the true mean power in 95 % ± 3 binomial standard deviations (91.7-98.3 %) and is
+    at least 3x narrower than batch means over W_j (which still cover, too widely: ≥ 99 %)."""
+    from coupling.analysis.intervals import balance_interval, mean_interval
+    covered, wide_covered, ratio = 0, 0, []
+    seeds, n, p = 400, 40, 1.0
+    for seed in range(seeds):
+        rng = np.random.default_rng(1000 + seed)
+        d = p * (1.0 + 0.05 * rng.standard_normal(n))
+        e = 0.3 * p * rng.standard_normal(n + 1)
+        w = d + np.diff(e)
+        iv, wide = balance_interval(w, np.diff(e)), mean_interval(w)
+        assert iv.mean == pytest.approx(w.mean(), rel=1e-14)
+        covered += abs(iv.mean - p) <= iv.half_width
+        wide_covered += abs(wide.mean - p) <= wide.half_width
+        ratio.append(wide.half_width / iv.half_width)
+    assert 0.917 <= covered / seeds <= 0.983, covered / seeds
+    assert wide_covered / seeds >= 0.99
+    assert np.median(ratio) >= 3.0, np.median(ratio)

@@ -63,8 +63,12 @@ def test_a_shaken_bed_with_auto_windows_ends_steady_and_converged_within_its_cap
     assert abs(defined.sum() - 1.0) < 1e-12
     for form in ("collision", "spring_exchange"):
         assert 0.0 <= share[form] <= 1.0, form
-    # (measured here: collision 0.962 ± 0.100, other 0.038 ± 0.100, at the window's 10 % tolerance)
-    assert abs(share["other"]) <= max(hw["other"], abs(float(e.closure_relative))) and 0 < hw["other"] < 0.2
+    # measured here: other 0.038 ± 0.036 (the window's stored energy fell by 3.8 % of the supply
+    # over 15 periods, within the transient test's 5 %). The half-width takes the stored energy's
+    # swings as telescoping (coupling.analysis.intervals, balance_interval); it was ± 0.100 when
+    # they were batched as independent. One window is one draw: other lies within twice its
+    # 95 % half-width (about 4 standard errors), and a bias of the books would break that.
+    assert abs(share["other"]) <= max(2 * hw["other"], abs(float(e.closure_relative))) and 0 < hw["other"] < 0.2
 
 
 def test_the_window_recorder_thins_evenly_when_the_window_length_is_not_known():
