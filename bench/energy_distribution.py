@@ -1,21 +1,30 @@
 """Where the shaker's energy goes in the paper's five states: the full answer, all three physics.
 
-    python bench/energy_distribution.py [--runs a:fast:10:10,b:standard:5:10,...]
+    python bench/energy_distribution.py [--runs e:fast:auto:auto,a:standard:5:10,...] [--ingest DIR ...]
 
 Each run is STATE:FIDELITY:TRANSIENT:ANALYSIS on the case file cases/state_*.toml (557 g of
-2 mm steel balls, 17,048 particles, the paper's cup) with physics dem + thermal + acoustic.
-Finished runs are reused (their manifest must match). Writes docs/energy_distribution.md
-(the energy distribution with 95 % intervals, the paper's ratios, inputs, sound by band, heat,
-costs) and the README's energy-distribution table between its markers. A window without a
-distribution (not steady, or no input work) shows its shares as "n/a" and its share_reason.
+2 mm steel balls, 17,048 particles, the paper's cup) with physics dem + thermal + acoustic;
+TRANSIENT and ANALYSIS are period counts or ``auto`` (until steady, and until the 95 %
+interval of <P_in> is within ``convergence.tolerance``). ``--ingest DIR`` takes a finished
+run folder made elsewhere (``graindamp run`` of a state case, on another machine or in another
+session) instead of running it; its case must be that state's file at some fidelity.
+
+Every run leaves one small result file, bench/results/energy_distribution/STATE_FIDELITY_T_A.json
+(the numbers this page shows, with the date, machine and commit it was measured on), which is
+committed: the page is rebuilt from every result file there, so a study spread over sessions
+resumes from committed state, and a run repeated at a new commit replaces its row. Writes
+docs/energy_distribution.md and the README's energy-distribution table between its markers.
+A window without a distribution (not steady, or no input work) shows its shares as "n/a" and
+its share_reason.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import json
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +33,7 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench._provenance import commit, machine, stamp  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
 
@@ -31,172 +41,251 @@ CASES = {"a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_
          "d": "state_d_strong", "e": "state_e_gas_like"}
 PAPER = {"a": "solid-like", "b": "micro-vibration", "c": "intermediate", "d": "strong", "e": "gas-like"}
 OUT = ROOT / "out" / "energy_distribution"
+RESULTS = ROOT / "bench" / "results" / "energy_distribution"
 DOC = ROOT / "docs" / "energy_distribution.md"
 README = ROOT / "README.md"
 MARK = ("<!-- energy-distribution:begin -->", "<!-- energy-distribution:end -->")
-DEFAULT_RUNS = "a:fast:10:10,b:fast:10:10,c:fast:10:10,d:fast:10:10,e:fast:10:10"  # standard: hours per state here
-
-
-def run(key, fidelity, transient, analysis):
-    case = load_case(ROOT / "cases" / f"{CASES[key]}.toml",
-                     [f'case.fidelity="{fidelity}"', f"drive.transient_periods={transient}",
-                      f"drive.analysis_periods={analysis}", 'case.physics=["dem", "thermal", "acoustic"]'])
-    out = OUT / f"{key}_{fidelity}_{transient}_{analysis}"
-    d = out / case.name
-    mf = d / "manifest.json"
-    if mf.exists():
-        m = json.loads(mf.read_text())
-        if m.get("status") == "ok" and recorded_case_matches(m.get("case"), case):
-            return xr.load_dataset(d / "energy.nc"), xr.load_dataset(d / "acoustic.nc"), m
-    r = run_case(case, out, progress=False, resume=True)
-    print(f"{key} {fidelity}: {r.manifest['wall_time']['total']:.0f} s", flush=True)
-    return r.energy, xr.load_dataset(r.directory / "acoustic.nc"), r.manifest
-
-
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", default=DEFAULT_RUNS)
-    args = ap.parse_args(argv)
-    rows = []
-    for spec in args.runs.split(","):
-        key, fidelity, transient, analysis = spec.split(":")
-        e, a, m = run(key, fidelity, int(transient), int(analysis))
-        rows.append((key, fidelity, int(transient), int(analysis), e, a, m))
-    write(rows)
-
-
+DEFAULT_RUNS = "e:fast:auto:auto"
 RANK = {"fast": 0, "standard": 1, "reference": 2}
+FORMS = ("collision", "acoustic", "spring_exchange", "other")
+PHYSICS = 'case.physics=["dem", "thermal", "acoustic"]'
 
 
-def fidelity_comparison(rows):
-    """States run at fast and at a higher fidelity: what the fast preset gets wrong."""
-    by = {}
-    for key, fid, tr, an, e, a, m in rows:
-        by.setdefault(key, {})[fid] = (tr, an, e, a)
-    out, dlw, ratio, names = [], [], [], []
-    for key, runs in by.items():
-        hi = max(runs, key=RANK.get)
-        if "fast" not in runs or hi == "fast":
-            continue
-        (tf, af, ef, acf), (th, ah, eh, ach) = runs["fast"], runs[hi]
-        ledger = lambda e, f: float(e.thermal_share) if f == "thermal" else float(e.share.sel(form=f))
-        lw = lambda ac: 10 * np.log10(float(ac.band_power.sum()) / 1e-12)
-        steady = all(float(x.input_work) > 0 and abs(float(x.stored_energy_change) / float(x.input_work)) < 0.2
-                     for x in (ef, eh))
-        if steady:  # where the bed still gives back stored energy, power ratios say nothing
-            dlw.append(lw(acf) - lw(ach))
-            ratio.append(float(ef.input_power) / float(eh.input_power))
-            names.append(key)
-        out.append(f"| {key} | fast ({tf}+{af}) against {hi} ({th}+{ah}) | "
-                   f"{float(ef.input_power) / float(eh.input_power):.3g} | "
-                   + " | ".join(f"{100 * (ledger(ef, f) - ledger(eh, f)):+.3g}" for f in ("collision", "acoustic", "thermal"))
-                   + f" | {lw(acf) - lw(ach):+.2g} | {float(ef.heat_stored) / float(eh.heat_stored):.3g} |")
-    if not out:
-        return []
-    lines = ["## What the fast preset gets wrong", "",
-            "States run at both fidelities: the fast preset's figure over (ratios) or minus (points, dB) "
-            "the higher fidelity's. Different window lengths are compared as powers (input power, L_W) "
-            "and fractions (shares), not totals.", "",
-            "| state | runs | input power ratio | ledger collision (pp) | ledger acoustic (pp) | "
-            "ledger thermal (pp) | L_W (dB) | heat stored ratio |",
-            "|---|---|---:|---:|---:|---:|---:|---:|", *out, ""]
-    if not names:
-        return lines
-    return lines + [
-            f"Over the states whose windows are near steady in both runs ({', '.join(names)}: input work "
-            f"positive, stored energy change under 20 % of it) the fast preset's input power is "
-            f"{min(ratio):.3g}–{max(ratio):.3g} times the "
-            f"higher fidelity's and its sound power level {min(dlw):+.2g} to {max(dlw):+.2g} dB off. The "
-            "sound stage compresses softened impacts back to their Hertz durations (a single impact's band "
-            "energies to 2 %, tests/coupling/test_sound.py) and keeps the loads of balls held against the "
-            "walls on the real clock (coupling.stages.wall_events); compressing those loads too had put the fast "
-            "preset 7 dB high (docs/held_contacts.md). Use fast for a first look at the motion, the heat "
-            "and the sound; quote standard fidelity's sound levels.", ""]
+def _window(value: str) -> str:
+    return '"auto"' if value == "auto" else str(int(value))
 
 
-def pct(x):
-    return "n/a" if not np.isfinite(x) else f"{100 * x:.3g} %"
+def state_case(key, fidelity, transient, analysis):
+    return load_case(ROOT / "cases" / f"{CASES[key]}.toml",
+                     [f'case.fidelity="{fidelity}"', f"drive.transient_periods={_window(transient)}",
+                      f"drive.analysis_periods={_window(analysis)}", PHYSICS])
 
 
-def pm(e, form):
+def _get(ds: xr.Dataset, name: str, default=np.nan):
+    """A number or string written as a variable or (older outputs) a global attribute."""
+    if name in ds.variables:
+        v = ds[name].values
+        return v.item() if v.ndim == 0 else v
+    return ds.attrs.get(name, default)
+
+
+def result(d: Path, key: str, label: str, ingested: str | None = None) -> dict:
+    """The numbers this page shows, from a finished run folder (``ingested``: the commit that
+    made a folder run elsewhere, as its maker states it)."""
+    e, a = xr.load_dataset(d / "energy.nc"), xr.load_dataset(d / "acoustic.nc")
+    m = json.loads((d / "manifest.json").read_text())
+    be = a.band_energy
+    total = float(be.sum())
+    share = {f: float(e.share.sel(form=f)) for f in FORMS}
+    half = {f: float(e.share_half_width.sel(form=f)) for f in FORMS}
+    w_in = float(e.input_work)
+    return {
+        "state": key, "run": label, "fidelity": m["case"]["fidelity"],
+        "drive": [m["case"]["drive"]["frequency"], m["case"]["drive"]["gamma"]],
+        "label": str(_get(e, "vibration_state", "?")),
+        "steady": int(_get(e, "steady", 0)), "converged": int(_get(e, "converged", 0)),
+        "reason": str(_get(e, "steady_reason", "")), "share_reason": str(e.attrs.get("share_reason", "")),
+        "transient_periods": int(_get(e, "transient_periods", -1)),
+        "analysis_periods": int(_get(e, "analysis_periods", -1)),
+        "response_multiple": int(_get(e, "response_period_multiple", 0)),
+        "input_power": float(e.input_power), "input_power_half_width": float(_get(e, "input_power_half_width")),
+        "input_power_eq15": float(e.input_power_eq15), "share": share, "share_half_width": half,
+        "thermal_share": float(_get(e, "thermal_share")), "thermal_time_constant": float(_get(e, "thermal_time_constant")),
+        "closure_relative": float(e.closure_relative), "loss_factor": float(_get(e, "loss_factor")),
+        "paper_acoustic_ratio": float(_get(e, "paper_acoustic_ratio")),
+        "paper_thermal_ratio": float(_get(e, "paper_thermal_ratio")),
+        "paper_input_over_work": float(e.input_energy_paper) / w_in if w_in else np.nan,
+        "stored_over_work": float(e.stored_energy_change) / w_in if w_in else np.nan,
+        "sound_audible": float(be.isel(band=1).sum()), "sound_20_50k": float(be.isel(band=2).sum()),
+        "sound_above_50k": float(be.isel(band=3).sum()),
+        "wall_share_of_sound": float(be.sel(path="wall").sum()) / total if total > 0 else np.nan,
+        "sound_power_level": 10 * np.log10(float(a.band_power.sum()) / 1e-12) if total > 0 else np.nan,
+        "heat_stored": float(_get(e, "heat_stored")),
+        "wall_time": m["wall_time"], "cpu_time": m.get("cpu_time", {}),
+        # the run folder's own time and this checkout's commit and machine: the manifest
+        # records neither; an ingested run says so
+        "measured": {"date": _date(d / "manifest.json"), "machine": machine() if ingested is None else "not recorded (ingested)",
+                     "commit": commit() if ingested is None else ingested},
+    }
+
+
+def _date(path: Path) -> str:
+    import datetime
+    return datetime.datetime.fromtimestamp(path.stat().st_mtime, datetime.timezone.utc).date().isoformat()
+
+
+def save(res: dict) -> Path:
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / f"{res['state']}_{res['run']}.json"
+    fd, tmp = tempfile.mkstemp(dir=RESULTS, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(res, f, indent=1, default=float)
+    os.replace(tmp, path)
+    return path
+
+
+def run(key, fidelity, transient, analysis) -> dict:
+    case = state_case(key, fidelity, transient, analysis)
+    label = f"{fidelity}_{transient}_{analysis}"
+    d = OUT / f"{key}_{label}" / case.name
+    mf = d / "manifest.json"
+    if not (mf.exists() and json.loads(mf.read_text()).get("status") == "ok"
+            and recorded_case_matches(json.loads(mf.read_text()).get("case"), case)):
+        r = run_case(case, d.parent, progress=False, resume=True)
+        print(f"{key} {label}: {r.manifest['wall_time']['total']:.0f} s", flush=True)
+    return result(d, key, label)
+
+
+def ingest(directory: Path, made_at: str | None = None) -> dict:
+    """A finished run folder of a state case, made elsewhere: its result, after checking that
+    it is that state's case file (with physics dem + thermal + acoustic) at its fidelity."""
+    m = json.loads((directory / "manifest.json").read_text())
+    if m.get("status") != "ok":
+        raise SystemExit(f"--ingest {directory}: the run did not finish (status {m.get('status')!r})")
+    rec = m["case"]
+    drive = rec["drive"]
+    key = next((k for k, name in CASES.items() if rec["name"].startswith(name)), None)
+    window = lambda v: "auto" if isinstance(v, str) else str(v)
+    label_t, label_a = window(drive.get("transient_periods")), window(drive.get("analysis_periods"))
+    for k in ([key] if key else CASES):
+        case = state_case(k, rec["fidelity"], label_t, label_a)
+        if _same_but_name(rec, case):
+            return result(directory, k, f"{rec['fidelity']}_{label_t}_{label_a}",
+                          ingested=f"{made_at or 'unknown'} (ingested)")
+    raise SystemExit(f"--ingest {directory}: its case is not one of cases/state_*.toml with physics "
+                     "dem + thermal + acoustic at its fidelity and windows")
+
+
+def _same_but_name(rec: dict, case) -> bool:
+    """recorded_case_matches, with the case name (which --name changes) set aside."""
+    rec = dict(rec, name=case.name)
+    return recorded_case_matches(rec, case)
+
+
+def load_results() -> list[dict]:
+    rows = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
+    return sorted(rows, key=lambda r: (r["state"], RANK.get(r["fidelity"], 9), r["run"]))
+
+
+def pct(x, digits=3):
+    return "n/a" if x is None or not np.isfinite(x) else f"{100 * x:.{digits}g} %"
+
+
+def pm(r, form):
     """A share with its 95 % half-width, or 'n/a' where the window has no distribution."""
-    v, h = float(e.share.sel(form=form)), float(e.share_half_width.sel(form=form))
+    v, h = r["share"][form], r["share_half_width"][form]
     if not np.isfinite(v):
         return "n/a"
     return f"{100 * v:.3g} ± {100 * h:.2g} %" if np.isfinite(h) else pct(v)
 
 
-FORMS = ("collision", "acoustic", "spring_exchange", "other")
+def periods(r) -> str:
+    return f"{r['transient_periods']}+{r['analysis_periods']}"
+
+
+def power(r) -> str:
+    p, h = r["input_power"], r["input_power_half_width"]
+    return f"{p:.4g} ± {h:.2g} W ({pct(h / abs(p), 2)})" if np.isfinite(h) and p else f"{p:.4g} W"
+
+
+def verdict(r) -> str:
+    return ("converged" if r["converged"] else "steady") if r["steady"] else "not steady"
+
+
+def cost(r) -> tuple[float, float]:
+    return sum(r["cpu_time"].values()), r["wall_time"]["total"]
+
+
+def fidelity_comparison(rows):
+    """States run at fast and at a higher fidelity: what the fast preset gets wrong."""
+    by = {}
+    for r in rows:
+        by.setdefault(r["state"], {})[r["fidelity"]] = r
+    out = []
+    for key, runs in by.items():
+        hi = max(runs, key=RANK.get)
+        if "fast" not in runs or hi == "fast":
+            continue
+        f, h = runs["fast"], runs[hi]
+        both = f["steady"] and h["steady"]
+        diff = lambda form: (f"{100 * (f['share'][form] - h['share'][form]):+.3g}" if both else "n/a")
+        out.append(f"| {key} | fast ({periods(f)}) against {hi} ({periods(h)}) | "
+                   f"{f['input_power'] / h['input_power']:.3g} | {diff('collision')} | {diff('acoustic')} | "
+                   f"{f['sound_power_level'] - h['sound_power_level']:+.2g} | "
+                   f"{f['heat_stored'] / h['heat_stored']:.3g} | {'yes' if both else 'no'} |")
+    if not out:
+        return []
+    return ["## What the fast preset gets wrong", "",
+            "States run at both fidelities: the fast preset's figure over (ratios) or minus (points, dB) the "
+            "higher fidelity's; share differences only where both windows are steady.", "",
+            "| state | runs | input power ratio | collision (pp) | acoustic (pp) | L_W (dB) | heat stored ratio | "
+            "both steady |", "|---|---|---:|---:|---:|---:|---:|---|", *out, ""]
 
 
 def write(rows):
-    share_head = ("| state | drive | fidelity (periods) | label | steady | collision | acoustic | spring exchange | "
-                  "other | thermal (of collision) | closure | note |\n"
-                  "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---|")
-    share_lines, ratio_lines = [], []
-    for key, fid, tr, an, e, a, m in rows:
-        case = m["case"]
-        drive = f"{case['drive']['frequency']:g} Hz, Γ {case['drive']['gamma']:.3g}"
-        reason = e.attrs.get("share_reason", "")
-        share_lines.append(f"| {key} ({PAPER[key]}) | {drive} | {fid} ({tr}+{an}) | "
-                           f"{e.attrs.get('vibration_state', '?')} | {'yes' if e.attrs.get('steady') else 'no'} | "
-                           + " | ".join(pm(e, f) for f in FORMS)
-                           + f" | {pct(float(e.thermal_share))} | {float(e.closure_relative):.1e} | "
-                           + (reason.replace('|', '/') if reason else "") + " |")
-        ratio_lines.append(f"| {key} | {fid} ({tr}+{an}) | {float(e.loss_factor):.3g} | "
-                           f"{float(e.paper_acoustic_ratio):.3g} | {float(e.paper_thermal_ratio):.3g} | "
-                           f"{float(e.input_energy_paper) / float(e.input_work):.3g} |")
+    share_head = ("| state | drive | fidelity (periods) | input power | windows | collision | acoustic | "
+                  "spring exchange | other | thermal (of collision) | closure | cost (CPU s) | note |\n"
+                  "|---|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---|")
+    share_lines = []
+    for r in rows:
+        f, g = r["drive"]
+        note = r["share_reason"] or (r["reason"] if not r["converged"] else "")
+        share_lines.append(
+            f"| {r['state']} ({PAPER[r['state']]}) | {f:g} Hz, Γ {g:.3g} | {r['fidelity']} ({periods(r)}) | "
+            f"{power(r)} | {verdict(r)}, {r['response_multiple']} T | " + " | ".join(pm(r, x) for x in FORMS)
+            + f" | {pct(r['thermal_share'])} | {r['closure_relative']:.1e} | {cost(r)[0]:.0f} | "
+            + note.replace("|", "/") + " |")
+    missing = [k for k in CASES if k not in {r["state"] for r in rows}]
+    measured = sorted({(r["measured"]["date"], r["measured"]["commit"]) for r in rows})
     lines = [
         "# Energy distribution of the paper's five states",
         "",
-        f"Measured by `bench/energy_distribution.py` on {datetime.date.today().isoformat()} (2-core CPU, no GPU): "
-        "cases/state_*.toml, 557 g of 2 mm steel balls (17,048) in the paper's closed PMMA cup, physics dem + "
-        "thermal + acoustic, 2 h of heat. Fidelity and periods per row as given (the case files ask for "
-        "standard with 20 + 20 periods, which takes hours per state here: see docs/performance.md).",
+        stamp("bench/energy_distribution.py") + " The rows are rebuilt from the committed result files "
+        "in bench/results/energy_distribution/, each measured on: "
+        + "; ".join(f"{d} at {c}" for d, c in measured) + " (per row in its file).",
+        "",
+        "cases/state_*.toml: 557 g of 2 mm steel balls (17,048) in the paper's closed PMMA cup, physics dem + "
+        "thermal + acoustic, 2 h of heat. Periods are transient + analysis; `auto` windows run until the bed "
+        "is steady and then until the 95 % interval of ⟨P_in⟩ is within 2 % (docs/physics.md, \"Steady state, "
+        "detected\"). `windows` says whether the window was steady and converged, and its response period.",
         "",
         "The energy distribution (docs/physics.md §7, `coupling/analysis/share.py`): shares of the energy "
         "supplied (input work + energy released by the tangential springs), ± the 95 % half-width from batch "
         "means over response blocks; the rows sum to 1, `other` holds the stored-energy change and the closure "
         "residual (closure column: residual / input work). Thermal is the part of collision still stored as "
         "heat after 2 h (heat_stored / heat_generated), not a row. A window that is not steady, or whose input "
-        "work is ≤ 0, has no distribution: n/a, with the reason in the note.",
+        "work is ≤ 0, has no distribution: n/a, with the reason in the note. Cost: CPU seconds of the DEM, "
+        "sound and heat stages (settling excluded: beds are cached).",
         "",
         share_head, *share_lines, "",
+    ]
+    if missing:
+        lines += [f"Not run at any recorded commit: state{'s' if len(missing) > 1 else ''} "
+                  f"{', '.join(missing)}.", ""]
+    lines += [
         "## The paper's ratios", "",
         "cot φ (eq. 19, a loss factor that depends on the container mass), Q_A/Q (eq. 28) and Q_H/Q (eq. 36) "
         "against the paper's eq. 38 Q: ratios, not a distribution (`coupling/analysis/paper_ratios.py`).", "",
         "| state | fidelity (periods) | cot φ | Q_A / Q | Q_H / Q | Q / W_in |",
-        "|---|---|---:|---:|---:|---:|", *ratio_lines, "",
+        "|---|---|---:|---:|---:|---:|",
+        *(f"| {r['state']} | {r['fidelity']} ({periods(r)}) | {r['loss_factor']:.3g} | "
+          f"{r['paper_acoustic_ratio']:.3g} | {r['paper_thermal_ratio']:.3g} | {r['paper_input_over_work']:.3g} |"
+          for r in rows), "",
         "## Inputs, sound and heat", "",
-        "| state | fidelity | input power (W) | eq. 15 (W) | Q eq. 38 / W_in | stored change / W_in | closure | sound, audible (J) | "
+        "| state | fidelity (periods) | input power (W) | eq. 15 (W) | stored change / W_in | sound, audible (J) | "
         "20-50 kHz (J) | > 50 kHz (J) | wall path share of sound | L_W (dB) | heat stored 2 h (J) | "
-        "wall time (s) | CPU (s) |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "container τ (s) | wall time (s) | CPU (s) | measured |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        *(f"| {r['state']} | {r['fidelity']} ({periods(r)}) | {r['input_power']:.4g} | {r['input_power_eq15']:.4g} | "
+          f"{r['stored_over_work']:.3g} | {r['sound_audible']:.3g} | {r['sound_20_50k']:.3g} | "
+          f"{r['sound_above_50k']:.3g} | {pct(r['wall_share_of_sound'])} | {r['sound_power_level']:.1f} | "
+          f"{r['heat_stored']:.4g} | {r['thermal_time_constant']:.0f} | {cost(r)[1]:.0f} | {cost(r)[0]:.0f} | "
+          f"{r['measured']['date']}, {r['measured']['commit']} |" for r in rows), "",
+        "Sound energies are over the analysis window, radiated to the room (particles path through the "
+        "wall's mass law, wall path from the plate model); `acoustic.nc` holds the spectra, L_W per band and "
+        "path, and the microphone levels. Wall times are on a shared machine; CPU times are what the run "
+        "itself cost.", "",
     ]
-    for key, fid, tr, an, e, a, m in rows:
-        be = a.band_energy
-        total = float(be.sum())
-        wall_share = float(be.sel(path="wall").sum()) / total if total > 0 else np.nan
-        lw = 10 * np.log10(float(a.band_power.sum()) / 1e-12) if total > 0 else np.nan
-        cpu = sum(m.get("cpu_time", {}).values())
-        lines.append(
-            f"| {key} | {fid} | {float(e.input_power):.4g} | {float(e.input_power_eq15):.4g} | "
-            f"{float(e.input_energy_paper) / float(e.input_work):.3g} | "
-            f"{float(e.stored_energy_change) / float(e.input_work):.3g} | {float(e.closure_relative):.1e} | "
-            f"{float(be.isel(band=1).sum()):.3g} | {float(be.isel(band=2).sum()):.3g} | {float(be.isel(band=3).sum()):.3g} | "
-            f"{pct(wall_share)} | {lw:.1f} | {float(e.heat_stored):.4g} | {m['wall_time']['total']:.0f} | {cpu:.0f} |")
-    ratios = [float(e.input_energy_paper) / float(e.input_work) for *_, e, a, m in rows]
-    lines += ["", f"The paper's input energy Q (eq. 38, ½ m v̄² per period) is {min(ratios):.2g}–{max(ratios):.2g} "
-              "times the work the container really does on the bed (column `Q eq. 38 / W_in`), so the paper's "
-              "ratios against it can exceed 1 or go negative; the distribution is taken over the true energy "
-              "supplied. A negative cot φ is a negative loss factor (state b at fast fidelity: softened contacts "
-              "resonate near 250 Hz, docs/fidelity.md).",
-              "", "`stored change / W_in` < 0 means the bed gave back stored energy over the window (it was still "
-              "compacting or losing the energy of the transient); such a window is not a steady state and its "
-              "shares are n/a. Longer transients fix it at a price (docs/performance.md).", "",
-              "Sound energies are over the analysis window, radiated to the room (particles path "
-              "through the wall's mass law, wall path from the plate model); `acoustic.nc` holds the "
-              "spectra, L_W per band and path, and the microphone levels.", ""]
     lines += fidelity_comparison(rows)
     DOC.write_text("\n".join(lines) + "\n")
     if README.exists():
@@ -205,13 +294,28 @@ def write(rows):
             head, rest = text.split(MARK[0], 1)
             _, tail = rest.split(MARK[1], 1)
             best = {}
-            for k, row in enumerate(rows):  # the README shows each state at its highest fidelity
-                if row[0] not in best or RANK[row[1]] > RANK[rows[best[row[0]]][1]]:
-                    best[row[0]] = k
-            keep = [best[k] for k in sorted(best)]
-            table = "\n".join([share_head, *(share_lines[k] for k in keep)])
+            for k, r in enumerate(rows):  # the README shows each state at its best run
+                score = (r["steady"] + r["converged"], RANK.get(r["fidelity"], 0))
+                if r["state"] not in best or score > best[r["state"]][0]:
+                    best[r["state"]] = (score, k)
+            table = "\n".join([share_head, *(share_lines[best[s][1]] for s in sorted(best))])
             README.write_text(head + MARK[0] + "\n" + table + "\n" + MARK[1] + tail)
     print(DOC.read_text())
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", default=DEFAULT_RUNS, help="comma-separated STATE:FIDELITY:TRANSIENT:ANALYSIS "
+                    "('' to run nothing and rebuild the page from the result files)")
+    ap.add_argument("--ingest", nargs="*", default=[], type=Path, help="finished run folders of state cases")
+    ap.add_argument("--made-at", help="the commit the ingested folders were run at (the manifest does not say)")
+    args = ap.parse_args(argv)
+    for spec in filter(None, args.runs.split(",")):
+        key, fidelity, transient, analysis = spec.split(":")
+        save(run(key, fidelity, transient, analysis))
+    for d in args.ingest:
+        print("ingested", save(ingest(d, args.made_at)))
+    write(load_results())
 
 
 if __name__ == "__main__":
