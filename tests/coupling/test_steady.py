@@ -176,3 +176,26 @@ def test_the_balance_interval_covers_and_is_narrower_where_stored_energy_swings(
     assert 0.917 <= covered / seeds <= 0.983, covered / seeds
     assert wide_covered / seeds >= 0.99
     assert np.median(ratio) >= 3.0, np.median(ratio)
+
+
+def test_a_bed_that_falls_into_period_doubling_after_a_short_transient_is_judged_in_blocks_of_two():
+    """State e on its 17k bed: 12 transient periods said 1 T, its window alternated. The
+    window detects 2 T once it holds more periods than the transient did, and stops
+    re-detecting at DETECT_PERIODS; at 2 T the interval is narrower than at 1 T."""
+    rng = np.random.default_rng(7)
+    mon = S.SteadyMonitor(T, 1e-9)  # a tolerance no window meets: it never stops
+    wc = 0.0
+    for k in range(12):
+        mon.add_transient(wc, 0.05)
+        wc += P_INF * T * (1.0 + 0.05 * rng.standard_normal())
+    assert mon.multiple == 1 and mon.detected_on == 11
+    n = 60
+    w = P_INF * T * (1.0 + 0.05 * rng.standard_normal(n)) * np.tile([1.8, 0.2], n // 2)
+    e = 0.05 + 5e-5 * rng.standard_normal(n + 1)
+    seen = []
+    for j in range(1, n + 1):
+        mon.window_done(w[:j], e[:j + 1])
+        seen.append((j, mon.multiple, mon.detected_on))
+    assert all(m == 2 for j, m, _ in seen if j >= 12)
+    assert all(d == S.DETECT_PERIODS for j, _, d in seen if j >= S.DETECT_PERIODS)
+    assert S.power_interval(w, e, 2, T).half_width < 0.5 * S.power_interval(w, e, 1, T).half_width
