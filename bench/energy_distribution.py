@@ -176,7 +176,7 @@ def pm(r, form):
     v, h = r["share"][form], r["share_half_width"][form]
     if not np.isfinite(v):
         return "n/a"
-    return f"{100 * v:.3g} ± {100 * h:.2g} %" if np.isfinite(h) else pct(v)
+    return f"{100 * v:.4g} ± {100 * h:.2g} %" if np.isfinite(h) else pct(v, 4)
 
 
 def periods(r) -> str:
@@ -260,8 +260,9 @@ def write(rows):
         share_head, *share_lines, "",
     ]
     if missing:
-        lines += [f"Not run at any recorded commit: state{'s' if len(missing) > 1 else ''} "
-                  f"{', '.join(missing)}.", ""]
+        lines += [f"No result file yet for state{'s' if len(missing) > 1 else ''} {', '.join(missing)}: "
+                  "run them with `--runs STATE:FIDELITY:auto:auto` (results are kept per run, so a study can "
+                  "be spread over sessions).", ""]
     lines += [
         "## The paper's ratios", "",
         "cot φ (eq. 19, a loss factor that depends on the container mass), Q_A/Q (eq. 28) and Q_H/Q (eq. 36) "
