@@ -1,15 +1,31 @@
-"""DEM throughput: particle-steps per second, split by stage, and its growth with N.
+"""DEM throughput: graindamp against LIGGGHTS 3.8 on the same scenes, then graindamp's stages and threads.
 
-Scene (issue 2): a settled 2 mm, 557 g steel bed (17,048 particles) in the paper's container,
-shaken at 100 Hz, Γ = 6, dt = 1e-6 s, timed over one whole drive period after one transient
-period (a Γ = 6 bed flies for part of each period, so a shorter sample would time either
-the flight or the impact). The N-scaling rows (2k ... 136k) use touching HCP lattice beds of
+The comparison (issue 19). Both codes run the same scene on one core: the same particle
+positions, container, drive, material numbers (read from the graindamp Model, written into the
+LIGGGHTS deck by bench/_liggghts.py), gravity, skin and dt. Scenes:
+
+- state e: the settled 2 mm, 557 g steel bed (17,048 particles) in the paper's closed PMMA cup,
+  100 Hz, Γ = 6, timed over one whole drive period after one transient period (a Γ = 6 bed
+  flies for part of each period, so a shorter sample would time either the flight or the impact);
+- state a: the same bed at 50 Hz, Γ = 0.8 (dense, never leaves the floor), one period after one;
+- the resting touching HCP lattice (below) at 17k and 136k, after 300 warm-up steps.
+
+The codes alternate (graindamp, LIGGGHTS, LIGGGHTS, graindamp) so that a change of machine load
+hits both; each timed span is the measured period only (LIGGGHTS: the loop time of the deck's
+second ``run``). Per scene the doc gives both rates, the ratio of each repetition pair and, as a
+check that the two simulated the same state, the mean particle–particle contacts per particle
+and the mean translational kinetic energy over the measured period, sampled at the same steps.
+
+The stage split and thread rows: the state e scene again, graindamp only. The N-scaling rows
+(2k ... 136k) use touching HCP lattice beds of
 2 mm spheres resting under gravity (no drive) in containers widened so that the bed height
 stays that of the paper's bed: settling 136k particles would take longer than the benchmark
 itself, and a resting lattice is the densest contact state (the table prints pairs and
 contacts per particle so the scenes can be compared).
 
-Prints a table and writes docs/performance_dem.md. Usage: python bench/dem_throughput.py [--quick]
+Prints the tables and writes docs/performance_dem.md. Without ``liggghts`` on PATH the LIGGGHTS
+rows are skipped (one printed line; the doc says so). Usage:
+python bench/dem_throughput.py [--quick] [--reps N]
 """
 
 from __future__ import annotations
@@ -19,7 +35,6 @@ from dataclasses import replace
 import math
 import os
 from pathlib import Path
-import platform
 import sys
 import time
 
@@ -28,6 +43,9 @@ import warp as wp
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from bench import _liggghts as L  # noqa: E402
+from bench._provenance import stamp  # noqa: E402
 
 from dem.model import Container, Drive, Elastic, Friction, build_model  # noqa: E402
 from dem.packing import lattice_positions, settled_bed  # noqa: E402
@@ -39,8 +57,7 @@ FR = Friction(0.92, 0.3, 0.01)
 G = 9.79
 
 
-def model(n, rc, threads, dt=1e-6, device="cpu"):
-    f, gamma = 100.0, 6.0
+def model(n, rc, threads, dt=1e-6, device="cpu", f=100.0, gamma=6.0):
     return build_model(np.full(n, 1e-3), STEEL, PMMA, FR, FR, Container(rc, 0.0375, True),
                        Drive(f, gamma * G / (2 * math.pi * f) ** 2), dt, threads=threads, device=device)
 
@@ -133,11 +150,90 @@ def two_processes(x, transient, steps, device):
             "N": 17048, "threads": "1 + 1", "steps": steps, "rate": rate, "pairs": float("nan"),
             "contacts": float("nan"), "rebuilds": "", **dict.fromkeys(("forces", "integration", "neighbours", "other"), float("nan"))}
 
+# ------------------------------------------------------------------ graindamp against LIGGGHTS
+def graindamp_span(m, x, transient, steps, every):
+    """graindamp's default path (fused steps, one thread): particle-steps/s over ``steps`` after
+    ``transient``, with the mean contacts per particle and kinetic energy sampled every ``every``."""
+    sim = Simulation(m, x)
+    sim.run(transient, record_every=every, on_sample=lambda s: None)  # compiles before the clock
+    seen = []
+    on = lambda s: seen.append((s.pp_contacts, s.kinetic_translational))
+    t0 = time.perf_counter()
+    sim.run(steps, record_every=every, on_sample=on)
+    dt = time.perf_counter() - t0
+    c, ke = np.array(seen).T
+    return {"rate": m.count * steps / dt, "contacts": float(c.mean()) / m.count, "ke": float(ke.mean())}
+
+
+def liggghts_span(m, x, transient, steps, every, workdir):
+    """The same span in LIGGGHTS: the loop time of the deck's second run, thermo rows of it."""
+    runs = L.run(m, x, workdir, [transient, steps], every)
+    r = runs[-1]
+    th = r["thermo"]
+    keep = th["step"] > th["step"][0]  # the row of the run's first step is the transient's last
+    # contact/atom counts each contact for both bodies
+    return {"rate": r["atoms"] * r["steps"] / r["loop"],
+            "contacts": float(th["ncont"][keep].mean()) / 2.0 / r["atoms"],
+            "ke": float(th["kineng"][keep].mean())}
+
+
+def compare(label, m, x, transient, steps, every, reps, workdir):
+    """Alternate the codes (g, L, L, g, ...) and return one row with every repetition."""
+    have = L.executable() is not None
+    g, lg = [], []
+    for k in range(reps):
+        order = ("g", "L") if k % 2 == 0 else ("L", "g")
+        for code in order:
+            if code == "g":
+                g.append(graindamp_span(m, x, transient, steps, every))
+                r = g[-1]
+            elif have:
+                lg.append(liggghts_span(m, x, transient, steps, every, Path(workdir) / f"{label[:7]}-{k}"))
+                r = lg[-1]
+            else:
+                continue
+            print(f"  {label:<26} N={m.count:>7} {'graindamp' if code == 'g' else 'LIGGGHTS':<9} rep {k + 1}: "
+                  f"{r['rate']:.3g} particle-steps/s, contacts/p {r['contacts']:.2f}, "
+                  f"<KE> {r['ke']:.3g} J", flush=True)
+    med = lambda rs, k: float(np.median([r[k] for r in rs])) if rs else float("nan")
+    row = {"label": label, "N": m.count, "steps": steps, "g": g, "L": lg,
+           "g_rate": med(g, "rate"), "L_rate": med(lg, "rate"),
+           "ratios": [a["rate"] / b["rate"] for a, b in zip(g, lg)]}
+    if lg:
+        print(f"{label:<28} graindamp/LIGGGHTS {row['g_rate'] / row['L_rate']:.2f} (medians), per pair "
+              + ", ".join(f"{q:.2f}" for q in row["ratios"]), flush=True)
+    return row
+
+
+def comparison(x, args, rc_paper):
+    """The issue-19 scenes, both codes."""
+    import tempfile
+    if L.executable() is None:
+        print("liggghts is not on PATH: the LIGGGHTS rows are skipped")
+    work = Path(tempfile.mkdtemp(prefix="dem_vs_liggghts-"))
+    q = args.quick
+    period = lambda f: int(round(1.0 / f / 1e-6))
+    rows = []
+    for label, f, gamma in (("state e, 100 Hz Γ6", 100.0, 6.0), ("state a, 50 Hz Γ0.8", 50.0, 0.8)):
+        m = model(17048, rc_paper, 1, device=args.device, f=f, gamma=gamma)
+        n = period(f) // (5 if q else 1)
+        rows.append(compare(label, m, x, n, n, n // 10, args.reps, work))
+    for n in (17048,) if q else (17048, 136384):
+        rc = rc_paper * math.sqrt(n / 17048)
+        m = replace(model(n, rc, 1, device=args.device), drive=Drive(0.0, 0.0))
+        xl = lattice_positions(n, 1e-3, m.container, 1, spacing=1.0, jitter=0.0)
+        steps = (200 if q else 1000) * 17048 // n if n > 17048 else (200 if q else 1000)
+        steps = max(steps, 100)
+        rows.append(compare(f"resting lattice {n // 1000}k", m, xl, 300, steps, steps // 10, args.reps, work))
+    return rows
+
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer steps, no 136k row")
     ap.add_argument("--device", default="cpu")
+    ap.add_argument("--reps", type=int, default=2, help="repetitions of each code per scene")
+    ap.add_argument("--skip-stages", action="store_true", help="only the comparison with LIGGGHTS")
     ap.add_argument("--out", default=str(ROOT / "docs" / "performance_dem.md"))
     args = ap.parse_args()
     steps = 100 if args.quick else 400
@@ -149,6 +245,11 @@ def main():
     cache = Path(os.environ.get("GRAINDAMP_CACHE", Path.home() / ".cache" / "graindamp")) / "beds"
     x, rep = settled_bed(m1, 1, cache_dir=cache)
     print(f"settled bed: {time.perf_counter() - t0:.1f} s ({'cached' if rep.get('cached') else 'settled now'})")
+    head = stamp("bench/dem_throughput.py", exclude=("docs/performance_dem.md",))  # load at start
+    vs = comparison(x, args, rc_paper)
+    if args.skip_stages:
+        write_doc(Path(args.out), head, vs, [], float("nan"), args)
+        return
     period_steps = 10000 if not args.quick else 2000
     for thr in (1, 2) if args.device == "cpu" else (1,):
         sim = Simulation(model(17048, rc_paper, thr, device=args.device), x)
@@ -172,17 +273,89 @@ def main():
     cost = np.array([1.0 / r["rate"] * r["N"] for r in lat])  # seconds per step
     expo = float(np.polyfit(np.log(ns), np.log(cost), 1)[0])
     print(f"time per step grows as N^{expo:.3f}")
-    write_doc(Path(args.out), rows, expo, args)
+    write_doc(Path(args.out), head, vs, rows, expo, args)
 
 
-def write_doc(path, rows, expo, args):
-    lines = [
-        "# DEM throughput",
-        "",
-        f"Measured by `bench/dem_throughput.py` on {platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} cores, device `{args.device}`, warp {wp.config.version}, "
-        f"{time.strftime('%Y-%m-%d')}. Absolute times on this shared machine are noisy; ratios in one run are not.",
-        "",
+def comparison_doc(vs):
+    """The comparison section of the doc: the ratio table, the target, the same-state check."""
+    out = ["## graindamp against LIGGGHTS 3.8, same scene, one core each", ""]
+    if not any(r["L"] for r in vs):
+        return out + ["`liggghts` was not on PATH when this page was made: no LIGGGHTS rows. graindamp alone:", "",
+                      "| scene | N | steps timed | graindamp particle-steps/s | contacts/particle | mean KE (J) |",
+                      "|---|---:|---:|---:|---:|---:|",
+                      *(f"| {r['label']} | {r['N']} | {r['steps']} | {r['g_rate']:.3g} | "
+                        f"{np.mean([g['contacts'] for g in r['g']]):.2f} | {np.mean([g['ke'] for g in r['g']]):.3g} |"
+                        for r in vs), ""]
+    reps = max(len(r["L"]) for r in vs)
+    out += ["LIGGGHTS-PUBLIC 3.8.0 (the Debian package), `OMP_NUM_THREADS=1`, run from the deck "
+            "`bench/_liggghts.py` writes; graindamp on its default one-thread path (fused steps). "
+            f"Each code ran each scene {reps} times, alternating (graindamp, LIGGGHTS, LIGGGHTS, graindamp, ...); "
+            "rates are medians, ratios are per repetition pair (the pair ran one after the other). "
+            "Contacts/particle is the mean number of particle–particle contacts per particle over the "
+            "measured period; KE the mean translational kinetic energy of the bed (lab frame), both sampled "
+            "at the same ten steps in both codes.", "",
+            "| scene | N | steps timed | graindamp p-steps/s | LIGGGHTS p-steps/s | graindamp / LIGGGHTS per pair "
+            "| median ratio | contacts/particle graindamp / LIGGGHTS | mean KE (J) graindamp / LIGGGHTS |",
+            "|---|---:|---:|---:|---:|---|---:|---|---|"]
+    off = []
+    for r in vs:
+        gc, lc = np.mean([g["contacts"] for g in r["g"]]), np.mean([x["contacts"] for x in r["L"]])
+        gk, lk = np.mean([g["ke"] for g in r["g"]]), np.mean([x["ke"] for x in r["L"]])
+        out.append(f"| {r['label']} | {r['N']} | {r['steps']} | {r['g_rate']:.3g} | {r['L_rate']:.3g} | "
+                   f"{', '.join(f'{q:.2f}' for q in r['ratios'])} | {r['g_rate'] / r['L_rate']:.2f} | "
+                   f"{gc:.2f} / {lc:.2f} | {gk:.3g} / {lk:.3g} |")
+        for what, a, b in (("contacts per particle", gc, lc), ("mean kinetic energy", gk, lk)):
+            if not 0.8 <= a / b <= 1.25:
+                off.append(f"{r['label']}: {what} {a:.3g} (graindamp) against {b:.3g} (LIGGGHTS)")
+    shaken = [r for r in vs if r["label"].startswith("state")]
+    met = [r["label"] for r in shaken if r["g_rate"] / r["L_rate"] >= 2.0]
+    out += [""] if not shaken else ["", "**Target (issue 19): graindamp ≥ 2x LIGGGHTS per core on state e and state a.** As measured here: "
+            + ("met on both." if len(met) == len(shaken) else
+               f"not met ({'met on ' + ', '.join(met) if met else 'met on neither'}; median ratios "
+               + ", ".join(f"{r['label']} {r['g_rate'] / r['L_rate']:.2f}x" for r in shaken) + ")."), ""]
+    out += ["Same scene? " + ("The two codes differ by more than 20 % on: " + "; ".join(off) + ". "
+                              if off else "Contacts per particle and kinetic energy agree within 20 % on every scene. ")
+            + "Known differences in the setup: LIGGGHTS's container is an STL mesh (cylinder of "
+            f"{L.SEGMENTS} facets with its vertices on the inner radius, fan-triangulated bottom and lid) "
+            "moved by `fix move/mesh wiggle`, graindamp's an exact cylinder and planes; LIGGGHTS's rolling "
+            "friction `cdt` acts on the relative spin with the reduced radius and the elastic normal force, "
+            "graindamp's (EDEM type A) on each body's own spin; LIGGGHTS is given the restitution whose "
+            "EDEM damping ratio equals graindamp's calibrated one, and `limitForce on`, so both clip the "
+            "normal force at zero (a ball dropped on the floor and two balls meeting head-on rebound at the "
+            "same speeds in both to within 0.05 %, `tests/dem/test_liggghts_deck.py`). A shaken bed is chaotic: the two runs "
+            "agree in their statistics, not ball by ball.", ""]
+    return out
+
+
+def dense_cost(rows, vs):
+    """Where a particle-step of the dense 17k lattice goes, in ns, from the one-thread stage split."""
+    r = next((r for r in rows if r["label"] == "resting lattice, dt 1e-6" and r["N"] == 17048), None)
+    if r is None:
+        return []
+    ns = 1e9 / r["rate"]
+    out = [f"Where a particle-step of the dense bed goes (17k lattice, one thread, per-step kernels): "
+           f"{ns:.0f} ns, of which the pair kernel {r['forces'] * ns:.0f} ns "
+           f"({r['forces'] * ns / r['pairs']:.0f} ns per listed pair at {r['pairs']:.2f} listed pairs and "
+           f"{r['contacts']:.2f} contacts per particle), the particle kernel {r['integration'] * ns:.0f} ns, "
+           f"neighbour rebuilds {r['neighbours'] * ns:.0f} ns and Python {r['other'] * ns:.0f} ns."]
+    lat = next((v for v in vs if v["label"] == "resting lattice 17k" and v["L"]), None)
+    if lat:
+        out[0] += (f" LIGGGHTS takes {1e9 / lat['L_rate']:.0f} ns per particle-step on the same lattice "
+                   f"(fused graindamp path: {1e9 / lat['g_rate']:.0f} ns).")
+    return out + [""]
+
+
+def write_doc(path, head, vs, rows, expo, args):
+    lines = ["# DEM throughput", "", f"{head} Device `{args.device}`, warp {wp.config.version}"
+             f"{', --quick' if args.quick else ''}. Absolute rates on this shared machine are noisy; "
+             "ratios within one run are what counts.", ""]
+    lines += comparison_doc(vs)
+    if not rows:
+        path.write_text("\n".join(lines))
+        print(f"wrote {path}")
+        return
+    lines += ["## graindamp's stages, threads and growth with N", "", "The state e scene (one period after "
+              "one) and resting lattices, graindamp only.", "",
         "| scene | N | threads | particle-steps/s | forces | integration + walls | neighbours | other | pairs/particle | contacts/particle | rebuilds |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
@@ -200,7 +373,9 @@ def write_doc(path, rows, expo, args):
         if 1 in rate and "1 + 1" in rate:
             lines += ["", f"Two single-threaded processes at once against one on the {scene}: "
                           f"{rate['1 + 1'] / rate[1]:.2f}x in all (the way `graindamp sweep` uses both cores)."]
-    lines += ["", f"Time per step grows as N^{expo:.3f} over the lattice rows (1.0 is linear).", "",
+    lines += ["", f"Time per step grows as N^{expo:.3f} over the lattice rows (1.0 is linear).", ""]
+    lines += dense_cost(rows, vs)
+    lines += ["",
               "Stages: *forces* is the pair kernel (contact law for every pair of the Verlet list); "
               "*integration + walls* is the particle kernel (wall contacts, gathering the pair forces, "
               "velocity-Verlet kicks and drift, the energy ledger); *neighbours* is every kernel of the "
