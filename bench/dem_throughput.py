@@ -7,7 +7,8 @@ LIGGGHTS deck by bench/_liggghts.py), gravity, skin and dt. Scenes:
 - state e: the settled 2 mm, 557 g steel bed (17,048 particles) in the paper's closed PMMA cup,
   100 Hz, Γ = 6, timed over one whole drive period after one transient period (a Γ = 6 bed
   flies for part of each period, so a shorter sample would time either the flight or the impact);
-- state a: the same bed at 50 Hz, Γ = 0.8 (dense, never leaves the floor), one period after one;
+- state a: the same bed at 50 Hz, Γ = 0.8 (dense, never leaves the floor), a tenth of a period
+  after a tenth (dense all period: a full one would cost each code ten minutes here);
 - the resting touching HCP lattice (below) at 17k and 136k, after 300 warm-up steps.
 
 The codes alternate (graindamp, LIGGGHTS, LIGGGHTS, graindamp) so that a change of machine load
@@ -150,6 +151,7 @@ def two_processes(x, transient, steps, device):
             "N": 17048, "threads": "1 + 1", "steps": steps, "rate": rate, "pairs": float("nan"),
             "contacts": float("nan"), "rebuilds": "", **dict.fromkeys(("forces", "integration", "neighbours", "other"), float("nan"))}
 
+
 # ------------------------------------------------------------------ graindamp against LIGGGHTS
 def graindamp_span(m, x, transient, steps, every):
     """graindamp's default path (fused steps, one thread): particle-steps/s over ``steps`` after
@@ -188,7 +190,8 @@ def compare(label, m, x, transient, steps, every, reps, workdir):
                 g.append(graindamp_span(m, x, transient, steps, every))
                 r = g[-1]
             elif have:
-                lg.append(liggghts_span(m, x, transient, steps, every, Path(workdir) / f"{label[:7]}-{k}"))
+                where = Path(workdir) / f"{label.split(',')[0].replace(' ', '_')}-{m.count}-{k}"
+                lg.append(liggghts_span(m, x, transient, steps, every, where))
                 r = lg[-1]
             else:
                 continue
@@ -206,26 +209,39 @@ def compare(label, m, x, transient, steps, every, reps, workdir):
 
 
 def comparison(x, args, rc_paper):
-    """The issue-19 scenes, both codes."""
+    """The issue-19 scenes, both codes (the LIGGGHTS files in a temporary folder, removed after)."""
     import tempfile
     if L.executable() is None:
         print("liggghts is not on PATH: the LIGGGHTS rows are skipped")
-    work = Path(tempfile.mkdtemp(prefix="dem_vs_liggghts-"))
     q = args.quick
     period = lambda f: int(round(1.0 / f / 1e-6))
     rows = []
-    for label, f, gamma in (("state e, 100 Hz Γ6", 100.0, 6.0), ("state a, 50 Hz Γ0.8", 50.0, 0.8)):
-        m = model(17048, rc_paper, 1, device=args.device, f=f, gamma=gamma)
-        n = period(f) // (5 if q else 1)
-        rows.append(compare(label, m, x, n, n, n // 10, args.reps, work))
-    for n in (17048,) if q else (17048, 136384):
-        rc = rc_paper * math.sqrt(n / 17048)
-        m = replace(model(n, rc, 1, device=args.device), drive=Drive(0.0, 0.0))
-        xl = lattice_positions(n, 1e-3, m.container, 1, spacing=1.0, jitter=0.0)
-        steps = (200 if q else 1000) * 17048 // n if n > 17048 else (200 if q else 1000)
-        steps = max(steps, 100)
-        rows.append(compare(f"resting lattice {n // 1000}k", m, xl, 300, steps, steps // 10, args.reps, work))
+    with tempfile.TemporaryDirectory(prefix="dem_vs_liggghts-") as work:
+        # state e: one period after one; state a: a tenth of a period after a tenth (its bed stays
+        # on the floor, dense all period: on this shared machine a full 50 Hz period of it costs
+        # each code ten minutes)
+        for label, f, gamma, tr, span in (("state e, 100 Hz Γ6", 100.0, 6.0, 1.0, 1.0),
+                                          ("state a, 50 Hz Γ0.8", 50.0, 0.8, 0.1, 0.1)):
+            m = model(17048, rc_paper, 1, device=args.device, f=f, gamma=gamma)
+            n = period(f) // (5 if q else 1)
+            rows.append(compare(label, m, x, int(tr * n), int(span * n), int(span * n) // 10, args.reps, work))
+            _save(rows)
+        for n in (17048,) if q or args.skip_136k else (17048, 136384):
+            rc = rc_paper * math.sqrt(n / 17048)
+            m = replace(model(n, rc, 1, device=args.device), drive=Drive(0.0, 0.0))
+            xl = lattice_positions(n, 1e-3, m.container, 1, spacing=1.0, jitter=0.0)
+            steps = (100 if q else 500) * (1 if n == 17048 else 2) * 17048 // n  # 136k: a quarter
+            rows.append(compare(f"resting lattice {n // 1000}k", m, xl, 300, steps, steps // 10, args.reps, work))
+            _save(rows)
     return rows
+
+
+def _save(rows):
+    """The comparison so far, as JSON beside the temporary files (a run cut short keeps its numbers)."""
+    import json
+    import tempfile
+    path = Path(tempfile.gettempdir()) / "dem_vs_liggghts.json"
+    path.write_text(json.dumps(rows, indent=1, default=float))
 
 
 def main():
@@ -234,6 +250,10 @@ def main():
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--reps", type=int, default=2, help="repetitions of each code per scene")
     ap.add_argument("--skip-stages", action="store_true", help="only the comparison with LIGGGHTS")
+    ap.add_argument("--skip-136k", action="store_true", help="no 136k lattice in the comparison")
+    ap.add_argument("--quick-stages", action="store_true", help="--quick for the stage and thread rows only")
+    ap.add_argument("--bed", help="positions (.npz, key 'positions') of a settled bed to use instead of "
+                                  "settling or the cache")
     ap.add_argument("--out", default=str(ROOT / "docs" / "performance_dem.md"))
     args = ap.parse_args()
     steps = 100 if args.quick else 400
@@ -243,13 +263,24 @@ def main():
     m1 = model(17048, rc_paper, 1, device=args.device)
     t0 = time.perf_counter()
     cache = Path(os.environ.get("GRAINDAMP_CACHE", Path.home() / ".cache" / "graindamp")) / "beds"
-    x, rep = settled_bed(m1, 1, cache_dir=cache)
+    if args.bed:
+        with np.load(args.bed) as f:
+            x, rep = f["positions"], {"cached": args.bed}
+        if x.shape != (17048, 3):
+            sys.exit(f"--bed {args.bed}: {x.shape[0]} particles, the scene has 17048")
+    else:
+        x, rep = settled_bed(m1, 1, cache_dir=cache)
     print(f"settled bed: {time.perf_counter() - t0:.1f} s ({'cached' if rep.get('cached') else 'settled now'})")
+    args.bed_note = (f"positions from `{Path(args.bed).name}`, a bed graindamp settled (dem.packing.settle)"
+                     if args.bed else "graindamp's settled bed (dem.packing.settled_bed, seed 1)")
     head = stamp("bench/dem_throughput.py", exclude=("docs/performance_dem.md",))  # load at start
     vs = comparison(x, args, rc_paper)
     if args.skip_stages:
         write_doc(Path(args.out), head, vs, [], float("nan"), args)
         return
+    if args.quick_stages:
+        args.quick = True
+        steps = 100
     period_steps = 10000 if not args.quick else 2000
     for thr in (1, 2) if args.device == "cpu" else (1,):
         sim = Simulation(model(17048, rc_paper, thr, device=args.device), x)
@@ -293,7 +324,11 @@ def comparison_doc(vs):
             "rates are medians, ratios are per repetition pair (the pair ran one after the other). "
             "Contacts/particle is the mean number of particle–particle contacts per particle over the "
             "measured period; KE the mean translational kinetic energy of the bed (lab frame), both sampled "
-            "at the same ten steps in both codes.", "",
+            "at the same ten steps in both codes. The scenes: the settled 17,048-ball bed of the paper "
+            "(2 mm steel, 557 g) in its closed PMMA cup (Φ72 × 37.5 mm), dt 1e-6 s, unsoftened contacts; "
+            "state e timed over one drive period after one, state a over a tenth of a period after a tenth; "
+            "the resting touching HCP lattices (no drive, cup widened to keep the bed height) over the "
+            "steps given after 300 warm-up steps.", "",
             "| scene | N | steps timed | graindamp p-steps/s | LIGGGHTS p-steps/s | graindamp / LIGGGHTS per pair "
             "| median ratio | contacts/particle graindamp / LIGGGHTS | mean KE (J) graindamp / LIGGGHTS |",
             "|---|---:|---:|---:|---:|---|---:|---|---|"]
@@ -346,8 +381,10 @@ def dense_cost(rows, vs):
 
 
 def write_doc(path, head, vs, rows, expo, args):
-    lines = ["# DEM throughput", "", f"{head} Device `{args.device}`, warp {wp.config.version}"
-             f"{', --quick' if args.quick else ''}. Absolute rates on this shared machine are noisy; "
+    mode = (", --quick" if args.quick and not args.quick_stages else
+            ", the stage and thread rows with --quick-stages (fewer steps, no 136k row)" if args.quick_stages else "")
+    lines = ["# DEM throughput", "", f"{head} Device `{args.device}`, warp {wp.config.version}{mode}. "
+             f"The bed: {args.bed_note}. Absolute rates on this shared machine are noisy; "
              "ratios within one run are what counts.", ""]
     lines += comparison_doc(vs)
     if not rows:
