@@ -236,12 +236,13 @@ def comparison(x, args, rc_paper):
     return rows
 
 
-def _save(rows):
-    """The comparison so far, as JSON beside the temporary files (a run cut short keeps its numbers)."""
+def _save(what):
+    """The results so far as JSON in the temporary folder (a run cut short keeps its numbers;
+    ``--render`` re-writes the page from a finished run's)."""
     import json
     import tempfile
-    path = Path(tempfile.gettempdir()) / "dem_vs_liggghts.json"
-    path.write_text(json.dumps(rows, indent=1, default=float))
+    path = Path(tempfile.gettempdir()) / "dem_throughput.json"
+    path.write_text(json.dumps(what, indent=1, default=lambda v: v if isinstance(v, str) else float(v)))
 
 
 def main():
@@ -252,10 +253,17 @@ def main():
     ap.add_argument("--skip-stages", action="store_true", help="only the comparison with LIGGGHTS")
     ap.add_argument("--skip-136k", action="store_true", help="no 136k lattice in the comparison")
     ap.add_argument("--quick-stages", action="store_true", help="--quick for the stage and thread rows only")
+    ap.add_argument("--render", help="re-write the page from the JSON a finished run saved (no measuring)")
     ap.add_argument("--bed", help="positions (.npz, key 'positions') of a settled bed to use instead of "
                                   "settling or the cache")
     ap.add_argument("--out", default=str(ROOT / "docs" / "performance_dem.md"))
     args = ap.parse_args()
+    if args.render:
+        import json
+        d = json.loads(Path(args.render).read_text())
+        args.bed_note = d["bed_note"]
+        write_doc(Path(args.out), d["head"], d["vs"], d["rows"], d["expo"], args)
+        return
     steps = 100 if args.quick else 400
     rows = []
     rc_paper = 0.036
@@ -304,6 +312,7 @@ def main():
     cost = np.array([1.0 / r["rate"] * r["N"] for r in lat])  # seconds per step
     expo = float(np.polyfit(np.log(ns), np.log(cost), 1)[0])
     print(f"time per step grows as N^{expo:.3f}")
+    _save({"head": head, "vs": vs, "rows": rows, "expo": expo, "bed_note": args.bed_note})
     write_doc(Path(args.out), head, vs, rows, expo, args)
 
 
@@ -372,7 +381,11 @@ def dense_cost(rows, vs):
            f"{ns:.0f} ns, of which the pair kernel {r['forces'] * ns:.0f} ns "
            f"({r['forces'] * ns / r['pairs']:.0f} ns per listed pair at {r['pairs']:.2f} listed pairs and "
            f"{r['contacts']:.2f} contacts per particle), the particle kernel {r['integration'] * ns:.0f} ns, "
-           f"neighbour rebuilds {r['neighbours'] * ns:.0f} ns and Python {r['other'] * ns:.0f} ns."]
+           f"neighbour rebuilds {r['neighbours'] * ns:.0f} ns and Python {r['other'] * ns:.0f} ns. "
+           "So the contact law at ~40 ns per contact (issue 19's estimate) is not where most of it goes: "
+           "the pair kernel runs over every listed pair, touching or not, and the particle kernel "
+           "(wall contacts, gathering each particle's pair forces through the second-body index, "
+           f"the kicks and drift, the ledger) costs {r['integration'] / r['forces']:.2f}x the pair kernel."]
     lat = next((v for v in vs if v["label"] == "resting lattice 17k" and v["L"]), None)
     if lat:
         out[0] += (f" LIGGGHTS takes {1e9 / lat['L_rate']:.0f} ns per particle-step on the same lattice "
