@@ -4,8 +4,8 @@ A scene is a graindamp ``dem.model.Model`` and the particle positions. This modu
 
 - the data file (``atom_style granular``: id, type, diameter, density, x, y, z; type 1 is the
   particles, type 2 the container wall material);
-- the container as a closed ASCII STL mesh (cylinder, bottom and, with a lid, the lid; outward
-  normals), shaken as one rigid body by ``fix move/mesh ... wiggle`` (LIGGGHTS moves meshes,
+- the container as a closed ASCII STL mesh (cylinder of SEGMENTS facets straddling the inner
+  radius, bottom and, with a lid, the lid; outward normals), shaken as one rigid body by ``fix move/mesh ... wiggle`` (LIGGGHTS moves meshes,
   not primitive walls), z_c(t) = A sin(ωt) from t = 0 as in graindamp's ``Drive``;
 - the input deck, with every material number taken from the Model (``material_numbers``).
 
@@ -36,8 +36,11 @@ import subprocess
 import numpy as np
 
 PARTICLE, WALL = 1, 2  # atom types
-# vertices on the radius, so a facet's middle lies R (1 - cos(π/n)) inside it: 5.5 µm at 36 mm
-SEGMENTS = 180
+# facets of the cylinder. A facet's middle lies R (1 - cos(π/n)) inside its vertices, 0.34 µm at
+# R = 36 mm and n = 720; the vertices sit half of that outside R, so the wall straddles R. With
+# 180 facets and the vertices on R, the 5.5 µm sag (ten times a resting ball's overlap) pushed the
+# balls settled against graindamp's exact cylinder inwards and broke up a dense bed.
+SEGMENTS = 720
 
 
 def executable() -> str | None:
@@ -86,9 +89,10 @@ def _property_lines(model) -> list[str]:
 def cup_triangles(container, segments: int = SEGMENTS) -> np.ndarray:
     """(T, 3, 3) triangles of the container's inner surface, counter-clockwise seen from outside.
 
-    Bottom at z = 0, lid (if any) at z = inner_height; ring vertices on the inner radius.
+    Bottom at z = 0, lid (if any) at z = inner_height; the cylinder's facets straddle the inner
+    radius (vertices outside it, facet middles inside it, by the same distance).
     """
-    r, h = container.inner_radius, container.inner_height
+    r, h = ring_radius(container.inner_radius, segments), container.inner_height
     th = 2.0 * np.pi * np.arange(segments) / segments
     ring = np.stack([r * np.cos(th), r * np.sin(th)], axis=1)
     nxt = np.roll(np.arange(segments), -1)
@@ -103,6 +107,12 @@ def cup_triangles(container, segments: int = SEGMENTS) -> np.ndarray:
         c1 = np.tile([0.0, 0.0, h], (segments, 1))
         tris.append(np.stack([c1, hi, hi[nxt]], axis=1))  # lid, normal +z
     return np.concatenate(tris)
+
+
+def ring_radius(radius: float, segments: int) -> float:
+    """Vertex radius whose facets straddle ``radius``: the middle of a facet as far inside it as
+    a vertex is outside."""
+    return radius / (0.5 * (1.0 + math.cos(math.pi / segments)))
 
 
 def write_stl(path, tris: np.ndarray, name: str = "cup"):

@@ -8,7 +8,8 @@ LIGGGHTS deck by bench/_liggghts.py), gravity, skin and dt. Scenes:
   100 Hz, Γ = 6, timed over one whole drive period after one transient period (a Γ = 6 bed
   flies for part of each period, so a shorter sample would time either the flight or the impact);
 - state a: the same bed at 50 Hz, Γ = 0.8 (dense, never leaves the floor), a tenth of a period
-  after a tenth (dense all period: a full one would cost each code ten minutes here);
+  after a tenth (dense all period: a full one would cost each code ten minutes here), the bed
+  starting with the cup's velocity at t = 0 rather than from rest;
 - the resting touching HCP lattice (below) at 17k and 136k, after 300 warm-up steps.
 
 The codes alternate (graindamp, LIGGGHTS, LIGGGHTS, graindamp) so that a change of machine load
@@ -153,10 +154,11 @@ def two_processes(x, transient, steps, device):
 
 
 # ------------------------------------------------------------------ graindamp against LIGGGHTS
-def graindamp_span(m, x, transient, steps, every):
+def graindamp_span(m, x, transient, steps, every, vz=0.0):
     """graindamp's default path (fused steps, one thread): particle-steps/s over ``steps`` after
-    ``transient``, with the mean contacts per particle and kinetic energy sampled every ``every``."""
-    sim = Simulation(m, x)
+    ``transient`` from rest (or all moving up at ``vz``), with the mean contacts per particle and
+    kinetic energy sampled every ``every``."""
+    sim = Simulation(m, x, np.tile([0.0, 0.0, vz], (m.count, 1)))
     sim.run(transient, record_every=every, on_sample=lambda s: None)  # compiles before the clock
     seen = []
     on = lambda s: seen.append((s.pp_contacts, s.kinetic_translational))
@@ -167,9 +169,9 @@ def graindamp_span(m, x, transient, steps, every):
     return {"rate": m.count * steps / dt, "contacts": float(c.mean()) / m.count, "ke": float(ke.mean())}
 
 
-def liggghts_span(m, x, transient, steps, every, workdir):
+def liggghts_span(m, x, transient, steps, every, workdir, vz=0.0):
     """The same span in LIGGGHTS: the loop time of the deck's second run, thermo rows of it."""
-    runs = L.run(m, x, workdir, [transient, steps], every)
+    runs = L.run(m, x, workdir, [transient, steps], every, extra=f"velocity all set 0. 0. {vz!r}" if vz else "")
     r = runs[-1]
     th = r["thermo"]
     keep = th["step"] > th["step"][0]  # the row of the run's first step is the transient's last
@@ -179,7 +181,7 @@ def liggghts_span(m, x, transient, steps, every, workdir):
             "ke": float(th["kineng"][keep].mean())}
 
 
-def compare(label, m, x, transient, steps, every, reps, workdir):
+def compare(label, m, x, transient, steps, every, reps, workdir, vz=0.0):
     """Alternate the codes (g, L, L, g, ...) and return one row with every repetition."""
     have = L.executable() is not None
     g, lg = [], []
@@ -187,11 +189,11 @@ def compare(label, m, x, transient, steps, every, reps, workdir):
         order = ("g", "L") if k % 2 == 0 else ("L", "g")
         for code in order:
             if code == "g":
-                g.append(graindamp_span(m, x, transient, steps, every))
+                g.append(graindamp_span(m, x, transient, steps, every, vz))
                 r = g[-1]
             elif have:
                 where = Path(workdir) / f"{label.split(',')[0].replace(' ', '_')}-{m.count}-{k}"
-                lg.append(liggghts_span(m, x, transient, steps, every, where))
+                lg.append(liggghts_span(m, x, transient, steps, every, where, vz))
                 r = lg[-1]
             else:
                 continue
@@ -217,14 +219,17 @@ def comparison(x, args, rc_paper):
     period = lambda f: int(round(1.0 / f / 1e-6))
     rows = []
     with tempfile.TemporaryDirectory(prefix="dem_vs_liggghts-") as work:
-        # state e: one period after one; state a: a tenth of a period after a tenth (its bed stays
-        # on the floor, dense all period: on this shared machine a full 50 Hz period of it costs
-        # each code ten minutes)
-        for label, f, gamma, tr, span in (("state e, 100 Hz Γ6", 100.0, 6.0, 1.0, 1.0),
-                                          ("state a, 50 Hz Γ0.8", 50.0, 0.8, 0.1, 0.1)):
+        # state e: one period after one, from rest. State a: a tenth of a period after a tenth (its
+        # bed stays on the floor, dense all period: on this shared machine a full 50 Hz period of
+        # it costs each code ten minutes), the bed starting with the cup's velocity at t = 0: from
+        # rest the floor's jump to A ω sends a wave up the bed that leaves it with next to no
+        # contacts for the first periods (0.03 per particle measured), not the dense state a
+        for label, f, gamma, tr, span, moving in (("state e, 100 Hz Γ6", 100.0, 6.0, 1.0, 1.0, False),
+                                                  ("state a, 50 Hz Γ0.8", 50.0, 0.8, 0.1, 0.1, True)):
             m = model(17048, rc_paper, 1, device=args.device, f=f, gamma=gamma)
             n = period(f) // (5 if q else 1)
-            rows.append(compare(label, m, x, int(tr * n), int(span * n), int(span * n) // 10, args.reps, work))
+            vz = m.drive.velocity(0.0) if moving else 0.0
+            rows.append(compare(label, m, x, int(tr * n), int(span * n), int(span * n) // 10, args.reps, work, vz))
             _save(rows)
         for n in (17048,) if q or args.skip_136k else (17048, 136384):
             rc = rc_paper * math.sqrt(n / 17048)
@@ -335,7 +340,9 @@ def comparison_doc(vs):
             "measured period; KE the mean translational kinetic energy of the bed (lab frame), both sampled "
             "at the same ten steps in both codes. The scenes: the settled 17,048-ball bed of the paper "
             "(2 mm steel, 557 g) in its closed PMMA cup (Φ72 × 37.5 mm), dt 1e-6 s, unsoftened contacts; "
-            "state e timed over one drive period after one, state a over a tenth of a period after a tenth; "
+            "state e timed over one drive period after one, from rest; state a over a tenth of a period after "
+            "a tenth, the bed starting with the cup's velocity (from rest, the floor's jump to Aω breaks "
+            "the contacts up for the first periods); "
             "the resting touching HCP lattices (no drive, cup widened to keep the bed height) over the "
             "steps given after 300 warm-up steps.", "",
             "| scene | N | steps timed | graindamp p-steps/s | LIGGGHTS p-steps/s | graindamp / LIGGGHTS per pair "
@@ -347,7 +354,7 @@ def comparison_doc(vs):
         gk, lk = np.mean([g["ke"] for g in r["g"]]), np.mean([x["ke"] for x in r["L"]])
         out.append(f"| {r['label']} | {r['N']} | {r['steps']} | {r['g_rate']:.3g} | {r['L_rate']:.3g} | "
                    f"{', '.join(f'{q:.2f}' for q in r['ratios'])} | {r['g_rate'] / r['L_rate']:.2f} | "
-                   f"{gc:.2f} / {lc:.2f} | {gk:.3g} / {lk:.3g} |")
+                   f"{gc:.3g} / {lc:.3g} | {gk:.3g} / {lk:.3g} |")
         for what, a, b in (("contacts per particle", gc, lc), ("mean kinetic energy", gk, lk)):
             if not 0.8 <= a / b <= 1.25:
                 off.append(f"{r['label']}: {what} {a:.3g} (graindamp) against {b:.3g} (LIGGGHTS)")
@@ -360,7 +367,8 @@ def comparison_doc(vs):
     out += ["Same scene? " + ("The two codes differ by more than 20 % on: " + "; ".join(off) + ". "
                               if off else "Contacts per particle and kinetic energy agree within 20 % on every scene. ")
             + "Known differences in the setup: LIGGGHTS's container is an STL mesh (cylinder of "
-            f"{L.SEGMENTS} facets with its vertices on the inner radius, fan-triangulated bottom and lid) "
+            f"{L.SEGMENTS} facets straddling the inner radius by ±{L.ring_radius(0.036, L.SEGMENTS) - 0.036:.1e} m "
+            "at the paper's cup, fan-triangulated bottom and lid) "
             "moved by `fix move/mesh wiggle`, graindamp's an exact cylinder and planes; LIGGGHTS's rolling "
             "friction `cdt` acts on the relative spin with the reduced radius and the elastic normal force, "
             "graindamp's (EDEM type A) on each body's own spin; LIGGGHTS is given the restitution whose "

@@ -45,18 +45,24 @@ def test_cup_mesh_is_closed_outward_and_on_the_container(segments, tmp_path):
     assert all(directed[(b, a)] == 1 for a, b in directed)
     undirected = Counter(frozenset(e) for e in directed)
     assert set(undirected.values()) == {2}
-    # outward: the enclosed (signed) volume is the prism on the inscribed polygon, positive
+    v = tris.reshape(-1, 3)
+    rho = np.hypot(v[:, 0], v[:, 1])
+    rv = rho.max()
+    # outward: the enclosed (signed) volume is the prism on the vertex polygon, positive
     vol = np.einsum("ij,ij->i", tris[:, 0], np.cross(tris[:, 1], tris[:, 2])).sum() / 6.0
-    prism = 0.5 * segments * CUP.inner_radius**2 * math.sin(2 * math.pi / segments) * CUP.inner_height
+    prism = 0.5 * segments * rv**2 * math.sin(2 * math.pi / segments) * CUP.inner_height
     assert vol == pytest.approx(prism, rel=1e-12)
     n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
     centre = np.array([0.0, 0.0, 0.5 * CUP.inner_height])
     assert np.all(np.einsum("ij,ij->i", n, tris.mean(axis=1) - centre) > 0.0)
-    # every vertex on the axis or the inner radius, at the bottom or the lid
-    v = tris.reshape(-1, 3)
-    rho = np.hypot(v[:, 0], v[:, 1])
-    on_axis, on_wall = rho < 1e-15, np.abs(rho - CUP.inner_radius) < 1e-12 * CUP.inner_radius
-    assert np.all(on_axis | on_wall)
+    # every vertex on the axis or on one ring, and the wall straddles the inner radius: a facet's
+    # middle as far inside it as its vertices are outside (within the sag R (1 - cos(π/n)))
+    on_axis, on_ring = rho < 1e-15, np.abs(rho - rv) < 1e-12 * rv
+    assert np.all(on_axis | on_ring)
+    sag = CUP.inner_radius * (1.0 - math.cos(math.pi / segments))
+    mid = rv * math.cos(math.pi / segments)
+    assert rv - CUP.inner_radius == pytest.approx(CUP.inner_radius - mid, rel=1e-9)
+    assert 0.0 < rv - CUP.inner_radius < sag
     assert np.all((v[:, 2] == 0.0) | (v[:, 2] == CUP.inner_height))
     # the STL file holds the same triangles
     L.write_stl(tmp_path / "cup.stl", tris)
