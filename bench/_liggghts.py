@@ -4,7 +4,7 @@ A scene is a graindamp ``dem.model.Model`` and the particle positions. This modu
 
 - the data file (``atom_style granular``: id, type, diameter, density, x, y, z; type 1 is the
   particles, type 2 the container wall material);
-- the container as a closed ASCII STL mesh (cylinder of SEGMENTS facets straddling the inner
+- the container as a closed ASCII STL mesh (cylinder of ~0.3 mm facets straddling the inner
   radius, bottom and, with a lid, the lid; outward normals), shaken as one rigid body by ``fix move/mesh ... wiggle`` (LIGGGHTS moves meshes,
   not primitive walls), z_c(t) = A sin(ωt) from t = 0 as in graindamp's ``Drive``;
 - the input deck, with every material number taken from the Model (``material_numbers``).
@@ -36,11 +36,19 @@ import subprocess
 import numpy as np
 
 PARTICLE, WALL = 1, 2  # atom types
-# facets of the cylinder. A facet's middle lies R (1 - cos(π/n)) inside its vertices, 0.34 µm at
-# R = 36 mm and n = 720; the vertices sit half of that outside R, so the wall straddles R. With
-# 180 facets and the vertices on R, the 5.5 µm sag (ten times a resting ball's overlap) pushed the
-# balls settled against graindamp's exact cylinder inwards and broke up a dense bed.
-SEGMENTS = 720
+# width of a cylinder facet. A facet's middle lies R (1 - cos(π/n)) inside its vertices, 0.34 µm
+# at R = 36 mm and n = 720 facets of 0.31 mm; the vertices sit half of that outside R, so the wall
+# straddles R. With 180 facets and the vertices on R, the 5.5 µm sag (ten times a resting ball's
+# overlap) pushed the balls settled against graindamp's exact cylinder inwards and broke up a
+# dense bed.
+FACET = 2.0 * math.pi * 0.036 / 720
+SEGMENTS = 720  # at the paper's cup
+
+
+def segments_for(radius: float) -> int:
+    """Facets of a cylinder of this radius: 16 times an odd number (see ``_cap``), about FACET wide."""
+    k = max(1, int(round(2.0 * math.pi * radius / FACET / 16.0)))
+    return 16 * (k if k % 2 else k + 1)
 
 
 def executable() -> str | None:
@@ -86,27 +94,50 @@ def _property_lines(model) -> list[str]:
 
 
 # ------------------------------------------------------------------ geometry
-def cup_triangles(container, segments: int = SEGMENTS) -> np.ndarray:
+def cup_triangles(container, segments: int | None = None) -> np.ndarray:
     """(T, 3, 3) triangles of the container's inner surface, counter-clockwise seen from outside.
 
     Bottom at z = 0, lid (if any) at z = inner_height; the cylinder's facets straddle the inner
-    radius (vertices outside it, facet middles inside it, by the same distance).
+    radius (vertices outside it, facet middles inside it, by the same distance). The caps share
+    the cylinder's rim vertices and coarsen inwards (``_cap``).
     """
+    segments = segments or segments_for(container.inner_radius)
     r, h = ring_radius(container.inner_radius, segments), container.inner_height
     th = 2.0 * np.pi * np.arange(segments) / segments
     ring = np.stack([r * np.cos(th), r * np.sin(th)], axis=1)
     nxt = np.roll(np.arange(segments), -1)
     lo = np.column_stack([ring, np.zeros(segments)])
     hi = np.column_stack([ring, np.full(segments, h)])
-    tris = []
-    c0 = np.zeros((segments, 3))
-    tris.append(np.stack([c0, lo[nxt], lo], axis=1))  # bottom, normal -z
-    tris.append(np.stack([lo, lo[nxt], hi[nxt]], axis=1))  # side, normal outward
-    tris.append(np.stack([lo, hi[nxt], hi], axis=1))
+    cap = _cap(ring, r)
+    tris = [np.concatenate([cap[:, ::-1], np.zeros(cap.shape[:2] + (1,))], axis=2),  # bottom, -z
+            np.stack([lo, lo[nxt], hi[nxt]], axis=1),  # side, normal outward
+            np.stack([lo, hi[nxt], hi], axis=1)]
     if container.lid:
-        c1 = np.tile([0.0, 0.0, h], (segments, 1))
-        tris.append(np.stack([c1, hi, hi[nxt]], axis=1))  # lid, normal +z
+        tris.append(np.concatenate([cap, np.full(cap.shape[:2] + (1,), h)], axis=2))  # lid, +z
     return np.concatenate(tris)
+
+
+def _cap(ring: np.ndarray, r: float) -> np.ndarray:
+    """(T, 3, 2) triangles of the disc inside ``ring`` (n points at radius r), counter-clockwise
+    seen from +z. Rings of half as many points, each one outer edge length further in, until the
+    count is odd, then a fan: a fan from the rim's 720 points would give 720 slivers meeting at the
+    axis, whose bounding boxes every ball on the floor falls into (LIGGGHTS bins mesh
+    triangles by bounding box), where this gives near-isosceles triangles of 0.3 to 5 mm at the
+    rim and 45 fan triangles."""
+    out, outer, n = [], ring, len(ring)
+    while n % 2 == 0 and n >= 12:  # below 12 points a ring one edge further in has no room
+        r = r * (1.0 - 2.0 * np.pi / n)
+        m = n // 2
+        th = 2.0 * np.pi * np.arange(m) / m
+        inner = np.stack([r * np.cos(th), r * np.sin(th)], axis=1)
+        j = np.arange(m)
+        o0, o1, o2 = outer[2 * j], outer[2 * j + 1], outer[(2 * j + 2) % n]
+        i0, i1 = inner[j], inner[(j + 1) % m]
+        out += [np.stack(t, axis=1) for t in ((o0, o1, i0), (o1, o2, i1), (o1, i1, i0))]
+        outer, n = inner, m
+    c = np.zeros((n, 2))
+    out.append(np.stack([c, outer, np.roll(outer, -1, axis=0)], axis=1))
+    return np.concatenate(out)
 
 
 def ring_radius(radius: float, segments: int) -> float:

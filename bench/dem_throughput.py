@@ -368,7 +368,7 @@ def comparison_doc(vs):
                               if off else "Contacts per particle and kinetic energy agree within 20 % on every scene. ")
             + "Known differences in the setup: LIGGGHTS's container is an STL mesh (cylinder of "
             f"{L.SEGMENTS} facets straddling the inner radius by ±{L.ring_radius(0.036, L.SEGMENTS) - 0.036:.1e} m "
-            "at the paper's cup, fan-triangulated bottom and lid) "
+            "at the paper's cup; bottom and lid triangulated in rings that coarsen inwards) "
             "moved by `fix move/mesh wiggle`, graindamp's an exact cylinder and planes; LIGGGHTS's rolling "
             "friction `cdt` acts on the relative spin with the reduced radius and the elastic normal force, "
             "graindamp's (EDEM type A) on each body's own spin; LIGGGHTS is given the restitution whose "

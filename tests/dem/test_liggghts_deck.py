@@ -55,10 +55,11 @@ def test_cup_mesh_is_closed_outward_and_on_the_container(segments, tmp_path):
     n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
     centre = np.array([0.0, 0.0, 0.5 * CUP.inner_height])
     assert np.all(np.einsum("ij,ij->i", n, tris.mean(axis=1) - centre) > 0.0)
-    # every vertex on the axis or on one ring, and the wall straddles the inner radius: a facet's
-    # middle as far inside it as its vertices are outside (within the sag R (1 - cos(π/n)))
-    on_axis, on_ring = rho < 1e-15, np.abs(rho - rv) < 1e-12 * rv
-    assert np.all(on_axis | on_ring)
+    # the cylinder's vertices on one ring (the caps' other vertices inside it), and the wall
+    # straddles the inner radius: a facet's middle as far inside it as its vertices are outside
+    # (within the sag R (1 - cos(π/n)))
+    side = np.abs(rho - rv) < 1e-12 * rv
+    assert len(np.unique(v[side], axis=0)) == 2 * segments and np.all(rho[~side] < rv)
     sag = CUP.inner_radius * (1.0 - math.cos(math.pi / segments))
     mid = rv * math.cos(math.pi / segments)
     assert rv - CUP.inner_radius == pytest.approx(CUP.inner_radius - mid, rel=1e-9)
@@ -71,9 +72,23 @@ def test_cup_mesh_is_closed_outward_and_on_the_container(segments, tmp_path):
 
 def test_open_cup_has_no_lid():
     tris = L.cup_triangles(Container(0.01, 0.02, False), 8)
-    assert len(tris) == 3 * 8
     top = np.all(tris[:, :, 2] == 0.02, axis=1)
-    assert not top.any()
+    assert not top.any() and len(tris) == len(L.cup_triangles(Container(0.01, 0.02, True), 8)) - len(L._cap(
+        np.zeros((8, 2)), 1.0))
+
+
+def test_cap_is_the_disc():
+    """The caps tile the rim polygon (areas add up, every triangle counter-clockwise) with far fewer
+    triangles meeting at the axis than the rim has points."""
+    n, r = L.SEGMENTS, 0.036
+    th = 2 * np.pi * np.arange(n) / n
+    cap = L._cap(np.stack([r * np.cos(th), r * np.sin(th)], axis=1), r)
+    a = 0.5 * np.cross(cap[:, 1] - cap[:, 0], cap[:, 2] - cap[:, 0])
+    assert np.all(a > 0.0)
+    assert a.sum() == pytest.approx(0.5 * n * r**2 * math.sin(2 * math.pi / n), rel=1e-12)
+    at_axis = np.any(np.all(cap == 0.0, axis=2), axis=1).sum()
+    assert at_axis == 45
+    assert L.segments_for(0.036) == L.SEGMENTS and L.segments_for(0.01) % 32 == 16
 
 
 def test_data_file_round_trips_positions_and_radii_exactly(tmp_path):
