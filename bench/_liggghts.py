@@ -5,8 +5,9 @@ A scene is a graindamp ``dem.model.Model`` and the particle positions. This modu
 - the data file (``atom_style granular``: id, type, diameter, density, x, y, z; type 1 is the
   particles, type 2 the container wall material);
 - the container as a closed ASCII STL mesh (cylinder of ~0.3 mm facets straddling the inner
-  radius, bottom and, with a lid, the lid; outward normals), shaken as one rigid body by ``fix move/mesh ... wiggle`` (LIGGGHTS moves meshes,
-  not primitive walls), z_c(t) = A sin(ωt) from t = 0 as in graindamp's ``Drive``;
+  radius, bottom and, with a lid, the lid; outward normals), shaken as one rigid body by
+  ``fix move/mesh ... wiggle`` (LIGGGHTS moves meshes, not primitive walls),
+  z_c(t) = A sin(ωt) from t = 0 as in graindamp's ``Drive``;
 - the input deck, with every material number taken from the Model (``material_numbers``).
 
 The material mapping. Both codes use Hertz–Mindlin with the EDEM damping law
@@ -38,9 +39,9 @@ import numpy as np
 PARTICLE, WALL = 1, 2  # atom types
 # width of a cylinder facet. A facet's middle lies R (1 - cos(π/n)) inside its vertices, 0.34 µm
 # at R = 36 mm and n = 720 facets of 0.31 mm; the vertices sit half of that outside R, so the wall
-# straddles R. With 180 facets and the vertices on R, the 5.5 µm sag (ten times a resting ball's
-# overlap) pushed the balls settled against graindamp's exact cylinder inwards and broke up a
-# dense bed.
+# straddles R. With 180 facets and the vertices on R, the 5.5 µm sag (nine times the 0.6 µm
+# overlap of the settled bed's bottom balls) pushed the balls settled against graindamp's exact
+# cylinder inwards and broke up the dense bed (0.24 contacts per particle against graindamp's 2.16).
 FACET = 2.0 * math.pi * 0.036 / 720
 SEGMENTS = 720  # at the paper's cup
 

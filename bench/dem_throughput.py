@@ -284,7 +284,8 @@ def main():
     else:
         x, rep = settled_bed(m1, 1, cache_dir=cache)
     print(f"settled bed: {time.perf_counter() - t0:.1f} s ({'cached' if rep.get('cached') else 'settled now'})")
-    args.bed_note = (f"positions from `{Path(args.bed).name}`, a bed graindamp settled (dem.packing.settle)"
+    args.bed_note = (f"positions from `{Path(args.bed).name}` (--bed), a quiescent bed graindamp settled "
+                     "(dem.packing.settle) in the paper's cup"
                      if args.bed else "graindamp's settled bed (dem.packing.settled_bed, seed 1)")
     head = stamp("bench/dem_throughput.py", exclude=("docs/performance_dem.md",))  # load at start
     vs = comparison(x, args, rc_paper)
@@ -375,7 +376,13 @@ def comparison_doc(vs):
             "EDEM damping ratio equals graindamp's calibrated one, and `limitForce on`, so both clip the "
             "normal force at zero (a ball dropped on the floor and two balls meeting head-on rebound at the "
             "same speeds in both to within 0.05 %, `tests/dem/test_liggghts_deck.py`). A shaken bed is chaotic: the two runs "
-            "agree in their statistics, not ball by ball.", ""]
+            "agree in their statistics, not ball by ball. LIGGGHTS's cost depends on the mesh: the finer "
+            "the cylinder, the more triangles each ball by the wall is tested against. The facets here "
+            "were chosen for a wall within a fraction of the settled bed's 0.6 µm resting overlaps; no "
+            "coarser straddling mesh was tried. With 180 facets on the radius (5.5 µm sag) the wall pushed "
+            "the settled bed's outer balls inwards and state a's contacts fell to 0.24 per particle "
+            "against graindamp's 2.16 (a check run while building this page). A coarser cup would make "
+            "LIGGGHTS faster and its bed different.", ""]
     return out
 
 
@@ -404,6 +411,8 @@ def dense_cost(rows, vs):
 def write_doc(path, head, vs, rows, expo, args):
     mode = (", --quick" if args.quick and not args.quick_stages else
             ", the stage and thread rows with --quick-stages (fewer steps, no 136k row)" if args.quick_stages else "")
+    if args.skip_136k and not args.quick:
+        mode += ", --skip-136k (no 136k lattice in the comparison)"
     lines = ["# DEM throughput", "", f"{head} Device `{args.device}`, warp {wp.config.version}{mode}. "
              f"The bed: {args.bed_note}. Absolute rates on this shared machine are noisy; "
              "ratios within one run are what counts.", ""]
@@ -441,10 +450,9 @@ def write_doc(path, head, vs, rows, expo, args):
               "Python-side overhead. The one-thread rows run the per-step kernels so that the stages can "
               "be timed apart; by default a one-thread run takes its plain steps in one fused kernel (the "
               "same bits, less launch overhead: `bench/dem_overhead.py`, docs/performance_overhead.md).", "",
-              "Threads split each kernel launch into ranges run at once. On this machine that pays on a "
-              "dense bed, where the contact law dominates, and loses on the shaken bed, where both kernels "
-              "mostly stream memory: there two independent runs (sweep workers) are the way to use both "
-              "cores, and `dem.threads` stays 1 by default.", ""]
+              "Threads split each kernel launch into ranges run at once; `dem.threads` stays 1 by default. "
+              "The thread and two-process rows need a second idle core: read them against the load in the "
+              "header (on a machine whose other core is busy, two threads cannot pay).", ""]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))
     print(f"wrote {path}")
