@@ -282,7 +282,7 @@ def parse_log(text: str) -> list[dict]:
 
 
 def run(model, positions, workdir, runs: list[int], thermo_every: int, extra: str = "",
-        timeout: float | None = None) -> list[dict]:
+        timeout: float | None = None, segments: int | None = None) -> list[dict]:
     """Write the scene into workdir, run LIGGGHTS on one thread, return ``parse_log`` of its log."""
     exe = executable()
     if exe is None:
@@ -290,7 +290,7 @@ def run(model, positions, workdir, runs: list[int], thermo_every: int, extra: st
     w = Path(workdir)
     w.mkdir(parents=True, exist_ok=True)
     write_data(w / "bed.data", positions, model)
-    write_stl(w / "cup.stl", cup_triangles(model.container))
+    write_stl(w / "cup.stl", cup_triangles(model.container, segments))
     (w / "in.scene").write_text(deck(model, "bed.data", "cup.stl", runs, thermo_every, extra))
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     # "-screen none" crashes 3.8's STL reader (it prints to the missing screen): use a file

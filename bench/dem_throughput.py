@@ -59,6 +59,10 @@ FR = Friction(0.92, 0.3, 0.01)
 G = 9.79
 
 
+# facets of the coarse cup of --mesh-check (16 times an odd number, see bench/_liggghts._cap)
+MESH_CHECK = 176
+
+
 def model(n, rc, threads, dt=1e-6, device="cpu", f=100.0, gamma=6.0):
     return build_model(np.full(n, 1e-3), STEEL, PMMA, FR, FR, Container(rc, 0.0375, True),
                        Drive(f, gamma * G / (2 * math.pi * f) ** 2), dt, threads=threads, device=device)
@@ -169,9 +173,10 @@ def graindamp_span(m, x, transient, steps, every, vz=0.0):
     return {"rate": m.count * steps / dt, "contacts": float(c.mean()) / m.count, "ke": float(ke.mean())}
 
 
-def liggghts_span(m, x, transient, steps, every, workdir, vz=0.0):
+def liggghts_span(m, x, transient, steps, every, workdir, vz=0.0, segments=None):
     """The same span in LIGGGHTS: the loop time of the deck's second run, thermo rows of it."""
-    runs = L.run(m, x, workdir, [transient, steps], every, extra=f"velocity all set 0. 0. {vz!r}" if vz else "")
+    runs = L.run(m, x, workdir, [transient, steps], every, extra=f"velocity all set 0. 0. {vz!r}" if vz else "",
+                 segments=segments)
     r = runs[-1]
     th = r["thermo"]
     keep = th["step"] > th["step"][0]  # the row of the run's first step is the transient's last
@@ -181,7 +186,7 @@ def liggghts_span(m, x, transient, steps, every, workdir, vz=0.0):
             "ke": float(th["kineng"][keep].mean())}
 
 
-def compare(label, m, x, transient, steps, every, reps, workdir, vz=0.0):
+def compare(label, m, x, transient, steps, every, reps, workdir, vz=0.0, segments=None):
     """Alternate the codes (g, L, L, g, ...) and return one row with every repetition."""
     have = L.executable() is not None
     g, lg = [], []
@@ -193,7 +198,7 @@ def compare(label, m, x, transient, steps, every, reps, workdir, vz=0.0):
                 r = g[-1]
             elif have:
                 where = Path(workdir) / f"{label.split(',')[0].replace(' ', '_')}-{m.count}-{k}"
-                lg.append(liggghts_span(m, x, transient, steps, every, where, vz))
+                lg.append(liggghts_span(m, x, transient, steps, every, where, vz, segments))
                 r = lg[-1]
             else:
                 continue
@@ -231,6 +236,10 @@ def comparison(x, args, rc_paper):
             vz = m.drive.velocity(0.0) if moving else 0.0
             rows.append(compare(label, m, x, int(tr * n), int(span * n), int(span * n) // 10, args.reps, work, vz))
             _save(rows)
+            if args.mesh_check and not moving:  # how much LIGGGHTS's rate owes to the cup's facets
+                rows.append(compare(f"{label.split(',')[0]}, LIGGGHTS cup of {MESH_CHECK} facets", m, x, n, n,
+                                    n // 10, args.reps, work, segments=MESH_CHECK))
+                _save(rows)
         for n in (17048,) if q or args.skip_136k else (17048, 136384):
             rc = rc_paper * math.sqrt(n / 17048)
             m = replace(model(n, rc, 1, device=args.device), drive=Drive(0.0, 0.0))
@@ -256,6 +265,8 @@ def main():
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--reps", type=int, default=2, help="repetitions of each code per scene")
     ap.add_argument("--skip-stages", action="store_true", help="only the comparison with LIGGGHTS")
+    ap.add_argument("--mesh-check", action="store_true",
+                    help=f"state e again with a {MESH_CHECK}-facet LIGGGHTS cup (the mesh's share of its cost)")
     ap.add_argument("--skip-136k", action="store_true", help="no 136k lattice in the comparison")
     ap.add_argument("--quick-stages", action="store_true", help="--quick for the stage and thread rows only")
     ap.add_argument("--render", help="re-write the page from the JSON a finished run saved (no measuring)")
@@ -359,12 +370,15 @@ def comparison_doc(vs):
         for what, a, b in (("contacts per particle", gc, lc), ("mean kinetic energy", gk, lk)):
             if not 0.8 <= a / b <= 1.25:
                 off.append(f"{r['label']}: {what} {a:.3g} (graindamp) against {b:.3g} (LIGGGHTS)")
-    shaken = [r for r in vs if r["label"].startswith("state")]
+    shaken = [r for r in vs if r["label"].startswith("state") and "facets" not in r["label"]]
     met = [r["label"] for r in shaken if r["g_rate"] / r["L_rate"] >= 2.0]
     out += [""] if not shaken else ["", "**Target (issue 19): graindamp ≥ 2x LIGGGHTS per core on state e and state a.** As measured here: "
             + ("met on both." if len(met) == len(shaken) else
                f"not met ({'met on ' + ', '.join(met) if met else 'met on neither'}; median ratios "
-               + ", ".join(f"{r['label']} {r['g_rate'] / r['L_rate']:.2f}x" for r in shaken) + ")."), ""]
+               + ", ".join(f"{r['label']} {r['g_rate'] / r['L_rate']:.2f}x" for r in shaken) + ").")
+            + "".join(f" With the coarser cup ({r['label']}) the ratio is {r['g_rate'] / r['L_rate']:.2f}x: "
+                      "part of the state e margin is LIGGGHTS's mesh, not graindamp."
+                      for r in vs if "facets" in r["label"] and r["L"]), ""]
     out += ["Same scene? " + ("The two codes differ by more than 20 % on: " + "; ".join(off) + ". "
                               if off else "Contacts per particle and kinetic energy agree within 20 % on every scene. ")
             + "Known differences in the setup: LIGGGHTS's container is an STL mesh (cylinder of "
@@ -378,8 +392,11 @@ def comparison_doc(vs):
             "same speeds in both to within 0.05 %, `tests/dem/test_liggghts_deck.py`). A shaken bed is chaotic: the two runs "
             "agree in their statistics, not ball by ball. LIGGGHTS's cost depends on the mesh: the finer "
             "the cylinder, the more triangles each ball by the wall is tested against. The facets here "
-            "were chosen for a wall within a fraction of the settled bed's 0.6 µm resting overlaps; no "
-            "coarser straddling mesh was tried. With 180 facets on the radius (5.5 µm sag) the wall pushed "
+            "were chosen for a wall within a fraction of the settled bed's 0.6 µm resting overlaps. "
+            + (f"The row with a {MESH_CHECK}-facet cup (sag ±{L.ring_radius(0.036, MESH_CHECK) - 0.036:.1e} m, "
+               "`--mesh-check`) times LIGGGHTS on state e with a coarser wall. " if any("facets" in r["label"] for r in vs)
+               else "No coarser cup was timed (`--mesh-check` does). ")
+            + "With 180 facets on the radius (5.5 µm sag) the wall pushed "
             "the settled bed's outer balls inwards and state a's contacts fell to 0.24 per particle "
             "against graindamp's 2.16 (a check run while building this page). A coarser cup would make "
             "LIGGGHTS faster and its bed different.", ""]

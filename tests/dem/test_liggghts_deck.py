@@ -83,7 +83,8 @@ def test_cap_is_the_disc():
     n, r = L.SEGMENTS, 0.036
     th = 2 * np.pi * np.arange(n) / n
     cap = L._cap(np.stack([r * np.cos(th), r * np.sin(th)], axis=1), r)
-    a = 0.5 * np.cross(cap[:, 1] - cap[:, 0], cap[:, 2] - cap[:, 0])
+    u, w = cap[:, 1] - cap[:, 0], cap[:, 2] - cap[:, 0]
+    a = 0.5 * (u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0])
     assert np.all(a > 0.0)
     assert a.sum() == pytest.approx(0.5 * n * r**2 * math.sin(2 * math.pi / n), rel=1e-12)
     at_axis = np.any(np.all(cap == 0.0, axis=2), axis=1).sum()
