@@ -18,16 +18,20 @@ second ``run``). Per scene the doc gives both rates, the ratio of each repetitio
 check that the two simulated the same state, the mean particle–particle contacts per particle
 and the mean translational kinetic energy over the measured period, sampled at the same steps.
 
-The stage split and thread rows: the state e scene again, graindamp only. The N-scaling rows
-(2k ... 136k) use touching HCP lattice beds of
-2 mm spheres resting under gravity (no drive) in containers widened so that the bed height
-stays that of the paper's bed: settling 136k particles would take longer than the benchmark
-itself, and a resting lattice is the densest contact state (the table prints pairs and
-contacts per particle so the scenes can be compared).
+``--mesh-check`` adds state e with a coarser LIGGGHTS cup: how much of LIGGGHTS's cost is its
+mesh.
 
-Prints the tables and writes docs/performance_dem.md. Without ``liggghts`` on PATH the LIGGGHTS
-rows are skipped (one printed line; the doc says so). Usage:
-python bench/dem_throughput.py [--quick] [--reps N]
+The stage split and thread rows: the state e scene again, graindamp only. The N-scaling rows
+(2k ... 136k) use touching HCP lattice beds of 2 mm spheres resting under gravity (no drive) in
+containers widened so that the bed height stays that of the paper's bed: settling 136k
+particles would take longer than the benchmark itself, and a resting lattice is the densest
+contact state (the table prints pairs and contacts per particle so the scenes can be compared).
+
+Prints the tables and writes docs/performance_dem.md; the results also go to
+$TMPDIR/dem_throughput.json, from which ``--render`` re-writes the page without measuring.
+Without ``liggghts`` on PATH the LIGGGHTS rows are skipped (one printed line; the doc says so).
+Usage: python bench/dem_throughput.py [--quick] [--reps N] [--mesh-check] [--skip-136k]
+[--quick-stages] [--bed settled.npz] [--render results.json]
 """
 
 from __future__ import annotations
