@@ -56,6 +56,11 @@ MAX_PACKING_COUNT = 2_000_000       # balls in a packing file: over 100x the 17 
 # a full-precision row is under 100 bytes, so 2 M balls fit with room for comments and extra columns
 MAX_PACKING_BYTES = 256 * 2**20
 PACKING_OVERLAP_TOLERANCE = 1e-3    # largest pair overlap allowed, as a fraction of the smaller radius
+# compaction (module docstring): the taps' fixed parameters
+COMPACTION_FINAL_GAMMA = 0.4        # last tap's Γ: below the paper's lowest state (0.8)
+COMPACTION_FREQUENCY = 50.0         # Hz
+COMPACTION_SOFTENING = 0.01         # contact stiffness during the taps, times the run's (the settle's soft phase)
+COMPACTION_STEP = 0.5               # time step of the taps, Rayleigh times of the softened contacts
 
 
 def lattice_positions(count: int, radius: float, container: Container, seed: int,
@@ -88,21 +93,147 @@ def lattice_positions(count: int, radius: float, container: Container, seed: int
     return pts
 
 
-def _soft(model: Model, factor: float, restitution: float) -> Model:
-    beta = damping_ratio(restitution, "calibrated")
-    pp = PairLaw(model.pp.e_eff * factor, model.pp.g_eff * factor, beta, model.pp.mu_s, model.pp.mu_r)
-    pw = PairLaw(model.pw.e_eff * factor, model.pw.g_eff * factor, beta, model.pw.mu_s, model.pw.mu_r)
+def _soft(model: Model, factor: float, restitution: float | None) -> Model:
+    """Contacts softened by ``factor`` with the damping of ``restitution`` (None: the model's own)."""
+    beta = damping_ratio(restitution, "calibrated") if restitution is not None else None
+    pp = PairLaw(model.pp.e_eff * factor, model.pp.g_eff * factor, model.pp.beta if beta is None else beta,
+                 model.pp.mu_s, model.pp.mu_r)
+    pw = PairLaw(model.pw.e_eff * factor, model.pw.g_eff * factor, model.pw.beta if beta is None else beta,
+                 model.pw.mu_s, model.pw.mu_r)
     # the run's own time step may be as coarse as the paper's 0.94 t_R; a heavily damped
     # settle needs a margin on the explicit stability bound, so it uses 0.2 t_R
     dt = 0.2 * rayleigh_time(float(model.radius.min()), model.particle, model.stiffness_scale * factor)
     return replace(model, pp=pp, pw=pw, time_step=dt)
 
 
-def bed_key(model: Model, seed: int, *, tolerance: float, max_time: float) -> str:
+@dataclass(frozen=True)
+class Compaction:
+    """Annealed taps (module docstring, "Compaction"): ``taps`` sine cycles of the container at
+    ``frequency``, back to back, their Γ = A ω²/g falling geometrically from ``gamma`` to
+    ``final_gamma``. No taps: no compaction."""
+
+    taps: int = 0
+    gamma: float = 3.0
+    final_gamma: float = COMPACTION_FINAL_GAMMA
+    frequency: float = COMPACTION_FREQUENCY
+
+    def gammas(self) -> np.ndarray:
+        """Γ of each tap."""
+        if self.taps == 1:
+            return np.array([float(self.gamma)])
+        return float(self.gamma) * (self.final_gamma / self.gamma) ** (np.arange(self.taps) / (self.taps - 1))
+
+    def as_dict(self) -> dict:
+        return {"taps": int(self.taps), "gamma": float(self.gamma), "final_gamma": float(self.final_gamma),
+                "frequency": float(self.frequency)}
+
+
+@dataclass(frozen=True)
+class TapDrive:
+    """Container motion of a tap sequence: z = A_k sin(ω t) in cycle k, at rest after the last.
+
+    Duck-types :class:`~dem.model.Drive` for the Simulation. The displacement is continuous (each
+    cycle starts and ends at z = 0); the velocity steps by (A_k − A_{k+1}) ω between cycles, a
+    few per cent of A ω with geometric steps, which the preparation does not book."""
+
+    frequency: float
+    amplitudes: tuple
+
+    @property
+    def amplitude(self) -> float:  # the largest, for the Simulation's escape and wall messages
+        return float(max(self.amplitudes))
+
+    @property
+    def omega(self) -> float:
+        return 2.0 * math.pi * self.frequency
+
+    def _a(self, t: float) -> float:
+        k = int(math.floor(t * self.frequency))
+        return self.amplitudes[k] if 0 <= k < len(self.amplitudes) else 0.0
+
+    def position(self, t: float) -> float:
+        return self._a(t) * math.sin(self.omega * t)
+
+    def velocity(self, t: float) -> float:
+        return self._a(t) * self.omega * math.cos(self.omega * t)
+
+    def acceleration(self, t: float) -> float:
+        return -self._a(t) * self.omega**2 * math.sin(self.omega * t)
+
+
+def bed_metrics(model: Model, x: np.ndarray) -> dict:
+    """Centre-of-mass height above the bottom (m) and the packing fraction it implies,
+    φ = Σ V_ball / (π R² · 2 z̄): the fraction of a level, uniform bed of the same mass centre."""
+    m = model.mass
+    z_cm = float((m * x[:, 2]).sum() / m.sum())
+    volume = float((4.0 / 3.0 * math.pi * model.radius**3).sum())
+    area = math.pi * model.container.inner_radius**2
+    return {"com_height": z_cm, "packing_fraction": volume / (area * 2.0 * z_cm) if z_cm > 0 else math.nan}
+
+
+def tap(model: Model, positions: np.ndarray, compaction: Compaction, *, progress=None,
+        on_tap=None) -> tuple[np.ndarray, dict]:
+    """Shake a settled bed with the taps of ``compaction`` at contacts softened
+    COMPACTION_SOFTENING× (the bed's own restitution, COMPACTION_STEP Rayleigh times a step).
+
+    ``on_tap(k, positions)`` after each tap. Returns the positions at the end of the last and a
+    report (Γ of the first and last tap, steps)."""
+    from .simulation import Simulation  # a Warp import, only when compacting
+
+    g = model.gravity
+    omega = 2.0 * math.pi * compaction.frequency
+    gammas = compaction.gammas()
+    amps = tuple(float(gm * g / omega**2) for gm in gammas)
+    soft = _soft(model, COMPACTION_SOFTENING, None)
+    dt = COMPACTION_STEP * rayleigh_time(float(model.radius.min()), model.particle,
+                                         model.stiffness_scale * COMPACTION_SOFTENING)
+    per = max(1, int(round(1.0 / (compaction.frequency * dt))))
+    dt = 1.0 / (compaction.frequency * per)  # a whole number of steps per tap
+    mdl = replace(soft, drive=TapDrive(compaction.frequency, amps), time_step=dt)
+    sim = Simulation(mdl, positions)
+    for k in range(len(amps)):
+        sim.run(per - 1)
+        sim.step(record=True)
+        s = sim.sample()
+        if progress is not None:
+            progress("taps", sim.time, float(gammas[k]))
+        if on_tap is not None:
+            on_tap(k, s.x)
+    return s.x, {"taps": len(amps), "gamma_first": float(gammas[0]), "gamma_last": float(gammas[-1]),
+                 "frequency": float(compaction.frequency), "steps": sim.step_count, "time_step": dt}
+
+
+def compact(model: Model, positions: np.ndarray, compaction: Compaction, *, tolerance: float = 1e-5,
+            max_time: float = 0.5, progress=None) -> tuple[np.ndarray, dict]:
+    """Tap a settled bed (:func:`tap`), then settle it again (:func:`settle`): the compacted bed
+    and a report of the settle's, with ``compaction`` (the taps, the centre-of-mass height and
+    packing fraction before and after, the CPU seconds the taps and the settle took)."""
+    import time as _time
+
+    before = bed_metrics(model, positions)
+    c0 = _time.process_time()
+    x, taps = tap(model, positions, compaction, progress=progress)
+    c1 = _time.process_time()
+    # a tapped bed carries the softened contacts' overlaps, as a fresh one does, but came to them
+    # shaken: measured on 300 balls, its stiff phase needed more than the 0.06 s a 0.3 s settle
+    # gives it (5.6e-5 m g d left), so it gets the whole settle budget (it stops when at rest)
+    x, report = settle(model, x, tolerance=tolerance, max_time=max_time, stiff_time=max_time, progress=progress)
+    c2 = _time.process_time()
+    after = bed_metrics(model, x)
+    report["compaction"] = {**taps, "before": before, "after": after,
+                            "com_drop": before["com_height"] - after["com_height"],
+                            "cpu_taps": c1 - c0, "cpu_settle": c2 - c1}
+    return x, report
+
+
+def bed_key(model: Model, seed: int, *, tolerance: float, max_time: float,
+            compaction: "Compaction | None" = None) -> str:
     """Cache key of the bed :func:`settled_bed` makes: everything that shapes it.
 
     The settling tolerance and time budget are in it because they decide where settling stops
-    (a bed stopped early is a different bed); version 2 added them.
+    (a bed stopped early is a different bed); version 2 added them. A compaction adds its
+    parameters; without one (None, or no taps) the key is the one beds had before compaction
+    existed, so those beds stay valid.
     """
     blob = {
         "radius": hashlib.sha256(np.ascontiguousarray(model.radius).tobytes()).hexdigest(),
@@ -114,13 +245,18 @@ def bed_key(model: Model, seed: int, *, tolerance: float, max_time: float) -> st
         "settle": {"tolerance": float(tolerance), "max_time": float(max_time)},
         "version": 2,
     }
+    if compaction is not None and compaction.taps > 0:
+        # the taps shake with the bed's own damping (beta) and the lid, which a settle ignores
+        blob["compaction"] = {**compaction.as_dict(), "beta": [model.pp.beta, model.pw.beta],
+                              "lid": bool(model.container.lid)}
     return hashlib.sha256(json.dumps(blob, sort_keys=True).encode()).hexdigest()[:20]
 
 
 def settle(model: Model, positions: np.ndarray, *, tolerance: float = 1e-5, max_time: float = 0.5,
-           progress=None) -> tuple[np.ndarray, dict]:
+           stiff_time: float | None = None, progress=None) -> tuple[np.ndarray, dict]:
     """Let a bed come to rest under gravity with the container held still.
 
+    ``stiff_time``: the stiff phase's budget (None: max(0.02, 0.2 max_time), see below).
     Returns the settled positions and a report (times, final kinetic-energy ratio).
     """
     from .simulation import Simulation  # a Warp import, only when settling is needed
@@ -139,7 +275,8 @@ def settle(model: Model, positions: np.ndarray, *, tolerance: float = 1e-5, max_
     # factor e, reaches 1e-5 in about 42 ms). A bed that comes to rest sooner stops there, so
     # beds that were quiescent before are unchanged.
     phases = (("soft", _soft(still, 0.01, 0.3), max_time, 2e-3, False),
-              ("stiff", _soft(still, 1.0, 0.3), max(0.02, 0.2 * max_time), 5e-4, True))
+              ("stiff", _soft(still, 1.0, 0.3), max(0.02, 0.2 * max_time) if stiff_time is None else stiff_time,
+               5e-4, True))
     for phase, mdl, budget, every, quench in phases:
         sim = Simulation(mdl, x)
         chunk = max(2, int(round(every / mdl.time_step)))
@@ -162,28 +299,51 @@ def settle(model: Model, positions: np.ndarray, *, tolerance: float = 1e-5, max_
     return x, report
 
 
+def _load(path: Path | None):
+    """The report and positions of a cached quiescent bed, or None."""
+    if path is None or not path.exists():
+        return None
+    with np.load(path, allow_pickle=False) as f:
+        positions, report = f["positions"], json.loads(str(f["report"]))
+    if not report.get("quiescent"):  # never reuse a bed that did not come to rest, whoever stored it
+        return None
+    return positions, {"cached": str(path), **report}
+
+
+def _store(path: Path | None, x: np.ndarray, report: dict) -> None:
+    if path is None or not report["quiescent"]:
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
+    os.close(fd)
+    np.savez(tmp, positions=x, report=json.dumps(report))
+    os.replace(tmp, path)  # atomic: a half-written bed never looks cached
+
+
 def settled_bed(model: Model, seed: int, *, cache_dir: str | os.PathLike | None = ".cache/beds",
-                tolerance: float = 1e-5, max_time: float = 0.5, progress=None) -> tuple[np.ndarray, dict]:
+                tolerance: float = 1e-5, max_time: float = 0.5, compaction: "Compaction | None" = None,
+                progress=None) -> tuple[np.ndarray, dict]:
     """A settled bed for this model, from the cache when a quiescent one is there.
 
+    With a ``compaction`` of one tap or more, the settled bed (itself from the cache when it
+    is there) is then compacted (:func:`compact`) and the result cached under its own key.
     The report's ``quiescent`` says whether the bed came to rest; only one that did is stored.
     """
-    key = bed_key(model, seed, tolerance=tolerance, max_time=max_time)
+    key = bed_key(model, seed, tolerance=tolerance, max_time=max_time, compaction=compaction)
     path = Path(cache_dir) / f"{key}.npz" if cache_dir else None
-    if path is not None and path.exists():
-        with np.load(path, allow_pickle=False) as f:
-            positions, report = f["positions"], json.loads(str(f["report"]))
-        if report.get("quiescent"):  # never reuse a bed that did not come to rest, whoever stored it
-            return positions, {"cached": str(path), **report}
-    r = float(model.radius.mean())
-    x0 = lattice_positions(model.count, r, model.container, seed)
-    x, report = settle(model, x0, tolerance=tolerance, max_time=max_time, progress=progress)
-    if path is not None and report["quiescent"]:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
-        os.close(fd)
-        np.savez(tmp, positions=x, report=json.dumps(report))
-        os.replace(tmp, path)  # atomic: a half-written bed never looks cached
+    hit = _load(path)
+    if hit is not None:
+        return hit
+    if compaction is not None and compaction.taps > 0:
+        x0, loose = settled_bed(model, seed, cache_dir=cache_dir, tolerance=tolerance, max_time=max_time,
+                                progress=progress)
+        x, report = compact(model, x0, compaction, tolerance=tolerance, max_time=max_time, progress=progress)
+        report["settle"] = {k: v for k, v in loose.items() if k != "compaction"}
+    else:
+        r = float(model.radius.mean())
+        x0 = lattice_positions(model.count, r, model.container, seed)
+        x, report = settle(model, x0, tolerance=tolerance, max_time=max_time, progress=progress)
+    _store(path, x, report)
     report["cached"] = None
     return x, report
 

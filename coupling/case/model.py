@@ -113,6 +113,9 @@ class DemSettings:
     settle_time: float          # s
     settle_tolerance: float     # KE per particle / (m g d)
     ke_phases: tuple[float, ...]
+    compaction: str = "none"    # none | taps (dem.packing.Compaction)
+    compaction_taps: int = 30
+    compaction_gamma: float = 3.0   # Γ of the first tap
 
 
 @dataclass(frozen=True)

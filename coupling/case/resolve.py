@@ -330,6 +330,7 @@ class _Resolver:
         # the settle's first phase runs while its clock is below settle_time: 0 runs no step
         settle_time = demtab.get("settle_time")
         settle_tolerance = demtab.get("settle_tolerance")
+        compaction = (demtab.get("compaction"), demtab.get("compaction_taps"), demtab.get("compaction_gamma"))
         ke_phases = self._ke_phases(demtab)
 
         # -- thermal, acoustic --
@@ -548,6 +549,9 @@ class _Resolver:
             settle_time=settle_time,
             settle_tolerance=settle_tolerance,
             ke_phases=ke_phases,
+            compaction=compaction[0],
+            compaction_taps=compaction[1],
+            compaction_gamma=compaction[2],
         )
         case = Case(
             name=name,

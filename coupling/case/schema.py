@@ -59,6 +59,13 @@ MAX_GAMMA = 100.0
 # preset, which the DEM then (rightly for the settle, wrongly for the case) blames on the step.
 MAX_GRAVITY = 100.0                 # m/s²
 MAX_SETTLE_TIME = 60.0              # s: 200x the default; a bed that is not still by then never is
+# Bed compaction (dem.packing, "Compaction"): the taps fall geometrically to Γ 0.4
+# (dem.packing.COMPACTION_FINAL_GAMMA; tests/dem/test_compaction.py checks the copy), so the first
+# may not be below it; 10 000 taps of 20 ms are 200 s of shaking, beyond any preparation.
+COMPACTION_CHOICES = ("none", "taps")
+MIN_COMPACTION_GAMMA = 0.4
+MAX_COMPACTION_GAMMA = 10.0
+MAX_COMPACTION_TAPS = 10_000
 # Heat: a month of shaking in at most a million implicit steps (the default is 720 steps).
 MAX_THERMAL_DURATION = 30 * 86400.0  # s
 # PMMA's glass transition is 378 K: above 400 K the built-in cup would be soft.
@@ -199,6 +206,12 @@ _TABLE = (
         le=MAX_SETTLE_TIME),
     Key("dem", "settle_tolerance", "float", "kinetic energy per particle over m g d at which the bed counts as settled",
         default=1e-5, gt=0),
+    Key("dem", "compaction", "choice", "none | taps (annealed taps after settling, then a second settle)",
+        default="none", choices=COMPACTION_CHOICES),
+    Key("dem", "compaction_taps", "int", "number of compaction taps (one 50 Hz sine cycle each), integer",
+        default=30, ge=1, le=MAX_COMPACTION_TAPS),
+    Key("dem", "compaction_gamma", "float", "Γ of the first compaction tap (the last is 0.4)", default=3.0,
+        ge=MIN_COMPACTION_GAMMA, le=MAX_COMPACTION_GAMMA),
     Key("dem", "ke_phases", "list", "drive phases in [0, 1) for kinetic-energy-vs-height snapshots", default=(0.5,)),
 
     Key("thermal", "duration", "float", "simulated shaking time", "s", default=7200.0, gt=0, le=MAX_THERMAL_DURATION),

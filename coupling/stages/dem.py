@@ -27,7 +27,7 @@ import numpy as np
 from dem.errors import InstabilityError
 from dem.ledger import INPUT_WORK
 from dem.model import Container, Drive, Elastic, Friction, Model, build_model
-from dem.packing import read_packing, settled_bed
+from dem.packing import Compaction, read_packing, settled_bed
 from thermal.network import effusivity, effusivity_share
 
 from coupling import interrupt
@@ -47,6 +47,12 @@ if TYPE_CHECKING:  # dem.simulation imports Warp, which run_dem imports only whe
 def cache_dir() -> Path:
     """Where settled beds are kept: $GRAINDAMP_CACHE, else ~/.cache/graindamp/beds."""
     return Path(os.environ.get("GRAINDAMP_CACHE", Path.home() / ".cache" / "graindamp")) / "beds"
+
+
+def compaction(case) -> Compaction | None:
+    """The bed compaction the case asks for (dem.compaction), or None."""
+    d = case.dem
+    return Compaction(d.compaction_taps, d.compaction_gamma) if d.compaction == "taps" else None
 
 
 @dataclass(frozen=True)
@@ -152,7 +158,7 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
         if positions is None:
             positions, settle_report = settled_bed(
                 model, case.seed, cache_dir=cache_dir(), tolerance=case.dem.settle_tolerance,
-                max_time=case.dem.settle_time,
+                max_time=case.dem.settle_time, compaction=compaction(case),
                 progress=None if progress is None else (lambda ph, t, r: progress("settle", ph, t, r)))
         else:
             settle_report = {"packing": str(case.particles.packing)}

@@ -1,0 +1,231 @@
+"""How many drive periods the paper's five states need to become steady, with and without bed
+compaction (dem.compaction, dem/packing.py "Compaction"); writes docs/compaction.md.
+
+Each point (state, compaction) runs the state's own case file at the fast preset, physics
+["dem"], with ``drive.transient_periods = "auto"`` up to ``--cap`` periods: the transient loop of
+coupling.stages.dem.run_dem (coupling.analysis.steady.SteadyMonitor, fed each period's ledger
+input work and stored energy), without the analysis window, which this question does not need.
+The period at which the monitor first calls the transient over is the point's answer; a point
+that reaches its cap is "not steady within the cap" with the last test's numbers.
+
+The runs are long (the 17 048-ball bed costs 10-50 CPU-s a period), so every point resumes: its
+per-period books go to out/compaction/<state>_<compaction>.json after each period, with a
+checkpoint of the simulation (sim.state()) beside it, and a re-run continues where it stopped;
+a finished point is reused as it is. Results measured are committed to bench/results/compaction/
+(copy them there with --commit-results) and read from there too, so a later session resumes from
+committed state. Points not run are listed in the doc with the cost per period measured on
+another point of the same bed, and the cost of running them to the cap.
+
+    python bench/compaction.py --points a:taps a:none b:taps --cap 33   # measure these
+    python bench/compaction.py                                          # only write the doc
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pickle
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench._provenance import stamp  # noqa: E402
+
+STATES = {
+    "a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_c_intermediate",
+    "d": "state_d_strong", "e": "state_e_gas_like",
+}
+COMPACTIONS = ("none", "taps")
+OUT = ROOT / "out" / "compaction"
+RESULTS = ROOT / "bench" / "results" / "compaction"
+DOC = ROOT / "docs" / "compaction.md"
+
+
+def point_name(state: str, compaction: str) -> str:
+    return f"{state}_{compaction}"
+
+
+def load_point(state: str, compaction: str) -> dict | None:
+    """A point's books: out/compaction first (the newest), else bench/results/compaction."""
+    for where in (OUT, RESULTS):
+        p = where / f"{point_name(state, compaction)}.json"
+        if p.exists():
+            return json.loads(p.read_text())
+    return None
+
+
+def case_for(state: str, compaction: str, cap: int, threads: int):
+    from coupling.case import load_case
+
+    return load_case(ROOT / "cases" / f"{STATES[state]}.toml", [
+        "case.fidelity=fast", 'case.physics=["dem"]', 'drive.transient_periods="auto"',
+        f"convergence.max_transient_periods={cap}", f"dem.compaction={json.dumps(compaction)}",
+        f"dem.threads={threads}"])
+
+
+def run_point(state: str, compaction: str, cap: int, threads: int) -> dict:
+    """Run (or continue) one point to steady or its cap; returns its record."""
+    from dem.ledger import INPUT_WORK
+    from dem.packing import bed_metrics, settled_bed
+    from dem.simulation import Simulation
+
+    from coupling.analysis.steady import SteadyMonitor
+    from coupling.stages.dem import _stored, build, cache_dir, compaction as compaction_of, step_plan
+
+    OUT.mkdir(parents=True, exist_ok=True)
+    name = point_name(state, compaction)
+    rec_path, ck_path = OUT / f"{name}.json", OUT / f"{name}.ckpt.pkl"
+    record = load_point(state, compaction) or {}
+    if record.get("done") and record.get("cap", 0) >= cap:
+        return record
+    case = case_for(state, compaction, cap, threads)
+    plan = step_plan(case)
+    model, _ = build(case, plan.time_step)
+    c0 = time.process_time()
+    positions, settle = settled_bed(model, case.seed, cache_dir=cache_dir(), tolerance=case.dem.settle_tolerance,
+                                    max_time=case.dem.settle_time, compaction=compaction_of(case))
+    bed_cpu = time.process_time() - c0
+    if not record:
+        record = {"state": state, "case": STATES[state], "compaction": compaction, "count": model.count,
+                  "frequency": case.drive.frequency, "gamma": case.drive.gamma, "time_step": plan.time_step,
+                  "bed": {**bed_metrics(model, positions), "cpu_when_made": None if settle.get("cached") else bed_cpu,
+                          "settle": settle},
+                  "work": [], "stored": [], "com_height": [], "cpu": [], "tests": []}
+    record.update(cap=cap, done=False)
+    monitor = SteadyMonitor(case.drive.period, case.convergence.tolerance, case.convergence.stored_tolerance,
+                            case.convergence.drift_tolerance)
+    sim = Simulation(model, positions)
+    if ck_path.exists() and record["work"]:
+        with open(ck_path, "rb") as f:
+            saved = pickle.load(f)
+        sim.restore(saved["sim"])
+        for w, e in zip(saved["work_cumulative"], saved["stored_cumulative"]):
+            monitor.add_transient(w, e)
+    else:
+        record.update(work=[], stored=[], com_height=[], cpu=[], tests=[])
+    spp = plan.steps_per_period
+    while len(record["work"]) < cap and not monitor.transient_over:
+        t0 = time.process_time()
+        sim.run(spp - 1)
+        sim.step(record=True)
+        s = sim.sample()
+        monitor.add_transient(float(s.ledger[INPUT_WORK]), _stored(s))
+        record["work"].append(float(s.ledger[INPUT_WORK]))
+        record["stored"].append(_stored(s))
+        record["com_height"].append(bed_metrics(model, s.x)["com_height"] - s.container_z)
+        record["cpu"].append(time.process_time() - t0)
+        record["tests"].append(monitor.last_test)
+        with open(ck_path.with_suffix(".tmp"), "wb") as f:
+            pickle.dump({"sim": sim.state(), "work_cumulative": monitor.work_cumulative,
+                         "stored_cumulative": monitor.stored}, f)
+        ck_path.with_suffix(".tmp").replace(ck_path)
+        _write(rec_path, record)
+        print(f"{name}: period {len(record['work'])}, {record['cpu'][-1]:.1f} CPU-s, "
+              f"test: {monitor.last_test['problem'] or 'passed'}", flush=True)
+    record["periods"] = len(record["work"])  # periods driven, as run_dem counts them
+    record["steady"] = bool(monitor.transient_over)
+    record["multiple"] = int(monitor.multiple)
+    record["done"] = True
+    _write(rec_path, record)
+    ck_path.unlink(missing_ok=True)
+    return record
+
+
+def _write(path: Path, record: dict) -> None:
+    tmp = path.with_suffix(".tmp.json")
+    tmp.write_text(json.dumps(record, indent=1))
+    tmp.replace(path)
+
+
+def _row(state: str, compaction: str, rec: dict | None, cost: dict) -> str:
+    label = f"{state} ({STATES[state].split('_', 2)[-1].replace('_', ' ')})"
+    if rec is None or not rec.get("work"):
+        per = cost.get(state)
+        est = (f"{per:.0f} CPU-s a period measured on {state}: the cap of 33 periods ≈ {33 * per / 60:.0f} CPU-min"
+               if per else "no period of this state measured")
+        return f"| {label} | {compaction} | not run | | | | {est} |"
+    w = rec["work"]  # cumulative input work at each period end
+    periods = len(w)
+    per_cpu = sum(rec["cpu"][1:]) / max(len(rec["cpu"]) - 1, 1)
+    last = rec["tests"][-1] or {}
+    dz = (rec["com_height"][-1] - rec["com_height"][0]) * 1e6
+    w_in = (w[-1] - w[0]) / max(periods - 1, 1)
+    if rec.get("done"):
+        verdict = f"**{periods}**" if rec.get("steady") else f"not steady within {periods}"
+    else:
+        verdict = f"not yet steady after {periods} (run stopped)"
+    stored = last.get("stored_ratio", float("nan"))
+    drift = last.get("drift", float("nan"))
+    return (f"| {label} | {compaction} | {verdict} | {1e6 * w_in:.3g} | {100 * stored:+.1f} % / {100 * drift:+.1f} % "
+            f"| {dz:+.0f} | {per_cpu:.1f} CPU-s a period |")
+
+
+def write_doc() -> None:
+    recs = {(s, c): load_point(s, c) for s in STATES for c in COMPACTIONS}
+    cost = {}
+    for (s, c), r in recs.items():
+        if r and len(r.get("cpu", [])) > 1:
+            cost.setdefault(s, sum(r["cpu"][1:]) / (len(r["cpu"]) - 1))
+    beds = [r for r in recs.values() if r and r["compaction"] == "taps"]
+    lines = [
+        "# Periods to steady state, with and without bed compaction",
+        "",
+        stamp("bench/compaction.py", exclude=("docs/compaction.md",)),
+        "",
+        "Each of the paper's five states (`cases/state_*.toml`: 17 048 balls of 2 mm steel, seed 1) at the",
+        "fast preset, physics `[\"dem\"]`, `drive.transient_periods = \"auto\"`: the periods until",
+        "`coupling.analysis.steady` ends the transient (|ΔE_stored|/W_in ≤ 0.05 and no drift of the",
+        "block-mean input power over the last 2K blocks), without and with `dem.compaction = \"taps\"`",
+        "(30 annealed taps, Γ 3 → 0.4 at 50 Hz, then a second settle: docs/physics.md, bed preparation).",
+        "The books are per drive period; the cap is `convergence.max_transient_periods`.",
+        "",
+        "| state | compaction | periods to steady | W_in per period, µJ | last test: ΔE/W / drift | CoM change over the run, µm | cost |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in STATES:
+        for c in COMPACTIONS:
+            lines.append(_row(s, c, recs[(s, c)], cost))
+    lines += ["", "CPU seconds are process time of one thread on a machine shared with other work.", ""]
+    if beds:
+        b = beds[0]["bed"]["settle"].get("compaction")
+        if b:
+            lines += [
+                "## The compacted bed",
+                "",
+                f"30 taps at 50 Hz from Γ {b['gamma_first']:g} to {b['gamma_last']:g}, contacts softened 100× "
+                f"more than the run's: centre of mass {1e3 * b['before']['com_height']:.3f} mm → "
+                f"{1e3 * b['after']['com_height']:.3f} mm ({1e6 * b['com_drop']:.0f} µm lower), packing fraction "
+                f"from the centre of mass {b['before']['packing_fraction']:.4f} → {b['after']['packing_fraction']:.4f}; "
+                f"cost {b['cpu_taps']:.0f} CPU-s of taps and {b['cpu_settle']:.0f} CPU-s of the second settle "
+                f"(stiff phase {1e3 * beds[0]['bed']['settle']['stiff']['time']:.0f} ms), once per bed: the five "
+                "states share it (the bed key holds no drive).",
+                "",
+            ]
+    DOC.write_text("\n".join(lines))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--points", nargs="*", default=[], help="STATE:COMPACTION, e.g. a:taps a:none")
+    ap.add_argument("--cap", type=int, default=33, help="convergence.max_transient_periods (≥ 33)")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--commit-results", action="store_true", help="copy finished points to bench/results/compaction")
+    args = ap.parse_args(argv)
+    for p in args.points:
+        s, c = p.split(":")
+        run_point(s, c, args.cap, args.threads)
+        write_doc()
+    if args.commit_results:
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        for f in OUT.glob("*.json"):
+            if not f.name.endswith(".tmp.json"):
+                (RESULTS / f.name).write_text(f.read_text())
+    write_doc()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
