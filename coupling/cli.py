@@ -189,7 +189,9 @@ def format_case(case: Case) -> str:
         f"(stiffness_scale {dem.stiffness_scale:g}{_softening(dem.stiffness_scale)}), skin {dem.skin:g} d, g = {dem.gravity:g} m/s², "
         f"device {dem.device}, threads {dem.threads}",
         f"            record {dem.record_rate:g} Hz, settle {dem.settle_time:g} s (tolerance {dem.settle_tolerance:g}), "
-        f"KE-vs-height phases {', '.join(f'{x:g}' for x in dem.ke_phases) or 'none'}",
+        + (f"then {dem.compaction_taps} compaction taps from Γ {dem.compaction_gamma:g} and a second settle, "
+           if dem.compaction == "taps" else "")
+        + f"KE-vs-height phases {', '.join(f'{x:g}' for x in dem.ke_phases) or 'none'}",
         f"steps       {cost['n_steps']} DEM steps = {cost['settle_steps']} settle + {cost['drive_steps']} driven; "
         f"{cost['particle_steps']:.4g} particle-steps",
         f"cost        DEM ≈ {_duration(cost['estimated_seconds_shaken'])} (a shaken, mostly flying bed) to "

@@ -15,6 +15,36 @@ so later cases skip settling. Only a bed that came to rest is stored: one that r
 before it was quiescent is handed to the run that settled it (its report says so) and then
 forgotten, so that a case with a longer budget or a stricter tolerance settles afresh.
 
+Compaction
+----------
+A settled bed is loose: driven below lift-off (Γ 0.8) its centre of mass keeps sinking (the
+paper's 17k bed 174 µm in 40 periods at the fast preset, a 300-ball bed 184 µm in 30), and
+its stored energy with it, so no transient test passes. :func:`compact` (a case's
+``dem.compaction = "taps"``) prepares it as the compaction literature does (Knight et al. 1995,
+Nowak et al. 1998: under taps a bed compacts logarithmically slowly; lowering the tap intensity
+step by step, annealing, gives the densest reproducible state): ``taps`` sine cycles of the
+container at 50 Hz, back to back, their Γ falling geometrically from ``gamma`` (3 by default)
+to 0.4, with the bed's own restitution and lid, at contacts softened 100× more than the run's
+(the settle's soft phase, 0.5 Rayleigh times a step); then :func:`settle` again, its stiff
+phase allowed the whole settle time. Measured on 300 steel balls of 2 mm in a 12 mm cup at the
+fast preset (CoM: centre-of-mass height; φ the packing fraction of a level bed with that CoM):
+
+========================  =======  ===========  ==================================
+bed                       φ        CoM, mm      CoM change over 30 periods at Γ 0.8
+========================  =======  ===========  ==================================
+settled                   0.503    11.055       −184 µm (sinking throughout)
+30 taps, Γ 3 → 0.4        0.542    10.247       +5 µm (rises 13 µm, then still)
+30 taps, all at Γ 3       0.562    9.882        −32 µm (still sinking)
+60 taps, Γ 3 → 0.4        0.553    10.052       +47 µm (not at rest after 0.3 s)
+========================  =======  ===========  ==================================
+
+Taps at a constant Γ 3 pack denser but leave a bed that sinks again below lift-off; the
+annealed 30 are the default. Their cost on that bed: 2.7 CPU-s of taps and 13 CPU-s of the
+second settle, whose stiff phase (0.2 s there) is the dearer part; docs/compaction.md gives the
+cost on the paper's bed. The compacted bed is cached under a key with every tap parameter in it
+(:func:`bed_key`), starting from the settled bed (itself cached); without compaction the key
+and the bed are what they were before compaction existed.
+
 Packing files (:func:`load_packing`, :func:`read_packing`) are the one reader of beds given as
 CSV, used by both ``graindamp check`` (through coupling.case.resolve) and ``run``. The format:
 
@@ -328,6 +358,8 @@ def settled_bed(model: Model, seed: int, *, cache_dir: str | os.PathLike | None 
     With a ``compaction`` of one tap or more, the settled bed (itself from the cache when it
     is there) is then compacted (:func:`compact`) and the result cached under its own key.
     The report's ``quiescent`` says whether the bed came to rest; only one that did is stored.
+    A compacted bed's report is its second settle's, with ``compaction`` (:func:`compact`) and
+    ``settle`` (the settled bed's report) added; the run's manifest keeps it as ``settle``.
     """
     key = bed_key(model, seed, tolerance=tolerance, max_time=max_time, compaction=compaction)
     path = Path(cache_dir) / f"{key}.npz" if cache_dir else None

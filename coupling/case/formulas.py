@@ -132,6 +132,11 @@ def dem_cost(case) -> dict:
     t_r = case.dem.rayleigh_time
     settle_steps = 0 if case.particles.packing is not None else (
         ceil_steps(case.dem.settle_time / (2.0 * t_r)) + ceil_steps(max(0.02, 0.2 * case.dem.settle_time) / (0.2 * t_r)))
+    if case.particles.packing is None and case.dem.compaction == "taps":
+        # dem.packing.compact: the taps (50 Hz cycles at 0.5 t_R of 100x softer contacts, t_R 10x
+        # longer), then a second settle whose stiff phase may take the whole settle_time
+        settle_steps += (ceil_steps(case.dem.compaction_taps / 50.0 / (5.0 * t_r))
+                         + ceil_steps(case.dem.settle_time / (2.0 * t_r)) + ceil_steps(case.dem.settle_time / (0.2 * t_r)))
     n_steps = drive_steps + settle_steps
     particle_steps = n_steps * case.particles.count
     fewest_particle_steps = (fewest_steps + settle_steps) * case.particles.count
