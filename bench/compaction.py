@@ -39,34 +39,39 @@ STATES = {
     "d": "state_d_strong", "e": "state_e_gas_like",
 }
 COMPACTIONS = ("none", "taps")
+PAPER_COUNT = 17048
+# beds: the paper's, and a smaller one of the same depth (mass and cup area scaled by the count)
+BEDS = {"17k": 1.0, "2k": 2000 / PAPER_COUNT}
 OUT = ROOT / "out" / "compaction"
 RESULTS = ROOT / "bench" / "results" / "compaction"
 DOC = ROOT / "docs" / "compaction.md"
 
 
-def point_name(state: str, compaction: str) -> str:
-    return f"{state}_{compaction}"
+def point_name(state: str, compaction: str, bed: str = "17k") -> str:
+    return f"{state}_{compaction}" + ("" if bed == "17k" else f"_{bed}")
 
 
-def load_point(state: str, compaction: str) -> dict | None:
+def load_point(state: str, compaction: str, bed: str = "17k") -> dict | None:
     """A point's books: out/compaction first (the newest), else bench/results/compaction."""
     for where in (OUT, RESULTS):
-        p = where / f"{point_name(state, compaction)}.json"
+        p = where / f"{point_name(state, compaction, bed)}.json"
         if p.exists():
             return json.loads(p.read_text())
     return None
 
 
-def case_for(state: str, compaction: str, cap: int, threads: int):
+def case_for(state: str, compaction: str, cap: int, threads: int, bed: str = "17k"):
     from coupling.case import load_case
 
-    return load_case(ROOT / "cases" / f"{STATES[state]}.toml", [
+    f = BEDS[bed]
+    scaled = [] if f == 1.0 else [f"particles.total_mass={0.557 * f!r}", f"container.inner_diameter={72e-3 * f**0.5!r}"]
+    return load_case(ROOT / "cases" / f"{STATES[state]}.toml", scaled + [
         "case.fidelity=fast", 'case.physics=["dem"]', 'drive.transient_periods="auto"',
         f"convergence.max_transient_periods={cap}", f"dem.compaction={json.dumps(compaction)}",
         f"dem.threads={threads}"])
 
 
-def run_point(state: str, compaction: str, cap: int, threads: int) -> dict:
+def run_point(state: str, compaction: str, cap: int, threads: int, bed: str = "17k") -> dict:
     """Run (or continue) one point to steady or its cap; returns its record."""
     from dem.ledger import INPUT_WORK
     from dem.packing import bed_metrics, settled_bed
@@ -76,12 +81,12 @@ def run_point(state: str, compaction: str, cap: int, threads: int) -> dict:
     from coupling.stages.dem import _stored, build, cache_dir, compaction as compaction_of, step_plan
 
     OUT.mkdir(parents=True, exist_ok=True)
-    name = point_name(state, compaction)
+    name = point_name(state, compaction, bed)
     rec_path, ck_path = OUT / f"{name}.json", OUT / f"{name}.ckpt.pkl"
-    record = load_point(state, compaction) or {}
+    record = load_point(state, compaction, bed) or {}
     if record.get("done") and record.get("cap", 0) >= cap:
         return record
-    case = case_for(state, compaction, cap, threads)
+    case = case_for(state, compaction, cap, threads, bed)
     plan = step_plan(case)
     model, _ = build(case, plan.time_step)
     c0 = time.process_time()
@@ -89,12 +94,15 @@ def run_point(state: str, compaction: str, cap: int, threads: int) -> dict:
                                     max_time=case.dem.settle_time, compaction=compaction_of(case))
     bed_cpu = time.process_time() - c0
     if not record:
-        record = {"state": state, "case": STATES[state], "compaction": compaction, "count": model.count,
+        record = {"state": state, "case": STATES[state], "compaction": compaction, "bed": bed, "count": model.count,
+                  "inner_diameter": case.container.inner_diameter,
                   "frequency": case.drive.frequency, "gamma": case.drive.gamma, "time_step": plan.time_step,
-                  "bed": {**bed_metrics(model, positions), "cpu_when_made": None if settle.get("cached") else bed_cpu,
+                  "bed_state": {**bed_metrics(model, positions), "cpu_when_made": None if settle.get("cached") else bed_cpu,
                           "settle": settle},
                   "work": [], "stored": [], "com_height": [], "cpu": [], "tests": []}
     record.update(cap=cap, done=False)
+    if isinstance(record.get("bed"), dict):  # records written before there were two beds
+        record["bed_state"], record["bed"] = record["bed"], "17k"
     monitor = SteadyMonitor(case.drive.period, case.convergence.tolerance, case.convergence.stored_tolerance,
                             case.convergence.drift_tolerance)
     sim = Simulation(model, positions)
@@ -140,70 +148,89 @@ def _write(path: Path, record: dict) -> None:
     tmp.replace(path)
 
 
-def _row(state: str, compaction: str, rec: dict | None, cost: dict) -> str:
-    label = f"{state} ({STATES[state].split('_', 2)[-1].replace('_', ' ')})"
+def _state_of(rec: dict) -> dict:
+    return rec.get("bed_state") or rec.get("bed")  # records of the first runs kept it as "bed"
+
+
+def _cost_per_period(rec: dict | None) -> float | None:
+    """Mean CPU-s of a period, the first (which starts the drive) left out."""
+    if not rec or len(rec.get("cpu", [])) < 2:
+        return None
+    return sum(rec["cpu"][1:]) / (len(rec["cpu"]) - 1)
+
+
+def _row(bed: str, state: str, compaction: str, rec: dict | None, small: dict | None) -> str:
+    label = f"{bed} | {state} ({STATES[state].split('_', 2)[-1].replace('_', ' ')})"
     if rec is None or not rec.get("work"):
-        per = cost.get(state)
-        est = (f"{per:.0f} CPU-s a period measured on {state}: the cap of 33 periods ≈ {33 * per / 60:.0f} CPU-min"
-               if per else "no period of this state measured")
+        per = _cost_per_period(small)
+        if per and bed == "17k":
+            scaled = per * PAPER_COUNT / small["count"]
+            est = (f"not run: {per:.1f} CPU-s a period measured on the 2k bed; × {PAPER_COUNT / small['count']:.1f} "
+                   f"for the count ≈ {scaled:.0f} CPU-s a period, the cap of 33 periods ≈ {33 * scaled / 60:.0f} CPU-min "
+                   "(an estimate)")
+        else:
+            est = "not run"
         return f"| {label} | {compaction} | not run | | | | {est} |"
     w = rec["work"]  # cumulative input work at each period end
     periods = len(w)
-    per_cpu = sum(rec["cpu"][1:]) / max(len(rec["cpu"]) - 1, 1)
+    per_cpu = _cost_per_period(rec) or float("nan")
     last = rec["tests"][-1] or {}
     dz = (rec["com_height"][-1] - rec["com_height"][0]) * 1e6
     w_in = (w[-1] - w[0]) / max(periods - 1, 1)
     if rec.get("done"):
         verdict = f"**{periods}**" if rec.get("steady") else f"not steady within {periods}"
     else:
-        verdict = f"not yet steady after {periods} (run stopped)"
+        verdict = f"not yet steady after {periods} (run stopped before its cap of {rec.get('cap')})"
     stored = last.get("stored_ratio", float("nan"))
     drift = last.get("drift", float("nan"))
     return (f"| {label} | {compaction} | {verdict} | {1e6 * w_in:.3g} | {100 * stored:+.1f} % / {100 * drift:+.1f} % "
             f"| {dz:+.0f} | {per_cpu:.1f} CPU-s a period |")
 
 
+def _bed_text(bed: str, rec: dict) -> str:
+    st = _state_of(rec)
+    b = st["settle"].get("compaction")
+    if not b:
+        return ""
+    made = st.get("cpu_when_made")
+    return (f"- **{bed}** ({rec['count']} balls, cup Φ{1e3 * rec['inner_diameter']:.1f} mm): centre of mass "
+            f"{1e3 * b['before']['com_height']:.3f} → {1e3 * b['after']['com_height']:.3f} mm "
+            f"({1e6 * b['com_drop']:.0f} µm lower), packing fraction from it {b['before']['packing_fraction']:.4f} → "
+            f"{b['after']['packing_fraction']:.4f}; {b['cpu_taps']:.0f} CPU-s of taps and {b['cpu_settle']:.0f} CPU-s "
+            f"of the second settle (its stiff phase {1e3 * st['settle']['stiff']['time']:.0f} ms of bed time)"
+            + (f", {made:.0f} CPU-s in all with the loading of the settled bed" if made else "") + ".")
+
+
 def write_doc() -> None:
-    recs = {(s, c): load_point(s, c) for s in STATES for c in COMPACTIONS}
-    cost = {}
-    for (s, c), r in recs.items():
-        if r and len(r.get("cpu", [])) > 1:
-            cost.setdefault(s, sum(r["cpu"][1:]) / (len(r["cpu"]) - 1))
-    beds = [r for r in recs.values() if r and r["compaction"] == "taps"]
+    recs = {(b, s, c): load_point(s, c, b) for b in BEDS for s in STATES for c in COMPACTIONS}
     lines = [
         "# Periods to steady state, with and without bed compaction",
         "",
         stamp("bench/compaction.py", exclude=("docs/compaction.md",)),
         "",
-        "Each of the paper's five states (`cases/state_*.toml`: 17 048 balls of 2 mm steel, seed 1) at the",
-        "fast preset, physics `[\"dem\"]`, `drive.transient_periods = \"auto\"`: the periods until",
-        "`coupling.analysis.steady` ends the transient (|ΔE_stored|/W_in ≤ 0.05 and no drift of the",
-        "block-mean input power over the last 2K blocks), without and with `dem.compaction = \"taps\"`",
-        "(30 annealed taps, Γ 3 → 0.4 at 50 Hz, then a second settle: docs/physics.md, bed preparation).",
-        "The books are per drive period; the cap is `convergence.max_transient_periods`.",
+        "Each of the paper's five states (`cases/state_*.toml`, seed 1) at the fast preset, physics `[\"dem\"]`,",
+        "`drive.transient_periods = \"auto\"`: the periods until `coupling.analysis.steady` ends the transient",
+        "(|ΔE_stored|/W_in ≤ 0.05 and no drift of the block-mean input power over the last 2K blocks), without",
+        "and with `dem.compaction = \"taps\"` (30 annealed taps, Γ 3 → 0.4 at 50 Hz, then a second settle:",
+        "docs/physics.md, bed preparation). The cap is `convergence.max_transient_periods`. Beds: **17k**, the",
+        "paper's (17 048 balls of 2 mm in the Φ72 mm cup); **2k**, 2000 balls in a cup of the same bed depth",
+        "(mass and cup area scaled by 2000/17 048: Φ24.7 mm), where the paper's bed was too dear for this",
+        "machine. \"Last test\" is the transient test at the last period: stored-energy change over input work,",
+        "and drift of the block-mean power between the halves.",
         "",
-        "| state | compaction | periods to steady | W_in per period, µJ | last test: ΔE/W / drift | CoM change over the run, µm | cost |",
-        "|---|---|---|---|---|---|---|",
+        "| bed | state | compaction | periods to steady | W_in per period, µJ | last test: ΔE/W / drift | CoM change over the run, µm | cost |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    for s in STATES:
-        for c in COMPACTIONS:
-            lines.append(_row(s, c, recs[(s, c)], cost))
-    lines += ["", "CPU seconds are process time of one thread on a machine shared with other work.", ""]
-    if beds:
-        b = beds[0]["bed"]["settle"].get("compaction")
-        if b:
-            lines += [
-                "## The compacted bed",
-                "",
-                f"30 taps at 50 Hz from Γ {b['gamma_first']:g} to {b['gamma_last']:g}, contacts softened 100× "
-                f"more than the run's: centre of mass {1e3 * b['before']['com_height']:.3f} mm → "
-                f"{1e3 * b['after']['com_height']:.3f} mm ({1e6 * b['com_drop']:.0f} µm lower), packing fraction "
-                f"from the centre of mass {b['before']['packing_fraction']:.4f} → {b['after']['packing_fraction']:.4f}; "
-                f"cost {b['cpu_taps']:.0f} CPU-s of taps and {b['cpu_settle']:.0f} CPU-s of the second settle "
-                f"(stiff phase {1e3 * beds[0]['bed']['settle']['stiff']['time']:.0f} ms), once per bed: the five "
-                "states share it (the bed key holds no drive).",
-                "",
-            ]
+    for b in BEDS:
+        for s in STATES:
+            for c in COMPACTIONS:
+                lines.append(_row(b, s, c, recs[(b, s, c)], recs.get(("2k", s, c))))
+    lines += ["", "CPU seconds are process time of one thread on a 2-core machine shared with other work.", ""]
+    beds = [(b, next((r for (bb, _, c), r in recs.items() if bb == b and c == "taps" and r), None)) for b in BEDS]
+    texts = [t for t in (_bed_text(b, r) for b, r in beds if r) if t]
+    if texts:
+        lines += ["## The compacted beds", "", "One per bed and preset: the five states share it (the bed key holds no "
+                  "drive).", "", *texts, ""]
     DOC.write_text("\n".join(lines))
 
 
@@ -212,12 +239,17 @@ def main(argv=None) -> int:
     ap.add_argument("--points", nargs="*", default=[], help="STATE:COMPACTION, e.g. a:taps a:none")
     ap.add_argument("--cap", type=int, default=33, help="convergence.max_transient_periods (≥ 33)")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--bed", choices=sorted(BEDS), default="17k",
+                    help="17k: the paper's bed; 2k: 2000 balls in a cup of the same bed depth")
     ap.add_argument("--commit-results", action="store_true", help="copy finished points to bench/results/compaction")
     args = ap.parse_args(argv)
     for p in args.points:
         s, c = p.split(":")
-        run_point(s, c, args.cap, args.threads)
-        write_doc()
+        run_point(s, c, args.cap, args.threads, args.bed)
+        try:
+            write_doc()
+        except Exception as exc:  # a table that cannot be written yet must not stop the measurements
+            print(f"docs/compaction.md not written: {exc!r}", flush=True)
     if args.commit_results:
         RESULTS.mkdir(parents=True, exist_ok=True)
         for f in OUT.glob("*.json"):
