@@ -32,6 +32,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
+
 from bench._provenance import stamp  # noqa: E402
 
 STATES = {
@@ -71,14 +73,34 @@ def case_for(state: str, compaction: str, cap: int, threads: int, bed: str = "17
         f"dem.threads={threads}"])
 
 
+def bench_bed(model, case):
+    """The case's bed (dem.packing.settled_bed); one that did not come to rest, which the bed
+    cache does not keep, is kept under out/compaction/beds for the other points of this bed,
+    its report saying so (``quiescent`` false)."""
+    from dem.packing import bed_key, settled_bed
+
+    from coupling.stages.dem import cache_dir, compaction as compaction_of
+
+    kw = dict(tolerance=case.dem.settle_tolerance, max_time=case.dem.settle_time, compaction=compaction_of(case))
+    store = OUT / "beds" / f"{bed_key(model, case.seed, **kw)}.npz"
+    if store.exists():
+        with np.load(store, allow_pickle=False) as f:
+            return f["positions"], {**json.loads(str(f["report"])), "cached": str(store)}
+    positions, report = settled_bed(model, case.seed, cache_dir=cache_dir(), **kw)
+    if not report.get("quiescent"):
+        store.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(store, positions=positions, report=json.dumps(report))
+    return positions, report
+
+
 def run_point(state: str, compaction: str, cap: int, threads: int, bed: str = "17k") -> dict:
     """Run (or continue) one point to steady or its cap; returns its record."""
     from dem.ledger import INPUT_WORK
-    from dem.packing import bed_metrics, settled_bed
+    from dem.packing import bed_metrics
     from dem.simulation import Simulation
 
     from coupling.analysis.steady import SteadyMonitor
-    from coupling.stages.dem import _stored, build, cache_dir, compaction as compaction_of, step_plan
+    from coupling.stages.dem import _stored, build, step_plan
 
     OUT.mkdir(parents=True, exist_ok=True)
     name = point_name(state, compaction, bed)
@@ -89,16 +111,20 @@ def run_point(state: str, compaction: str, cap: int, threads: int, bed: str = "1
     case = case_for(state, compaction, cap, threads, bed)
     plan = step_plan(case)
     model, _ = build(case, plan.time_step)
-    c0 = time.process_time()
-    positions, settle = settled_bed(model, case.seed, cache_dir=cache_dir(), tolerance=case.dem.settle_tolerance,
-                                    max_time=case.dem.settle_time, compaction=compaction_of(case))
-    bed_cpu = time.process_time() - c0
-    if not record:
+    resume = ck_path.exists() and bool(record.get("work"))
+    if resume:
+        with open(ck_path, "rb") as f:
+            saved = pickle.load(f)
+        positions = saved["sim"]["arrays"]["x"]  # restore() replaces it; the bed is not needed again
+    else:
+        c0 = time.process_time()
+        positions, settle = bench_bed(model, case)
+        bed_cpu = time.process_time() - c0
         record = {"state": state, "case": STATES[state], "compaction": compaction, "bed": bed, "count": model.count,
                   "inner_diameter": case.container.inner_diameter,
                   "frequency": case.drive.frequency, "gamma": case.drive.gamma, "time_step": plan.time_step,
                   "bed_state": {**bed_metrics(model, positions), "cpu_when_made": None if settle.get("cached") else bed_cpu,
-                          "settle": settle},
+                                "settle": settle},
                   "work": [], "stored": [], "com_height": [], "cpu": [], "tests": []}
     record.update(cap=cap, done=False)
     if isinstance(record.get("bed"), dict):  # records written before there were two beds
@@ -106,14 +132,10 @@ def run_point(state: str, compaction: str, cap: int, threads: int, bed: str = "1
     monitor = SteadyMonitor(case.drive.period, case.convergence.tolerance, case.convergence.stored_tolerance,
                             case.convergence.drift_tolerance)
     sim = Simulation(model, positions)
-    if ck_path.exists() and record["work"]:
-        with open(ck_path, "rb") as f:
-            saved = pickle.load(f)
+    if resume:
         sim.restore(saved["sim"])
         for w, e in zip(saved["work_cumulative"], saved["stored_cumulative"]):
             monitor.add_transient(w, e)
-    else:
-        record.update(work=[], stored=[], com_height=[], cpu=[], tests=[])
     spp = plan.steps_per_period
     while len(record["work"]) < cap and not monitor.transient_over:
         t0 = time.process_time()
@@ -198,7 +220,10 @@ def _bed_text(bed: str, rec: dict) -> str:
             f"({1e6 * b['com_drop']:.0f} µm lower), packing fraction from it {b['before']['packing_fraction']:.4f} → "
             f"{b['after']['packing_fraction']:.4f}; {b['cpu_taps']:.0f} CPU-s of taps and {b['cpu_settle']:.0f} CPU-s "
             f"of the second settle (its stiff phase {1e3 * st['settle']['stiff']['time']:.0f} ms of bed time)"
-            + (f", {made:.0f} CPU-s in all with the loading of the settled bed" if made else "") + ".")
+            + (f", {made:.0f} CPU-s in all, the first settle included" if made else "") + "; "
+            + ("at rest, so cached" if st["settle"].get("quiescent") else
+               f"**not at rest** at the end of the second settle ({st['settle']['stiff']['ke_ratio']:.2g} m g d per ball, "
+               "tolerance 1e-5), so not cached: every run that asks for it compacts again") + ".")
 
 
 def write_doc() -> None:
