@@ -181,15 +181,15 @@ def _cost_per_period(rec: dict | None) -> float | None:
     return sum(rec["cpu"][1:]) / (len(rec["cpu"]) - 1)
 
 
-def _row(bed: str, state: str, compaction: str, rec: dict | None, small: dict | None) -> str:
+def _row(bed: str, state: str, compaction: str, rec: dict | None, small: dict | None, ratio: float) -> str:
     label = f"{bed} | {state} ({STATES[state].split('_', 2)[-1].replace('_', ' ')})"
     if rec is None or not rec.get("work"):
         per = _cost_per_period(small)
         if per and bed == "17k":
-            scaled = per * PAPER_COUNT / small["count"]
-            est = (f"not run: {per:.1f} CPU-s a period measured on the 2k bed; × {PAPER_COUNT / small['count']:.1f} "
-                   f"for the count ≈ {scaled:.0f} CPU-s a period, the cap of 33 periods ≈ {33 * scaled / 60:.0f} CPU-min "
-                   "(an estimate)")
+            scaled = per * ratio
+            est = (f"not run: {per:.1f} CPU-s a period measured on the 2k bed; × {ratio:.1f} (the 17k/2k ratio "
+                   f"measured on state a) ≈ {scaled:.0f} CPU-s a period, the cap of 33 periods ≈ "
+                   f"{33 * scaled / 60:.0f} CPU-min (an estimate)")
         else:
             est = "not run"
         return f"| {label} | {compaction} | not run | | | | {est} |"
@@ -198,7 +198,8 @@ def _row(bed: str, state: str, compaction: str, rec: dict | None, small: dict | 
     per_cpu = _cost_per_period(rec) or float("nan")
     last = rec["tests"][-1] or {}
     dz = (rec["com_height"][-1] - rec["com_height"][0]) * 1e6
-    w_in = (w[-1] - w[0]) / max(periods - 1, 1)
+    tail = w[-min(len(w), 9):]  # the last 8 periods
+    w_in = (tail[-1] - tail[0]) / max(len(tail) - 1, 1)
     if rec.get("done"):
         verdict = f"**{periods}**" if rec.get("steady") else f"not steady within {periods}"
     else:
@@ -215,7 +216,7 @@ def _bed_text(bed: str, rec: dict) -> str:
     if not b:
         return ""
     made = st.get("cpu_when_made")
-    return (f"- **{bed}** ({rec['count']} balls, cup Φ{1e3 * rec['inner_diameter']:.1f} mm): centre of mass "
+    return (f"- **{bed}** ({rec['count']} balls, cup Φ{1e3 * rec.get('inner_diameter', 72e-3):.1f} mm): centre of mass "
             f"{1e3 * b['before']['com_height']:.3f} → {1e3 * b['after']['com_height']:.3f} mm "
             f"({1e6 * b['com_drop']:.0f} µm lower), packing fraction from it {b['before']['packing_fraction']:.4f} → "
             f"{b['after']['packing_fraction']:.4f}; {b['cpu_taps']:.0f} CPU-s of taps and {b['cpu_settle']:.0f} CPU-s "
@@ -243,14 +244,19 @@ def write_doc() -> None:
         "machine. \"Last test\" is the transient test at the last period: stored-energy change over input work,",
         "and drift of the block-mean power between the halves.",
         "",
-        "| bed | state | compaction | periods to steady | W_in per period, µJ | last test: ΔE/W / drift | CoM change over the run, µm | cost |",
+        "| bed | state | compaction | periods to steady | W_in per period over the last 8, µJ | last test: ΔE/W / drift | CoM change over the run, µm | cost |",
         "|---|---|---|---|---|---|---|---|",
     ]
+    big, small = _cost_per_period(recs[("17k", "a", "taps")]), _cost_per_period(recs[("2k", "a", "taps")])
+    ratio = big / small if big and small else PAPER_COUNT / 2000
     for b in BEDS:
         for s in STATES:
             for c in COMPACTIONS:
-                lines.append(_row(b, s, c, recs[(b, s, c)], recs.get(("2k", s, c))))
-    lines += ["", "CPU seconds are process time of one thread on a 2-core machine shared with other work.", ""]
+                lines.append(_row(b, s, c, recs[(b, s, c)], recs.get(("2k", s, c)), ratio))
+    lines += ["", "CPU seconds are process time of one thread on a 2-core machine shared with other work. The 17k",
+              "bed without compaction in state a was measured in an earlier session (issue 13): after 40 periods",
+              "the input work was 10-11 µJ a period while the stored energy fell 6-11 µJ a period and the centre",
+              "of mass had dropped 174 µm, so its transient test never passed.", ""]
     beds = [(b, next((r for (bb, _, c), r in recs.items() if bb == b and c == "taps" and r), None)) for b in BEDS]
     texts = [t for t in (_bed_text(b, r) for b, r in beds if r) if t]
     if texts:

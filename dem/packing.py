@@ -43,7 +43,10 @@ annealed 30 are the default. Their cost on that bed: 2.7 CPU-s of taps and 13 CP
 second settle, whose stiff phase (0.2 s there) is the dearer part; docs/compaction.md gives the
 cost on the paper's bed. The compacted bed is cached under a key with every tap parameter in it
 (:func:`bed_key`), starting from the settled bed (itself cached); without compaction the key
-and the bed are what they were before compaction existed.
+and the bed are what they were before compaction existed. Like any bed, a compacted one is
+cached only when it came to rest: on a 2000-ball bed of the paper's depth the second settle
+ended its 0.3 s at 2.1e-5 m g d per ball (tolerance 1e-5), 158 of the 173 CPU-s the compaction
+took, so that bed is made again by every run that asks for it (docs/compaction.md).
 
 Packing files (:func:`load_packing`, :func:`read_packing`) are the one reader of beds given as
 CSV, used by both ``graindamp check`` (through coupling.case.resolve) and ``run``. The format:
