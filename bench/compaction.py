@@ -221,7 +221,7 @@ def _bed_text(bed: str, rec: dict) -> str:
             f"({1e6 * b['com_drop']:.0f} µm lower), packing fraction from it {b['before']['packing_fraction']:.4f} → "
             f"{b['after']['packing_fraction']:.4f}; {b['cpu_taps']:.0f} CPU-s of taps and {b['cpu_settle']:.0f} CPU-s "
             f"of the second settle (its stiff phase {1e3 * st['settle']['stiff']['time']:.0f} ms of bed time)"
-            + (f", {made:.0f} CPU-s in all, the first settle included" if made else "") + "; "
+            + (f", {made:.0f} CPU-s in all (the first settle, or its loading from the cache, included)" if made else "") + "; "
             + ("at rest, so cached" if st["settle"].get("quiescent") else
                f"**not at rest** at the end of the second settle ({st['settle']['stiff']['ke_ratio']:.2g} m g d per ball, "
                "tolerance 1e-5), so not cached: every run that asks for it compacts again") + ".")
@@ -257,11 +257,34 @@ def write_doc() -> None:
               "bed without compaction in state a was measured in an earlier session (issue 13): after 40 periods",
               "the input work was 10-11 µJ a period while the stored energy fell 6-11 µJ a period and the centre",
               "of mass had dropped 174 µm, so its transient test never passed.", ""]
+    lines += ["The centre of mass is taken at period ends (the container at z = 0, moving up); in the states that",
+              "lift off (c, d, e) its change also holds the bed's launch, not only compaction.", ""]
+    compare = []
+    for b in BEDS:
+        for s in STATES:
+            n, t = recs[(b, s, "none")], recs[(b, s, "taps")]
+            if not (n and t and n.get("done") and t.get("done")):
+                continue
+            name = f"{b} bed, state {s}"
+            if n["steady"] and t["steady"]:
+                compare.append(f"- {name}: steady after {t['periods']} periods compacted, {n['periods']} without.")
+            elif t["steady"] or n["steady"]:
+                yes, no = ("compacted", "without") if t["steady"] else ("without", "compacted")
+                k = (t if t["steady"] else n)["periods"]
+                compare.append(f"- {name}: steady after {k} periods {yes}, not within {(n if t['steady'] else t)['periods']} {no}.")
+            else:
+                r = lambda x: 100 * abs(x["tests"][-1]["stored_ratio"])
+                compare.append(f"- {name}: steady neither way within {t['periods']} periods; |ΔE|/W_in over the last tested "
+                               f"span {r(t):.1f} % compacted, {r(n):.1f} % without (tolerance 5 %).")
+    if compare:
+        lines += ["## With and without, state by state", "", *compare, ""]
     beds = [(b, next((r for (bb, _, c), r in recs.items() if bb == b and c == "taps" and r), None)) for b in BEDS]
     texts = [t for t in (_bed_text(b, r) for b, r in beds if r) if t]
     if texts:
         lines += ["## The compacted beds", "", "One per bed and preset: the five states share it (the bed key holds no "
-                  "drive).", "", *texts, ""]
+                  "drive). The packing fraction is that of a level bed with the same centre of mass, a relative "
+                  "measure: beds start from a jittered close-packed lattice (dem.packing), so the settled 17k bed is "
+                  "partly ordered and its figure exceeds random close packing.", "", *texts, ""]
     DOC.write_text("\n".join(lines))
 
 
