@@ -13,7 +13,9 @@ per-period books go to out/compaction/<state>_<compaction>.json after each perio
 checkpoint of the simulation (sim.state()) beside it, and a re-run continues where it stopped;
 a finished point is reused as it is. Results measured are committed to bench/results/compaction/
 (copy them there with --commit-results) and read from there too, so a later session resumes from
-committed state. Points not run are listed in the doc with the cost per period measured on
+committed state: finished points are kept, and an unfinished one is run again from its start (its
+checkpoint, megabytes for the paper's bed, stays in out/). A compacted bed that did not come to
+rest, which the bed cache does not keep, is kept in out/compaction/beds for the other points. Points not run are listed in the doc with the cost per period measured on
 another point of the same bed, and the cost of running them to the cap.
 
     python bench/compaction.py --points a:taps a:none b:taps --cap 33   # measure these
