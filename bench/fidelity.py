@@ -335,6 +335,8 @@ def write(states, rows, heat, sound, labels):
                     err = _pct(float(np.max(np.abs(part[loud] / rb[loud] - 1))))
                 lines.append(f"| {knob} | {setting} | {part.sum():.4g} J | {wall.sum():.4g} J | {err} | "
                              f"{sr['cost']:.1f} |")
+        else:
+            lines += ["", "Sound knobs: not measured for this state (its stages ran with --no-sound-field)."]
         lines.append("")
     lines += ["## The presets, as measured", "",
               "The DEM knobs of each preset are one row of the tables above (fast = `fast`, standard = "
