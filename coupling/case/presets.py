@@ -11,11 +11,12 @@ __all__ = ["FIDELITY_PRESETS", "ACOUSTIC_PRESETS", "SOFT_CONTACT_MAX_FREQUENCY"]
 # Fidelity presets for the DEM knobs, chosen from the measured study (bench/fidelity.py,
 # docs/fidelity.md; 2000-ball bed, states b and e, errors against dt 0.1 t_R at real stiffness):
 # - reference: that reference row;
-# - standard: 0.2 t_R, real stiffness: within the 10-period window's statistical scatter on
-#   both states (input power 1.9 % at b, 0.3 % at e), 1.7-2x faster;
-# - fast: contacts softened 100x at 0.5 t_R: 22x faster, input power 1.8 %, shares 3.5
-#   points, sound 11 % at e (100 Hz), but 32 % off on input power at b (250 Hz), where the
-#   softened contact resonance comes near the drive: a case warns (SOFT_CONTACT_MAX_FREQUENCY).
+# - standard: 0.2 t_R, real stiffness: input power 0.06 % (b) and 0.56 % (e) from the
+#   reference, within the 10-period window's statistical scatter (seed rows: 0.4 %, 0.58 %),
+#   1.6-1.9x faster (docs/fidelity.md regenerated 2026-12-17 at 1ae0f0c);
+# - fast: contacts softened 100x at 0.5 t_R: 14x faster at e (100 Hz) with input power 0.87 %
+#   off, but 31 % off at b (250 Hz, 7.9x faster), where the softened contact resonance comes
+#   near the drive: a case warns (SOFT_CONTACT_MAX_FREQUENCY).
 #   On the paper's own 17k bed (docs/energy_distribution.md) its sound power level came out
 #   7 dB above standard's on states c, d, e while the sound stage compressed the held wall
 #   contacts with the impacts; with those kept on the real clock (coupling.stages.wall_events) the
