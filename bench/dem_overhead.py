@@ -34,6 +34,8 @@ import tempfile
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from bench import _provenance  # noqa: E402
 
 # run in a fresh interpreter with the code under test first on sys.path; prints one JSON line
 WORKER = r'''
@@ -181,17 +183,6 @@ def _cols(results, code, what, key):
     return [r[key] for r in results[code][what]]
 
 
-def _commit() -> str:
-    """The measured code's commit (with a mark if the tree had uncommitted changes)."""
-    try:
-        git = lambda *a: subprocess.run(["git", "-C", str(ROOT), *a], capture_output=True, text=True,
-                                        check=True).stdout.strip()
-        return git("rev-parse", "--short", "HEAD") + (" (with uncommitted changes)" if git("status", "--porcelain",
-                                                                                          "--untracked-files=no") else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def write_doc(args, codes, results):
     names = list(codes)
     both = len(names) == 2
@@ -210,7 +201,7 @@ def write_doc(args, codes, results):
     lines = [
         "# DEM per-step overhead",
         "",
-        f"Measured by `bench/dem_overhead.py` at commit {_commit()}{base} on "
+        f"Measured by `bench/dem_overhead.py` at commit {_provenance.commit()}{base} on "
         f"{platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}, {args.repeat} repetitions"
         f"{' (quick)' if args.quick else ''}, each measurement in a fresh process. The machine is shared "

@@ -35,6 +35,7 @@ sys.path.insert(0, str(ROOT))
 
 from bench._provenance import commit, machine, stamp  # noqa: E402
 from coupling.case import load_case  # noqa: E402
+from coupling.output.cf import number, text  # noqa: E402
 from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
 
 CASES = {"a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_c_intermediate",
@@ -61,14 +62,6 @@ def state_case(key, fidelity, transient, analysis):
                       f"drive.analysis_periods={_window(analysis)}", PHYSICS])
 
 
-def _get(ds: xr.Dataset, name: str, default=np.nan):
-    """A number or string written as a variable or (older outputs) a global attribute."""
-    if name in ds.variables:
-        v = ds[name].values
-        return v.item() if v.ndim == 0 else v
-    return ds.attrs.get(name, default)
-
-
 def result(d: Path, key: str, label: str, ingested: str | None = None) -> dict:
     """The numbers this page shows, from a finished run folder (``ingested``: the commit that
     made a folder run elsewhere, as its maker states it)."""
@@ -82,25 +75,25 @@ def result(d: Path, key: str, label: str, ingested: str | None = None) -> dict:
     return {
         "state": key, "run": label, "fidelity": m["case"]["fidelity"],
         "drive": [m["case"]["drive"]["frequency"], m["case"]["drive"]["gamma"]],
-        "label": str(_get(e, "vibration_state", "?")),
-        "steady": int(_get(e, "steady", 0)), "converged": int(_get(e, "converged", 0)),
-        "reason": str(_get(e, "steady_reason", "")), "share_reason": str(e.attrs.get("share_reason", "")),
-        "transient_periods": int(_get(e, "transient_periods", -1)),
-        "analysis_periods": int(_get(e, "analysis_periods", -1)),
-        "response_multiple": int(_get(e, "response_period_multiple", 0)),
-        "input_power": float(e.input_power), "input_power_half_width": float(_get(e, "input_power_half_width")),
+        "label": text(e, "vibration_state", "?"),
+        "steady": int(number(e, "steady", 0)), "converged": int(number(e, "converged", 0)),
+        "reason": text(e, "steady_reason"), "share_reason": str(e.attrs.get("share_reason", "")),
+        "transient_periods": int(number(e, "transient_periods", -1)),
+        "analysis_periods": int(number(e, "analysis_periods", -1)),
+        "response_multiple": int(number(e, "response_period_multiple", 0)),
+        "input_power": float(e.input_power), "input_power_half_width": float(number(e, "input_power_half_width", np.nan)),
         "input_power_eq15": float(e.input_power_eq15), "share": share, "share_half_width": half,
-        "thermal_share": float(_get(e, "thermal_share")), "thermal_time_constant": float(_get(e, "thermal_time_constant")),
-        "closure_relative": float(e.closure_relative), "loss_factor": float(_get(e, "loss_factor")),
-        "paper_acoustic_ratio": float(_get(e, "paper_acoustic_ratio")),
-        "paper_thermal_ratio": float(_get(e, "paper_thermal_ratio")),
+        "thermal_share": float(number(e, "thermal_share", np.nan)), "thermal_time_constant": float(number(e, "thermal_time_constant", np.nan)),
+        "closure_relative": float(e.closure_relative), "loss_factor": float(number(e, "loss_factor", np.nan)),
+        "paper_acoustic_ratio": float(number(e, "paper_acoustic_ratio", np.nan)),
+        "paper_thermal_ratio": float(number(e, "paper_thermal_ratio", np.nan)),
         "paper_input_over_work": float(e.input_energy_paper) / w_in if w_in else np.nan,
         "stored_over_work": float(e.stored_energy_change) / w_in if w_in else np.nan,
         "sound_audible": float(be.isel(band=1).sum()), "sound_20_50k": float(be.isel(band=2).sum()),
         "sound_above_50k": float(be.isel(band=3).sum()),
         "wall_share_of_sound": float(be.sel(path="wall").sum()) / total if total > 0 else np.nan,
         "sound_power_level": 10 * np.log10(float(a.band_power.sum()) / 1e-12) if total > 0 else np.nan,
-        "heat_stored": float(_get(e, "heat_stored")),
+        "heat_stored": float(number(e, "heat_stored", np.nan)),
         "wall_time": m["wall_time"], "cpu_time": m.get("cpu_time", {}),
         # the run folder's own time and this checkout's commit and machine: the manifest
         # records neither; an ingested run says so

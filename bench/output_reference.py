@@ -22,13 +22,13 @@ import os
 from pathlib import Path
 import platform
 import struct
-import subprocess
 import sys
 import tempfile
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from bench import _provenance  # noqa: E402
 
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
@@ -218,18 +218,6 @@ def png_section(path: Path, description: str = "") -> str:
     return "\n".join(out + [f"PNG image, {w} × {h} pixels (this run).", ""])
 
 
-def _git_commit() -> str:
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=ROOT, capture_output=True,
-                              text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
-                                ":(exclude)docs/outputs.md"], cwd=ROOT, capture_output=True, text=True,
-                               check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown (not a git checkout)"
-    return head + (" with uncommitted changes" if dirty else "")
-
-
 def render(directory: Path, meta: dict) -> str:
     """The whole of docs/outputs.md for the run in ``directory``."""
     d = Path(directory)
@@ -304,7 +292,7 @@ def main(argv=None):
     with tempfile.TemporaryDirectory(prefix="graindamp_outputs_") as tmp:
         directory, wall = run(args.keep if args.keep is not None else Path(tmp))
         meta = {"date": datetime.date.today().isoformat(), "machine": platform.machine(),
-                "cpus": os.cpu_count(), "commit": _git_commit(), "case": CASE, "wall": wall}
+                "cpus": os.cpu_count(), "commit": _provenance.commit(exclude=("docs/outputs.md",)), "case": CASE, "wall": wall}
         text = render(directory, meta)
     args.out.write_text(text)
     print(f"wrote {args.out} ({wall:.0f} s run)")
