@@ -10,6 +10,8 @@ Measures, in one run on this machine:
   dem + thermal, dem + acoustic and all three (the kernels are specialised for heat, the sound
   recorder samples forces), CPU time of the analysis periods against the DEM-only run;
 * k-Wave steps on 64³ and 128³ grids and the share spent in FFTs;
+* the time to a converged answer of each state run in bench/results/energy_distribution/
+  (read from those files, not run here);
 and links the DEM throughput page, docs/performance_dem.md (bench/dem_throughput.py). No GPU was lent to this project's sessions so far:
 the CUDA row is absent until one is.
 """
@@ -33,6 +35,7 @@ from coupling.pipeline import run_case  # noqa: E402
 
 OUT = ROOT / "out" / "performance"
 DOC = ROOT / "docs" / "performance.md"
+RESULTS = ROOT / "bench" / "results" / "energy_distribution"
 STAGES = ["settle", "build", "transient", "analysis", "acoustic", "heat", "write", "total"]
 
 
@@ -94,9 +97,37 @@ def streamed_step(n, steps):
     return (time.perf_counter() - t0) / steps
 
 
+def time_to_answer() -> list[str]:
+    """The cost of each state run of docs/energy_distribution.md, from its committed result file
+    (bench/results/energy_distribution/, made by bench/energy_distribution.py): the figure users
+    wait on, measured when the run was made rather than now."""
+    rows = []
+    for f in sorted(RESULTS.glob("*.json")):
+        r = json.loads(f.read_text())
+        cpu = sum(r["cpu_time"].values())
+        wall = r["wall_time"].get("total", float("nan"))
+        rel = 100 * r["input_power_half_width"] / abs(r["input_power"]) if r["input_power"] else float("nan")
+        verdict = "steady, converged" if r["steady"] and r["converged"] else (
+            "steady, not converged" if r["steady"] else "not steady")
+        rows.append(f"| {r['state']} | {r['fidelity']} | {r['transient_periods']} + {r['analysis_periods']} "
+                    f"| ±{rel:.1f} % | {verdict} | {cpu / 60:.1f} | {wall / 60:.1f} "
+                    f"| {r['measured']['date']}, {r['measured']['commit']} |")
+    if not rows:
+        return ["No state run has a result file yet (`bench/energy_distribution.py`)."]
+    return ["Each state of the paper on its own 17,048-ball bed, all three physics, `\"auto\"` windows "
+            "(transient until steady, analysis until the 95 % interval of ⟨P_in⟩ is within ±2 %), one "
+            "process on one core. CPU time is the DEM, sound, heat and write stages; wall time is what "
+            "the run took on the machine as it was loaded then (the date and commit say when). The "
+            "targets are a converged state e within 10 min of wall time and all five states within 1 h, "
+            "on both cores.", "",
+            "| state | fidelity | periods | ⟨P_in⟩ interval | window | CPU (min) | wall (min) | measured |",
+            "|---|---|---:|---:|---|---:|---:|---|"] + rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the reference preset (about 25 CPU minutes)")
+    ap.add_argument("--repeats", type=int, default=3, help="rounds of the recording-overhead runs (default 3)")
     args = ap.parse_args(argv)
     lines = [
         "# Performance",
@@ -131,17 +162,26 @@ def main(argv=None):
         lines.append(f"| {preset} | {steps:.0f} | {pp:.1f} | {full / 3600:.2f} |")
 
     lines += ["", "## What each recording costs the DEM", "",
-              "The quickstart bed, 1 transient + 4 analysis periods; CPU time of the analysis periods "
-              "(records, heat booking in the kernels, sound sampling) against the DEM-only run.", "",
-              "| physics | analysis CPU (s) | overhead |", "|---|---:|---:|"]
-    base = None
-    for phys in (["dem"], ["dem", "thermal"], ["dem", "acoustic"], ["dem", "thermal", "acoustic"]):
-        m, _ = run(ROOT / "cases" / "quickstart.toml",
-                   [f"case.physics={json.dumps(phys)}", "drive.transient_periods=1", "drive.analysis_periods=4"],
-                   "overhead_" + "_".join(phys))
-        a = m["cpu_time"]["analysis"]
-        base = a if base is None else base
-        lines.append(f"| {' + '.join(phys)} | {a:.2f} | {100 * (a / base - 1):+.0f} % |")
+              f"The quickstart bed, 1 transient + 4 analysis periods, each physics set run {args.repeats} times "
+              "in interleaved rounds (so a change of the machine's load falls on all of them alike); CPU time "
+              "of the analysis periods (records, heat booking in the kernels, sound sampling): the median, "
+              "its overhead against the DEM-only median, and the range of the overhead over the rounds "
+              "(each round against that round's DEM-only run).", "",
+              "| physics | analysis CPU (s), median | overhead | range over rounds |", "|---|---:|---:|---:|"]
+    sets = (["dem"], ["dem", "thermal"], ["dem", "acoustic"], ["dem", "thermal", "acoustic"])
+    cpu = {tuple(p): [] for p in sets}
+    for k in range(args.repeats):
+        for phys in sets:
+            m, _ = run(ROOT / "cases" / "quickstart.toml",
+                       [f"case.physics={json.dumps(phys)}", "drive.transient_periods=1", "drive.analysis_periods=4"],
+                       "overhead_" + "_".join(phys))
+            cpu[tuple(phys)].append(m["cpu_time"]["analysis"])
+    base = np.array(cpu[("dem",)])
+    for phys in sets:
+        a = np.array(cpu[tuple(phys)])
+        rel = 100 * (a / base - 1)
+        lines.append(f"| {' + '.join(phys)} | {np.median(a):.2f} | {100 * (np.median(a) / np.median(base) - 1):+.0f} % "
+                     f"| {rel.min():+.0f} to {rel.max():+.0f} % |")
 
     lines += ["", "## k-Wave (sound field)", "",
               "Per step, set-up included, 2 FFT workers; `run_field` injects through k-Wave's k-space source "
@@ -150,6 +190,8 @@ def main(argv=None):
     for n, steps in ((64, 40), (128, 10)):
         per, fft = kwave_steps(n, steps)
         lines.append(f"| {n}³ | {per * 1e3:.0f} ms | {100 * fft:.0f} % | {streamed_step(n, steps) * 1e3:.0f} ms |")
+
+    lines += ["", "## Time to a converged answer", ""] + time_to_answer()
 
     # linked, not copied: bench/dem_throughput.py regenerates that page on its own schedule
     lines += ["", "## DEM throughput", "", "Particle-steps per second on the bench scenes and the paper's "
