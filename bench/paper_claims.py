@@ -1,0 +1,266 @@
+"""The source paper's claims, one by one, against graindamp's measured numbers: docs/paper_claims.md.
+
+    python bench/paper_claims.py
+
+Runs nothing. It reads the committed result files of the studies that measure each claim:
+bench/results/energy_distribution/ (the paper's five states on their own 17,048-ball bed,
+bench/energy_distribution.py), and bench/results/sound_paths/ where it exists (sound generated
+inside the cup against sound radiated, bench/sound_paths.py). Each claim gets the paper's
+statement, graindamp's number with its 95 % interval and the run that gave it, and a verdict:
+agrees; disagrees because of a definition; disagrees because of a documented error in the
+paper; unexplained; or not measured, with what it would take. A claim is judged only on
+steady windows: a window that is not steady has no distribution (docs/energy_distribution.md).
+Rerun it after any of those studies adds a result file.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench._provenance import stamp  # noqa: E402
+
+RESULTS = ROOT / "bench" / "results"
+DOC = ROOT / "docs" / "paper_claims.md"
+RANK = {"fast": 0, "standard": 1, "reference": 2, "auto": 1}
+PAPER_STATE = {"a": "solid-like", "b": "micro-vibration", "c": "intermediate", "d": "strong", "e": "gas-like"}
+
+
+def state_runs() -> dict:
+    """The best run of each state: steady windows first, then the highest fidelity, then the
+    longest analysis window."""
+    best = {}
+    for p in sorted((RESULTS / "energy_distribution").glob("*.json")):
+        r = json.loads(p.read_text())
+        r["file"] = p.relative_to(ROOT).as_posix()
+        score = (r["steady"], r["converged"], RANK.get(r["fidelity"], 0), r["analysis_periods"])
+        if r["state"] not in best or score > best[r["state"]][0]:
+            best[r["state"]] = (score, r)
+    return {k: v[1] for k, v in sorted(best.items())}
+
+
+def steady(runs: dict) -> dict:
+    return {k: r for k, r in runs.items() if r["steady"]}
+
+
+def sound_paths() -> list[dict]:
+    return [json.loads(p.read_text()) for p in sorted((RESULTS / "sound_paths").glob("*.json"))]
+
+
+def drive(r) -> str:
+    return f"{r['drive'][0]:g} Hz, Γ {r['drive'][1]:g}"
+
+
+def ref(r) -> str:
+    return f"state {r['state']} ({drive(r)}), {r['fidelity']}, {r['transient_periods']} + {r['analysis_periods']} periods, `{r['file']}`"
+
+
+def share(r, form) -> str:
+    v, h = r["share"][form], r["share_half_width"][form]
+    return f"{100 * v:.3g} ± {100 * h:.2g} %"
+
+
+def radiated(r) -> float:
+    return r["sound_audible"] + r["sound_20_50k"] + r["sound_above_50k"]
+
+
+def audible_fraction(r) -> float:
+    """Radiated audible sound power over the input power: the acoustic share's audible part."""
+    total = radiated(r)
+    return r["share"]["acoustic"] * r["sound_audible"] / total if total > 0 else float("nan")
+
+
+WALL = ("The intervals are statistical only; the wall model is the larger uncertainty: on one 2000-ball bed "
+        "the clamped modal wall radiates 17 dB less audible sound than the default plate model "
+        "(docs/modal_wall.md)")
+
+
+def span(lo, hi, fmt=".2g") -> str:
+    a, b = format(lo, fmt), format(hi, fmt)
+    return a if a == b else f"{a}–{b}"
+
+
+# ---- the claims -------------------------------------------------------------------------------
+
+def claim_audible(runs):
+    st = steady(runs)
+    if not st:
+        return "not measured", "no state has a steady window yet", "—"
+    share_in = {k: audible_fraction(r) for k, r in st.items()}
+    over_q = {k: share_in[k] / r["paper_input_over_work"] for k, r in st.items()}
+    text = ("radiated between 20 Hz and 20 kHz, over the input work: "
+            + "; ".join(f"{k}: {100 * v:.2g} %" for k, v in share_in.items())
+            + ". Over the paper's eq. 38 Q instead: " + "; ".join(f"{k}: {100 * v:.2g} %" for k, v in over_q.items())
+            + " (the acoustic share's relative 95 % half-width: "
+            + ", ".join(f"{k} {100 * r['share_half_width']['acoustic'] / r['share']['acoustic']:.1g} %" for k, r in st.items())
+            + ")")
+    near = lambda v: 1 / 3 <= v / 1e-3 <= 3
+    if all(near(v) for v in share_in.values()):
+        return text, "agrees", "within a factor 3 of 0.1 % of the input work in every steady state"
+    lo, hi = min(share_in.values()), max(share_in.values())
+    why = (f"as a share of the work the shaker does, graindamp's audible sound is {span(1e-3 / hi, 1e-3 / lo, '.1f')}× "
+           "below 0.1 %. The paper divides by its eq. 38 Q, the bed's mean kinetic energy per period "
+           f"({span(*(f(r['paper_input_over_work'] for r in st.values()) for f in (min, max)))} of the input work "
+           "here, docs/physics.md §7)")
+    if all(near(v) for v in over_q.values()):
+        return text, "disagrees because of a definition", why + ", and with that divisor graindamp is within a factor 3 of 0.1 %. " + WALL
+    return text, "unexplained", why + "; even with that divisor graindamp is not within a factor 3 of 0.1 %. " + WALL
+
+
+def claim_ultrasound(runs, paths):
+    st = steady(runs)
+    if not st:
+        return "not measured", "no state has a steady window yet", "—"
+    rad = "; ".join(f"{k}: {100 * (r['sound_20_50k'] + r['sound_above_50k']) / radiated(r):.2g} %"
+                    for k, r in st.items() if radiated(r) > 0)
+    text = f"share of the radiated sound above 20 kHz: {rad}"
+    gen = [p for p in paths if "generated_above_20k_fraction" in p]
+    if not gen:
+        return (text, "disagrees for the sound that reaches the room; not measured for the sound made inside",
+                "outside the cup the audible band dominates. The paper's ultrasound comes from ball–ball impacts "
+                "inside a closed cup whose wall transmits it tens of dB down; graindamp does not yet report the "
+                "sound generated inside the cup per band")
+    g = "; ".join(f"{p['scene']}: {100 * p['generated_above_20k_fraction']:.2g} %" for p in gen)
+    inside = min(p["generated_above_20k_fraction"] for p in gen)
+    return (text + f"; share of the sound generated inside the cup above 20 kHz: {g}",
+            "agrees for the sound generated inside the cup" if inside > 0.5 else "disagrees inside and outside",
+            "the ultrasound is made inside the cup by ball–ball impacts and stays there: the wall transmits the "
+            "audible band and holds back the ultrasound (docs/sound_paths.md)" if inside > 0.5 else
+            "even inside the cup the audible band dominates: unexplained")
+
+
+def claim_collision_gamma(runs):
+    st = steady(runs)
+    if len(st) < 2:
+        return "not measured", "fewer than two states have steady windows", "—"
+    rows = sorted(st.values(), key=lambda r: (r["drive"][1], r["drive"][0]))
+    text = "; ".join(f"Γ {r['drive'][1]:g} ({r['drive'][0]:g} Hz): collision {share(r, 'collision')}" for r in rows)
+    low = [r for r in runs.values() if r["drive"][1] < 2 and not r["steady"]]
+    missing = ("" if not low else " The low-Γ states (" + ", ".join(r["state"] for r in low) +
+               ") have no steady window yet, so the trend below Γ 2 is untested.")
+    return (text, "disagrees because of a definition",
+            "in the ledger every joule the shaker puts in at steady state leaves through the contacts "
+            "(collision) except the tiny acoustic part, so the collision share is 1 within its interval at "
+            "every steady Γ and cannot grow; the paper's collision share is a ratio of its own quantities, "
+            "not a distribution." + missing)
+
+
+def claim_thermal_low_gamma(runs):
+    low = [r for r in runs.values() if abs(r["drive"][1] - 0.8) < 1e-9]
+    if not low or not any(r["steady"] for r in low):
+        have = "; ".join(f"state {r['state']} ({drive(r)}): not steady after {r['transient_periods']} + "
+                         f"{r['analysis_periods']} periods" for r in low)
+        return (have or "no run at Γ 0.8", "not measured",
+                "needs steady windows at Γ 0.8 and at least two frequencies; state a is not steady within 33 "
+                "periods at fast fidelity with or without compaction (docs/compaction.md), and costs about "
+                "40 CPU-s per period")
+    r = [x for x in low if x["steady"]]
+    return ("; ".join(f"{drive(x)}: thermal {100 * x['thermal_share']:.3g} %" for x in r), "partly measured",
+            "one frequency at Γ 0.8 cannot show a trend with f")
+
+
+def claim_acoustic_low_f(runs):
+    st = [r for r in steady(runs).values() if 2.5 <= r["drive"][1] <= 6]
+    if len(st) < 2:
+        return "not measured", "fewer than two steady states at Γ 2.5–6", "—"
+    rows = sorted(st, key=lambda r: r["drive"][0])
+    text = "; ".join(f"{drive(r)}: acoustic {share(r, 'acoustic')}" for r in rows)
+    same = {}
+    for r in rows:
+        same.setdefault(r["drive"][1], []).append(r)
+    pairs = [(g, v) for g, v in same.items() if len(v) >= 2]
+    if not pairs:
+        return text, "not measured", "no two steady runs at the same Γ and different f"
+    g, v = pairs[0]
+    lo, hi = v[0], v[-1]
+    a_lo, a_hi = lo["share"]["acoustic"], hi["share"]["acoustic"]
+    h = np.hypot(lo["share_half_width"]["acoustic"], hi["share_half_width"]["acoustic"])
+    if a_lo - a_hi > h:
+        return text, "agrees", f"at Γ {g:g} the acoustic share at {lo['drive'][0]:g} Hz exceeds that at {hi['drive'][0]:g} Hz beyond the intervals"
+    if a_hi - a_lo > h:
+        return (text, "disagrees, unexplained",
+                f"at Γ {g:g} the acoustic share at {hi['drive'][0]:g} Hz is {a_hi / a_lo:.2g}× that at "
+                f"{lo['drive'][0]:g} Hz, beyond the intervals: the radiated sound is mostly the wall path, "
+                "whose forcing grows with the impact rate; one pair of frequencies only")
+    return text, "not resolved", f"at Γ {g:g} the two frequencies agree within their intervals"
+
+
+def claim_size(runs):
+    return ("no run", "not measured",
+            "`cases/fig7_sweep.toml` (1–5 mm at 557 g) has not run to steady windows; 1 mm is 136k balls")
+
+
+def claim_heat_time(runs):
+    st = [r for r in steady(runs).values() if np.isfinite(r["thermal_time_constant"])]
+    if not st:
+        return "not measured", "no steady window with a heat stage", "—"
+    tau = [r["thermal_time_constant"] for r in st]
+    text = "; ".join(f"{r['state']}: container time constant {r['thermal_time_constant'] / 60:.0f} min, "
+                     f"{100 * r['thermal_share']:.3g} % of the heat generated still stored after 2 h" for r in st)
+    left = np.exp(-7200 / max(tau))
+    return (text, "agrees",
+            f"the cup's thermal time constant is {min(tau) / 60:.0f}–{max(tau) / 60:.0f} min, so its temperature "
+            f"rise needs about an hour to show and after 2 h is within {100 * left:.0f} % of its final value")
+
+
+def claim_states(runs):
+    rows = [r for r in runs.values()]
+    if not rows:
+        return "not measured", "no state run", "—"
+    text = "; ".join(f"{r['state']}: {r['label']}" + ("" if r["steady"] else " (window not steady)") for r in rows)
+    same = all(r["label"] == PAPER_STATE[r["state"]] for r in rows if r["steady"])
+    return (text, "not tested" if same else "disagrees",
+            "the classifier's thresholds (coupling/analysis/states.py) were placed on fast 10 + 10-period runs of "
+            "these same five states, so agreeing labels test nothing; the Fig. 6 state map (docs/fig6.md) is "
+            "on windows that are mostly not steady. A classifier calibrated on one set of runs and validated "
+            "on another is issue 14, point 1")
+
+
+CLAIMS = [
+    ("1", "In the range of 20 Hz to 20 kHz, the acoustic energy consumption [...] generally accounting for only 0.1% of the energy consumption.", claim_audible),
+    ("2", "The ultrasonic loss part bears the main part of the acoustic energy consumption of the particles.", None),
+    ("3", "When the excitation increases [...] the proportion of collision energy dissipation of the granular assemblies increases.", claim_collision_gamma),
+    ("4", "When the reduced acceleration is 0.8 [...] when the frequency increases, the internal granular will have a certain heating effect [...] the energy loss caused by the heating effect is more obvious.", claim_thermal_low_gamma),
+    ("5", "When the reduced acceleration is 2.5 and 6 [...] at lower frequencies, the granular assemblies vibrate violently, and the proportion of acoustic energy consumption increases.", claim_acoustic_low_f),
+    ("6", "When the size of the granular assembly increases, [...] the collision energy consumption [...] also increase accordingly (Fig. 7).", claim_size),
+    ("7", "Thermal energy consumption always exists, which takes a long time to play a role (2 h of forced vibration, Fig. 5c).", claim_heat_time),
+    ("8", "Points a–e are solid-like, micro-vibration, intermediate, strong and gas-like; Fig. 6 maps the states over (f, Γ).", claim_states),
+]
+
+
+def main() -> None:
+    runs = state_runs()
+    paths = sound_paths()
+    lines = ["# The paper's claims, checked", "",
+             stamp("bench/paper_claims.py") + " It runs nothing: it reads the committed result files of "
+             "bench/energy_distribution.py (the five states on their own 17,048-ball bed) and "
+             "bench/sound_paths.py, and judges each claim of the source paper on steady windows only.", "",
+             "Runs used (the best of each state: steady first, then the highest fidelity):", ""]
+    for k, r in runs.items():
+        win = ("steady, converged" if r["converged"] else "steady") if r["steady"] else "not steady"
+        lines.append(f"- {ref(r)}: {win}; ⟨P_in⟩ = {r['input_power']:.4g} ± {r['input_power_half_width']:.2g} W")
+    missing = [k for k in PAPER_STATE if k not in runs]
+    if missing:
+        lines.append(f"- no run yet of state{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
+    lines += ["", "| # | the paper | graindamp | verdict | why |", "|---|---|---|---|---|"]
+    verdicts = {}
+    for n, statement, fn in CLAIMS:
+        number, verdict, why = claim_ultrasound(runs, paths) if fn is None else fn(runs)
+        verdicts[n] = verdict
+        lines.append(f"| {n} | {statement} | {number} | {verdict} | {why} |")
+    lines += ["", "Shares are fractions of the input work over the window, with their 95 % intervals "
+              "(docs/energy_distribution.md, docs/physics.md); the paper's own ratios divide by its eq. 38 Q "
+              "instead, which is not the work the shaker does. A claim marked not measured says what run "
+              "would measure it."]
+    DOC.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
