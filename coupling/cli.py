@@ -162,6 +162,18 @@ def _auto_lines(case: Case) -> list:
             "shaken (the cost line below is the most)"]
 
 
+def _whole_cost_line(case: Case) -> str:
+    """The other stages' estimated CPU time and the whole run's range (coupling.case.run_cost)."""
+    from coupling.case.run_cost import run_cost
+
+    cost = run_cost(case)
+    parts = [f"{name} ≈ {_duration(cost[key])}" for key, name in (("sound", "sound"), ("heat", "heat"),
+                                                                   ("write", "writing")) if key in cost]
+    lo, hi = cost["total"]
+    return (f"{', '.join(parts)}; whole run ≈ {_duration(lo)} to {_duration(hi)} of CPU "
+            "(error measured in docs/cost_estimate.md)")
+
+
 def format_case(case: Case) -> str:
     """Human-readable summary of a resolved case (what ``graindamp check`` prints)."""
     p, c, d, dem = case.particles, case.container, case.drive, case.dem
@@ -198,6 +210,7 @@ def format_case(case: Case) -> str:
         f"{_duration(cost['estimated_seconds'])} (a dense bed, {cost['assumed_particle_steps_per_s']:.3g} particle-steps/s) "
         f"on one core, with {1e6 * cost['step_floor_s']:.3g} µs per step of overhead (bench/dem_throughput.py, "
         f"bench/dem_overhead.py)",
+        "            " + _whole_cost_line(case),
     ]
     if "thermal" in case.physics:
         t = case.thermal
@@ -283,6 +296,9 @@ def _cmd_run(args) -> int:
     case = load_case(args.case, _overrides(args))
     for w in case.warnings:
         print(f"warning: {w}", file=sys.stderr)
+    if args.verbosity >= 0:
+        shaken, dense = case.cost_estimate()["estimated_seconds_shaken"], case.cost_estimate()["estimated_seconds"]
+        print(f"estimate: DEM ≈ {_duration(shaken)} to {_duration(dense)}, " + _whole_cost_line(case), file=sys.stderr)
     # one instability type per physics package, each a diagnosis on one line and exit 3
     # (imported here: the physics packages are heavy, and a bare install may lack them)
     unstable: tuple[type[BaseException], ...] = ()

@@ -19,7 +19,7 @@ import math
 __all__ = ["CONTACT_SPEED", "MIN_STEPS_PER_CONTACT", "ASSUMED_PARTICLE_STEPS_PER_S", "SHAKEN_PARTICLE_STEPS_PER_S", "STEP_FLOOR_S",
            "MEMORY_CAP_BYTES", "RECORD_SAMPLES_PER_PERIOD", "MIN_SAMPLES_PER_PERIOD", "MIN_STEPS_PER_DRIVE_PERIOD",
            "SOUND_SPEED_AIR", "hertz_contact_time", "min_steps_per_contact", "run_time_step", "workable_record_rate",
-           "sphere_volume", "ceil_steps", "dem_cost", "run_memory"]
+           "sphere_volume", "ceil_steps", "dem_cost", "run_memory", "sound_step", "field_size"]
 
 # Soft time-step bound (a warning): the realised restitution of an impact depends only on e and
 # the number of steps the contact lasts, t_c / dt (measured: a 3 m/s impact of real-stiffness
@@ -164,22 +164,41 @@ def run_memory(case) -> dict:
     h = p.diameter * (1.0 + dem.skin)  # cell edge (dem.simulation); the mean diameter over-counts cells
     nxy = math.ceil((2.0 * c.inner_radius + 2.0 * h) / h)
     nz = math.ceil((c.inner_height + 2.0 * h) / h)
-    step, samples, _ = run_time_step(d.frequency, dem.record_rate, dem.time_step)
+    _, samples, _ = run_time_step(d.frequency, dem.record_rate, dem.time_step)
     parts = {
         "particles": p.count * MEMORY_PER_PARTICLE,
         "neighbour grid": nxy * nxy * nz * MEMORY_PER_GRID_CELL,
         "records": (d.analysis_range[1] * samples + 1) * MEMORY_PER_RECORD,
     }
     if "acoustic" in case.physics:
-        sound_step = step * dem.stiffness_scale ** 0.4  # coupling.stages.sound.sample_plan
-        target = 0.5 / a.f_max
-        if a.method == "field":
-            target = min(target, SOUND_CFL * a.grid_spacing / SOUND_SPEED_AIR)
-        dt = max(1, math.floor(target / sound_step + 1e-9)) * sound_step
+        dt = sound_step(case)
         parts["sound"] = p.count * max(8, round(a.segment / dt)) * MEMORY_PER_SOUND_VALUE
         if a.method == "field":  # coupling.stages.sound_field.field_grid and acoustic.stream's surface record
-            half = max(c.inner_radius + c.wall_thickness, 0.5 * c.inner_height + c.wall_thickness)
-            n = 2 * (a.pml_size + FIELD_MARGIN + math.ceil(half / a.grid_spacing) + 2)
-            nt = max(8, round(a.field_window / dt)) + math.ceil(0.9 * n * a.grid_spacing / (SOUND_SPEED_AIR * dt)) + 8
+            n, nt = field_size(case)
             parts["sound field"] = n**3 * MEMORY_PER_FIELD_CELL + 48 * nt * n * n
     return {"parts": parts, "total": sum(parts.values()), "cap": MEMORY_CAP_BYTES}
+
+
+def sound_step(case) -> float:
+    """The sound stage's sample step (coupling.stages.sound.sample_plan): a whole number of DEM
+    record-plan steps, scaled back to real contact times, no longer than the top band or the
+    field's CFL limit needs."""
+    a, dem = case.acoustic, case.dem
+    step, _, _ = run_time_step(case.drive.frequency, dem.record_rate, dem.time_step)
+    base = step * dem.stiffness_scale ** 0.4
+    target = 0.5 / a.f_max
+    if a.method == "field":
+        target = min(target, SOUND_CFL * a.grid_spacing / SOUND_SPEED_AIR)
+    return max(1, math.floor(target / base + 1e-9)) * base
+
+
+def field_size(case) -> tuple[int, int]:
+    """Cells per edge and steps of one k-Wave window (coupling.stages.sound_field.field_grid):
+    the container's outer box, the margin and the PML, and the window plus the time sound
+    takes to cross 0.9 of the grid."""
+    a, c = case.acoustic, case.container
+    dt = sound_step(case)
+    half = max(c.inner_radius + c.wall_thickness, 0.5 * c.inner_height + c.wall_thickness)
+    n = 2 * (a.pml_size + FIELD_MARGIN + math.ceil(half / a.grid_spacing) + 2)
+    nt = max(8, round(a.field_window / dt)) + math.ceil(0.9 * n * a.grid_spacing / (SOUND_SPEED_AIR * dt)) + 8
+    return n, nt

@@ -1,0 +1,68 @@
+"""What a whole run costs before it starts, by stage: DEM, sound, heat and writing.
+
+:func:`run_cost` adds to the DEM estimate of :func:`coupling.case.formulas.dem_cost` (a range:
+a shaken, mostly flying bed to a dense one, plus the per-step floor) point estimates of the
+other stages, each a law in what drives its cost with constants measured on two calibration
+runs (below). All figures are CPU seconds on one core of the 2-core development machine: the
+DEM is single-threaded, so that is its wall time on an idle core; the heat stage's sparse
+solves and k-Wave's FFTs use both cores, so for them it is an upper bound on the wall time.
+``bench/cost_estimate.py`` checks the estimate against runs it was not calibrated on and
+writes the error into docs/cost_estimate.md.
+
+- **Sound, analytic** (``acoustic.method = "analytic"``): a fixed part and a part per
+  particle and analysis period (the collision records it reads).
+- **Sound, field** (``"field"``): the analytic part plus k-Wave, cells × steps × windows at a
+  cost per cell-step (coupling.case.formulas.field_size gives the grid and steps).
+- **Heat**: BDF2 steps (``thermal.duration / thermal.time_step``) at a cost per step that
+  grows as N^1.05 (the sparse factors' fill; two bed sizes measured).
+- **Writing**: a fixed part and a part per particle (frames, records, the ParaView series).
+"""
+
+from __future__ import annotations
+
+import math
+
+from coupling.case.formulas import ASSUMED_PARTICLE_STEPS_PER_S, STEP_FLOOR_S, dem_cost, field_size
+
+__all__ = ["run_cost", "SOUND_FIXED_S", "SOUND_S_PER_PARTICLE_PERIOD", "FIELD_S_PER_CELL_STEP",
+           "HEAT_S_PER_STEP_17K", "HEAT_EXPONENT", "WRITE_FIXED_S", "WRITE_S_PER_PARTICLE"]
+
+# Calibration, 2026-12-17 at 36cc4b1 on the development machine (CPU time of each stage, from
+# the runs' manifests): the quickstart (2000 balls, fast, 10 + 10 periods, analytic sound, 2 h of
+# heat at 10 s): sound 0.41 s, heat 4.65 s, write 1.52 s; state e (17,048 balls, fast, 1 + 2
+# periods): sound 0.52 s, heat 44.3 s, write 8.91 s; the quickstart with field sound (1 + 1
+# periods, one k-Wave window): sound 34.97 s, of which k-Wave 34.7 s after the analytic part.
+SOUND_FIXED_S = 0.25
+SOUND_S_PER_PARTICLE_PERIOD = 7.8e-6
+FIELD_S_PER_CELL_STEP = 2.2e-7   # 34.7 s of k-Wave over 68³ cells × 509 steps
+HEAT_S_PER_STEP_17K = 0.0615     # 44.3 s / 720 steps at 17,048 balls
+HEAT_EXPONENT = 1.05             # ln(44.3 / 4.65) / ln(17048 / 2000)
+WRITE_FIXED_S = 0.54
+WRITE_S_PER_PARTICLE = 4.9e-4
+
+
+def run_cost(case) -> dict:
+    """CPU seconds by stage (``dem`` as the (shaken, dense) pair, the others as one number),
+    the whole run's range ``total``, and for "auto" windows the fewest periods' range
+    ``fewest_total`` (the stages other than the DEM taken at their largest)."""
+    dem = dem_cost(case)
+    n = case.particles.count
+    stages = {}
+    if "acoustic" in case.physics:
+        periods = case.drive.analysis_range[1]
+        s = SOUND_FIXED_S + SOUND_S_PER_PARTICLE_PERIOD * n * periods
+        if case.acoustic.method == "field":
+            cells, steps = field_size(case)
+            s += FIELD_S_PER_CELL_STEP * cells**3 * steps * case.acoustic.field_windows
+        stages["sound"] = s
+    if "thermal" in case.physics:
+        t = case.thermal
+        stages["heat"] = math.ceil(t.duration / t.time_step) * HEAT_S_PER_STEP_17K * (n / 17048.0) ** HEAT_EXPONENT
+    stages["write"] = WRITE_FIXED_S + WRITE_S_PER_PARTICLE * n
+    rest = sum(stages.values())
+    shaken, dense = dem["estimated_seconds_shaken"], dem["estimated_seconds"]
+    return {"dem": (shaken, dense), **stages,
+            "total": (shaken + rest, dense + rest),
+            "fewest_total": (dem["fewest_estimated_seconds_shaken"] + rest,
+                             dem["fewest_particle_steps"] / ASSUMED_PARTICLE_STEPS_PER_S
+                             + (dem["fewest_drive_steps"] + dem["settle_steps"]) * STEP_FLOOR_S + rest)}
