@@ -162,6 +162,15 @@ def _auto_lines(case: Case) -> list:
             "shaken (the cost line below is the most)"]
 
 
+def _auto_fidelity_lines(case: Case) -> list:
+    """What fidelity "auto" chose and why."""
+    if not case.auto_fidelity:
+        return []
+    from coupling.case.auto_fidelity import summary_lines
+
+    return [f"{'fidelity' if i == 0 else '':<12}{line}" for i, line in enumerate(summary_lines(case.auto_fidelity))]
+
+
 def format_case(case: Case) -> str:
     """Human-readable summary of a resolved case (what ``graindamp check`` prints)."""
     p, c, d, dem = case.particles, case.container, case.drive, case.dem
@@ -188,6 +197,7 @@ def format_case(case: Case) -> str:
         f"dem         dt = {dem.time_step:.4g} s = {dem.time_step_fraction:.3g} t_R, t_R = {dem.rayleigh_time:.4g} s "
         f"(stiffness_scale {dem.stiffness_scale:g}{_softening(dem.stiffness_scale)}), skin {dem.skin:g} d, g = {dem.gravity:g} m/s², "
         f"device {dem.device}, threads {dem.threads}",
+        *_auto_fidelity_lines(case),
         f"            record {dem.record_rate:g} Hz, settle {dem.settle_time:g} s (tolerance {dem.settle_tolerance:g}), "
         + (f"then {dem.compaction_taps} compaction taps from Γ {dem.compaction_gamma:g} and a second settle, "
            if dem.compaction == "taps" else "")

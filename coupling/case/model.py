@@ -22,7 +22,7 @@ __all__ = ["Case", "Particles", "Container", "Drive", "Convergence", "DemSetting
            "IDENTITY_IGNORED", "pair", "plain"]
 
 # top-level keys of Case.to_dict that do not change what a run computes
-IDENTITY_IGNORED = ("source", "warnings")
+IDENTITY_IGNORED = ("source", "warnings", "auto_fidelity")
 
 
 @dataclass(frozen=True)
@@ -169,6 +169,8 @@ class Case:
     thermal: ThermalSettings
     acoustic: AcousticSettings
     convergence: Convergence = field(default_factory=Convergence)
+    # fidelity "auto": what coupling.case.auto_fidelity chose and why (derived, like the warnings)
+    auto_fidelity: dict | None = None
     warnings: tuple[str, ...] = ()
     base_dir: Path | None = field(default=None, repr=False, compare=False)
     raw: dict = field(default_factory=dict, repr=False, compare=False)

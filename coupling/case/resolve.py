@@ -219,7 +219,27 @@ def resolve_case(data: Mapping, base_dir: Path | None = None, overrides=(), *, s
         raise CaseErrors(errors)
     base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
     source = Path(source) if source is not None else None
+    case_table = data.get("case")
+    if isinstance(case_table, Mapping) and case_table.get("fidelity") == "auto":
+        return _resolve_auto(data, base_dir, source)
     return _Resolver(data, base_dir, source).resolve()
+
+
+def _resolve_auto(data: Mapping, base_dir: Path, source: Path | None) -> Case:
+    """fidelity "auto": resolve the scene once (standard's knobs; the model reads none of them),
+    let coupling.case.auto_fidelity choose the knobs, then resolve the case with them."""
+    from coupling.case import auto_fidelity
+
+    target = Table(data.get("fidelity", MISSING), ("fidelity",), KEYS["fidelity"]).get("target_error")
+    scene_case = _Resolver({**data, "case": {**data["case"], "fidelity": "standard"}}, base_dir, source).resolve()
+    dem = data.get("dem") if isinstance(data.get("dem"), Mapping) else {}
+    given = {k: v for k, v in (data.get("acoustic") or {}).items() if k in ("method", "grid_spacing")}
+    choice = auto_fidelity.choose(
+        auto_fidelity.scene_of(scene_case, given), target,
+        scales=[scene_case.dem.stiffness_scale] if "stiffness_scale" in dem else auto_fidelity.SCALES,
+        fractions=[dem["time_step_fraction"]] if "time_step_fraction" in dem else auto_fidelity.FRACTIONS,
+        time_step=dem.get("time_step"))
+    return _Resolver(data, base_dir, source, auto=choice).resolve()
 
 
 
@@ -252,10 +272,11 @@ def read_packing(path):
 
 
 class _Resolver:
-    def __init__(self, data: dict, base_dir: Path, source: Path | None):
+    def __init__(self, data: dict, base_dir: Path, source: Path | None, auto=None):
         self.data = data
         self.base_dir = base_dir
         self.source = source
+        self.auto = auto  # fidelity "auto": the auto_fidelity.Choice whose knobs stand in for a preset's
         self.warnings: list[str] = []
 
     def section(self, name, *, required=False) -> Table:
@@ -336,7 +357,11 @@ class _Resolver:
         if demtab.has("time_step") and demtab.has("time_step_fraction"):
             raise CaseError(demtab.key("time_step"), demtab.data["time_step"],
                             "give either dem.time_step or dem.time_step_fraction, not both")
-        preset = FIDELITY_PRESETS[fidelity]
+        preset = self.auto.dem_knobs if fidelity == "auto" else FIDELITY_PRESETS[fidelity]
+        ftab = self.section("fidelity")
+        ftab.get("target_error")  # checked even where unused
+        if fidelity != "auto" and ftab.has("target_error"):
+            self.warnings.append(f'fidelity.target_error is used only with case.fidelity = "auto" (this case: {fidelity})')
         time_step = demtab.get("time_step")
         # the bound read here, not from the key, is what bench/stability.py lifts to measure beyond it
         fraction = demtab.get("time_step_fraction", preset["time_step_fraction"], gt=0, le=MAX_TIME_STEP_FRACTION)
@@ -369,7 +394,7 @@ class _Resolver:
                             f"{MAX_THERMAL_STEPS:.0e} heat steps over thermal.duration = {t_duration:g} s")
         band_edges = self._band_edges(atab)
         f_max = self._f_max(atab, band_edges)
-        apreset = ACOUSTIC_PRESETS[fidelity]
+        apreset = self.auto.acoustic_knobs if fidelity == "auto" else ACOUSTIC_PRESETS[fidelity]
         acoustic = AcousticSettings(
             band_edges=band_edges,
             method=atab.get("method", apreset["method"]),
@@ -595,6 +620,7 @@ class _Resolver:
                                     element_size=ttab.get("element_size"), **self._heat_boundary(ttab, t_ambient)),
             acoustic=acoustic,
             convergence=convergence,
+            auto_fidelity=self.auto.record() if fidelity == "auto" else None,
             warnings=tuple(self.warnings),
             base_dir=self.base_dir,
             raw=self.data,

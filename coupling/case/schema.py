@@ -30,7 +30,9 @@ __all__ = ["Key", "KEYS", "SECTIONS", "Table", "PHYSICS_CHOICES", "FIDELITY_CHOI
            "check_number"]
 
 PHYSICS_CHOICES = ("dem", "thermal", "acoustic")
-FIDELITY_CHOICES = ("fast", "standard", "reference")
+FIDELITY_CHOICES = ("fast", "standard", "reference", "auto")
+# "auto" (coupling.case.auto_fidelity): knobs chosen per scene for a predicted input-power error
+DEFAULT_TARGET_ERROR = 0.02
 RESTITUTION_MAPPINGS = ("edem", "calibrated")
 ACOUSTIC_METHODS = ("analytic", "field")
 WALL_MODELS = ("plate", "infinite_plate", "modal")
@@ -121,6 +123,7 @@ class Key:
 
 SECTIONS = {
     "case": "case identity and physics selection",
+    "fidelity": 'what case.fidelity = "auto" aims for (coupling.case.auto_fidelity, docs/fidelity_auto.md)',
     "particles": "the granular bed",
     "container": "the cylindrical container",
     "drive": "the sinusoidal excitation",
@@ -140,7 +143,10 @@ _TABLE = (
     Key("case", "seed", "int", "random seed, integer", default=0, ge=0, le=MAX_SEED),
     Key("case", "physics", "list", 'list, any subset of "dem", "thermal", "acoustic" that includes "dem"',
         default=("dem",), choices=PHYSICS_CHOICES),
-    Key("case", "fidelity", "choice", "fast | standard | reference", default="standard", choices=FIDELITY_CHOICES),
+    Key("case", "fidelity", "choice", "fast | standard | reference | auto (chosen per scene: docs/fidelity_auto.md)",
+        default="standard", choices=FIDELITY_CHOICES),
+    Key("fidelity", "target_error", "float", 'predicted relative error of the input power that case.fidelity = "auto" '
+        "may not exceed", default=DEFAULT_TARGET_ERROR, gt=0, lt=1),
 
     Key("particles", "material", "str", "particle material name", required=True),
     Key("particles", "diameter", "float", "particle diameter", "m", gt=0,
