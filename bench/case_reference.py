@@ -79,7 +79,10 @@ def reference() -> str:
     for section, knob in knobs:
         table = FIDELITY_PRESETS if section == "dem" else ACOUSTIC_PRESETS
         lines.append(f"| `{section}.{knob}` | " + " | ".join(f"`{table[p][knob]}`" for p in FIDELITY_PRESETS) + " |")
-    lines.append("")
+    lines += ["", '`case.fidelity = "auto"` chooses `dem.stiffness_scale` and `dem.time_step_fraction` per scene from a '
+              "ladder, for a predicted input-power error ≤ `fidelity.target_error`, and takes the skin and sound knobs "
+              "of the nearest preset (coupling/case/auto_fidelity.py; the model, its calibration and its choices for "
+              "the paper's states: docs/fidelity_auto.md).", ""]
     return "\n".join(lines)
 
 

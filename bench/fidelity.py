@@ -354,7 +354,9 @@ def write(states, rows, heat, sound, labels):
             lines.append(f"| {preset} | {s} ({labels[s]}) | {_pct(e['input_power'])} | {_pct(e['loss_factor'])} | "
                          f"{_pct(e['acoustic'])} | {100 * e['share_ledger']:.2g} | {sp:.2g}x |")
     lines += ["", "Noise floor: the `noise` rows (another seed at the reference setting) show what a 10-period "
-              "window of this bed cannot resolve; errors at or below them are statistical, not the knob's.", ""]
+              "window of this bed cannot resolve; errors at or below them are statistical, not the knob's.", "",
+              '`case.fidelity = "auto"` chooses the DEM knobs per scene from a model calibrated on the stiffness '
+              "rows above: docs/fidelity_auto.md (bench/fidelity_auto.py).", ""]
     DOC.write_text("\n".join(lines) + "\n")
     OUT.mkdir(parents=True, exist_ok=True)
     keys = ["input_power", "loss_factor", "dissipation", "acoustic", "heat_stored", "share_ledger", "share_paper"]

@@ -134,7 +134,10 @@ def write_doc():
     for state, f, gamma in (("b", 250.0, 1.2), ("e", 100.0, 6.0)):
         p = af.predict(af._calibration_scene(f, gamma), 0.01, 0.5)
         lines.append(f"| {state} | {p.ratio:.3g} | {_pct(p.error)} | {_pct(measured_fast[state])} |")
-    lines += ["", "## What auto chooses", "",
+    lines += ["", "At e the model over-predicts fast's error (the measured 0.87 % lies below the 1.9 % of softening "
+              "alone at 0.1 t_R: the two errors partly cancel, within the 0.58 % noise), so auto does not pick fast "
+              "on that scene but the next stiffer rung (below). At b both agree that the softened bed is refused.",
+              "", "## What auto chooses", "",
               f"Target {100 * af.DEFAULT_TARGET:g} %. The five paper states on their own bed (557 g, 17 048 balls, "
               "15 layers by the model's count) are **predicted, not validated**: no reference run on that bed "
               "exists for any knob but the presets', and none was made for this table. The 2000-ball rows (the "
@@ -155,9 +158,20 @@ def write_doc():
                      f"{rec['time_step_fraction']:g} t_R | {rec['ratio']:.3g} | {rec['steps_per_contact']:.3g} | "
                      f"{_pct(float(rec['error']))}{'' if rec['met'] else ' (target not met)'} | {rec['preset']} | "
                      f"{rec['cost']:.2g}x |")
-    lines += ["", "Why: on the 557 g bed f_bed is 15 layers' worth lower than on the 2-layer bed, so at 100 Hz "
-              "and above the contacts cannot be softened 100x; only state d (25 Hz) and the slow state a keep "
-              "a softened rung. State b's own bed has its real-stiffness resonance near R f already.", ""]
+    big = af.scene_of(scenes[0][1])
+    lines += ["", f"Why: the 557 g bed's column of {af.bed_layers(big.count, big.diameter, big.inner_radius)} layers "
+              f"rings at {af.bed_frequency(big, 1.0):.4g} Hz with real contacts, the 2-layer bed's at "
+              f"{af.bed_frequency(af._calibration_scene(100.0, 6.0), 1.0):.4g} Hz. At 100 Hz and above the paper's "
+              "bed can be softened 3x at most (e) or not at all (b, c: state b's bed is below R f even at real "
+              "stiffness, a resonance of the real bed and no numerical error); the slow drives of a (50 Hz) and "
+              "d (25 Hz) keep softened rungs. Every chosen rung runs at 0.5 t_R: on these beds the restitution "
+              "term stays small there (the impacts last 9 or more steps).", "",
+              "What these predictions do not know, from the calibration above: the b-like time-step error "
+              "(1.8 % measured at 0.5 t_R on the 2000-ball bed, 0.2 % predicted), and any Γ dependence of R "
+              "beyond the two calibration drives (Γ 1.2 and 6). State a (Γ 0.8, solid-like: the bed never leaves "
+              "its contacts, and issue 13 measured a 27 % closure residual there at 1e-6 s) lies outside both, "
+              "and its softened rung is the least supported row. Validating the rows needs reference runs "
+              "(dt 0.1 t_R, real stiffness) of each state on its own bed; none was made here.", ""]
     DOC.write_text("\n".join(lines) + "\n")
     print(DOC.read_text())
 

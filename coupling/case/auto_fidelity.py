@@ -70,10 +70,10 @@ TABLE_RESOLUTION = 5e-4
 # softened alone at dt 0.1 t_R(soft), input-power error against real stiffness at 0.1 t_R.
 # (state, f Hz, Γ, stiffness_scale, measured error, role)
 CALIBRATION_POINTS = (
-    ("e", 100.0, 6.0, 0.01, 0.019, "sets RATIO (the lowest f_bed / f measured within 2 %) and A_res"),
-    ("b", 250.0, 1.2, 0.1, 0.17, "bounds RATIO from below (the highest f_bed / f measured beyond 2 %)"),
-    ("b", 250.0, 1.2, 0.01, 0.32, "checks: below RATIO, refused"),
-    ("e", 100.0, 6.0, 0.1, 0.00033, "checks: above RATIO, predicted by A_res"),
+    ("e", 100.0, 6.0, 0.01, 0.019, "sets R (the lowest f_bed / f measured within 2 %) and A_res"),
+    ("b", 250.0, 1.2, 0.1, 0.17, "bounds R from below (the highest f_bed / f measured beyond 2 %)"),
+    ("b", 250.0, 1.2, 0.01, 0.32, "checks: below R, refused"),
+    ("e", 100.0, 6.0, 0.1, 0.00033, "checks: above R, predicted by A_res (noise floor of that row: 0.58 %)"),
 )
 CALIBRATION_BED = {"count": 2000, "diameter": 2.0e-3, "inner_radius": 36.0e-3}
 

@@ -2,6 +2,8 @@
 
 Explicit ``[dem]`` and ``[acoustic]`` keys override a preset's value. The numbers come from
 the measured study of bench/fidelity.py (docs/fidelity.md); docs/cases.md shows them as a table.
+``case.fidelity = "auto"`` has no fixed knobs: coupling.case.auto_fidelity chooses them per scene
+and takes the skin and sound knobs of the nearest preset here.
 """
 
 from __future__ import annotations
