@@ -67,7 +67,7 @@ def write_doc():
     from coupling.case import auto_fidelity as af
 
     lines = ["# fidelity = \"auto\": the DEM knobs chosen per scene", "",
-             stamp("bench/fidelity_auto.py") + " No DEM run: every number below is the model's arithmetic on "
+             stamp("bench/fidelity_auto.py", exclude=("docs/fidelity_auto.md",)) + " No DEM run: every number below is the model's arithmetic on "
              "measured inputs (docs/stability.md, docs/fidelity.md).", "",
              "`case.fidelity = \"auto\"` picks `dem.stiffness_scale` from "
              + ", ".join(f"{s:g}" for s in af.SCALES) + " and `dem.time_step_fraction` from "
