@@ -140,8 +140,9 @@ def write_doc():
               "", "## What auto chooses", "",
               f"Target {100 * af.DEFAULT_TARGET:g} %. The five paper states on their own bed (557 g, 17 048 balls, "
               "15 layers by the model's count) are **predicted, not validated**: no reference run on that bed "
-              "exists for any knob but the presets', and none was made for this table. The 2000-ball rows (the "
-              "bed of docs/fidelity.md) are the calibration scene at the calibration drives.", "",
+              "exists for any knob but the presets', and none was made for this table. The 2000-ball rows are the "
+              "calibration bed at the calibration drives, but their chosen rungs were not measured there either: "
+              "they are predictions too.", "",
               "| scene | drive | layers | f_bed(1) | chosen stiffness_scale | dt | f_bed / f | steps per contact | "
               "predicted error | sound knobs of | steps vs standard |",
               "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|"]
@@ -164,8 +165,10 @@ def write_doc():
               f"{af.bed_frequency(af._calibration_scene(100.0, 6.0), 1.0):.4g} Hz. At 100 Hz and above the paper's "
               "bed can be softened 3x at most (e) or not at all (b, c: state b's bed is below R f even at real "
               "stiffness, a resonance of the real bed and no numerical error); the slow drives of a (50 Hz) and "
-              "d (25 Hz) keep softened rungs. Every chosen rung runs at 0.5 t_R: on these beds the restitution "
-              "term stays small there (the impacts last 9 or more steps).", "",
+              "d (25 Hz) keep softened rungs. The chosen steps are "
+              + ", ".join(sorted({f"{c.auto_fidelity['time_step_fraction']:g} t_R" for _, c in scenes}))
+              + f": the impacts of these drives last ≥ {min(c.auto_fidelity['steps_per_contact'] for _, c in scenes):.2g} "
+              "steps there, where the restitution term stays small.", "",
               "What these predictions do not know, from the calibration above: the b-like time-step error "
               "(1.8 % measured at 0.5 t_R on the 2000-ball bed, 0.2 % predicted), and any Γ dependence of R "
               "beyond the two calibration drives (Γ 1.2 and 6). State a (Γ 0.8, solid-like: the bed never leaves "
