@@ -117,10 +117,26 @@ def with_response(energy: xr.Dataset, series: xr.Dataset, case, *, bed_mass: flo
 
 
 def with_sound(energy: xr.Dataset, acoustic: xr.Dataset) -> xr.Dataset:
-    """The sound radiated to the room over the window, by band and path (from acoustic.nc)."""
-    return energy.assign(acoustic_energy=(("band", "path"), acoustic.band_energy.values, {
-        "units": "J", "long_name": "sound radiated to the room over the analysis window, by band and path",
-        "method": acoustic.attrs["method"]})).assign_coords(band=acoustic.band.values, path=acoustic.path.values)
+    """The sound radiated to the room over the window, by band and path, the sound generated into
+    the air and the part absorbed before the room (from acoustic.nc, coupling.stages.sound_ledger),
+    each also as a share of the input work."""
+    method = acoustic.attrs["method"]
+    terms = {"acoustic_energy": (acoustic.band_energy, "sound radiated to the room over the analysis window"),
+             "acoustic_generated_energy": (acoustic.get("generated_energy"), "sound generated into the air over the "
+                                           "analysis window (before the wall)"),
+             "acoustic_absorbed_energy": (acoustic.get("absorbed_energy"), "sound generated that does not reach the "
+                                          "room: absorbed in the bed and the cup interior, or in the shaker table")}
+    w_in = float(energy.input_work)
+    out = {}
+    for name, (da, long_name) in terms.items():
+        if da is None:  # an acoustic.nc from before the ledger
+            continue
+        out[name] = (("band", "path"), da.values, {"units": "J", "long_name": long_name + ", by band and path",
+                                                   "method": method})
+        share = name.replace("_energy", "_share").replace("acoustic_share", "acoustic_radiated_share")
+        out[share] = (("band", "path"), da.values / w_in if w_in else np.full(da.shape, np.nan), {
+            "units": "1", "long_name": f"{name} / input_work: share of the input power, by band and path"})
+    return energy.assign(out).assign_coords(band=acoustic.band.values, path=acoustic.path.values)
 
 
 def with_heat(energy: xr.Dataset, heat) -> xr.Dataset:

@@ -5,8 +5,9 @@ Two paths (docs/physics.md §6):
 * **particles**: each ball's rigid-body acceleration A = F_contact/m makes it a dipole of
   strength 2πρ₀a³A; its energy spectrum is R_rad(ω)|A(ω)|²/ω² (acoustic.sources, eq. 4).
   Balls are summed incoherently, each ball's own collisions coherently. This is what the
-  balls radiate into the interior air; it reaches the room through the wall's mass-law
-  transmission loss (closed lid) or through the opening (open lid).
+  balls radiate into the interior air; the share of it that reaches the room (through the
+  walls' mass law, or the open top) comes from a diffuse-field balance of the interior
+  (coupling.stages.sound_ledger, acoustic.interior), which also books the walls' inner faces.
 * **wall**: the normal forces of the balls on the wall, summed over patches of
   ``acoustic.wall_patch`` (forces within a patch add coherently, patches incoherently),
   drive the wall as a thin plate: ``acoustic.wall_model = "plate"`` (default) a finite plate
@@ -45,7 +46,7 @@ import math
 import numpy as np
 import scipy.fft
 
-from acoustic.fastpath import Plate, plate_radiated_energy_spectrum, transmitted_energy_spectrum
+from acoustic.fastpath import Plate, plate_radiated_energy_spectrum
 from acoustic.plate import infinite_plate_radiated_energy_spectrum
 from acoustic.sources import sphere_radiation_resistance, band_energies
 from acoustic.walls import cup_plates, stiffness_controlled, wall_mode_frequencies
@@ -59,8 +60,7 @@ P_REF_POWER = "1 pW"        # acoustic.power.P_REF_W
 P_REF_PRESSURE = "20 µPa"   # the 20e-6 Pa of the pressure levels below
 
 PATHS = ["particles", "wall"]
-# diffuse-field absorption of the PMMA walls seen from inside (an open lid lets out the
-# share A_open / (A_open + alpha S_walls) of the interior sound)
+# diffuse-field absorption coefficient of the PMMA walls' inner faces (coupling.stages.sound_ledger)
 WALL_ABSORPTION = 0.02
 CFL = 0.3  # k-Wave Courant number used by the field windows
 
@@ -288,14 +288,22 @@ class SoundRecorder:
         by_wall = self.wall_spectra(self.wall_model)
         return {"particles": self.particles, "wall": by_wall.sum(axis=0), "wall_by_wall": by_wall}
 
-    def wall_spectra(self, model: str) -> np.ndarray:
+    def wall_spectra(self, model: str, wall: Plate | None = None) -> np.ndarray:
         """dE/df (J/Hz) radiated outwards by bottom, side and lid, (3, frequencies).
 
         ``plate``: a finite plate of the wall's area (drive-point radiation below coincidence
         plus the reverberant bending field, acoustic.fastpath); ``infinite_plate``: the damped
         infinite plate (acoustic.plate), whose bending waves never come back; ``modal``: the
         cup's modes (coupling.stages.sound_modal), for a recorder built with that model.
+        ``wall``: another wall plate (material, thickness, loss factor) on the same forces, for
+        the plate models (bench/sound_paths.py).
         """
+        plates, f1 = self.plates, self.mode_frequency
+        if wall is not None:
+            if model == "modal":
+                raise ValueError("a wall plate variant needs acoustic.wall_model = plate or infinite_plate")
+            plates = cup_plates(self.patches.R, self.patches.H, wall)
+            f1 = wall_mode_frequencies(self.patches.R, wall)
         if model == "modal":
             from coupling.stages.sound_modal import modal_wall_spectra
             return modal_wall_spectra(self.modal, self.plates, self.medium)
@@ -305,25 +313,11 @@ class SoundRecorder:
             if not f2.any():
                 continue
             if model == "plate":
-                out[wall] = plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], self.medium)[0]
+                out[wall] = plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), plates[wall], self.medium)[0]
             else:
-                out[wall] = infinite_plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), self.plates[wall], self.medium)
-            out[wall] *= stiffness_controlled(self.freq, self.mode_frequency[wall])
+                out[wall] = infinite_plate_radiated_energy_spectrum(self.freq, np.sqrt(f2), plates[wall], self.medium)
+            out[wall] *= stiffness_controlled(self.freq, f1[wall])
         return out
-
-
-def outside_particles_spectrum(case, freq, interior):
-    """The balls' interior sound that reaches the room: mass law through the closed cup, or
-    the opening's share of a diffuse interior field without a lid."""
-    c = case.container
-    if c.lid:
-        medium = case_air(case).acoustic
-        return (transmitted_energy_spectrum(freq, interior, wall_plate(case), medium),
-                "mass-law transmission through the closed wall")
-    a_open = math.pi * c.inner_radius**2
-    s_walls = a_open + 2 * math.pi * c.inner_radius * c.inner_height
-    share = a_open / (a_open + WALL_ABSORPTION * s_walls)
-    return interior * share, f"open lid: share {share:.3f} of the diffuse interior field leaves through the opening"
 
 
 def _level(x, ref):
@@ -343,12 +337,11 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
     edges = list(case.acoustic.band_edges)
     labels = band_labels(edges)
     freq = rec.freq
-    scale = window / rec.duration if rec.duration > 0 else 0.0
-    spec = rec.spectrum
-    interior = spec["particles"] * scale
-    outside_p, how = outside_particles_spectrum(case, np.maximum(freq, 1.0), interior)
-    wall = spec["wall"] * (window / rec.wall_duration if rec.wall_duration > 0 else 0.0)
-    spectrum = np.stack([outside_p, wall])
+    from coupling.stages.sound_ledger import ledger_variables, sound_ledger
+
+    ledger = sound_ledger(case, rec, window)
+    interior = ledger.interior[0]
+    spectrum = ledger.radiated
     energy = band_energies(freq, spectrum, edges)  # (path, band)
     method = np.full((len(PATHS), len(labels)), "analytic", dtype=object)
     extra, mic_coords = {}, {}
@@ -395,6 +388,9 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
                             "radiated energy spectral density per second outside the container"),
             "spectrum_interior": var(("frequency",), interior / window, "J Hz-1 s-1",
                                      "energy the balls radiate into the interior air, per second"),
+            "spectrum_generated": var(("path", "frequency"), ledger.generated / window, "J Hz-1 s-1",
+                                      "energy spectral density generated into the air per second (before the "
+                                      "wall: interior air, and the walls' outer faces)"),
             "band_energy": var(("band", "path"), energy.T, "J", "radiated energy over the analysis window"),
             "band_power": var(("band", "path"), power.T, "W", "mean radiated power"),
             "sound_power_level": var(("path",), _level(power.sum(axis=1), P_REF_W), "dB",
@@ -413,7 +409,7 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
                            {"units": "Hz", "long_name": "edges between the frequency bands"}),
         } | extra,
         coords={"frequency": ("frequency", freq, {"units": "Hz"}), "band": labels, "path": PATHS, **mic_coords},
-        attrs={**attrs, "particles_to_outside": how,
+        attrs={**attrs, "particles_to_outside": ledger.description,
                "sample_interval": rec.plan.dt, "dem_steps_per_sample": rec.plan.every,
                "time_compression": rec.plan.compression, "f_nyquist": rec.plan.f_nyquist,
                "segments": rec.segments, "window": window,
@@ -428,6 +424,8 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
         from coupling.stages.sound_modal import modal_variables
         variables, coords = modal_variables(rec.modal, rec.wall_duration)
         ds = ds.assign_coords(coords).assign(variables)
+    variables, coords = ledger_variables(ledger, edges, window, None if field is None else field["ratio"])
+    ds = ds.assign_coords(coords).assign(variables)
     ds = move_numbers(ds, scalars.ACOUSTIC)
     return ds.assign(acoustician_variables(spectrum / window, freq, edges,
                                            None if field is None else field["ratio"]))

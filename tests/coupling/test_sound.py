@@ -141,6 +141,22 @@ def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
     assert float(e.paper_acoustic_ratio) == pytest.approx(float(a.band_energy.sum()) / float(e.input_energy_paper),
                                                           rel=1e-12)
     assert np.isnan(float(e.paper_thermal_ratio)) and "thermal_share" not in e  # no heat stage
+    # the ledger: generated = radiated + absorbed (bed, cup, table) in every band and path, and the
+    # interior's fates sum to what was generated inside
+    gen, rad, absorbed = a.generated_energy.values, a.band_energy.values, a.absorbed_energy.values
+    assert gen.sum() > 0 and (gen >= rad).all() and (absorbed >= 0).all()
+    np.testing.assert_allclose(gen, rad + absorbed, rtol=1e-12, atol=1e-30)
+    np.testing.assert_allclose(a.interior_energy_fate.sum("fate").values, a.generated_energy_interior.values,
+                               rtol=1e-12, atol=1e-30)
+    fate = a.interior_energy_fate
+    np.testing.assert_allclose(rad - (gen - a.generated_energy_interior.values),
+                               (fate.sel(fate="transmitted") + fate.sel(fate="opening")).values, rtol=1e-9, atol=1e-30)
+    np.testing.assert_allclose(e.acoustic_generated_energy.values, gen)
+    np.testing.assert_allclose(e.acoustic_radiated_share.values, rad / float(e.input_work))
+    np.testing.assert_allclose(e.acoustic_generated_share.values,
+                               e.acoustic_radiated_share.values + e.acoustic_absorbed_share.values, rtol=1e-12)
+    from cf_rules import file_problems
+    assert file_problems(r.directory / "acoustic.nc") == [] and file_problems(r.directory / "energy.nc") == []
     resolved = a.third_octave_resolved.values.astype(bool)
     assert resolved.any() and not resolved[a.third_octave_bounds.diff("bounds").values[:, 0]
                                            < float(a.frequency.diff("frequency").max())].any()
