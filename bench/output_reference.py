@@ -66,7 +66,9 @@ FILES = {
               "energies, cumulative ledger, contacts), kinetic-energy profiles against height at "
               "the chosen phases, and the granular temperature.",
     "acoustic.nc": "Sound radiated outside the container: spectra and band energies and powers per "
-                   "path (particles, wall), sound power levels, 1 m and near-field levels; with "
+                   "path (particles, wall), sound power levels, 1 m and near-field levels, the sound "
+                   "generated into the air and where the part that does not reach the room goes "
+                   "(docs/physics.md §6.8); with "
                    "`acoustic.method = \"field\"` also the k-Wave calibration ratios and the ISO 3744 "
                    "microphone levels.",
     "thermal.nc": "The heat run: particle, container, probe and IR temperatures over time, the heat "

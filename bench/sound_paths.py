@@ -124,8 +124,10 @@ def main():
         f"Scene: `cases/quickstart.toml` ({facts['particles']} steel balls of 2 mm, the paper's closed PMMA cup "
         f"Φ72 × 37.5 mm, 5 mm wall, 100 Hz, Γ 6), fast preset, DEM and sound only, {PERIODS[0]} + {PERIODS[1]} "
         f"periods (analysis window {window:.4g} s; the run took {facts['wall_time']:.0f} s of wall time; "
-        f"input power {p_in:.4g} W). Every variant books the same recorded window "
-        "(coupling.stages.sound_ledger, docs/physics.md §6.4): *generated* is the sound put into the air "
+        f"input power {p_in:.4g} W; the window is {'steady' if facts['steady'] == 1 else 'not steady, too short to be'}"
+        " by coupling.analysis.steady: a comparison of variants on one recorded window, not a converged "
+        "share). Every variant books the same recorded window "
+        "(coupling.stages.sound_ledger, docs/physics.md §6.8): *generated* is the sound put into the air "
         "(the balls' dipoles into the cup's air; both faces of the walls), *radiated* what reaches the room. "
         f"Powers in W over the window, shares of the input power in parentheses. The lid carried "
         f"{lid_share:.3g} of the walls' |F|² in this run.", "",
@@ -154,6 +156,12 @@ def main():
                          f"{fmt(W(base['direct'][p, i]))} | {fmt(W(base['radiated'][p, i]))} | "
                          f"{fmt(W(base['absorbed_bed'][p, i]))} | {fmt(W(base['absorbed_cup'][p, i]))} | "
                          f"{fmt(base['radiated'][p, i] / g) if g else '–'} |")
+    lines += ["", "## The balls' sound through the cup, each variant", "",
+              "radiated / generated of the particles path (the balls' dipoles inside the cup), dB", "",
+              "| variant | " + " | ".join(labels[1:]) + " |", "|---" * len(labels) + "|"]
+    for name, b in rows:
+        lines.append(f"| {name} | " + " | ".join(db(b["radiated"][0, i] / b["generated"][0, i])
+                                                  for i in range(1, len(labels))) + " |")
     g, r = base["generated"].sum(axis=0), base["radiated"].sum(axis=0)
     aud, ultra = labels.index(f"{edges[0]:g}-{edges[1]:g} Hz"), len(labels) - 1
     lines += ["", "## Reading", "",
@@ -162,7 +170,8 @@ def main():
               f"{fmt(W(r[2:].sum()))} W (ratio {r[aud] / r[2:].sum():.3g}).",
               f"- The balls' dipoles generate {fmt(W(base['generated'][0, 2:].sum()))} W above {edges[1]:g} Hz, "
               f"{base['generated'][0, 2:].sum() / base['generated'][0].sum():.3g} of their sound; the closed cup lets "
-              f"{fmt(base['radiated'][0, 2:].sum() / base['generated'][0, 2:].sum())} of it out.",
+              f"{fmt(base['radiated'][0, 2:].sum() / base['generated'][0, 2:].sum())} of it out "
+              f"({db(base['radiated'][0, 2:].sum() / base['generated'][0, 2:].sum())} dB).",
               "- The variants change the plate the recorded forces drive (and the interior's sinks); the "
               "forces themselves are those of the DEM run, at the case's modulus.", ""]
     DOC.write_text("\n".join(lines))

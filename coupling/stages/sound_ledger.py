@@ -1,7 +1,7 @@
 """Sound generated and sound radiated: where the sound stage's energy goes, by band and path.
 
 The sound recorder (coupling.stages.sound) holds, for the analysis window, the energy spectra of
-the two paths' sources; this module books them (docs/physics.md §6.4):
+the two paths' sources; this module books them (docs/physics.md §6.8):
 
 * **particles**: the balls' rigid-sphere dipoles (every contact force on a ball: ball-ball and
   ball-wall impacts) radiate into the air inside the cup, ``SoundRecorder.particles``;
