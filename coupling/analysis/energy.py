@@ -124,6 +124,8 @@ def with_sound(energy: xr.Dataset, acoustic: xr.Dataset) -> xr.Dataset:
     terms = {"acoustic_energy": (acoustic.band_energy, "sound radiated to the room over the analysis window"),
              "acoustic_generated_energy": (acoustic.get("generated_energy"), "sound generated into the air over the "
                                            "analysis window (before the wall)"),
+             "acoustic_generated_interior_energy": (acoustic.get("generated_energy_interior"), "sound generated "
+                                                    "into the air inside the cup over the analysis window"),
              "acoustic_absorbed_energy": (acoustic.get("absorbed_energy"), "sound generated that does not reach the "
                                           "room: absorbed in the bed and the cup interior, or in the shaker table")}
     w_in = float(energy.input_work)

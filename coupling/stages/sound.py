@@ -326,7 +326,8 @@ def _level(x, ref):
 
 
 def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field=None):
-    """acoustic.nc: spectra, band energies and powers per path, L_W, microphone levels.
+    """acoustic.nc: spectra, band energies and powers per path, L_W, microphone levels, and the
+    sound generated into the air with where it goes (coupling.stages.sound_ledger).
 
     ``window``: the analysis window the recorder covered (s). ``field``: optional dict of
     per-band field/analytic ratios per path from the k-Wave windows (coupling.stages.sound_field).

@@ -152,6 +152,7 @@ def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
     np.testing.assert_allclose(rad - (gen - a.generated_energy_interior.values),
                                (fate.sel(fate="transmitted") + fate.sel(fate="opening")).values, rtol=1e-9, atol=1e-30)
     np.testing.assert_allclose(e.acoustic_generated_energy.values, gen)
+    np.testing.assert_allclose(e.acoustic_generated_interior_energy.values, a.generated_energy_interior.values)
     np.testing.assert_allclose(e.acoustic_radiated_share.values, rad / float(e.input_work))
     np.testing.assert_allclose(e.acoustic_generated_share.values,
                                e.acoustic_radiated_share.values + e.acoustic_absorbed_share.values, rtol=1e-12)
