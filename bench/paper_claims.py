@@ -88,7 +88,7 @@ def span(lo, hi, fmt=".2g") -> str:
 
 # ---- the claims -------------------------------------------------------------------------------
 
-def claim_audible(runs):
+def claim_audible(runs, paths=()):
     st = steady(runs)
     if not st:
         return "not measured", "no state has a steady window yet", "—"
@@ -100,6 +100,10 @@ def claim_audible(runs):
             + " (the acoustic share's relative 95 % half-width: "
             + ", ".join(f"{k} {100 * r['share_half_width']['acoustic'] / r['share']['acoustic']:.1g} %" for k, r in st.items())
             + ")")
+    for p in paths:
+        if "generated_audible_share" in p:
+            text += (f". Generated (by the walls and balls, before the wall's transmission) on {p['scene']}"
+                     f"{'' if p['steady'] else ' (window not steady)'}: {100 * p['generated_audible_share']:.2g} %")
     near = lambda v: 1 / 3 <= v / 1e-3 <= 3
     if all(near(v) for v in share_in.values()):
         return text, "agrees", "within a factor 3 of 0.1 % of the input work in every steady state"
@@ -123,16 +127,24 @@ def claim_ultrasound(runs, paths):
     gen = [p for p in paths if "generated_above_20k_fraction" in p]
     if not gen:
         return (text, "disagrees for the sound that reaches the room; not measured for the sound made inside",
-                "outside the cup the audible band dominates. The paper's ultrasound comes from ball–ball impacts "
-                "inside a closed cup whose wall transmits it tens of dB down; graindamp does not yet report the "
-                "sound generated inside the cup per band")
-    g = "; ".join(f"{p['scene']}: {100 * p['generated_above_20k_fraction']:.2g} %" for p in gen)
-    inside = min(p["generated_above_20k_fraction"] for p in gen)
-    return (text + f"; share of the sound generated inside the cup above 20 kHz: {g}",
-            "agrees for the sound generated inside the cup" if inside > 0.5 else "disagrees inside and outside",
-            "the ultrasound is made inside the cup by ball–ball impacts and stays there: the wall transmits the "
-            "audible band and holds back the ultrasound (docs/sound_paths.md)" if inside > 0.5 else
-            "even inside the cup the audible band dominates: unexplained")
+                "outside the cup the audible band dominates; graindamp has no record yet of the sound generated "
+                "inside the cup per band (bench/sound_paths.py)")
+    g = "; ".join(f"{p['scene']}{'' if p['steady'] else ' (window not steady)'}: "
+                  f"{100 * p['generated_above_20k_fraction']:.2g} % of all generated sound, "
+                  f"{100 * p['balls_generated_above_20k_fraction']:.3g} % of the balls' own sound" for p in gen)
+    total = max(p["generated_above_20k_fraction"] for p in gen)
+    balls = min(p["balls_generated_above_20k_fraction"] for p in gen)
+    text += f". Generated inside and on the cup, above 20 kHz: {g}"
+    if total > 0.5:
+        return text, "agrees for the sound generated", "the ultrasound is made inside the cup and held back by the wall (docs/sound_paths.md)"
+    if balls > 0.5:
+        return (text, "disagrees, explained in part",
+                "the balls' impacts do make mostly ultrasound, as the paper says, and the closed cup lets "
+                "almost none of it out; but the walls, struck by the balls, generate far more audible sound "
+                "than the balls make in all bands (docs/sound_paths.md), so neither generated nor radiated sound "
+                "is mostly ultrasound. The paper's statement holds for the ball–ball sound alone. Measured on "
+                "one short 2000-ball window; the 17k states' own records do not yet carry the generated split")
+    return text, "disagrees, unexplained", "even the balls' own sound is mostly audible"
 
 
 def claim_collision_gamma(runs):
@@ -224,7 +236,7 @@ def claim_states(runs):
 
 CLAIMS = [
     ("1", "In the range of 20 Hz to 20 kHz, the acoustic energy consumption [...] generally accounting for only 0.1% of the energy consumption.", claim_audible),
-    ("2", "The ultrasonic loss part bears the main part of the acoustic energy consumption of the particles.", None),
+    ("2", "The ultrasonic loss part bears the main part of the acoustic energy consumption of the particles.", claim_ultrasound),
     ("3", "When the excitation increases [...] the proportion of collision energy dissipation of the granular assemblies increases.", claim_collision_gamma),
     ("4", "When the reduced acceleration is 0.8 [...] when the frequency increases, the internal granular will have a certain heating effect [...] the energy loss caused by the heating effect is more obvious.", claim_thermal_low_gamma),
     ("5", "When the reduced acceleration is 2.5 and 6 [...] at lower frequencies, the granular assemblies vibrate violently, and the proportion of acoustic energy consumption increases.", claim_acoustic_low_f),
@@ -251,7 +263,7 @@ def main() -> None:
     lines += ["", "| # | the paper | graindamp | verdict | why |", "|---|---|---|---|---|"]
     verdicts = {}
     for n, statement, fn in CLAIMS:
-        number, verdict, why = claim_ultrasound(runs, paths) if fn is None else fn(runs)
+        number, verdict, why = (fn(runs, paths) if fn in (claim_audible, claim_ultrasound) else fn(runs))
         verdicts[n] = verdict
         lines.append(f"| {n} | {statement} | {number} | {verdict} | {why} |")
     lines += ["", "Shares are fractions of the input work over the window, with their 95 % intervals "

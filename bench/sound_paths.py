@@ -14,7 +14,8 @@ coupling.stages.sound_ledger for each variant of the wall, without running the D
 - the lid on against off (the open top then takes the interior sound at α = 1; the record is
   the closed cup's, so the balls' contacts are those of a bed under a lid).
 
-Writes docs/sound_paths.md. Usage: python bench/sound_paths.py
+Writes docs/sound_paths.md and the numbers bench/paper_claims.py reads,
+bench/results/sound_paths/quickstart.json. Usage: python bench/sound_paths.py
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -33,13 +36,14 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from bench._provenance import stamp  # noqa: E402
+from bench._provenance import commit, stamp  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.stages.sound import SoundRecorder, band_labels, wall_plate  # noqa: E402
 from coupling.stages.sound_ledger import sound_ledger  # noqa: E402
 
 OUT = ROOT / "out" / "sound_paths"
 DOC = ROOT / "docs" / "sound_paths.md"
+RESULTS = ROOT / "bench" / "results" / "sound_paths"
 PERIODS = (5, 5)
 HANDBOOK_E = 3.3e9  # Pa, cast PMMA (the upper end of the 2.4-3.3 GPa handbooks give)
 KEPT = ("particles", "wall_f2", "duration", "wall_duration", "radius")
@@ -175,7 +179,23 @@ def main():
               "- The variants change the plate the recorded forces drive (and the interior's sinks); the "
               "forces themselves are those of the DEM run, at the case's modulus.", ""]
     DOC.write_text("\n".join(lines))
+    save({"scene": f"quickstart, {facts['particles']} balls, 100 Hz Γ 6, fast, {PERIODS[0]} + {PERIODS[1]} periods",
+          "steady": int(facts["steady"] == 1), "input_power": p_in,
+          "generated_above_20k_fraction": float(g[2:].sum() / g.sum()),
+          "radiated_above_20k_fraction": float(r[2:].sum() / r.sum()),
+          "balls_generated_above_20k_fraction": float(base["generated"][0, 2:].sum() / base["generated"][0].sum()),
+          "generated_audible_share": float(g[aud] / facts["input_work"]),
+          "measured_at": {"commit": commit()}})
     print("\n".join(lines))
+
+
+def save(res: dict) -> None:
+    """The numbers bench/paper_claims.py reads, as a small committed result file."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=RESULTS, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(res, f, indent=1)
+    os.replace(tmp, RESULTS / "quickstart.json")
 
 
 if __name__ == "__main__":
