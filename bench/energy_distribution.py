@@ -47,7 +47,7 @@ DOC = ROOT / "docs" / "energy_distribution.md"
 README = ROOT / "README.md"
 MARK = ("<!-- energy-distribution:begin -->", "<!-- energy-distribution:end -->")
 DEFAULT_RUNS = "e:fast:auto:auto"
-RANK = {"fast": 0, "standard": 1, "reference": 2}
+RANK = {"fast": 0, "auto": 0.5, "standard": 1, "reference": 2}
 FORMS = ("collision", "acoustic", "spring_exchange", "other")
 PHYSICS = 'case.physics=["dem", "thermal", "acoustic"]'
 
