@@ -196,10 +196,19 @@ def claim_acoustic_low_f(runs):
     if a_lo - a_hi > h:
         return text, "agrees", f"at Γ {g:g} the acoustic share at {lo['drive'][0]:g} Hz exceeds that at {hi['drive'][0]:g} Hz beyond the intervals"
     if a_hi - a_lo > h:
+        lowest = rows[0]
+        top = max(rows, key=lambda r: r["share"]["acoustic"])
+        if top is lowest:
+            return (text, "partly agrees",
+                    f"the lowest frequency ({drive(lowest)}) has the largest acoustic share, "
+                    f"{lowest['share']['acoustic'] / min(r['share']['acoustic'] for r in rows):.2g}× the smallest; but at "
+                    f"the same Γ {g:g} the share at {hi['drive'][0]:g} Hz is {a_hi / a_lo:.2g}× that at "
+                    f"{lo['drive'][0]:g} Hz, beyond the intervals, so the trend with f is not monotonic. "
+                    "Unexplained; the radiated sound is almost all the wall path (a hypothesis, not tested: its "
+                    "forcing follows the impact rate on the walls rather than the bed's violence)")
         return (text, "disagrees, unexplained",
                 f"at Γ {g:g} the acoustic share at {hi['drive'][0]:g} Hz is {a_hi / a_lo:.2g}× that at "
-                f"{lo['drive'][0]:g} Hz, beyond the intervals: the radiated sound is mostly the wall path, "
-                "whose forcing grows with the impact rate; one pair of frequencies only")
+                f"{lo['drive'][0]:g} Hz, beyond the intervals")
     return text, "not resolved", f"at Γ {g:g} the two frequencies agree within their intervals"
 
 
