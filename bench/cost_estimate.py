@@ -9,7 +9,9 @@ preset. For each it sets the estimate of every stage (coupling.case.run_cost.run
 DEM, the driven steps only, since the settled beds come from the cache) beside the CPU time
 the run's manifest records for it, and writes one result file per scene to
 bench/results/cost_estimate/ (committed, so the page resumes from committed state and
-``--write-only`` rebuilds it without running anything).
+``--write-only`` rebuilds it without running anything). The page sets each measurement beside
+the estimate this checkout makes, so a change to the estimate's laws shows at once; the result
+file also keeps the estimate of the commit that measured it (``estimate_then``).
 """
 
 from __future__ import annotations
@@ -56,19 +58,28 @@ def driven_dem(case) -> tuple[float, float]:
     return ps / SHAKEN_PARTICLE_STEPS_PER_S + floor, ps / ASSUMED_PARTICLE_STEPS_PER_S + floor
 
 
+def scene_case(key: str):
+    _, path, overrides = SCENES[key]
+    return load_case(ROOT / "cases" / path, overrides)
+
+
+def estimate(case) -> dict:
+    """This checkout's estimate of each stage (the DEM's driven steps as a range)."""
+    est = run_cost(case)
+    return {"dem": list(driven_dem(case)), **{k: est[k] for k in ("sound", "heat", "write") if k in est}}
+
+
 def measure(key: str) -> dict:
     from coupling.pipeline import run_case
 
-    label, path, overrides = SCENES[key]
-    case = load_case(ROOT / "cases" / path, overrides)
-    est = run_cost(case)
+    label = SCENES[key][0]
+    case = scene_case(key)
     r = run_case(case, OUT / key, progress=False, resume=False)
     cpu = r.manifest["cpu_time"]
     measured = {"dem": cpu.get("transient", 0.0) + cpu.get("analysis", 0.0), "sound": cpu.get("acoustic"),
                 "heat": cpu.get("heat"), "write": cpu.get("write")}
-    estimate = {"dem": list(driven_dem(case)), **{k: est[k] for k in ("sound", "heat", "write") if k in est}}
     res = {"scene": key, "label": label, "particles": case.particles.count,
-           "drive_steps": dem_cost(case)["drive_steps"], "estimate": estimate, "measured": measured,
+           "drive_steps": dem_cost(case)["drive_steps"], "estimate_then": estimate(case), "measured": measured,
            "measured_at": {"machine": machine(), "commit": commit()}}
     RESULTS.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=RESULTS, suffix=".tmp")
@@ -86,13 +97,16 @@ def fmt(x) -> str:
 def write_doc() -> None:
     rows = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("v*.json"))]
     lines = ["# How good is the cost estimate", "",
-             stamp("bench/cost_estimate.py") + " Each scene's row was measured at the commit and on the "
-             "machine its result file names (bench/results/cost_estimate/).", "",
+             stamp("bench/cost_estimate.py") + " Each scene's CPU times were measured at the commit and on the "
+             "machine its result file names (bench/results/cost_estimate/); the estimates are this commit's.", "",
              "`graindamp check` prints, and `graindamp run` logs at its start, the estimated CPU time of each "
              "stage (coupling/case/run_cost.py): the DEM as a range, from a shaken, mostly flying bed to a dense "
-             "one, and the sound, heat and writing stages as one figure each, from laws calibrated on two "
-             "other runs (the quickstart and state e, named in that module). The scenes below were not "
-             "used to calibrate them. CPU seconds on one core: the DEM's wall time on an idle core; an upper "
+             "one, and the sound, heat and writing stages as one figure each, from laws calibrated on other "
+             "runs (the quickstart, its 500-ball and k-Wave variants, and state e, named in that module). The "
+             "scenes below did not set any constant, but one shaped a law: the heat law's fixed part was added "
+             "after the 10-ball scene's heat stage cost what the 2000-ball one does (the 500-ball run set its "
+             "value). The DEM's per-step floor is that of plain steps (docs/performance_overhead.md); a run "
+             "that records and samples sound pays more per step, which rules the smallest beds. CPU seconds on one core: the DEM's wall time on an idle core; an upper "
              "bound on the wall time of the heat and sound stages, which use both cores. The DEM's estimate "
              "here is of the driven steps alone, since the settled beds come from the cache.", "",
              "| scene | particles | stage | estimated (s) | measured CPU (s) | measured / estimated |",
@@ -100,8 +114,9 @@ def write_doc() -> None:
     worst = {}
     inside = 0
     for r in rows:
+        est = estimate(scene_case(r["scene"]))
         for s in STAGES:
-            e, m = r["estimate"].get(s), r["measured"].get(s)
+            e, m = est.get(s), r["measured"].get(s)
             if e is None or m is None:
                 continue
             if s == "dem":

@@ -13,8 +13,9 @@ writes the error into docs/cost_estimate.md.
   particle and analysis period (the collision records it reads).
 - **Sound, field** (``"field"``): the analytic part plus k-Wave, cells × steps × windows at a
   cost per cell-step (coupling.case.formulas.field_size gives the grid and steps).
-- **Heat**: BDF2 steps (``thermal.duration / thermal.time_step``) at a cost per step that
-  grows as N^1.05 (the sparse factors' fill; two bed sizes measured).
+- **Heat**: BDF2 steps (``thermal.duration / thermal.time_step``) at a cost per step of a fixed
+  part (the container's FEM and the solver's set-up, which rule beds of up to a few thousand
+  balls) and a part that grows as N² (the sparse factors' fill of the 3-D contact network).
 - **Writing**: a fixed part and a part per particle (frames, records, the ParaView series).
 """
 
@@ -25,18 +26,26 @@ import math
 from coupling.case.formulas import ASSUMED_PARTICLE_STEPS_PER_S, STEP_FLOOR_S, dem_cost, field_size
 
 __all__ = ["run_cost", "SOUND_FIXED_S", "SOUND_S_PER_PARTICLE_PERIOD", "FIELD_S_PER_CELL_STEP",
-           "HEAT_S_PER_STEP_17K", "HEAT_EXPONENT", "WRITE_FIXED_S", "WRITE_S_PER_PARTICLE"]
+           "HEAT_FIXED_S_PER_STEP", "HEAT_S_PER_STEP_17K", "HEAT_EXPONENT", "WRITE_FIXED_S", "WRITE_S_PER_PARTICLE"]
 
 # Calibration, 2026-12-17 at 36cc4b1 on the development machine (CPU time of each stage, from
 # the runs' manifests): the quickstart (2000 balls, fast, 10 + 10 periods, analytic sound, 2 h of
 # heat at 10 s): sound 0.41 s, heat 4.65 s, write 1.52 s; state e (17,048 balls, fast, 1 + 2
 # periods): sound 0.52 s, heat 44.3 s, write 8.91 s; the quickstart with field sound (1 + 1
-# periods, one k-Wave window): sound 34.97 s, of which k-Wave 34.7 s after the analytic part.
+# periods, one k-Wave window): sound 34.97 s, of which k-Wave 34.7 s after the analytic part,
+# heat 5.44 s; the quickstart with 500 balls (2 + 2 periods): heat 5.73 s. The fixed part of the
+# heat law was added after the first check (bench/cost_estimate.py) showed a 10-ball bed's heat
+# stage costing what the 2000-ball one does; the 500-ball run, not a checked scene, set it.
 SOUND_FIXED_S = 0.25
 SOUND_S_PER_PARTICLE_PERIOD = 7.8e-6
 FIELD_S_PER_CELL_STEP = 2.2e-7   # 34.7 s of k-Wave over 68³ cells × 509 steps
-HEAT_S_PER_STEP_17K = 0.0615     # 44.3 s / 720 steps at 17,048 balls
-HEAT_EXPONENT = 1.05             # ln(44.3 / 4.65) / ln(17048 / 2000)
+# Heat: the quickstart and its 500-ball variant (2 + 2 periods) took 4.65, 5.44 (the field run)
+# and 5.73 s, the same within the machine's scatter, so below a few thousand balls the fixed
+# part rules: their mean, 5.27 s over 720 steps. State e's 44.3 s leaves 39.0 s for its 17,048
+# balls; with the N part within that scatter at 2000 balls it grows at least as N^2.
+HEAT_FIXED_S_PER_STEP = 7.3e-3
+HEAT_S_PER_STEP_17K = 0.0542
+HEAT_EXPONENT = 2.0
 WRITE_FIXED_S = 0.54
 WRITE_S_PER_PARTICLE = 4.9e-4
 
@@ -57,7 +66,8 @@ def run_cost(case) -> dict:
         stages["sound"] = s
     if "thermal" in case.physics:
         t = case.thermal
-        stages["heat"] = math.ceil(t.duration / t.time_step) * HEAT_S_PER_STEP_17K * (n / 17048.0) ** HEAT_EXPONENT
+        stages["heat"] = math.ceil(t.duration / t.time_step) * (
+            HEAT_FIXED_S_PER_STEP + HEAT_S_PER_STEP_17K * (n / 17048.0) ** HEAT_EXPONENT)
     stages["write"] = WRITE_FIXED_S + WRITE_S_PER_PARTICLE * n
     rest = sum(stages.values())
     shaken, dense = dem["estimated_seconds_shaken"], dem["estimated_seconds"]
