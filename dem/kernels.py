@@ -46,9 +46,10 @@ import warp as wp
 # no kernel here is differentiated: skipping the adjoints halves the generated code and compile time
 wp.set_module_options({"enable_backward": False})
 
+from .air import Air, air_force
 from .contact import (damping_coefficient, hertz_energy, hertz_normal, normal_stiffness,
                       rotate_history, tangential_stiffness)
-from .ledger import (BOTTOM, EXCHANGE_PP, EXCHANGE_PW, IMPULSE_BOTTOM, IMPULSE_LID, IMPULSE_SIDE,
+from .ledger import (AIR_DRAG, BOTTOM, EXCHANGE_PP, EXCHANGE_PW, IMPULSE_BOTTOM, IMPULSE_LID, IMPULSE_SIDE,
                      INPUT_WORK, LID, NLEDGER, PP_NORMAL_DAMPING, PP_ROLLING, PP_SLIDING,
                      PP_TANGENTIAL_DAMPING, PW_NORMAL_DAMPING, PW_ROLLING, PW_SLIDING,
                      PW_TANGENTIAL_DAMPING, SIDE)
@@ -243,12 +244,22 @@ def contact_energy(delta: wp.float64, r_eff: wp.float64, law: Law, spring: wp.ve
     return hertz_energy(delta, r_eff, law.e_eff) + HALF * spring[3] * wp.dot(h, h)
 
 
+@wp.func
+def add_air(b: ledger_vec, hdt: wp.float64, v_mid: wp.vec3d, f_air: wp.vec3d, v_air: wp.vec3d) -> ledger_vec:
+    """Book the air drag over a half kick: its work relative to the air (AIR_DRAG), and its work
+    with the air, which the container does (INPUT_WORK)."""
+    b[AIR_DRAG] = b[AIR_DRAG] - hdt * wp.dot(f_air, v_mid - v_air)
+    b[INPUT_WORK] = b[INPUT_WORK] + hdt * wp.dot(f_air, v_air)
+    return b
+
+
 @functools.lru_cache(maxsize=None)
-def step_kernels(heat: bool = False):
+def step_kernels(heat: bool = False, air: bool = False):
     """The pair, particle and fused kernels, specialised when the module is built.
 
-    ``heat``: also book each contact's dissipation per body (for the heat model). Off, the
-    extra arrays are never read or written and the code for them is not generated. Each
+    ``heat``: also book each contact's dissipation per body (for the heat model). ``air``: the
+    interstitial air's drag (dem/air.py) on every particle, at its packing fraction ``phi``.
+    Off, the extra arrays are never read or written and the code for them is not generated. Each
     kernel is a module of its own, compiled when it is first launched: a run compiles only
     the kernels it launches (the fused one alone on one CPU thread).
     """
@@ -333,7 +344,8 @@ def step_kernels(heat: bool = False):
                   p_heat: wp.array(dtype=wp.float64),
                   heat_share_pp: wp.float64, heat_share_pw: wp.float64,
                   heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
-                  touched: wp.array(dtype=wp.int32), first: int, record: int,
+                  touched: wp.array(dtype=wp.int32), air_law: Air, phi: wp.array(dtype=wp.float64),
+                  first: int, record: int,
                       z_bottom: wp.float64, v_wall: wp.float64, v_half_wall: wp.float64):
         """Walls, gather, kicks and drift of particle i; the container's bottom is at z_bottom,
         moving at v_wall now and at v_half_wall on average over the last step."""
@@ -530,7 +542,13 @@ def step_kernels(heat: bool = False):
 
         # --- velocity Verlet: finish the kick to v_k, then kick to v_{k+1/2}
         hdt = HALF * dt
-        acc = force / mi + wp.vec3d(ZERO, ZERO, -gravity)
+        # the air's drag joins the kicks but not the contact force the records hand out
+        total = force
+        f_air = zero3
+        if wp.static(air):
+            f_air = air_force(vw_pred - v_star[i], ri + ri, phi[i], air_law)
+            total = force + f_air
+        acc = total / mi + wp.vec3d(ZERO, ZERO, -gravity)
         dv = hdt * acc
         dw_t = (hdt / inertia) * torque
         roll_total = ri * (roll_pp + roll_pw)
@@ -543,6 +561,8 @@ def step_kernels(heat: bool = False):
         # without a contact every ledger increment is exactly zero: a flying particle's books
         # are neither computed nor read and written (a fifth of this kernel in a gas-like bed)
         booked = had_pairs != 0 or new_mask != 0
+        if wp.static(air):
+            booked = True  # the air drags every particle
         book = ledger_vec()
         if first == 0:
             om_b = om + dw_t
@@ -552,6 +572,8 @@ def step_kernels(heat: bool = False):
                                    HALF * inertia * (wp.dot(om_b, om_b) - wp.dot(om_c, om_c)), share_pp,
                                    f_nd_pp, f_td_pp, t_td_pp, f_nd_pw, f_td_pw, t_td_pw, f_all_w, vw_pred)
                 book = add_impulse(book, hdt, fz_wall)
+                if wp.static(air):
+                    book = add_air(book, hdt, vi + HALF * dv, f_air, vw_pred)
             vi = vi + dv
             om = om_c
         if booked:
@@ -573,10 +595,13 @@ def step_kernels(heat: bool = False):
         om_b = om + dw_t
         om_c = roll_down(om_b, dw_roll)
         if booked:
-            ledger[i] = add_impulse(book, hdt, fz_wall) + kick_ledger(
+            book = add_impulse(book, hdt, fz_wall) + kick_ledger(
                 hdt, vi + HALF * dv, HALF * (om + om_b),
                 HALF * inertia * (wp.dot(om_b, om_b) - wp.dot(om_c, om_c)), share_pp,
                 f_nd_pp, f_td_pp, t_td_pp, f_nd_pw, f_td_pw, t_td_pw, f_all_w, vw_pred)
+            if wp.static(air):
+                book = add_air(book, hdt, vi + HALF * dv, f_air, vw_pred)
+            ledger[i] = book
         vi = vi + dv
         om = om_c
 
@@ -624,14 +649,14 @@ def step_kernels(heat: bool = False):
                   p_heat: wp.array(dtype=wp.float64),
                   heat_share_pp: wp.float64, heat_share_pw: wp.float64,
                   heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
-                  touched: wp.array(dtype=wp.int32),
+                  touched: wp.array(dtype=wp.int32), air_law: Air, phi: wp.array(dtype=wp.float64),
                   ctrl: wp.array(dtype=wp.int32), drive: wp.array2d(dtype=wp.float64)):
         row = ctrl[CTRL_ROW]
         particle_body(wp.tid() + offset,
                       x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f, p_on,
                       walls, law, whist, wmask, gravity, dt, x_build, half_skin, lookahead, rebuild,
                       ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall, e_wall, f_contact, p_heat,
-                      heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched,
+                      heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched, air_law, phi,
                       ctrl[CTRL_FIRST], ctrl[CTRL_RECORD],
                       drive[row, DRIVE_Z], drive[row, DRIVE_V], drive[row, DRIVE_V_HALF])
 
@@ -654,6 +679,7 @@ def step_kernels(heat: bool = False):
                 e_wall: wp.array(dtype=wp.float64), f_contact: wp.array(dtype=wp.vec3d),
                 heat_share_pp: wp.float64, heat_share_pw: wp.float64,
                 heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
+                air_law: Air, phi: wp.array(dtype=wp.float64),
                 ctrl: wp.array(dtype=wp.int32), drive: wp.array2d(dtype=wp.float64)):
         """Up to ctrl[CTRL_STEPS] whole steps on one thread: every pair, then every particle, per
         step, exactly as the two kernels launched one after the other do. It stops after a step
@@ -675,7 +701,7 @@ def step_kernels(heat: bool = False):
                               p_on, walls, pw_law, whist, wmask, gravity, dt, x_build, half_skin,
                               lookahead, rebuild, ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall,
                               e_wall, f_contact, p_heat, heat_share_pp, heat_share_pw, heat_particle,
-                              heat_wall, touched,
+                              heat_wall, touched, air_law, phi,
                               first, record, drive[row + s, DRIVE_Z], drive[row + s, DRIVE_V],
                               drive[row + s, DRIVE_V_HALF])
             first = 0

@@ -11,6 +11,9 @@ The ledger is a row of ``NLEDGER`` cumulative sums per particle (dem/kernels.py 
                               springs through the change of their stiffness with the overlap
                               (Mindlin S_t ∝ sqrt(δ)): a term of the balance, not a dissipation
   ``WALL_IMPULSE`` (11..13)  N s  z impulse of each wall (``WALLS`` order) on the particles, ∫ F_z dt
+  ``AIR_DRAG`` (14)       J   work of the interstitial air's drag relative to the air, −∫ F_air · (v − v_air) dt
+                              (dem/air.py; zero without air); its work with the air, ∫ F_air · v_air dt, is
+                              the container's (the air moves with it) and goes into ``INPUT_WORK``
 
 Plain ints and slices, so that the Warp kernels read them as compile-time constants and
 NumPy code slices with them; nothing here imports Warp.
@@ -52,4 +55,5 @@ IMPULSE_BOTTOM = SPRING_EXCHANGE.stop + BOTTOM
 IMPULSE_SIDE = SPRING_EXCHANGE.stop + SIDE
 IMPULSE_LID = SPRING_EXCHANGE.stop + LID
 WALL_IMPULSE = slice(IMPULSE_BOTTOM, IMPULSE_LID + 1)  # in WALLS order
-NLEDGER = WALL_IMPULSE.stop
+AIR_DRAG = WALL_IMPULSE.stop
+NLEDGER = AIR_DRAG + 1

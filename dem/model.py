@@ -119,6 +119,10 @@ class Model:
     heat: bool = False
     heat_share_pp: float = 0.5  # share of a particle–particle contact's heat to its first body
     heat_share_pw: float = 0.5  # share of a particle–wall contact's heat to the particle
+    # drag of the interstitial air, moving with the container (dem/air.py): "off" costs nothing
+    air_drag: str = "off"  # off | di_felice | ergun
+    air_density: float = 1.204  # kg/m^3
+    air_viscosity: float = 1.81e-5  # Pa s
 
     @property
     def count(self) -> int:
@@ -138,7 +142,8 @@ def build_model(radius, particle: Elastic, wall: Elastic, pp: Friction, pw: Fric
                 skin: float | None = None, stiffness_scale: float = 1.0,
                 restitution_mapping: str = "calibrated", device: str = "cpu",
                 threads: int = 1, heat: bool = False, heat_share_pp: float = 0.5,
-                heat_share_pw: float = 0.5) -> Model:
+                heat_share_pw: float = 0.5, air_drag: str = "off", air_density: float = 1.204,
+                air_viscosity: float = 1.81e-5) -> Model:
     """Model from material data; skin defaults to 0.1 mean particle diameters."""
     radius = np.ascontiguousarray(np.atleast_1d(np.asarray(radius, dtype=np.float64)))
     if skin is None:
@@ -150,4 +155,5 @@ def build_model(radius, particle: Elastic, wall: Elastic, pp: Friction, pw: Fric
         container=container, drive=drive, time_step=float(time_step), gravity=float(gravity),
         skin=float(skin), stiffness_scale=float(stiffness_scale), device=device, threads=int(threads),
         heat=bool(heat), heat_share_pp=float(heat_share_pp), heat_share_pw=float(heat_share_pw),
+        air_drag=str(air_drag), air_density=float(air_density), air_viscosity=float(air_viscosity),
     )

@@ -21,6 +21,7 @@ import warp as wp
 # nothing here is differentiated: skipping the adjoints halves compile time
 wp.set_module_options({"enable_backward": False})
 
+from . import air as AIR
 from . import kernels as K
 from . import neighbors as NB
 from . import warp_init
@@ -79,7 +80,13 @@ class Simulation:
         self.rebuild_flag = wp.zeros(1, dtype=wp.int32, device=dev)
         self.touched = wp.zeros(n, dtype=wp.int32, device=dev)  # in contact with a particle this step
         self.heat = bool(model.heat)
-        self.pair_kernel, self.particle_kernel, self.advance_kernel = K.step_kernels(self.heat)
+        self.air = model.air_drag != "off"
+        self.pair_kernel, self.particle_kernel, self.advance_kernel = K.step_kernels(self.heat, self.air)
+        # the air's law and each particle's packing fraction (set at each rebuild); off, a
+        # placeholder the kernels never read
+        self.air_law = AIR.air_params(model.air_drag if self.air else "di_felice", model.air_density,
+                                      model.air_viscosity)
+        self.phi = wp.zeros(n if self.air else 1, dtype=wp.float64, device=dev)
         # what the host tells a launch (K.CTRL_*) and where the container is at each step: the
         # packed launches point at these arrays, so nothing is re-packed between rebuilds
         self.ctrl = wp.zeros(K.NCTRL, dtype=wp.int32, device=dev)
@@ -139,6 +146,9 @@ class Simulation:
         for k in self._STATE_SCALARS:
             setattr(self, k, state[k])
         for k, a in arrays.items():
+            if k in ("ledger", "ledger_sync") and a.shape[-1] < K.NLEDGER:
+                # a checkpoint from before the ledger's last columns (AIR_DRAG): they were zero
+                a = np.pad(a, ((0, 0), (0, K.NLEDGER - a.shape[-1])))
             setattr(self, k, wp.array(a, dtype=getattr(self, k).dtype, device=self.device))
         self.p_f = wp.zeros(self.cap, dtype=K.vec16d, device=self.device)
         self._cmds = None   # the packed launches point at the old arrays
@@ -201,6 +211,8 @@ class Simulation:
         cstart = wp.zeros(ncell, dtype=wp.int32, device=dev)
         cend = wp.zeros(ncell, dtype=wp.int32, device=dev)
         wp.launch(NB.cell_bounds, n, inputs=[keys, n, cstart, cend], device=dev)
+        if self.air:
+            self._packing_fraction(cstart, cend, dims, origin, 1.0 / inv_h)
         counts = wp.zeros(n + 1, dtype=wp.int32, device=dev)
         starts = wp.zeros(n + 1, dtype=wp.int32, device=dev)
         skin = wp.float64(self.model.skin)
@@ -233,6 +245,27 @@ class Simulation:
         wp.copy(self.x_build, self.x)
         self.rebuild_flag.zero_()
         self.rebuilds += 1
+
+    def _packing_fraction(self, cstart, cend, dims, origin, h):
+        """Each particle's packing fraction for the air drag, on a coarse grid over the list's
+        cells (dem/air.py)."""
+        m, dev = self.model, self.device
+        c = m.container
+        nodes = wp.vec3i(*(int(d) // AIR.NODE_CELLS + 2 for d in dims))
+        count = nodes[0] * nodes[1] * nodes[2]
+        solid = wp.zeros(count, dtype=wp.float64, device=dev)
+        reach = wp.zeros(count, dtype=wp.float64, device=dev)
+        wp.launch(AIR.node_volumes, count, inputs=[
+            self.x, self.radius, cstart, cend, dims, origin, h, AIR.NODE_CELLS, nodes, m.drive.position(self.time),
+            c.inner_height, c.inner_radius, int(c.lid), float(m.radius.mean()), solid, reach], device=dev)
+        wp.launch(AIR.packing_fraction, self.n, inputs=[self.x, self.radius, origin, h, AIR.NODE_CELLS, nodes, solid, reach,
+                                                        self.phi], device=dev)
+
+    def packing_fraction(self) -> np.ndarray:
+        """The packing fraction the air drag uses now, in original particle order (None without air)."""
+        if not self.air:
+            return None
+        return self.phi.numpy()[np.argsort(self.ids.numpy())]
 
     def _permute(self, perm):
         n, dev = self.n, self.device
@@ -297,7 +330,8 @@ class Simulation:
             self.walls, self.pw_law, self.whist, self.wmask, m.gravity, dt, self.x_build,
             0.5 * m.skin, (self.check_every - 1) * dt, self.rebuild_flag, self.ledger,
             self.ledger_sync, self.x_sync, self.v_sync, self.w_sync, self.f_wall, self.e_wall, self.f_contact,
-            self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall, self.touched]
+            self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall, self.touched,
+            self.air_law, self.phi]
         control = [self.ctrl, self.drive_table]
         if self._fused:  # the fused kernel takes both kernels' arguments, by name
             by_name = {"npairs": self.npairs, "n": self.n, "ctrl": self.ctrl, "drive": self.drive_table}
