@@ -4,7 +4,7 @@ dem.nc's series has a sample at every drive-period boundary of the window (``sam
 records per period) and the ledger's quantities are cumulative, so the increments between the
 boundaries of m consecutive periods (a response block, m the response period in drive periods)
 are exact block books: input work, dissipation by mechanism and contact, spring exchange,
-stored-energy change. :func:`response_blocks` takes the last whole blocks of the window (the
+stored-energy change, the air's drag. :func:`response_blocks` takes the last whole blocks of the window (the
 part furthest from the transient; a remainder of fewer than m periods at its start is left out
 of the blocks, not of the window totals). coupling.analysis.intervals turns the block values
 into half-widths: :func:`power_interval_variables` for ``input_power`` and
@@ -63,6 +63,7 @@ class Blocks:
     dissipation: np.ndarray     # J, (block, mechanism, contact)
     spring_exchange: np.ndarray  # J, (block, contact)
     stored_change: np.ndarray   # J
+    air_drag: np.ndarray | None = None  # J, the interstitial air's drag (None: a series without it)
 
     @property
     def count(self) -> int:
@@ -85,7 +86,8 @@ def response_blocks(series: xr.Dataset, samples_per_period: int, multiple: int) 
     return Blocks(multiple=int(multiple), duration=d(s.time.values), input_work=d(s.input_work_cumulative.values),
                   dissipation=d(s.dissipation_cumulative.transpose("time", "mechanism", "contact").values),
                   spring_exchange=d(s.spring_exchange_cumulative.transpose("time", "contact").values),
-                  stored_change=d(_stored(s)))
+                  stored_change=d(_stored(s)),
+                  air_drag=d(s.air_drag_cumulative.values) if "air_drag_cumulative" in s else None)
 
 
 def half_width_attrs(parent: xr.DataArray | dict, **extra) -> dict:

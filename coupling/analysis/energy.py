@@ -1,7 +1,7 @@
 """energy.nc, the one home of its schema: what a run's energy went where, from every stage.
 
 :func:`energy_dataset` books the DEM's analysis window (input work, dissipation by mechanism
-and contact, stored energy, spring exchange, closure) from dem.nc's series; the sound and heat
+and contact, the air's drag, stored energy, spring exchange, closure) from dem.nc's series; the sound and heat
 stages read it (window bounds, input power). :func:`energy_file` then assembles the file in a
 fixed order: the books, the steadiness verdict (coupling.analysis.steady, judged by the DEM
 stage), the impedance-head response and the vibration state (coupling.analysis.vibration,
@@ -39,7 +39,10 @@ def energy_dataset(series: xr.Dataset, attrs: dict) -> xr.Dataset:
     diss = last.dissipation_cumulative - first.dissipation_cumulative
     d_stored = stored(last) - stored(first)
     exchange = last.spring_exchange_cumulative - first.spring_exchange_cumulative
-    residual = w_in - d_stored - float(diss.sum()) - float(exchange.sum())
+    # the interstitial air's drag (dem/air.py): a series from before it has none
+    air = (float(last.air_drag_cumulative - first.air_drag_cumulative) if "air_drag_cumulative" in s
+           else 0.0)
+    residual = w_in - d_stored - float(diss.sum()) - float(exchange.sum()) - air
     # below Γ = 1 the bed rides with the container and W_in over whole periods is a tiny
     # part (2e-4 at Γ 0.1) of the work it takes in and gives back each period, so
     # residual / W_in says nothing about the books; the work moved (as sampled) does
@@ -58,13 +61,15 @@ def energy_dataset(series: xr.Dataset, attrs: dict) -> xr.Dataset:
                                                    "(a check on input_power; differs by sampling error)")),
             "dissipation": (("mechanism", "contact"), diss.values,
                             a("J", "energy dissipated over the analysis window")),
+            "air_drag": ((), air, a("J", "work of the interstitial air's drag on the bed relative to the air, "
+                                   "over the analysis window (air.drag; 0 when off)")),
             "stored_energy_change": ((), d_stored, a("J", "change of kinetic + potential + elastic energy")),
             "spring_stiffness_exchange": (("contact",), exchange.values,
                                           a("J", "energy absorbed (negative: released) by the Mindlin tangential "
                                             "springs when their stiffness changes with the normal overlap; a "
                                             "model term of the balance, not a dissipation")),
             "closure_residual": ((), residual, a("J", "input_work - stored_energy_change - total dissipation "
-                                                 "- spring_stiffness_exchange")),
+                                                 "- air_drag - spring_stiffness_exchange")),
             "closure_relative": ((), residual / w_in if w_in else float("nan"),
                                  a("1", "closure_residual / input_work")),
             "input_work_throughput": ((), throughput, a("J", "sum over the record intervals of |work of the "

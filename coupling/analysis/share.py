@@ -2,10 +2,10 @@
 
 Over the window the ledger balances exactly as
 
-    W_in = ΣD + ΔE + X + r
+    W_in = ΣD + D_air + ΔE + X + r
 
-(input work, dissipation by mechanism and contact, stored-energy change, net spring-stiffness
-exchange of the Mindlin tangential springs, closure residual). X < 0 is energy the springs
+(input work, dissipation by mechanism and contact, the interstitial air's drag, stored-energy
+change, net spring-stiffness exchange of the Mindlin tangential springs, closure residual). X < 0 is energy the springs
 *release* (their stiffness rises with the overlap while they are loaded): a source beside the
 input work, not a sink. So the distribution is taken over the energy supplied
 
@@ -16,6 +16,8 @@ and its rows (``share[form]``), which sum to 1 exactly, are
     collision        (ΣD − Q_A) / E, broken down as ``collision_share[mechanism, contact]``
     acoustic         Q_A / E (sound radiated to the room; NaN when acoustics did not run, and
                      then collision keeps the whole ΣD)
+    air_drag         D_air / E (work of the air's drag relative to the air, dem/air.py; 0 when
+                     air.drag = off)
     spring_exchange  max(X, 0) / E  (energy the springs absorbed; 0 when they released)
     other            (ΔE + r) / E   (stored-energy change and closure residual)
 
@@ -46,12 +48,13 @@ import xarray as xr
 from coupling.analysis.blocks import HALF_WIDTH_SUFFIX, Blocks, Verdict, half_width_attrs
 from coupling.analysis.intervals import batch_size, ratio_interval
 
-FORMS = ["collision", "acoustic", "spring_exchange", "other"]
+FORMS = ["collision", "acoustic", "air_drag", "spring_exchange", "other"]
 
 DEFINITIONS = {
     "energy_supplied": "input_work + max(-sum(spring_stiffness_exchange), 0)",
     "collision": "(sum of dissipation - sum of acoustic_energy) / energy_supplied",
     "acoustic": "sum of acoustic_energy / energy_supplied (NaN when acoustics did not run)",
+    "air_drag": "air_drag / energy_supplied",
     "spring_exchange": "max(sum(spring_stiffness_exchange), 0) / energy_supplied",
     "other": "(stored_energy_change + closure_residual) / energy_supplied",
 }
@@ -85,7 +88,8 @@ def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
     sound0 = 0.0 if np.isnan(sound) else sound
     keep = 1.0 - sound0 / d_total if d_total > 0 else 1.0  # part of each dissipation term not radiated
     per = 1.0 / supplied if supplied > 0 else nan  # no energy supplied: no distribution (share_reason)
-    values = {"collision": (d_total - sound0) * per, "acoustic": sound * per,
+    air = float(energy.air_drag) if "air_drag" in energy else 0.0
+    values = {"collision": (d_total - sound0) * per, "acoustic": sound * per, "air_drag": air * per,
               "spring_exchange": max(x, 0.0) * per,
               "other": float(energy.stored_energy_change + energy.closure_residual) * per}
     by_mechanism = diss.values * keep * per
@@ -95,15 +99,17 @@ def share_variables(energy: xr.Dataset, blocks: Blocks, reason: str) -> dict:
     if blocks.count:
         b_x = blocks.spring_exchange.sum(axis=1)
         b_d = blocks.dissipation.sum(axis=(1, 2))
+        b_air = blocks.air_drag if blocks.air_drag is not None else np.zeros_like(b_d)
         denominator = blocks.input_work + (-b_x if x < 0 else 0.0)
         de = blocks.stored_change  # the input work's stored-energy swings telescope (intervals docstring)
         batch = batch_size(denominator - de)
         interval = lambda numerator, holds=False: ratio_interval(
             numerator, denominator, size=batch, stored_change=de, numerator_holds_stored=holds).half_width
         numerators = {"collision": b_d * keep, "spring_exchange": b_x if x > 0 else np.zeros_like(b_x),
+                      "air_drag": b_air,
                       "acoustic": sound * b_d / d_total if d_total > 0 and np.isfinite(sound) else None}
         hw.update({f: interval(n) for f, n in numerators.items() if n is not None})
-        hw["other"] = interval(blocks.input_work - b_d - b_x, holds=True)  # ΔE + closure
+        hw["other"] = interval(blocks.input_work - b_d - b_x - b_air, holds=True)  # ΔE + closure
         for i in np.ndindex(*diss.shape):
             hw_mech[i] = interval(blocks.dissipation[(slice(None),) + i] * keep)
     if reason:

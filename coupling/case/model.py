@@ -19,6 +19,7 @@ from coupling.case.formulas import dem_cost, run_memory
 from coupling.case.materials import DEFAULT_INTERACTION, Interaction, Material
 
 __all__ = ["Case", "Particles", "Container", "Drive", "Convergence", "DemSettings", "ThermalSettings", "AcousticSettings",
+           "AirSettings",
            "IDENTITY_IGNORED", "pair", "plain"]
 
 # top-level keys of Case.to_dict that do not change what a run computes
@@ -148,6 +149,15 @@ class AcousticSettings:
 
 
 @dataclass(frozen=True)
+class AirSettings:
+    """The interstitial air's drag (dem/air.py); ``drag = "off"``: vacuum, as without the section."""
+
+    drag: str = "off"                               # off | di_felice | ergun
+    density: float = S.DEFAULT_AIR_DENSITY          # kg/m³
+    viscosity: float = S.DEFAULT_AIR_VISCOSITY      # Pa s
+
+
+@dataclass(frozen=True)
 class Case:
     """A fully validated, resolved case. Build it with :func:`load_case` / :func:`resolve_case`.
 
@@ -169,6 +179,7 @@ class Case:
     thermal: ThermalSettings
     acoustic: AcousticSettings
     convergence: Convergence = field(default_factory=Convergence)
+    air: AirSettings = field(default_factory=AirSettings)
     warnings: tuple[str, ...] = ()
     base_dir: Path | None = field(default=None, repr=False, compare=False)
     raw: dict = field(default_factory=dict, repr=False, compare=False)
@@ -238,6 +249,8 @@ class Case:
         plain = json.loads(json.dumps(self.to_dict(), default=str))
         for k in IDENTITY_IGNORED:
             plain.pop(k, None)
+        if self.air.drag == "off":  # a run in vacuum is the run it was before the air section existed
+            plain.pop("air", None)
         return plain
 
 

@@ -74,7 +74,7 @@ from coupling.case.formulas import (CONTACT_SPEED, MIN_SAMPLES_PER_PERIOD, MIN_S
                                     min_steps_per_contact, run_time_step, sphere_volume, workable_record_rate)
 from coupling.case.materials import (BUILTIN_MATERIALS, DEFAULT_INTERACTION, INTERACTION_FIELDS, MECHANICAL_FIELDS,
                                      Interaction, Material)
-from coupling.case.model import AcousticSettings, Case, Container, Convergence, DemSettings, Drive, Particles, ThermalSettings, pair
+from coupling.case.model import AcousticSettings, AirSettings, Case, Container, Convergence, DemSettings, Drive, Particles, ThermalSettings, pair
 from coupling.case.overrides import apply_overrides
 from coupling.case.presets import ACOUSTIC_PRESETS, FIDELITY_PRESETS, SOFT_CONTACT_MAX_FREQUENCY
 from coupling.case.schema import (DEFAULT_GRAVITY, KEYS, MAX_CONTAINER_MASS, MAX_COUNT, MAX_GAMMA,
@@ -326,6 +326,7 @@ class _Resolver:
         transient = dtab.get("transient_periods")
         analysis = dtab.get("analysis_periods")
         convergence = self._convergence()
+        air = self._air(lid)
         # the fewest periods an auto part can stop at: a period-1 response, 2 x 4 blocks
         # after the first period for the transient, 8 blocks for the window (coupling.analysis.steady)
         transient_range = ((1 + 2 * 4, convergence.max_transient_periods) if transient == "auto"
@@ -595,6 +596,7 @@ class _Resolver:
                                     element_size=ttab.get("element_size"), **self._heat_boundary(ttab, t_ambient)),
             acoustic=acoustic,
             convergence=convergence,
+            air=air,
             warnings=tuple(self.warnings),
             base_dir=self.base_dir,
             raw=self.data,
@@ -633,6 +635,15 @@ class _Resolver:
             f"{_long_duration(cost['estimated_seconds'])} (a dense one) on one core: {cost['particle_steps']:.3g} "
             "particle-steps; fewer particles, periods or a coarser fidelity would shorten it")
         return replace(case, warnings=tuple(self.warnings))
+
+    # ---------------------------------------------------------------------------------
+    def _air(self, lid: bool) -> AirSettings:
+        tab = self.section("air")
+        air = AirSettings(drag=tab.get("drag"), density=tab.get("density"), viscosity=tab.get("viscosity"))
+        if air.drag != "off" and not lid:
+            self.warnings.append("air.drag with container.lid = false: the drag takes the air to move with the "
+                                 "container, which holds in a closed cup (docs/physics.md §3b)")
+        return air
 
     # ---------------------------------------------------------------------------------
     def _convergence(self) -> Convergence:

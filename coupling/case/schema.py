@@ -88,6 +88,17 @@ DEFAULT_MAX_TRANSIENT = 200
 DEFAULT_MAX_ANALYSIS = 200
 MIN_AUTO_TRANSIENT = 33   # 1 + 2 x 4 blocks of the longest response period (4 T)
 MIN_AUTO_ANALYSIS = 32    # 8 blocks of 4 T
+# The interstitial air's drag (dem/air.py; its laws are dem.air.DRAG_LAWS, which
+# tests/coupling/test_air_case.py checks this copy against). The defaults are dry air at
+# 293.15 K and 1 atm, as thermal.air.Air() gives them (1.2041 kg/m³, 1.813e-5 Pa s; the same
+# test compares). The model leaves out buoyancy and the air's inertia, so it holds for gases
+# (ρ_gas ≪ ρ_ball): the bounds are those of a gas (air at 40 bar is 48 kg/m³; gas viscosities
+# are 1e-5 to 5e-5 Pa s).
+AIR_DRAG_LAWS = ("off", "di_felice", "ergun")
+DEFAULT_AIR_DENSITY = 1.204         # kg/m³
+DEFAULT_AIR_VISCOSITY = 1.81e-5     # Pa s
+MAX_AIR_DENSITY = 50.0              # kg/m³
+MAX_AIR_VISCOSITY = 1.0e-4          # Pa s
 
 
 @dataclass(frozen=True)
@@ -129,6 +140,7 @@ SECTIONS = {
     "dem": "DEM numerical settings",
     "thermal": "heat model settings",
     "acoustic": "sound model settings",
+    "air": "drag of the interstitial air on the balls (the air moves with the container)",
     "convergence": "when \"auto\" drive periods stop (coupling.analysis.steady)",
 }
 
@@ -256,6 +268,13 @@ _TABLE = (
         "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections) | "
         "modal (the clamped cup's modes below 20 kHz; Rayleigh integral of lid, plate radiation efficiency of side)",
         default="plate", choices=WALL_MODELS),
+
+    Key("air", "drag", "choice", "off | di_felice | ergun (Ergun below voidage 0.8, Wen–Yu above)",
+        default="off", choices=AIR_DRAG_LAWS),
+    Key("air", "density", "float", "density of the interstitial gas", "kg/m³", default=DEFAULT_AIR_DENSITY, gt=0,
+        le=MAX_AIR_DENSITY),
+    Key("air", "viscosity", "float", "dynamic viscosity of the interstitial gas", "Pa s",
+        default=DEFAULT_AIR_VISCOSITY, gt=0, le=MAX_AIR_VISCOSITY),
 
     Key("convergence", "tolerance", "float", '95 % half-width of the mean input power over its magnitude at which an '
         '"auto" analysis window stops', default=DEFAULT_CONVERGENCE_TOLERANCE, gt=0, lt=1),

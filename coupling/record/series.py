@@ -60,6 +60,9 @@ class SeriesRecorder:
                 "bed_force_mean": var(self.interval_mean(t, led[:, L.WALL_IMPULSE]), ("time", "wall"), "N",
                                       "z force of the bed on each wall averaged over the record interval "
                                       "ending at this sample (impulse / interval; NaN at the first sample)"),
+                "air_drag_cumulative": var(led[:, L.AIR_DRAG], ("time",), "J",
+                                           "cumulative work of the interstitial air's drag on the bed relative to "
+                                           "the air (0 with air.drag = off)"),
                 "spring_exchange_cumulative": var(led[:, L.SPRING_EXCHANGE], ("time", "contact"), "J",
                                                   "cumulative energy absorbed by tangential springs through "
                                                   "the change of their stiffness with the overlap"),

@@ -16,7 +16,8 @@ import xarray as xr  # noqa: E402
 
 from coupling.output.figures import save_figure  # noqa: E402
 
-FORM_COLOURS = {"collision": "tab:blue", "acoustic": "tab:orange", "spring_exchange": "tab:olive",
+FORM_COLOURS = {"collision": "tab:blue", "acoustic": "tab:orange", "air_drag": "tab:cyan",
+                "spring_exchange": "tab:olive",
                 "thermal": "tab:red", "other": "tab:gray"}
 CONTACT_LABELS = {"particle_particle": "particle–particle", "particle_wall": "particle–wall"}
 STATES = ["solid-like", "micro-vibration", "intermediate", "strong", "gas-like"]
@@ -71,6 +72,8 @@ def ledger_figure(energy: xr.Dataset, path, title: str = "") -> Path:
 
     parts = [(f"dissipation, {CONTACT_LABELS.get(c, _label(c))}", float(diss.sel(contact=c).sum()), col)
              for c, col in zip(contacts, ["tab:blue", "tab:orange"])]
+    if "air_drag" in energy and float(energy.air_drag) != 0.0:
+        parts.append(("air drag", float(energy.air_drag), "tab:cyan"))
     parts.append(("stored energy change", float(energy.stored_energy_change), "tab:purple"))
     if "spring_stiffness_exchange" in energy:
         parts.append(("tangential spring exchange", float(energy.spring_stiffness_exchange.sum()), "tab:olive"))

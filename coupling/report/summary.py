@@ -298,6 +298,8 @@ def _energy_rows(e: xr.Dataset) -> list[list[str]]:
         v = float(diss.sel(mechanism=m).sum())
         rows.append([f"dissipation, {str(m).replace('_', ' ')}", _num(v, "J"),
                      f"{_pct(v / w_in) if w_in else 'n/a'} of W_in"])
+    if "air_drag" in e and float(e.air_drag) != 0.0:
+        rows.append(["air drag", _num(e.air_drag, "J"), f"{_pct(float(e.air_drag) / w_in) if w_in else 'n/a'} of W_in"])
     rows.append(["stored energy change", _num(e.stored_energy_change, "J"), "kinetic + potential + elastic"])
     rows.append(["closure residual", _num(e.closure_residual, "J"),
                  f"{_num(e.closure_relative) if 'closure_relative' in e else 'n/a'} of W_in"])

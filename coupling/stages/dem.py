@@ -122,7 +122,8 @@ def build(case, time_step: float):
         Drive(case.drive.frequency, case.drive.amplitude), time_step,
         gravity=case.dem.gravity, skin=case.dem.skin_length, stiffness_scale=case.dem.stiffness_scale,
         restitution_mapping=case.dem.restitution_mapping, device=case.dem.device, threads=case.dem.threads,
-        heat=heat, heat_share_pp=0.5, heat_share_pw=share_pw)
+        heat=heat, heat_share_pp=0.5, heat_share_pw=share_pw,
+        air_drag=case.air.drag, air_density=case.air.density, air_viscosity=case.air.viscosity)
     return model, positions
 
 

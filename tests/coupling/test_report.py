@@ -322,9 +322,9 @@ def test_report_draws_shares_and_sound_when_present(run, tmp_path):
     d.mkdir()
     shutil.copy(src / "manifest.json", d)
     e = xr.load_dataset(src / "energy.nc")
-    forms = ["collision", "acoustic", "spring_exchange", "other"]
-    e["share"] = (("form",), np.array([0.70, 0.02, 0.0, 0.28]), {"units": "1", "definition_other": "stored + closure"})
-    e["share_half_width"] = (("form",), np.array([0.031, 0.0012, 0.0, 0.029]), {"units": "1"})
+    forms = ["collision", "acoustic", "air_drag", "spring_exchange", "other"]
+    e["share"] = (("form",), np.array([0.70, 0.02, 0.0, 0.0, 0.28]), {"units": "1", "definition_other": "stored + closure"})
+    e["share_half_width"] = (("form",), np.array([0.031, 0.0012, 0.0, 0.0, 0.029]), {"units": "1"})
     e["thermal_share"] = ((), 0.5)
     e = e.assign_coords(form=forms)
     e.attrs["share_reason"] = ""

@@ -52,7 +52,7 @@ def test_rows_follow_the_ledger_and_sum_to_one():
     supplied = float(e.input_work) - x  # the springs released energy: a source beside W_in
     assert float(s.energy_supplied) == pytest.approx(supplied, rel=1e-14)
     d = float(e.dissipation.sum())
-    expect = {"collision": (d - 2e-6) / supplied, "acoustic": 2e-6 / supplied, "spring_exchange": 0.0,
+    expect = {"collision": (d - 2e-6) / supplied, "acoustic": 2e-6 / supplied, "air_drag": 0.0, "spring_exchange": 0.0,
               "other": float(e.stored_energy_change) / supplied}
     for f in FORMS:
         assert float(s.share.sel(form=f)) == pytest.approx(expect[f], rel=1e-12, abs=1e-15), f
@@ -61,7 +61,9 @@ def test_rows_follow_the_ledger_and_sum_to_one():
     assert float(s.collision_share.sum()) == pytest.approx(float(s.share.sel(form="collision")), rel=1e-12)
     assert s.attrs["share_reason"] == ""
     hw = s.share_half_width.values
-    assert np.isfinite(hw).all() and (hw[[0, 1, 3]] > 0).all() and hw[2] == 0.0
+    hw = dict(zip(FORMS, hw))
+    assert np.isfinite(list(hw.values())).all() and all(hw[f] > 0 for f in ("collision", "acoustic", "other"))
+    assert hw["spring_exchange"] == 0.0 and hw["air_drag"] == 0.0
     assert s.share.attrs["ancillary_variables"] == "share_half_width"
     assert s.share_half_width.attrs["units"] == "1" and "95 %" in s.share_half_width.attrs["long_name"]
 

@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from dem.ledger import AIR_DRAG  # noqa: E402
 from dem.model import Container, Drive, Elastic, Friction, build_model, rayleigh_time  # noqa: E402
 from dem.simulation import Simulation  # noqa: E402
 
@@ -84,7 +85,9 @@ def _digest(*arrays) -> str:
 
 def sample_digest(s) -> str:
     extra = [s.heat_particle, s.heat_wall] if s.heat_particle is not None else []
-    return _digest(s.x, s.v, s.w, s.ledger_particle, s.wall_force_on_particles,
+    # the reference predates the ledger's AIR_DRAG column, zero in these scenes (no air)
+    assert not s.ledger_particle[:, AIR_DRAG:].any()
+    return _digest(s.x, s.v, s.w, s.ledger_particle[:, :AIR_DRAG], s.wall_force_on_particles,
                    np.array([s.time, s.elastic, s.pp_contacts, s.pw_contacts]), *extra)
 
 
