@@ -24,8 +24,9 @@ cloud-in-cell weights both ways (``node_volumes``, then ``packing_fraction``):
 
     φ_full(x_i) = Σ_n w_n(x_i) S_n / Σ_n w_n(x_i) M_n,   S_n = Σ_b w_n(x_b) V_b,
 
-w_n the trilinear tent of node n, M_n the tent's volume inside the region ball centres can
-reach (the container inset by the mean radius), so a bed against a wall reads as in the bulk.
+w_n the trilinear tent of node n, M_n the tent's volume inside the region the ball centres
+are counted in (the container inset by half the mean radius, ``WALL_INSET``), so a bed against
+a wall reads about as in the bulk.
 Ball i's own volume is in φ_full with the weight s_i = V_i Σ_n w_n² / Σ_n w_n M_n (0.015 in the
 bulk); the estimate keeps of it what a hard-sphere fluid's structure keeps at long
 wavelengths, S(0) = (1 − φ)⁴ / (1 + 2φ)² (Carnahan–Starling: 1 for a lone ball, 0.005 in a
@@ -54,6 +55,11 @@ WEN_YU_VOIDAGE = 0.8
 # direction of a node's reach (even: the tent's kink falls on a line of the midpoint grid)
 NODE_CELLS = 2
 QUAD = 16
+# The region ball centres are counted in: the cup inset by this many mean radii. A layer of
+# balls against a flat wall spans from the wall to half a layer spacing beyond its centres, so
+# counting from r/2 makes it read as the bulk (a stacked bed of 22 layers at φ 0.672: bottom
+# layer 0.686, mid-depth 0.665; inset by r, the bottom layer read 0.772)
+WALL_INSET = 0.5
 NQ = wp.constant(QUAD)
 QUAD_STEP = wp.constant(wp.float64(2.0 / QUAD))  # (Warp's float64() of an int constant retypes it)
 
@@ -138,7 +144,7 @@ def node_volumes(x: wp.array(dtype=wp.vec3d), radius: wp.array(dtype=wp.float64)
                  height: wp.float64, rc: wp.float64, lid: int, inset: wp.float64,
                  solid: wp.array(dtype=wp.float64), reach: wp.array(dtype=wp.float64)):
     """Each node's tent-weighted ball volume (``solid``) and the tent's volume inside the region
-    ball centres can reach (``reach``: the container inset by the mean radius ``inset``).
+    ball centres are counted in (``reach``: the container inset by ``inset``).
 
     A node gathers from the fine cells under its tent (no atomics: the same sums on any device).
     """

@@ -257,7 +257,7 @@ class Simulation:
         reach = wp.zeros(count, dtype=wp.float64, device=dev)
         wp.launch(AIR.node_volumes, count, inputs=[
             self.x, self.radius, cstart, cend, dims, origin, h, AIR.NODE_CELLS, nodes, m.drive.position(self.time),
-            c.inner_height, c.inner_radius, int(c.lid), float(m.radius.mean()), solid, reach], device=dev)
+            c.inner_height, c.inner_radius, int(c.lid), AIR.WALL_INSET * float(m.radius.mean()), solid, reach], device=dev)
         wp.launch(AIR.packing_fraction, self.n, inputs=[self.x, self.radius, origin, h, AIR.NODE_CELLS, nodes, solid, reach,
                                                         self.phi], device=dev)
 
