@@ -152,9 +152,9 @@ class AcousticSettings:
 class AirSettings:
     """The interstitial air's drag (dem/air.py); ``drag = "off"``: vacuum, as without the section."""
 
-    drag: str = "off"                               # off | di_felice | ergun
-    density: float = S.DEFAULT_AIR_DENSITY          # kg/m³
-    viscosity: float = S.DEFAULT_AIR_VISCOSITY      # Pa s
+    drag: str = "off"           # off | di_felice | ergun
+    density: float = 1.2041     # kg/m³; resolved: the case's air at thermal.ambient_temperature
+    viscosity: float = 1.813e-5  # Pa s; likewise
 
 
 @dataclass(frozen=True)

@@ -72,7 +72,7 @@ from coupling.case.errors import MISSING, CaseError, CaseErrors, CaseFileError, 
 from coupling.case.formulas import (CONTACT_SPEED, MIN_SAMPLES_PER_PERIOD, MIN_STEPS_PER_DRIVE_PERIOD,
                                     RECORD_SAMPLES_PER_PERIOD, SOUND_SPEED_AIR, hertz_contact_time,
                                     min_steps_per_contact, run_time_step, sphere_volume, workable_record_rate)
-from coupling.case.materials import (BUILTIN_MATERIALS, DEFAULT_INTERACTION, INTERACTION_FIELDS, MECHANICAL_FIELDS,
+from coupling.case.materials import (CaseAir, BUILTIN_MATERIALS, DEFAULT_INTERACTION, INTERACTION_FIELDS, MECHANICAL_FIELDS,
                                      Interaction, Material)
 from coupling.case.model import AcousticSettings, AirSettings, Case, Container, Convergence, DemSettings, Drive, Particles, ThermalSettings, pair
 from coupling.case.overrides import apply_overrides
@@ -326,7 +326,6 @@ class _Resolver:
         transient = dtab.get("transient_periods")
         analysis = dtab.get("analysis_periods")
         convergence = self._convergence()
-        air = self._air(lid)
         # the fewest periods an auto part can stop at: a period-1 response, 2 x 4 blocks
         # after the first period for the transient, 8 blocks for the window (coupling.analysis.steady)
         transient_range = ((1 + 2 * 4, convergence.max_transient_periods) if transient == "auto"
@@ -361,6 +360,7 @@ class _Resolver:
         # -- thermal, acoustic --
         t_duration = ttab.get("duration")
         t_ambient = ttab.get("ambient_temperature")
+        air = self._air(lid, t_ambient)
         t_step = ttab.get("time_step")
         if t_step > t_duration:
             raise CaseError(ttab.key("time_step"), t_step, f"must be ≤ thermal.duration = {t_duration:g} s")
@@ -637,9 +637,11 @@ class _Resolver:
         return replace(case, warnings=tuple(self.warnings))
 
     # ---------------------------------------------------------------------------------
-    def _air(self, lid: bool) -> AirSettings:
+    def _air(self, lid: bool, t_ambient: float) -> AirSettings:
         tab = self.section("air")
-        air = AirSettings(drag=tab.get("drag"), density=tab.get("density"), viscosity=tab.get("viscosity"))
+        room = CaseAir(t_ambient).thermal  # the case's one air (coupling.case.materials)
+        air = AirSettings(drag=tab.get("drag"), density=tab.get("density", room.density),
+                          viscosity=tab.get("viscosity", room.viscosity))
         if air.drag != "off" and not lid:
             self.warnings.append("air.drag with container.lid = false: the drag takes the air to move with the "
                                  "container, which holds in a closed cup (docs/physics.md §3b)")

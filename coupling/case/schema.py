@@ -89,14 +89,12 @@ DEFAULT_MAX_ANALYSIS = 200
 MIN_AUTO_TRANSIENT = 33   # 1 + 2 x 4 blocks of the longest response period (4 T)
 MIN_AUTO_ANALYSIS = 32    # 8 blocks of 4 T
 # The interstitial air's drag (dem/air.py; its laws are dem.air.DRAG_LAWS, which
-# tests/coupling/test_air_case.py checks this copy against). The defaults are dry air at
-# 293.15 K and 1 atm, as thermal.air.Air() gives them (1.2041 kg/m³, 1.813e-5 Pa s; the same
-# test compares). The model leaves out buoyancy and the air's inertia, so it holds for gases
-# (ρ_gas ≪ ρ_ball): the bounds are those of a gas (air at 40 bar is 48 kg/m³; gas viscosities
-# are 1e-5 to 5e-5 Pa s).
+# tests/coupling/test_air_case.py checks this copy against). Density and viscosity default to
+# the case's air (coupling.case.materials.case_air: dry air at thermal.ambient_temperature, 1 atm;
+# 1.2041 kg/m³ and 1.813e-5 Pa s at 293.15 K). The model leaves out buoyancy and the air's
+# inertia, so it holds for gases (ρ_gas ≪ ρ_ball): the bounds are those of a gas (air at 40 bar
+# is 48 kg/m³; gas viscosities are 1e-5 to 5e-5 Pa s).
 AIR_DRAG_LAWS = ("off", "di_felice", "ergun")
-DEFAULT_AIR_DENSITY = 1.204         # kg/m³
-DEFAULT_AIR_VISCOSITY = 1.81e-5     # Pa s
 MAX_AIR_DENSITY = 50.0              # kg/m³
 MAX_AIR_VISCOSITY = 1.0e-4          # Pa s
 
@@ -271,10 +269,10 @@ _TABLE = (
 
     Key("air", "drag", "choice", "off | di_felice | ergun (Ergun below voidage 0.8, Wen–Yu above)",
         default="off", choices=AIR_DRAG_LAWS),
-    Key("air", "density", "float", "density of the interstitial gas", "kg/m³", default=DEFAULT_AIR_DENSITY, gt=0,
-        le=MAX_AIR_DENSITY),
-    Key("air", "viscosity", "float", "dynamic viscosity of the interstitial gas", "Pa s",
-        default=DEFAULT_AIR_VISCOSITY, gt=0, le=MAX_AIR_VISCOSITY),
+    Key("air", "density", "float", "density of the interstitial gas", "kg/m³", gt=0, le=MAX_AIR_DENSITY,
+        default_text="dry air at thermal.ambient_temperature, 1 atm (1.204 at 293.15 K)"),
+    Key("air", "viscosity", "float", "dynamic viscosity of the interstitial gas", "Pa s", gt=0,
+        le=MAX_AIR_VISCOSITY, default_text="dry air at thermal.ambient_temperature (Sutherland; 1.813e-5 at 293.15 K)"),
 
     Key("convergence", "tolerance", "float", '95 % half-width of the mean input power over its magnitude at which an '
         '"auto" analysis window stops', default=DEFAULT_CONVERGENCE_TOLERANCE, gt=0, lt=1),

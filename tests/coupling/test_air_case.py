@@ -16,13 +16,17 @@ from tests.coupling.test_cli_check import QUICKSTART, assert_bad_case, graindamp
 from tests.coupling.test_pipeline import small_case
 
 
-def test_copies_agree_with_dem_and_thermal():
+def test_laws_agree_with_dem_and_the_defaults_are_the_cases_air():
+    from coupling.case.materials import case_air
     from dem.air import DRAG_LAWS
-    from thermal.air import Air
     assert S.AIR_DRAG_LAWS == DRAG_LAWS
-    room = Air()  # 293.15 K, 1 atm
-    assert S.DEFAULT_AIR_DENSITY == pytest.approx(room.density, rel=1e-3)
-    assert S.DEFAULT_AIR_VISCOSITY == pytest.approx(room.viscosity, rel=3e-3)
+    for t in (293.15, 330.0):
+        c = small_case()
+        c["thermal"] = {"ambient_temperature": t}
+        case = resolve_case({**c, "air": {"drag": "ergun"}})
+        room = case_air(case).thermal
+        assert (case.air.density, case.air.viscosity) == (room.density, room.viscosity)
+    assert case.air.density == pytest.approx(1.2041 * 293.15 / 330.0, rel=1e-3)
 
 
 def test_air_is_off_by_default_and_leaves_the_identity_alone():
