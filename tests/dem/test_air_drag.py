@@ -97,7 +97,7 @@ def di_felice_gradient(eps, u):
     return n * f_d / eps
 
 
-def column(law):
+def column(law, threads=1):
     """Mean force on the balls deep inside a bcc block moving down at V_COLUMN, per unit volume.
 
     The skin makes the list's cell the lattice's cubic cell, so the packing-fraction grid is
@@ -109,7 +109,7 @@ def column(law):
     x = np.concatenate([corner, corner + 0.5 * A_BCC]) + [0.0, 0.0, 0.03]
     heavy = Elastic(1e7, 1e9, 0.3)  # the drag changes the velocity by 1e-9 over the steps
     model = build_model(np.full(len(x), R), heavy, PMMA, FR, FR, Container(0.025, 0.06), Drive(), 1e-6,
-                        gravity=0.0, skin=A_BCC - D, air_drag=law)
+                        gravity=0.0, skin=A_BCC - D, air_drag=law, threads=threads)
     v0 = np.zeros_like(x)
     v0[:, 2] = -V_COLUMN
     sim = Simulation(model, x, v0)
@@ -127,13 +127,13 @@ def column(law):
     assert inner.sum() >= 27 + 8
     assert np.allclose(force[inner, :2], 0.0, atol=1e-12 * np.abs(force[inner, 2]).max())
     n = 2 / A_BCC**3
-    return n * float(force[inner, 2].mean()), phi[inner]
+    return n * float(force[inner, 2].mean()), phi[inner], b
 
 
 def test_packed_column_gives_the_ergun_pressure_drop():
     eps = 1 - BCC_PHI
     u = eps * V_COLUMN
-    grad, phi = column("ergun")
+    grad, phi, _ = column("ergun")
     expected = ergun_gradient(eps, u)
     print(f"ergun: φ estimated {phi.min():.5f}..{phi.max():.5f} (lattice {BCC_PHI}); dp/dz {grad:.5g} Pa/m, "
           f"Ergun {expected:.5g}, ratio {grad / expected:.4f}, Re {RHO_AIR * D * u / MU_AIR:.1f}")
@@ -144,12 +144,22 @@ def test_packed_column_gives_the_ergun_pressure_drop():
 def test_packed_column_gives_di_felices_prediction():
     eps = 1 - BCC_PHI
     u = eps * V_COLUMN
-    grad, _ = column("di_felice")
+    grad, _, _ = column("di_felice")
     expected = di_felice_gradient(eps, u)
     print(f"di_felice: dp/dz {grad:.5g} Pa/m, Di Felice {expected:.5g}, ratio {grad / expected:.4f}; "
           f"Di Felice / Ergun at ε {eps:.2f}, Re {RHO_AIR * D * u / MU_AIR:.1f}: "
           f"{expected / ergun_gradient(eps, u):.3f}")
     assert grad == pytest.approx(expected, rel=0.05)
+
+
+def test_threads_give_the_same_bits_with_air():
+    """2662 balls: the particle kernel is split over two threads (per-step launches instead of
+    the fused kernel), which must not change a bit of the drag or its books."""
+    one, two = column("di_felice")[2], column("di_felice", threads=2)[2]
+    assert len(one.x) >= 2048
+    for key in ("x", "v", "ledger_particle"):
+        assert np.array_equal(getattr(one, key), getattr(two, key)), key
+    assert one.ledger[L.AIR_DRAG] > 0
 
 
 # ---------------------------------------------------------------- ledger
