@@ -138,13 +138,41 @@ def node_of(q: wp.float64, n: int) -> int:
 
 
 @wp.kernel
+def node_reach_xy(origin: wp.vec3d, h: wp.float64, nc: int, nodes: wp.vec3i, rc: wp.float64, inset: wp.float64,
+                  reach_xy: wp.array(dtype=wp.float64)):
+    """Area of each node column's tent inside the counted region's cross-section (a disc of
+    radius rc − inset), in quadrature cells: the midpoint rule on a grid whose lines hold the tent's kinks (exact
+    away from the side wall). The grid's x and y do not move with the container, so the
+    simulation computes these once."""
+    k = wp.tid()
+    ix = k % nodes[0]
+    iy = k // nodes[0]
+    L = wp.float64(nc) * h
+    cx = origin[0] + L * wp.float64(ix)
+    cy = origin[1] + L * wp.float64(iy)
+    rin2 = (rc - inset) * (rc - inset)
+    step = QUAD_STEP * L
+    mxy = ZERO
+    for qy in range(NQ):
+        uy = -L + (wp.float64(qy) + wp.float64(0.5)) * step
+        for qx in range(NQ):
+            ux = -L + (wp.float64(qx) + wp.float64(0.5)) * step
+            px = cx + ux
+            py = cy + uy
+            if px * px + py * py < rin2:
+                mxy += (ONE - wp.abs(ux) / L) * (ONE - wp.abs(uy) / L)
+    reach_xy[k] = mxy  # in units of the quadrature cell, step²
+
+
+@wp.kernel
 def node_volumes(x: wp.array(dtype=wp.vec3d), radius: wp.array(dtype=wp.float64),
                  cstart: wp.array(dtype=wp.int32), cend: wp.array(dtype=wp.int32), dims: wp.vec3i,
                  origin: wp.vec3d, h: wp.float64, nc: int, nodes: wp.vec3i, z_bottom: wp.float64,
-                 height: wp.float64, rc: wp.float64, lid: int, inset: wp.float64,
+                 height: wp.float64, lid: int, inset: wp.float64, reach_xy: wp.array(dtype=wp.float64),
                  solid: wp.array(dtype=wp.float64), reach: wp.array(dtype=wp.float64)):
     """Each node's tent-weighted ball volume (``solid``) and the tent's volume inside the region
-    ball centres are counted in (``reach``: the container inset by ``inset``).
+    ball centres are counted in (``reach``: the container inset by ``inset``; its cross-section
+    part from ``node_reach_xy``, its height part exact).
 
     A node gathers from the fine cells under its tent (no atomics: the same sums on any device).
     """
@@ -167,24 +195,12 @@ def node_volumes(x: wp.array(dtype=wp.vec3d), radius: wp.array(dtype=wp.float64)
                     rb = radius[b]
                     total += w * rb * rb * rb
     solid[k] = wp.float64(4.0 / 3.0 * math.pi) * total
-    # z: exact; x, y: the midpoint rule on a grid whose lines hold the tent's kinks (exact
-    # away from the side wall)
     top = z_bottom + wp.float64(1.0e30)
     if lid != 0:
         top = z_bottom + height - inset
     mz = tent_mass(z_bottom + inset - node[2], top - node[2], L)
-    rin2 = (rc - inset) * (rc - inset)
     step = QUAD_STEP * L
-    mxy = ZERO
-    for qy in range(NQ):
-        uy = -L + (wp.float64(qy) + wp.float64(0.5)) * step
-        for qx in range(NQ):
-            ux = -L + (wp.float64(qx) + wp.float64(0.5)) * step
-            px = node[0] + ux
-            py = node[1] + uy
-            if px * px + py * py < rin2:
-                mxy += (ONE - wp.abs(ux) / L) * (ONE - wp.abs(uy) / L)
-    reach[k] = mz * mxy * step * step
+    reach[k] = mz * reach_xy[iy * nodes[0] + ix] * step * step
 
 
 @wp.kernel

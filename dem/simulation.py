@@ -87,6 +87,7 @@ class Simulation:
         self.air_law = AIR.air_params(model.air_drag if self.air else "di_felice", model.air_density,
                                       model.air_viscosity)
         self.phi = wp.zeros(n if self.air else 1, dtype=wp.float64, device=dev)
+        self._reach_xy = None  # the packing-fraction grid's cross-section weights (fixed)
         # what the host tells a launch (K.CTRL_*) and where the container is at each step: the
         # packed launches point at these arrays, so nothing is re-packed between rebuilds
         self.ctrl = wp.zeros(K.NCTRL, dtype=wp.int32, device=dev)
@@ -128,8 +129,9 @@ class Simulation:
     _STATE_SCALARS = ("step_count", "t0", "first", "rebuilds", "npairs", "cap", "_synced_step")
 
     # rewritten before they are read: the per-pair force records for every contact at each
-    # step, the control array and the drive table before each launch
-    _TRANSIENT_ARRAYS = ("p_f", "ctrl", "drive_table")
+    # step, the control array and the drive table before each launch; the air grid's fixed
+    # cross-section weights are computed again by the first rebuild that needs them
+    _TRANSIENT_ARRAYS = ("p_f", "ctrl", "drive_table", "_reach_xy")
 
     def state(self) -> dict:
         """Everything the next steps depend on, as NumPy copies: ``restore`` continues bit for bit."""
@@ -253,11 +255,16 @@ class Simulation:
         c = m.container
         nodes = wp.vec3i(*(int(d) // AIR.NODE_CELLS + 2 for d in dims))
         count = nodes[0] * nodes[1] * nodes[2]
+        inset = AIR.WALL_INSET * float(m.radius.mean())
+        if self._reach_xy is None:  # the grid's x and y stay put: only z moves with the container
+            self._reach_xy = wp.zeros(nodes[0] * nodes[1], dtype=wp.float64, device=dev)
+            wp.launch(AIR.node_reach_xy, nodes[0] * nodes[1], inputs=[
+                origin, h, AIR.NODE_CELLS, nodes, c.inner_radius, inset, self._reach_xy], device=dev)
         solid = wp.zeros(count, dtype=wp.float64, device=dev)
         reach = wp.zeros(count, dtype=wp.float64, device=dev)
         wp.launch(AIR.node_volumes, count, inputs=[
             self.x, self.radius, cstart, cend, dims, origin, h, AIR.NODE_CELLS, nodes, m.drive.position(self.time),
-            c.inner_height, c.inner_radius, int(c.lid), AIR.WALL_INSET * float(m.radius.mean()), solid, reach], device=dev)
+            c.inner_height, int(c.lid), inset, self._reach_xy, solid, reach], device=dev)
         wp.launch(AIR.packing_fraction, self.n, inputs=[self.x, self.radius, origin, h, AIR.NODE_CELLS, nodes, solid, reach,
                                                         self.phi], device=dev)
 
