@@ -72,9 +72,9 @@ from coupling.case.errors import MISSING, CaseError, CaseErrors, CaseFileError, 
 from coupling.case.formulas import (CONTACT_SPEED, MIN_SAMPLES_PER_PERIOD, MIN_STEPS_PER_DRIVE_PERIOD,
                                     RECORD_SAMPLES_PER_PERIOD, SOUND_SPEED_AIR, hertz_contact_time,
                                     min_steps_per_contact, run_time_step, sphere_volume, workable_record_rate)
-from coupling.case.materials import (BUILTIN_MATERIALS, DEFAULT_INTERACTION, INTERACTION_FIELDS, MECHANICAL_FIELDS,
+from coupling.case.materials import (CaseAir, BUILTIN_MATERIALS, DEFAULT_INTERACTION, INTERACTION_FIELDS, MECHANICAL_FIELDS,
                                      Interaction, Material)
-from coupling.case.model import AcousticSettings, Case, Container, Convergence, DemSettings, Drive, Particles, ThermalSettings, pair
+from coupling.case.model import AcousticSettings, AirSettings, Case, Container, Convergence, DemSettings, Drive, Particles, ThermalSettings, pair
 from coupling.case.overrides import apply_overrides
 from coupling.case.presets import ACOUSTIC_PRESETS, FIDELITY_PRESETS, SOFT_CONTACT_MAX_FREQUENCY
 from coupling.case.schema import (DEFAULT_GRAVITY, KEYS, MAX_CONTAINER_MASS, MAX_COUNT, MAX_GAMMA,
@@ -385,6 +385,7 @@ class _Resolver:
         # -- thermal, acoustic --
         t_duration = ttab.get("duration")
         t_ambient = ttab.get("ambient_temperature")
+        air = self._air(lid, t_ambient)
         t_step = ttab.get("time_step")
         if t_step > t_duration:
             raise CaseError(ttab.key("time_step"), t_step, f"must be ≤ thermal.duration = {t_duration:g} s")
@@ -621,6 +622,7 @@ class _Resolver:
             acoustic=acoustic,
             convergence=convergence,
             auto_fidelity=self.auto.record() if fidelity == "auto" else None,
+            air=air,
             warnings=tuple(self.warnings),
             base_dir=self.base_dir,
             raw=self.data,
@@ -659,6 +661,17 @@ class _Resolver:
             f"{_long_duration(cost['estimated_seconds'])} (a dense one) on one core: {cost['particle_steps']:.3g} "
             "particle-steps; fewer particles, periods or a coarser fidelity would shorten it")
         return replace(case, warnings=tuple(self.warnings))
+
+    # ---------------------------------------------------------------------------------
+    def _air(self, lid: bool, t_ambient: float) -> AirSettings:
+        tab = self.section("air")
+        room = CaseAir(t_ambient).thermal  # the case's one air (coupling.case.materials)
+        air = AirSettings(drag=tab.get("drag"), density=tab.get("density", room.density),
+                          viscosity=tab.get("viscosity", room.viscosity))
+        if air.drag != "off" and not lid:
+            self.warnings.append("air.drag with container.lid = false: the drag takes the air to move with the "
+                                 "container, which holds in a closed cup (docs/physics.md §3b)")
+        return air
 
     # ---------------------------------------------------------------------------------
     def _convergence(self) -> Convergence:
