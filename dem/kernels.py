@@ -69,21 +69,23 @@ NCTRL = 5
 # and its mean velocity over the step before, computed by the host as dem.model.Drive does
 DRIVE_Z, DRIVE_V, DRIVE_V_HALF = 0, 1, 2
 
-# per-pair record written by pair_forces and gathered by particle_update, one 128-byte row
-# per pair so that a gather touches two cache lines instead of one line in each of five arrays;
-# the slots (a vector slot or the first of three):
-PAIR_F_NE = 0       # elastic normal force F_ne
+# per-pair record written by pair_forces and gathered by particle_update, one 112-byte row
+# per pair so that a gather reads one contiguous record instead of a slot in each of five
+# arrays. It holds only what the gathers cannot form themselves: the rolling torque is
+# mu_r F_n and a body's lever arm its radius less half the overlap, which each gather
+# computes as the pair did (the same operations, the same bits); the bytes written and read
+# twice per contact are much of what a step of a dense bed costs. The slots (a vector slot or
+# the first of three):
+PAIR_F_N = 0        # normal force F_n = F_ne + F_nd
 PAIR_F_ND = 1       # normal damping force F_nd
-PAIR_ROLL = 2       # rolling torque per unit radius mu_r F_n (EDEM type A)
-PAIR_SLIP = 3       # sliding dissipation of the step
-PAIR_EXCHANGE = 4   # spring stiffness exchange of the step
-PAIR_N = 5          # 5..7 contact normal n
-PAIR_F_T = 8        # 8..10 tangential force F_t = F_spring + F_dashpot
-PAIR_F_TD = 11      # 11..13 tangential dashpot force
-PAIR_ARM_I = 14     # lever arm a_i of the first body
-PAIR_ARM_J = 15     # lever arm a_j of the second body
-PAIR_REC = 16
-vec16d = wp.types.vector(length=PAIR_REC, dtype=wp.float64)
+PAIR_SLIP = 2       # sliding dissipation of the step
+PAIR_EXCHANGE = 3   # spring stiffness exchange of the step
+PAIR_N = 4          # 4..6 contact normal n
+PAIR_F_T = 7        # 7..9 tangential force F_t = F_spring + F_dashpot
+PAIR_F_TD = 10      # 10..12 tangential dashpot force
+PAIR_DELTA = 13     # overlap delta: body b's lever arm is r_b - delta / 2
+PAIR_REC = 14
+pair_vec = wp.types.vector(length=PAIR_REC, dtype=wp.float64)
 ZERO = wp.constant(wp.float64(0.0))
 HALF = wp.constant(wp.float64(0.5))
 ONE = wp.constant(wp.float64(1.0))
@@ -258,7 +260,7 @@ def step_kernels(heat: bool = False):
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                   law: Law, dt: wp.float64,
-                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
+                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=pair_vec),
                   p_energy: wp.array(dtype=wp.float64),
                   p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64),
                   touched: wp.array(dtype=wp.int32), record: int):
@@ -301,8 +303,8 @@ def step_kernels(heat: bool = False):
         ft = c.f_ts + c.f_td
         td = c.f_td
         # in PAIR_* slot order
-        p_f[p] = vec16d(c.f_ne, c.f_nd, law.mu_r * (c.f_ne + c.f_nd), c.slip, c.exchange,
-                        n[0], n[1], n[2], ft[0], ft[1], ft[2], td[0], td[1], td[2], ai, aj)
+        p_f[p] = pair_vec(c.f_ne + c.f_nd, c.f_nd, c.slip, c.exchange,
+                          n[0], n[1], n[2], ft[0], ft[1], ft[2], td[0], td[1], td[2], delta)
         if (record & RECORD_SAMPLE) != 0:
             p_energy[p] = contact_energy(delta, r_eff, law, c.spring)
         if wp.static(heat):
@@ -320,7 +322,7 @@ def step_kernels(heat: bool = False):
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                   pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
-                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=vec16d),
+                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=pair_vec),
                   p_on: wp.array(dtype=wp.int32),
                   walls: Walls, law: Law, whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
                   gravity: wp.float64, dt: wp.float64,
@@ -333,7 +335,7 @@ def step_kernels(heat: bool = False):
                   p_heat: wp.array(dtype=wp.float64),
                   heat_share_pp: wp.float64, heat_share_pw: wp.float64,
                   heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
-                  touched: wp.array(dtype=wp.int32), first: int, record: int,
+                  touched: wp.array(dtype=wp.int32), pp_mu_r: wp.float64, first: int, record: int,
                       z_bottom: wp.float64, v_wall: wp.float64, v_half_wall: wp.float64):
         """Walls, gather, kicks and drift of particle i; the container's bottom is at z_bottom,
         moving at v_wall now and at v_half_wall on average over the last step."""
@@ -375,8 +377,8 @@ def step_kernels(heat: bool = False):
             for p in range(pair_start[i], pair_start[i + 1]):
                 if p_on[p] != 0:
                     f = p_f[p]
-                    arm = f[PAIR_ARM_I]
-                    s = f[PAIR_F_NE] + f[PAIR_F_ND]
+                    arm = ri - HALF * f[PAIR_DELTA]
+                    s = f[PAIR_F_N]
                     ftx = f[PAIR_F_T]
                     fty = f[PAIR_F_T + 1]
                     ftz = f[PAIR_F_T + 2]
@@ -401,7 +403,7 @@ def step_kernels(heat: bool = False):
                     ttx -= arm * (ny * tdz - nz * tdy)
                     tty -= arm * (nz * tdx - nx * tdz)
                     ttz -= arm * (nx * tdy - ny * tdx)
-                    roll_pp += f[PAIR_ROLL]
+                    roll_pp += pp_mu_r * s
                     slip_pp += HALF * f[PAIR_SLIP]
                     exch_pp += HALF * f[PAIR_EXCHANGE]
                     if wp.static(heat):
@@ -411,8 +413,8 @@ def step_kernels(heat: bool = False):
                 q = j_pairs[k]
                 if p_on[q] != 0:
                     f = p_f[q]
-                    arm = f[PAIR_ARM_J]
-                    s = f[PAIR_F_NE] + f[PAIR_F_ND]
+                    arm = ri - HALF * f[PAIR_DELTA]
+                    s = f[PAIR_F_N]
                     ftx = f[PAIR_F_T]
                     fty = f[PAIR_F_T + 1]
                     ftz = f[PAIR_F_T + 2]
@@ -437,7 +439,7 @@ def step_kernels(heat: bool = False):
                     ttx -= arm * (ny * tdz - nz * tdy)
                     tty -= arm * (nz * tdx - nx * tdz)
                     ttz -= arm * (nx * tdy - ny * tdx)
-                    roll_pp += f[PAIR_ROLL]
+                    roll_pp += pp_mu_r * s
                     slip_pp += HALF * f[PAIR_SLIP]
                     exch_pp += HALF * f[PAIR_EXCHANGE]
                     if wp.static(heat):
@@ -597,7 +599,7 @@ def step_kernels(heat: bool = False):
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                   law: Law, dt: wp.float64,
-                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
+                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=pair_vec),
                   p_energy: wp.array(dtype=wp.float64),
                   p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64),
                   touched: wp.array(dtype=wp.int32), ctrl: wp.array(dtype=wp.int32)):
@@ -611,7 +613,7 @@ def step_kernels(heat: bool = False):
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                   pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
-                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=vec16d),
+                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=pair_vec),
                   p_on: wp.array(dtype=wp.int32),
                   walls: Walls, law: Law, whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
                   gravity: wp.float64, dt: wp.float64,
@@ -624,14 +626,14 @@ def step_kernels(heat: bool = False):
                   p_heat: wp.array(dtype=wp.float64),
                   heat_share_pp: wp.float64, heat_share_pw: wp.float64,
                   heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
-                  touched: wp.array(dtype=wp.int32),
+                  touched: wp.array(dtype=wp.int32), pp_mu_r: wp.float64,
                   ctrl: wp.array(dtype=wp.int32), drive: wp.array2d(dtype=wp.float64)):
         row = ctrl[CTRL_ROW]
         particle_body(wp.tid() + offset,
                       x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f, p_on,
                       walls, law, whist, wmask, gravity, dt, x_build, half_skin, lookahead, rebuild,
                       ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall, e_wall, f_contact, p_heat,
-                      heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched,
+                      heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched, pp_mu_r,
                       ctrl[CTRL_FIRST], ctrl[CTRL_RECORD],
                       drive[row, DRIVE_Z], drive[row, DRIVE_V], drive[row, DRIVE_V_HALF])
 
@@ -640,7 +642,7 @@ def step_kernels(heat: bool = False):
                 x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
                 v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                 radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64), pp_law: Law,
-                dt: wp.float64, hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
+                dt: wp.float64, hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=pair_vec),
                 p_energy: wp.array(dtype=wp.float64), p_on: wp.array(dtype=wp.int32),
                 p_heat: wp.array(dtype=wp.float64), touched: wp.array(dtype=wp.int32),
                 pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
@@ -675,7 +677,7 @@ def step_kernels(heat: bool = False):
                               p_on, walls, pw_law, whist, wmask, gravity, dt, x_build, half_skin,
                               lookahead, rebuild, ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall,
                               e_wall, f_contact, p_heat, heat_share_pp, heat_share_pw, heat_particle,
-                              heat_wall, touched,
+                              heat_wall, touched, pp_law.mu_r,
                               first, record, drive[row + s, DRIVE_Z], drive[row + s, DRIVE_V],
                               drive[row + s, DRIVE_V_HALF])
             first = 0

@@ -140,7 +140,7 @@ class Simulation:
             setattr(self, k, state[k])
         for k, a in arrays.items():
             setattr(self, k, wp.array(a, dtype=getattr(self, k).dtype, device=self.device))
-        self.p_f = wp.zeros(self.cap, dtype=K.vec16d, device=self.device)
+        self.p_f = wp.zeros(self.cap, dtype=K.pair_vec, device=self.device)
         self._cmds = None   # the packed launches point at the old arrays
         self._flag_view = None
         self._sample = None
@@ -170,7 +170,7 @@ class Simulation:
         self.pair_i = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.pair_j = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.hist = wp.zeros(cap, dtype=wp.vec4d, device=dev)  # springs: displacement, S_t
-        self.p_f = wp.zeros(cap, dtype=K.vec16d, device=dev)  # per-pair record, see kernels.py
+        self.p_f = wp.zeros(cap, dtype=K.pair_vec, device=dev)  # per-pair record, see kernels.py
         self.p_on = wp.zeros(cap, dtype=wp.int32, device=dev)  # 1 while the pair is in contact
         self.p_heat = wp.zeros(cap if self.model.heat else 1, dtype=wp.float64, device=dev)
         self.p_energy = wp.zeros(cap, dtype=wp.float64, device=dev)
@@ -297,7 +297,8 @@ class Simulation:
             self.walls, self.pw_law, self.whist, self.wmask, m.gravity, dt, self.x_build,
             0.5 * m.skin, (self.check_every - 1) * dt, self.rebuild_flag, self.ledger,
             self.ledger_sync, self.x_sync, self.v_sync, self.w_sync, self.f_wall, self.e_wall, self.f_contact,
-            self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall, self.touched]
+            self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall, self.touched,
+            self.pp_law.mu_r]
         control = [self.ctrl, self.drive_table]
         if self._fused:  # the fused kernel takes both kernels' arguments, by name
             by_name = {"npairs": self.npairs, "n": self.n, "ctrl": self.ctrl, "drive": self.drive_table}
