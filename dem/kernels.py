@@ -325,7 +325,7 @@ def step_kernels(heat: bool = False):
                   j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=pair_vec),
                   p_on: wp.array(dtype=wp.int32),
                   walls: Walls, law: Law, whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
-                  gravity: wp.float64, dt: wp.float64,
+                  gravity: wp.float64, dt: wp.float64, pp_mu_r: wp.float64,
                   x_build: wp.array(dtype=wp.vec3d), half_skin: wp.float64, lookahead: wp.float64,
                   rebuild: wp.array(dtype=wp.int32),
                   ledger: wp.array(dtype=ledger_vec), ledger_sync: wp.array(dtype=ledger_vec),
@@ -335,7 +335,7 @@ def step_kernels(heat: bool = False):
                   p_heat: wp.array(dtype=wp.float64),
                   heat_share_pp: wp.float64, heat_share_pw: wp.float64,
                   heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
-                  touched: wp.array(dtype=wp.int32), pp_mu_r: wp.float64, first: int, record: int,
+                  touched: wp.array(dtype=wp.int32), first: int, record: int,
                       z_bottom: wp.float64, v_wall: wp.float64, v_half_wall: wp.float64):
         """Walls, gather, kicks and drift of particle i; the container's bottom is at z_bottom,
         moving at v_wall now and at v_half_wall on average over the last step."""
@@ -616,7 +616,7 @@ def step_kernels(heat: bool = False):
                   j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=pair_vec),
                   p_on: wp.array(dtype=wp.int32),
                   walls: Walls, law: Law, whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
-                  gravity: wp.float64, dt: wp.float64,
+                  gravity: wp.float64, dt: wp.float64, pp_mu_r: wp.float64,
                   x_build: wp.array(dtype=wp.vec3d), half_skin: wp.float64, lookahead: wp.float64,
                   rebuild: wp.array(dtype=wp.int32),
                   ledger: wp.array(dtype=ledger_vec), ledger_sync: wp.array(dtype=ledger_vec),
@@ -626,14 +626,14 @@ def step_kernels(heat: bool = False):
                   p_heat: wp.array(dtype=wp.float64),
                   heat_share_pp: wp.float64, heat_share_pw: wp.float64,
                   heat_particle: wp.array(dtype=wp.float64), heat_wall: wp.array2d(dtype=wp.float64),
-                  touched: wp.array(dtype=wp.int32), pp_mu_r: wp.float64,
+                  touched: wp.array(dtype=wp.int32),
                   ctrl: wp.array(dtype=wp.int32), drive: wp.array2d(dtype=wp.float64)):
         row = ctrl[CTRL_ROW]
         particle_body(wp.tid() + offset,
                       x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f, p_on,
-                      walls, law, whist, wmask, gravity, dt, x_build, half_skin, lookahead, rebuild,
+                      walls, law, whist, wmask, gravity, dt, pp_mu_r, x_build, half_skin, lookahead, rebuild,
                       ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall, e_wall, f_contact, p_heat,
-                      heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched, pp_mu_r,
+                      heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched,
                       ctrl[CTRL_FIRST], ctrl[CTRL_RECORD],
                       drive[row, DRIVE_Z], drive[row, DRIVE_V], drive[row, DRIVE_V_HALF])
 
@@ -674,10 +674,10 @@ def step_kernels(heat: bool = False):
                           p_energy, p_on, p_heat, touched, record)
             for i in range(n):
                 particle_body(i, x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f,
-                              p_on, walls, pw_law, whist, wmask, gravity, dt, x_build, half_skin,
+                              p_on, walls, pw_law, whist, wmask, gravity, dt, pp_law.mu_r, x_build, half_skin,
                               lookahead, rebuild, ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall,
                               e_wall, f_contact, p_heat, heat_share_pp, heat_share_pw, heat_particle,
-                              heat_wall, touched, pp_law.mu_r,
+                              heat_wall, touched,
                               first, record, drive[row + s, DRIVE_Z], drive[row + s, DRIVE_V],
                               drive[row + s, DRIVE_V_HALF])
             first = 0

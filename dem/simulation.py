@@ -294,11 +294,10 @@ class Simulation:
         particle_inputs = [
             self.x, self.v, self.w, self.v_pred, self.w_pred, self.radius, self.mass, self.pair_start,
             self.j_start, self.j_pairs, self.p_f, self.p_on,
-            self.walls, self.pw_law, self.whist, self.wmask, m.gravity, dt, self.x_build,
+            self.walls, self.pw_law, self.whist, self.wmask, m.gravity, dt, self.pp_law.mu_r, self.x_build,
             0.5 * m.skin, (self.check_every - 1) * dt, self.rebuild_flag, self.ledger,
             self.ledger_sync, self.x_sync, self.v_sync, self.w_sync, self.f_wall, self.e_wall, self.f_contact,
-            self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall, self.touched,
-            self.pp_law.mu_r]
+            self.p_heat, m.heat_share_pp, m.heat_share_pw, self.heat_particle, self.heat_wall, self.touched]
         control = [self.ctrl, self.drive_table]
         if self._fused:  # the fused kernel takes both kernels' arguments, by name
             by_name = {"npairs": self.npairs, "n": self.n, "ctrl": self.ctrl, "drive": self.drive_table}
