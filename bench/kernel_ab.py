@@ -117,7 +117,7 @@ def main():
         contacts = float(s0.p_on.numpy()[: s0.npairs].sum()) / s0.n
         for k in range(1, len(roots)):
             rat = sorted(a / b for a, b in zip(rates[k], rates[0]))
-            print(f"{scene}: {roots[k]} / {roots[0]} median {rat[len(rat) // 2]:.3f} (range {rat[0]:.3f}-{rat[-1]:.3f}),"
+            print(f"{scene}: {roots[k]} / {roots[0]} median {np.median(rat):.3f} (range {rat[0]:.3f}-{rat[-1]:.3f}),"
                   f" {np.median(rates[k]):.3g} vs {np.median(rates[0]):.3g} p-steps/CPU s; positions identical: {same};"
                   f" contacts/p {contacts:.2f} at the end, rebuilds {s0.rebuilds}", flush=True)
     shutil.rmtree(tmp, ignore_errors=True)

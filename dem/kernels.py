@@ -274,10 +274,12 @@ def step_kernels(heat: bool = False):
         rsum = ri + rj
         if dist2 >= rsum * rsum:
             # open contact: its tangential history is removed (docs/physics.md §2). Most pairs of a Verlet
-            # list are open; the flag lets them skip the record writes and the gather skip them.
+            # list are open; the flag lets them skip the record writes, their record zeroed once
+            # when the contact opens.
             if p_on[p] != 0:
                 p_on[p] = 0
                 hist[p] = wp.vec4d()
+                p_f[p] = pair_vec()  # the gathers add an open pair's zeros (see particle_body)
             if (record & RECORD_SAMPLE) != 0:
                 p_energy[p] = ZERO
             return
@@ -370,79 +372,84 @@ def step_kernels(heat: bool = False):
         # scalar accumulators because Warp spills vec3 loop accumulators to the stack (-23 %).
         # A particle none of whose pairs is in contact skips the gather: in a flying or gas-like
         # bed that is most particles, and walking their pair slots was half this kernel's time.
+        # The gather adds every listed slot without reading its contact flag: an open pair's
+        # record is zeros, and adding a zero to a sum that started at +0 changes no bit (a sum
+        # can only be -0 if all its terms were). The flag was a second scattered load and a
+        # branch that went either way; without it the dense 17k lattice runs 1.18x faster
+        # (bench/kernel_ab.py). The heat shares still read it: p_heat is not cleared.
         had_pairs = touched[i]
         if had_pairs != 0:
             touched[i] = 0
             # --- as first body of its pairs
             for p in range(pair_start[i], pair_start[i + 1]):
-                if p_on[p] != 0:
-                    f = p_f[p]
-                    arm = ri - HALF * f[PAIR_DELTA]
-                    s = f[PAIR_F_N]
-                    ftx = f[PAIR_F_T]
-                    fty = f[PAIR_F_T + 1]
-                    ftz = f[PAIR_F_T + 2]
-                    tdx = f[PAIR_F_TD]
-                    tdy = f[PAIR_F_TD + 1]
-                    tdz = f[PAIR_F_TD + 2]
-                    nx = f[PAIR_N]
-                    ny = f[PAIR_N + 1]
-                    nz = f[PAIR_N + 2]
-                    fx += s * nx + ftx
-                    fy += s * ny + fty
-                    fz += s * nz + ftz
-                    tx -= arm * (ny * ftz - nz * fty)
-                    ty -= arm * (nz * ftx - nx * ftz)
-                    tz -= arm * (nx * fty - ny * ftx)
-                    ndx += f[PAIR_F_ND] * nx
-                    ndy += f[PAIR_F_ND] * ny
-                    ndz += f[PAIR_F_ND] * nz
-                    tdsx += tdx
-                    tdsy += tdy
-                    tdsz += tdz
-                    ttx -= arm * (ny * tdz - nz * tdy)
-                    tty -= arm * (nz * tdx - nx * tdz)
-                    ttz -= arm * (nx * tdy - ny * tdx)
-                    roll_pp += pp_mu_r * s
-                    slip_pp += HALF * f[PAIR_SLIP]
-                    exch_pp += HALF * f[PAIR_EXCHANGE]
-                    if wp.static(heat):
+                f = p_f[p]
+                arm = ri - HALF * f[PAIR_DELTA]
+                s = f[PAIR_F_N]
+                ftx = f[PAIR_F_T]
+                fty = f[PAIR_F_T + 1]
+                ftz = f[PAIR_F_T + 2]
+                tdx = f[PAIR_F_TD]
+                tdy = f[PAIR_F_TD + 1]
+                tdz = f[PAIR_F_TD + 2]
+                nx = f[PAIR_N]
+                ny = f[PAIR_N + 1]
+                nz = f[PAIR_N + 2]
+                fx += s * nx + ftx
+                fy += s * ny + fty
+                fz += s * nz + ftz
+                tx -= arm * (ny * ftz - nz * fty)
+                ty -= arm * (nz * ftx - nx * ftz)
+                tz -= arm * (nx * fty - ny * ftx)
+                ndx += f[PAIR_F_ND] * nx
+                ndy += f[PAIR_F_ND] * ny
+                ndz += f[PAIR_F_ND] * nz
+                tdsx += tdx
+                tdsy += tdy
+                tdsz += tdz
+                ttx -= arm * (ny * tdz - nz * tdy)
+                tty -= arm * (nz * tdx - nx * tdz)
+                ttz -= arm * (nx * tdy - ny * tdx)
+                roll_pp += pp_mu_r * s
+                slip_pp += HALF * f[PAIR_SLIP]
+                exch_pp += HALF * f[PAIR_EXCHANGE]
+                if wp.static(heat):
+                    if p_on[p] != 0:
                         q_p += heat_share_pp * p_heat[p]
             # --- as second body: the force on j is minus the force on i, the arm is a_j
             for k in range(j_start[i], j_start[i + 1]):
                 q = j_pairs[k]
-                if p_on[q] != 0:
-                    f = p_f[q]
-                    arm = ri - HALF * f[PAIR_DELTA]
-                    s = f[PAIR_F_N]
-                    ftx = f[PAIR_F_T]
-                    fty = f[PAIR_F_T + 1]
-                    ftz = f[PAIR_F_T + 2]
-                    tdx = f[PAIR_F_TD]
-                    tdy = f[PAIR_F_TD + 1]
-                    tdz = f[PAIR_F_TD + 2]
-                    nx = f[PAIR_N]
-                    ny = f[PAIR_N + 1]
-                    nz = f[PAIR_N + 2]
-                    fx -= s * nx + ftx
-                    fy -= s * ny + fty
-                    fz -= s * nz + ftz
-                    tx -= arm * (ny * ftz - nz * fty)
-                    ty -= arm * (nz * ftx - nx * ftz)
-                    tz -= arm * (nx * fty - ny * ftx)
-                    ndx -= f[PAIR_F_ND] * nx
-                    ndy -= f[PAIR_F_ND] * ny
-                    ndz -= f[PAIR_F_ND] * nz
-                    tdsx -= tdx
-                    tdsy -= tdy
-                    tdsz -= tdz
-                    ttx -= arm * (ny * tdz - nz * tdy)
-                    tty -= arm * (nz * tdx - nx * tdz)
-                    ttz -= arm * (nx * tdy - ny * tdx)
-                    roll_pp += pp_mu_r * s
-                    slip_pp += HALF * f[PAIR_SLIP]
-                    exch_pp += HALF * f[PAIR_EXCHANGE]
-                    if wp.static(heat):
+                f = p_f[q]
+                arm = ri - HALF * f[PAIR_DELTA]
+                s = f[PAIR_F_N]
+                ftx = f[PAIR_F_T]
+                fty = f[PAIR_F_T + 1]
+                ftz = f[PAIR_F_T + 2]
+                tdx = f[PAIR_F_TD]
+                tdy = f[PAIR_F_TD + 1]
+                tdz = f[PAIR_F_TD + 2]
+                nx = f[PAIR_N]
+                ny = f[PAIR_N + 1]
+                nz = f[PAIR_N + 2]
+                fx -= s * nx + ftx
+                fy -= s * ny + fty
+                fz -= s * nz + ftz
+                tx -= arm * (ny * ftz - nz * fty)
+                ty -= arm * (nz * ftx - nx * ftz)
+                tz -= arm * (nx * fty - ny * ftx)
+                ndx -= f[PAIR_F_ND] * nx
+                ndy -= f[PAIR_F_ND] * ny
+                ndz -= f[PAIR_F_ND] * nz
+                tdsx -= tdx
+                tdsy -= tdy
+                tdsz -= tdz
+                ttx -= arm * (ny * tdz - nz * tdy)
+                tty -= arm * (nz * tdx - nx * tdz)
+                ttz -= arm * (nx * tdy - ny * tdx)
+                roll_pp += pp_mu_r * s
+                slip_pp += HALF * f[PAIR_SLIP]
+                exch_pp += HALF * f[PAIR_EXCHANGE]
+                if wp.static(heat):
+                    if p_on[q] != 0:
                         q_p += (ONE - heat_share_pp) * p_heat[q]
         force = wp.vec3d(fx, fy, fz)
         torque = wp.vec3d(tx, ty, tz)

@@ -207,6 +207,26 @@ def test_threads_give_identical_bits(monkeypatch, fused_runs):
         assert trajectory(sim) == fused_runs["cup_heat_lid"], f"{threads} threads"
 
 
+def test_open_pairs_hold_zero_records():
+    """The gathers add every listed pair's record without looking at its contact flag, which is
+    exact only because an open pair's record is all zeros (adding a zero leaves a sum that
+    started at +0 unchanged). Checked on both scenes at many stopping points, between and
+    right after list rebuilds, and in contact records' favour: some pairs open, some closed."""
+    opened = closed = 0
+    for name in SCENES:
+        sim = scene(name)
+        for k in range(60):
+            sim.run(17 + k % 5)  # stops at different phases of the rebuild cycle
+            on = sim.p_on.numpy()[: sim.npairs]
+            rec = sim.p_f.numpy()[: sim.npairs]
+            if sim._rebuild_requested() or sim.step_count == 0:
+                continue
+            assert not rec[on == 0].any(), f"{name}: an open pair's record is not zero"
+            opened += int((on == 0).sum())
+            closed += int((rec[on != 0] != 0).any(axis=1).sum())
+    assert opened > 100 and closed > 10, (opened, closed)
+
+
 def test_plain_steps_take_one_launch_per_rebuild(monkeypatch):
     """run(n) launches the fused kernel once per stretch between rebuilds (and once per
     drive-table refill), not once per step; each record and each force record ends a stretch."""
