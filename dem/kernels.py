@@ -73,9 +73,10 @@ DRIVE_Z, DRIVE_V, DRIVE_V_HALF = 0, 1, 2
 # per pair so that a gather reads one contiguous record instead of a slot in each of five
 # arrays. It holds only what the gathers cannot form themselves: the rolling torque is
 # mu_r F_n and a body's lever arm its radius less half the overlap, which each gather
-# computes as the pair did (the same operations, the same bits); the bytes written and read
-# twice per contact are much of what a step of a dense bed costs. The slots (a vector slot or
-# the first of three):
+# computes as the pair did (the same operations, the same bits). Fewer bytes read twice per
+# contact: ~4 % on the dense 17k lattice against the 128-byte record (bench/kernel_ab.py); the
+# store itself is a few % of the pair kernel (docs/performance_dem_profile.md). The slots (a
+# vector slot or the first of three):
 PAIR_F_N = 0        # normal force F_n = F_ne + F_nd
 PAIR_F_ND = 1       # normal damping force F_nd
 PAIR_SLIP = 2       # sliding dissipation of the step
