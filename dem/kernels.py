@@ -70,21 +70,24 @@ NCTRL = 5
 # and its mean velocity over the step before, computed by the host as dem.model.Drive does
 DRIVE_Z, DRIVE_V, DRIVE_V_HALF = 0, 1, 2
 
-# per-pair record written by pair_forces and gathered by particle_update, one 128-byte row
-# per pair so that a gather touches two cache lines instead of one line in each of five arrays;
-# the slots (a vector slot or the first of three):
-PAIR_F_NE = 0       # elastic normal force F_ne
+# per-pair record written by pair_forces and gathered by particle_update, one 112-byte row
+# per pair so that a gather reads one contiguous record instead of a slot in each of five
+# arrays. It holds only what the gathers cannot form themselves: the rolling torque is
+# mu_r F_n and a body's lever arm its radius less half the overlap, which each gather
+# computes as the pair did (the same operations, the same bits). Fewer bytes read twice per
+# contact: ~4 % on the dense 17k lattice against the 128-byte record (bench/kernel_ab.py); the
+# store itself is a few % of the pair kernel (docs/performance_dem_profile.md). The slots (a
+# vector slot or the first of three):
+PAIR_F_N = 0        # normal force F_n = F_ne + F_nd
 PAIR_F_ND = 1       # normal damping force F_nd
-PAIR_ROLL = 2       # rolling torque per unit radius mu_r F_n (EDEM type A)
-PAIR_SLIP = 3       # sliding dissipation of the step
-PAIR_EXCHANGE = 4   # spring stiffness exchange of the step
-PAIR_N = 5          # 5..7 contact normal n
-PAIR_F_T = 8        # 8..10 tangential force F_t = F_spring + F_dashpot
-PAIR_F_TD = 11      # 11..13 tangential dashpot force
-PAIR_ARM_I = 14     # lever arm a_i of the first body
-PAIR_ARM_J = 15     # lever arm a_j of the second body
-PAIR_REC = 16
-vec16d = wp.types.vector(length=PAIR_REC, dtype=wp.float64)
+PAIR_SLIP = 2       # sliding dissipation of the step
+PAIR_EXCHANGE = 3   # spring stiffness exchange of the step
+PAIR_N = 4          # 4..6 contact normal n
+PAIR_F_T = 7        # 7..9 tangential force F_t = F_spring + F_dashpot
+PAIR_F_TD = 10      # 10..12 tangential dashpot force
+PAIR_DELTA = 13     # overlap delta: body b's lever arm is r_b - delta / 2
+PAIR_REC = 14
+pair_vec = wp.types.vector(length=PAIR_REC, dtype=wp.float64)
 ZERO = wp.constant(wp.float64(0.0))
 HALF = wp.constant(wp.float64(0.5))
 ONE = wp.constant(wp.float64(1.0))
@@ -269,7 +272,7 @@ def step_kernels(heat: bool = False, air: bool = False):
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                   law: Law, dt: wp.float64,
-                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
+                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=pair_vec),
                   p_energy: wp.array(dtype=wp.float64),
                   p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64),
                   touched: wp.array(dtype=wp.int32), record: int):
@@ -283,10 +286,12 @@ def step_kernels(heat: bool = False, air: bool = False):
         rsum = ri + rj
         if dist2 >= rsum * rsum:
             # open contact: its tangential history is removed (docs/physics.md §2). Most pairs of a Verlet
-            # list are open; the flag lets them skip the record writes and the gather skip them.
+            # list are open; the flag lets them skip the record writes, their record zeroed once
+            # when the contact opens.
             if p_on[p] != 0:
                 p_on[p] = 0
                 hist[p] = wp.vec4d()
+                p_f[p] = pair_vec()  # the gathers add an open pair's zeros (see particle_body)
             if (record & RECORD_SAMPLE) != 0:
                 p_energy[p] = ZERO
             return
@@ -312,8 +317,8 @@ def step_kernels(heat: bool = False, air: bool = False):
         ft = c.f_ts + c.f_td
         td = c.f_td
         # in PAIR_* slot order
-        p_f[p] = vec16d(c.f_ne, c.f_nd, law.mu_r * (c.f_ne + c.f_nd), c.slip, c.exchange,
-                        n[0], n[1], n[2], ft[0], ft[1], ft[2], td[0], td[1], td[2], ai, aj)
+        p_f[p] = pair_vec(c.f_ne + c.f_nd, c.f_nd, c.slip, c.exchange,
+                          n[0], n[1], n[2], ft[0], ft[1], ft[2], td[0], td[1], td[2], delta)
         if (record & RECORD_SAMPLE) != 0:
             p_energy[p] = contact_energy(delta, r_eff, law, c.spring)
         if wp.static(heat):
@@ -331,10 +336,10 @@ def step_kernels(heat: bool = False, air: bool = False):
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                   pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
-                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=vec16d),
+                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=pair_vec),
                   p_on: wp.array(dtype=wp.int32),
                   walls: Walls, law: Law, whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
-                  gravity: wp.float64, dt: wp.float64,
+                  gravity: wp.float64, dt: wp.float64, pp_mu_r: wp.float64,
                   x_build: wp.array(dtype=wp.vec3d), half_skin: wp.float64, lookahead: wp.float64,
                   rebuild: wp.array(dtype=wp.int32),
                   ledger: wp.array(dtype=ledger_vec), ledger_sync: wp.array(dtype=ledger_vec),
@@ -380,79 +385,84 @@ def step_kernels(heat: bool = False, air: bool = False):
         # scalar accumulators because Warp spills vec3 loop accumulators to the stack (-23 %).
         # A particle none of whose pairs is in contact skips the gather: in a flying or gas-like
         # bed that is most particles, and walking their pair slots was half this kernel's time.
+        # The gather adds every listed slot without reading its contact flag: an open pair's
+        # record is zeros, and adding a zero to a sum that started at +0 changes no bit (a sum
+        # can only be -0 if all its terms were). The flag was a second scattered load and a
+        # branch that went either way; without it the dense 17k lattice runs 1.18x faster
+        # (bench/kernel_ab.py). The heat shares still read it: p_heat is not cleared.
         had_pairs = touched[i]
         if had_pairs != 0:
             touched[i] = 0
             # --- as first body of its pairs
             for p in range(pair_start[i], pair_start[i + 1]):
-                if p_on[p] != 0:
-                    f = p_f[p]
-                    arm = f[PAIR_ARM_I]
-                    s = f[PAIR_F_NE] + f[PAIR_F_ND]
-                    ftx = f[PAIR_F_T]
-                    fty = f[PAIR_F_T + 1]
-                    ftz = f[PAIR_F_T + 2]
-                    tdx = f[PAIR_F_TD]
-                    tdy = f[PAIR_F_TD + 1]
-                    tdz = f[PAIR_F_TD + 2]
-                    nx = f[PAIR_N]
-                    ny = f[PAIR_N + 1]
-                    nz = f[PAIR_N + 2]
-                    fx += s * nx + ftx
-                    fy += s * ny + fty
-                    fz += s * nz + ftz
-                    tx -= arm * (ny * ftz - nz * fty)
-                    ty -= arm * (nz * ftx - nx * ftz)
-                    tz -= arm * (nx * fty - ny * ftx)
-                    ndx += f[PAIR_F_ND] * nx
-                    ndy += f[PAIR_F_ND] * ny
-                    ndz += f[PAIR_F_ND] * nz
-                    tdsx += tdx
-                    tdsy += tdy
-                    tdsz += tdz
-                    ttx -= arm * (ny * tdz - nz * tdy)
-                    tty -= arm * (nz * tdx - nx * tdz)
-                    ttz -= arm * (nx * tdy - ny * tdx)
-                    roll_pp += f[PAIR_ROLL]
-                    slip_pp += HALF * f[PAIR_SLIP]
-                    exch_pp += HALF * f[PAIR_EXCHANGE]
-                    if wp.static(heat):
+                f = p_f[p]
+                arm = ri - HALF * f[PAIR_DELTA]
+                s = f[PAIR_F_N]
+                ftx = f[PAIR_F_T]
+                fty = f[PAIR_F_T + 1]
+                ftz = f[PAIR_F_T + 2]
+                tdx = f[PAIR_F_TD]
+                tdy = f[PAIR_F_TD + 1]
+                tdz = f[PAIR_F_TD + 2]
+                nx = f[PAIR_N]
+                ny = f[PAIR_N + 1]
+                nz = f[PAIR_N + 2]
+                fx += s * nx + ftx
+                fy += s * ny + fty
+                fz += s * nz + ftz
+                tx -= arm * (ny * ftz - nz * fty)
+                ty -= arm * (nz * ftx - nx * ftz)
+                tz -= arm * (nx * fty - ny * ftx)
+                ndx += f[PAIR_F_ND] * nx
+                ndy += f[PAIR_F_ND] * ny
+                ndz += f[PAIR_F_ND] * nz
+                tdsx += tdx
+                tdsy += tdy
+                tdsz += tdz
+                ttx -= arm * (ny * tdz - nz * tdy)
+                tty -= arm * (nz * tdx - nx * tdz)
+                ttz -= arm * (nx * tdy - ny * tdx)
+                roll_pp += pp_mu_r * s
+                slip_pp += HALF * f[PAIR_SLIP]
+                exch_pp += HALF * f[PAIR_EXCHANGE]
+                if wp.static(heat):
+                    if p_on[p] != 0:
                         q_p += heat_share_pp * p_heat[p]
             # --- as second body: the force on j is minus the force on i, the arm is a_j
             for k in range(j_start[i], j_start[i + 1]):
                 q = j_pairs[k]
-                if p_on[q] != 0:
-                    f = p_f[q]
-                    arm = f[PAIR_ARM_J]
-                    s = f[PAIR_F_NE] + f[PAIR_F_ND]
-                    ftx = f[PAIR_F_T]
-                    fty = f[PAIR_F_T + 1]
-                    ftz = f[PAIR_F_T + 2]
-                    tdx = f[PAIR_F_TD]
-                    tdy = f[PAIR_F_TD + 1]
-                    tdz = f[PAIR_F_TD + 2]
-                    nx = f[PAIR_N]
-                    ny = f[PAIR_N + 1]
-                    nz = f[PAIR_N + 2]
-                    fx -= s * nx + ftx
-                    fy -= s * ny + fty
-                    fz -= s * nz + ftz
-                    tx -= arm * (ny * ftz - nz * fty)
-                    ty -= arm * (nz * ftx - nx * ftz)
-                    tz -= arm * (nx * fty - ny * ftx)
-                    ndx -= f[PAIR_F_ND] * nx
-                    ndy -= f[PAIR_F_ND] * ny
-                    ndz -= f[PAIR_F_ND] * nz
-                    tdsx -= tdx
-                    tdsy -= tdy
-                    tdsz -= tdz
-                    ttx -= arm * (ny * tdz - nz * tdy)
-                    tty -= arm * (nz * tdx - nx * tdz)
-                    ttz -= arm * (nx * tdy - ny * tdx)
-                    roll_pp += f[PAIR_ROLL]
-                    slip_pp += HALF * f[PAIR_SLIP]
-                    exch_pp += HALF * f[PAIR_EXCHANGE]
-                    if wp.static(heat):
+                f = p_f[q]
+                arm = ri - HALF * f[PAIR_DELTA]
+                s = f[PAIR_F_N]
+                ftx = f[PAIR_F_T]
+                fty = f[PAIR_F_T + 1]
+                ftz = f[PAIR_F_T + 2]
+                tdx = f[PAIR_F_TD]
+                tdy = f[PAIR_F_TD + 1]
+                tdz = f[PAIR_F_TD + 2]
+                nx = f[PAIR_N]
+                ny = f[PAIR_N + 1]
+                nz = f[PAIR_N + 2]
+                fx -= s * nx + ftx
+                fy -= s * ny + fty
+                fz -= s * nz + ftz
+                tx -= arm * (ny * ftz - nz * fty)
+                ty -= arm * (nz * ftx - nx * ftz)
+                tz -= arm * (nx * fty - ny * ftx)
+                ndx -= f[PAIR_F_ND] * nx
+                ndy -= f[PAIR_F_ND] * ny
+                ndz -= f[PAIR_F_ND] * nz
+                tdsx -= tdx
+                tdsy -= tdy
+                tdsz -= tdz
+                ttx -= arm * (ny * tdz - nz * tdy)
+                tty -= arm * (nz * tdx - nx * tdz)
+                ttz -= arm * (nx * tdy - ny * tdx)
+                roll_pp += pp_mu_r * s
+                slip_pp += HALF * f[PAIR_SLIP]
+                exch_pp += HALF * f[PAIR_EXCHANGE]
+                if wp.static(heat):
+                    if p_on[q] != 0:
                         q_p += (ONE - heat_share_pp) * p_heat[q]
         force = wp.vec3d(fx, fy, fz)
         torque = wp.vec3d(tx, ty, tz)
@@ -622,7 +632,7 @@ def step_kernels(heat: bool = False, air: bool = False):
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                   law: Law, dt: wp.float64,
-                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
+                  hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=pair_vec),
                   p_energy: wp.array(dtype=wp.float64),
                   p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64),
                   touched: wp.array(dtype=wp.int32), ctrl: wp.array(dtype=wp.int32)):
@@ -636,10 +646,10 @@ def step_kernels(heat: bool = False, air: bool = False):
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
                   pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
-                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=vec16d),
+                  j_pairs: wp.array(dtype=wp.int32), p_f: wp.array(dtype=pair_vec),
                   p_on: wp.array(dtype=wp.int32),
                   walls: Walls, law: Law, whist: wp.array2d(dtype=wp.vec4d), wmask: wp.array(dtype=wp.int32),
-                  gravity: wp.float64, dt: wp.float64,
+                  gravity: wp.float64, dt: wp.float64, pp_mu_r: wp.float64,
                   x_build: wp.array(dtype=wp.vec3d), half_skin: wp.float64, lookahead: wp.float64,
                   rebuild: wp.array(dtype=wp.int32),
                   ledger: wp.array(dtype=ledger_vec), ledger_sync: wp.array(dtype=ledger_vec),
@@ -654,7 +664,7 @@ def step_kernels(heat: bool = False, air: bool = False):
         row = ctrl[CTRL_ROW]
         particle_body(wp.tid() + offset,
                       x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f, p_on,
-                      walls, law, whist, wmask, gravity, dt, x_build, half_skin, lookahead, rebuild,
+                      walls, law, whist, wmask, gravity, dt, pp_mu_r, x_build, half_skin, lookahead, rebuild,
                       ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall, e_wall, f_contact, p_heat,
                       heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched, air_law, phi,
                       ctrl[CTRL_FIRST], ctrl[CTRL_RECORD],
@@ -665,7 +675,7 @@ def step_kernels(heat: bool = False, air: bool = False):
                 x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
                 v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                 radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64), pp_law: Law,
-                dt: wp.float64, hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=vec16d),
+                dt: wp.float64, hist: wp.array(dtype=wp.vec4d), p_f: wp.array(dtype=pair_vec),
                 p_energy: wp.array(dtype=wp.float64), p_on: wp.array(dtype=wp.int32),
                 p_heat: wp.array(dtype=wp.float64), touched: wp.array(dtype=wp.int32),
                 pair_start: wp.array(dtype=wp.int32), j_start: wp.array(dtype=wp.int32),
@@ -698,7 +708,7 @@ def step_kernels(heat: bool = False, air: bool = False):
                           p_energy, p_on, p_heat, touched, record)
             for i in range(n):
                 particle_body(i, x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f,
-                              p_on, walls, pw_law, whist, wmask, gravity, dt, x_build, half_skin,
+                              p_on, walls, pw_law, whist, wmask, gravity, dt, pp_law.mu_r, x_build, half_skin,
                               lookahead, rebuild, ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall,
                               e_wall, f_contact, p_heat, heat_share_pp, heat_share_pw, heat_particle,
                               heat_wall, touched, air_law, phi,
