@@ -172,15 +172,15 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
         with _timed("heat", wall, cpu):
             heat = heat_stage(case, dem, books, prog, acoustic=acoustic)
             _write_heat_outputs(case, heat, out)
+    frames = dem.frames.dataset()  # its lasting contacts are a vibration-state measure
     energy = energy_file(books, series, case, bed_mass=float(dem.model.mass.sum()),
                          samples_per_period=dem.plan.samples_per_period, acoustic=acoustic, heat=heat,
-                         steadiness=dem.steadiness)
+                         steadiness=dem.steadiness, frames=frames)
     with _timed("write", wall, cpu):
         write_dataset(series, out / "dem.nc")
         write_dataset(energy, out / "energy.nc")
         ke_profile_figure(series, out / "ke_profile.png",
                           f"{case.name}: {case.drive.frequency:g} Hz, Γ = {case.drive.gamma:.3g}")
-        frames = dem.frames.dataset()
         write_dataset(frames, out / "frames.nc")
         if frames.sizes["frame"]:
             write_particles_vtu(frames, out / "particles.vtu", thermal=None if heat is None else heat.thermal)

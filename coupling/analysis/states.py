@@ -1,65 +1,227 @@
-"""Vibration states (docs/physics.md §8): measured quantities and the classifier.
+"""Vibration states (docs/physics.md §8): measures of a run's motion and the classifier.
 
-The paper names five states from kinetic-energy profiles at t = 0.5 T and high-speed video.
-graindamp labels a run from quantities it measures over the analysis window:
+The paper names five states (solid-like, micro-vibration, intermediate, strong, gas-like)
+from kinetic-energy profiles at t = 0.5 T and high-speed video. graindamp labels a run from
+measures that do not depend on the contact stiffness or the time step: each is set by the
+bed's ballistics or its geometry, not by how long a contact lasts or how far it overlaps.
 
-- ``flight_fraction``: the fraction of record intervals in which the bottom wall received no
-  impulse at all, i.e. the fraction of the period the bed is out of contact with the bottom;
-- ``temperature_ratio``: the mean granular temperature T_g = <|v - <v>|²>/3 over the squared
-  peak container speed (A ω)²: agitation relative to the drive;
-- ``lift``: the peak-to-peak excursion of the bed's centre of mass relative to the container
-  bottom, in particle diameters: how far the bed as a whole moves in the cup;
-- ``coordination``: the mean number of particle–particle contacts per particle.
+- ``flight_fraction``: the fraction of the window in which the bed's centre of mass falls
+  freely, a_cm < -(1 - FLIGHT_FORCE) g, i.e. the walls carry less than FLIGHT_FORCE of the
+  bed's weight. From the record-interval mean wall force on the bed, which is M (a_cm + g)
+  exactly (every wall: bottom, side friction, lid). How long the bed flies is set by the
+  drive (a completely inelastic bed takes off when the container's acceleration falls below
+  -g and lands on a ballistic arc: :func:`inelastic_bed_flight`), not by the impact's
+  duration, which is short against a record interval at every fidelity (a few µs).
+- ``lift``: the peak-to-peak excursion of the centre of mass relative to the container bottom,
+  in diameters, and ``lift_over_amplitude`` the same over the container's amplitude A. For a
+  bouncing bed both are ballistic: lift / A depends on Γ alone, and lift / d = (lift / A) S / Γ
+  falls as 1 / f² at fixed Γ; a bed riding with the cup moves in it only by its contacts'
+  compression, a small fraction of A where the fidelity keeps the bed's contact resonance
+  well above f.
+- ``enduring_coordination``: particle–particle pairs per particle whose surfaces are within
+  GAP_TOLERANCE d of touching in two consecutive frames (frames.nc, one drive period, about
+  T / 50 apart): contacts that last, not collisions. Overlaps are under 0.01 d at every
+  allowed stiffness (0.002 d for a 0.2 m/s impact at 1 % of the real stiffness), far inside
+  the tolerance, so softening does not change the count; a binary collision lasts µs and its
+  pair is apart again one frame later. ``geometric_coordination`` is the same count at one
+  instant, and ``coordination`` the contact count at an instant (stiffness-dependent: a
+  softer contact lasts longer, so more collisions are caught in progress; kept for reference).
+- ``packing_half_period`` and ``ke_top_ratio``: the paper's Fig. 2 measure, from the profiles
+  at phase 0.5 (dem.nc ``particles_per_bin``, ``ke_profile_translational``): the
+  particle-weighted mean packing fraction of the one-diameter height bins, and the kinetic
+  energy per particle of the top bins holding a tenth of the bed over that of the whole bed.
+- ``shaking_strength`` S = (A ω)² / (g d): twice the height, in diameters, that a ball leaving
+  the floor at the container's peak speed rises. Γ says whether the bed can leave the floor;
+  S says how far its particles can fly once it does.
+- ``period_multiple``: the response period in drive periods (energy.nc
+  ``response_period_multiple``, coupling.analysis.vibration): 2 for a period-doubled bed.
+- ``temperature_ratio``: T_g / (A ω)², T_g = <|v - <v>|²>/3 (stiffness-dependent: it
+  counts the contact-vibration speeds of a loaded bed; kept for reference).
 
-The thresholds live in ``classify`` with the reason for each.
+``classify`` uses lift_over_amplitude, flight_fraction, lift and enduring_coordination; the
+thresholds, the runs that set them and the runs that checked them are below and in
+docs/vibration_states.md.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+FLIGHT_FORCE = 0.1  # walls carrying under 10 % of the bed's weight: the centre of mass falls freely
+GAP_TOLERANCE = 0.02  # surfaces within 2 % of a diameter: touching, at every allowed stiffness
+TOP_SHARE = 0.1  # the top bins holding a tenth of the bed: "the particles in the upper layer"
 
-def state_metrics(dem, energy, case) -> dict:
-    """The classifier's inputs from dem.nc and energy.nc of one run."""
+
+def shaking_strength(amplitude: float, omega: float, gravity: float, diameter: float) -> float:
+    """S = (A ω)² / (g d) (Pak & Behringer 1993; Eshuis et al. 2005, 2007)."""
+    return (amplitude * omega) ** 2 / (gravity * diameter) if gravity > 0 else float("nan")
+
+
+def flight_fraction(force_on_bed, bed_weight: float, threshold: float = FLIGHT_FORCE) -> float:
+    """Fraction of record intervals whose mean wall force on the bed (N, z, every wall) is
+    below ``threshold`` × the bed's weight: the centre of mass falls at a_cm < -(1 - threshold) g."""
+    f = np.asarray(force_on_bed, float)
+    f = f[np.isfinite(f)]
+    return float(np.mean(f < threshold * bed_weight)) if f.size and bed_weight > 0 else float("nan")
+
+
+def enduring_coordination(x, radius, tolerance: float = GAP_TOLERANCE) -> tuple[float, float]:
+    """(enduring, instantaneous) particle–particle pairs per particle from frames x (frame,
+    particle, 3), m: a pair counts when its surface gap is under ``tolerance`` × its mean
+    diameter; enduring pairs count in two consecutive frames, averaged over the frame pairs."""
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(x, float)
+    r = np.broadcast_to(np.asarray(radius, float), x.shape[1:2])
+    n = r.size
+    if x.shape[0] < 1 or n < 2:
+        return float("nan"), float("nan")
+    reach = 2.0 * r.max() * (1.0 + tolerance)
+
+    def pairs(xk):
+        p = cKDTree(xk).query_pairs(reach, output_type="ndarray")
+        if p.size == 0:
+            return set()
+        i, j = p[:, 0], p[:, 1]
+        sum_r = r[i] + r[j]
+        keep = np.linalg.norm(xk[i] - xk[j], axis=1) < sum_r * (1.0 + tolerance)
+        return set(map(tuple, p[keep]))
+
+    sets = [pairs(xk) for xk in x]
+    inst = float(np.mean([2.0 * len(s) / n for s in sets]))
+    if len(sets) < 2:
+        return float("nan"), inst
+    lasting = [2.0 * len(a & b) / n for a, b in zip(sets[:-1], sets[1:])]
+    return float(np.mean(lasting)), inst
+
+
+def half_period_profile(count, ke, *, diameter: float, floor_area: float, top_share: float = TOP_SHARE):
+    """(packing, ke_top_ratio) from one phase's profiles: ``count`` particles and ``ke`` (J)
+    per height bin one diameter tall over a floor of ``floor_area`` (m²). Packing: the
+    particle-weighted mean of the bins' packing fractions n (π d³/6) / (floor_area d);
+    ke_top_ratio: energy per particle of the top bins holding ``top_share`` of the particles
+    (the last one in part) over that of the bed."""
+    n = np.nan_to_num(np.asarray(count, float))
+    e = np.nan_to_num(np.asarray(ke, float))
+    total = n.sum()
+    if total <= 0:
+        return float("nan"), float("nan")
+    phi = n * (math.pi * diameter ** 3 / 6.0) / (floor_area * diameter)
+    packing = float((n * phi).sum() / total)
+    want, got_n, got_e = top_share * total, 0.0, 0.0
+    for k in range(n.size - 1, -1, -1):
+        if n[k] <= 0:
+            continue
+        take = min(1.0, (want - got_n) / n[k])
+        got_n += take * n[k]
+        got_e += take * e[k]
+        if got_n >= want * (1 - 1e-12):
+            break
+    return packing, float((got_e / got_n) / (e.sum() / total)) if e.sum() > 0 else float("nan")
+
+
+def inelastic_bed_flight(gamma: float, periods: int = 60, settle: int = 20) -> float:
+    """Flight fraction of a completely inelastic ball on a plate z = A sin ωt (the bouncing-bed
+    model: Mehta & Luck 1990; Melby et al. 2005): it leaves the plate when the plate's
+    acceleration falls below -g and, on landing, takes the plate's velocity, staying on it
+    while the plate's acceleration is above -g. Mean over ``periods`` periods after ``settle``."""
+    if gamma <= 1.0:
+        return 0.0
+    from scipy.optimize import brentq
+    # units: time ωt, length g / ω²: plate Γ sin θ, gravity 1
+    zp = lambda th: gamma * math.sin(th)
+    vp = lambda th: gamma * math.cos(th)
+    takeoff = math.asin(1.0 / gamma)  # Γ sin θ = 1 with the plate's acceleration falling
+    th, flying, end, step = takeoff, 0.0, 2 * math.pi * (settle + periods), 1e-3
+    start_count = 2 * math.pi * settle
+    while th < end:
+        z0, v0 = zp(th), vp(th)
+        gap = lambda t: z0 + v0 * (t - th) - 0.5 * (t - th) ** 2 - zp(t)
+        t = th + step
+        while gap(t) > 0.0:
+            t += step
+        land = brentq(gap, t - step, t) if t - step > th else t
+        lo, hi = max(th, start_count), min(land, end)
+        flying += max(0.0, hi - lo)
+        if gamma * math.sin(land) > 1.0:
+            th = land  # the plate falls faster than g: the ball leaves it at once
+            continue
+        # on the plate until its acceleration falls below -g again
+        th = takeoff + 2 * math.pi * math.ceil((land - takeoff) / (2 * math.pi))
+    return flying / (end - start_count)
+
+
+def state_metrics(dem, energy, case, frames=None) -> dict:
+    """The measures of one run from dem.nc, energy.nc and (for the coordination of lasting
+    contacts) frames.nc; without frames those two are NaN."""
     d = case.drive
     n = case.particles.count
     bed_mass = case.particles.total_mass
     g = case.dem.gravity
-    bottom = dem.bed_force_mean.sel(wall="bottom").values[1:]
-    flight = float(np.mean(bottom == 0.0)) if bottom.size else float("nan")
+    diameter = case.particles.diameter
+    walls = dem.bed_force_mean.values[1:]  # force of the bed on each wall; on the bed: minus that
+    flight = flight_fraction(-walls.sum(axis=1), bed_mass * g)
     tg = float(dem.granular_temperature.mean())
     aw = d.amplitude * d.omega
     z_cm = dem.potential_energy.values / (bed_mass * g) if g > 0 else np.zeros(dem.sizes["time"])
     rel = z_cm - dem.container_z.values
-    lift = float((rel.max() - rel.min()) / case.particles.diameter)
+    lift = float((rel.max() - rel.min()) / diameter)
     coord = float(2.0 * dem.contacts.sel(contact="particle_particle").mean() / n)
-    return {"frequency": float(d.frequency), "gamma": float(d.gamma), "flight_fraction": flight,
+    if frames is not None and frames.sizes.get("frame", 0) >= 2:
+        radius = frames.radius.values if "radius" in frames else diameter / 2
+        z_e, z_g = enduring_coordination(frames.position.values, radius)
+    else:
+        z_e = z_g = float("nan")
+    packing = ke_top = float("nan")
+    if "particles_per_bin" in dem and dem.sizes.get("phase", 0):
+        ph = int(np.argmin(np.abs(dem.phase.values - 0.5)))
+        packing, ke_top = half_period_profile(
+            dem.particles_per_bin.values[ph], dem.ke_profile_translational.values[ph], diameter=diameter,
+            floor_area=math.pi * case.container.inner_radius ** 2)
+    multiple = int(energy.response_period_multiple.values) if "response_period_multiple" in energy else 0
+    return {"frequency": float(d.frequency), "gamma": float(d.gamma),
+            "shaking_strength": shaking_strength(d.amplitude, d.omega, g, diameter),
+            "flight_fraction": flight, "lift": lift,
+            "lift_over_amplitude": lift * diameter / d.amplitude if d.amplitude > 0 else float("nan"),
+            "enduring_coordination": z_e,
+            "geometric_coordination": z_g, "packing_half_period": packing, "ke_top_ratio": ke_top,
+            "period_multiple": multiple,
             "temperature_ratio": tg / aw**2 if aw > 0 else float("nan"), "granular_temperature": tg,
-            "lift": lift, "coordination": coord}
+            "coordination": coord}
 
 
-# Thresholds, with the reason for each. They were placed after measuring the paper's five
-# points at the fast fidelity (docs/vibration_states.md), so the five labels are a
-# calibration, not yet a prediction. Margins there: temperature 0.00076 (a) vs 0.056 (d);
-# lift 0.036 (b) vs 0.126 (c); flight 0.49 (d) vs 0.078 (e); coordination 0.77 (e) vs 0.94 (d)
-# and 1.00 (c), the thinnest (x1.2). Re-check on standard-fidelity runs.
-SOLID_TEMPERATURE = 0.01  # agitation under 1 % of the drive's kinetic-energy scale: the bed moves as a block
-MICRO_LIFT = 0.05  # the bed's centre of mass moves less than 5 % of a diameter in the cup: no collective motion
-STRONG_FLIGHT = 0.3  # out of contact with the bottom for 30 % of the period: the bed bounces as a whole
-GAS_COORDINATION = 0.9  # fewer than one contact per particle at an instant: binary collisions, a granular gas
+# Thresholds, with the reason for each. Placed on the calibration runs (the paper's states a-e
+# on 2000-ball beds, bench/vibration_states_study.py) between the neighbouring states' values,
+# at about their geometric mean, before any validation run was measured; docs/vibration_states.md
+# gives the values and the runs that checked them.
+SOLID_LIFT = 0.2  # the bed's excursion in the cup under 0.2 A: it rides with the cup (a 0.014, b 2.4).
+# A loaded bed's own contact compression stays under (f / f_bed)² ≈ 0.03 A where the fidelity
+# keeps its contact resonance f_bed ≥ 5.86 f (coupling.case.auto_fidelity.RATIO)
+MICRO_FLIGHT = 0.05  # airborne under 1/20 of the period: Γ just over 1 (b 0.010, c 0.20)
+STRONG_LIFT = 0.5  # the centre of mass rises half a diameter in the cup: the bed bounces as a whole (e 0.24, d 0.95)
+GAS_COORDINATION = 0.85  # under ~one lasting contact per particle: most fly free between collisions (e 0.65, c 1.09)
 
 
 STATES = ("solid-like", "micro-vibration", "strong", "gas-like", "intermediate")  # what classify returns
 
 
 def classify(m: dict) -> str:
-    """Label a run from ``state_metrics``: solid-like, micro-vibration, strong, gas-like or intermediate."""
-    if m["temperature_ratio"] < SOLID_TEMPERATURE and m["flight_fraction"] == 0.0:
+    """Label a run from ``state_metrics``: solid-like, micro-vibration, strong, gas-like or intermediate.
+
+    In order: a bed that moves in the cup by less than SOLID_LIFT of the cup's amplitude is
+    solid-like; one that moves in it but is airborne under MICRO_FLIGHT of the time is
+    micro-vibration; a flying bed whose centre of mass rises STRONG_LIFT diameters in the cup
+    is strong; below that, a bed with fewer than GAS_COORDINATION lasting contacts per
+    particle is gas-like, and one that keeps its contacts is intermediate. Without frames
+    (enduring_coordination NaN) that last split reads intermediate."""
+    if not m["lift_over_amplitude"] >= SOLID_LIFT:
         return "solid-like"
-    if m["lift"] < MICRO_LIFT:
+    if m["flight_fraction"] < MICRO_FLIGHT:
         return "micro-vibration"
-    if m["flight_fraction"] > STRONG_FLIGHT:
+    if m["lift"] >= STRONG_LIFT:
         return "strong"
-    if m["coordination"] < GAS_COORDINATION:
+    if m.get("enduring_coordination", float("nan")) < GAS_COORDINATION:
         return "gas-like"
     return "intermediate"

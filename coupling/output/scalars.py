@@ -99,14 +99,27 @@ ENERGY = {
     "eq15_relative_to_ledger": Number("1", "(input_power_eq15 - input_power) / input_power: the impedance head "
                                            "against the exact per-step work"),
     "container_mass": Number("kg", "rigid-body container mass of the virtual impedance head"),
-    "state_flight_fraction": Number("1", "fraction of the record intervals in which the bed does not touch the "
-                                         "bottom (vibration-state metric)"),
-    "state_temperature_ratio": Number("1", "granular temperature over (A omega)^2 (vibration-state metric)"),
+    "state_flight_fraction": Number("1", "fraction of the window in which the walls carry under 10 % of the bed's "
+                                         "weight: its centre of mass falls freely (vibration-state measure)"),
+    "state_temperature_ratio": Number("1", "granular temperature over (A omega)^2 (vibration-state reference)"),
     "state_granular_temperature": Number("m2 s-2", "mean granular temperature of the window (vibration-state "
-                                                   "metric)"),
+                                                   "reference)"),
     "state_lift": Number("1", "peak-to-peak lift of the bed's centre of mass over the container, in particle "
-                              "diameters (vibration-state metric)"),
-    "state_coordination": Number("1", "mean particle-particle contacts per particle (vibration-state metric)"),
+                              "diameters (vibration-state measure)"),
+    "state_coordination": Number("1", "mean particle-particle contacts per particle at an instant "
+                                      "(vibration-state reference)"),
+    "state_lift_over_amplitude": Number("1", "peak-to-peak lift of the bed's centre of mass over the container, "
+                                             "over the drive amplitude A (vibration-state measure)"),
+    "state_shaking_strength": Number("1", "shaking strength S = (A omega)^2 / (g d)"),
+    "state_enduring_coordination": Number("1", "particle pairs per particle within 2 % of a diameter of touching "
+                                               "in two consecutive frames (vibration-state measure)"),
+    "state_geometric_coordination": Number("1", "particle pairs per particle within 2 % of a diameter of "
+                                                "touching, one frame (vibration-state reference)"),
+    "state_packing_half_period": Number("1", "particle-weighted mean packing fraction of the height bins at "
+                                             "phase 0.5 (vibration-state reference)"),
+    "state_ke_top_ratio": Number("1", "kinetic energy per particle of the top tenth of the bed over the bed's, "
+                                      "at phase 0.5 (vibration-state reference)"),
+    "state_period_multiple": Number("1", "response period in drive periods (vibration-state reference)"),
     "response_blocks": Number("1", "blocks of whole response periods the half-widths come from"),
     "response_block_periods": Number("1", "drive periods per block"),
 }

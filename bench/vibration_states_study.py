@@ -1,0 +1,118 @@
+"""Calibration and validation runs of the vibration-state classifier (coupling/analysis/states.py).
+
+2000-ball beds (cases/quickstart.toml's bed, DEM only) at points of the paper's Fig. 6 grid
+with drive overrides. Each run's folder goes to out/vibration_states_study/<tag>/ (not
+committed); its measures (coupling.analysis.states.state_metrics, recomputed from the folder's
+dem.nc and frames.nc) and its cost go to one small file per run,
+bench/results/vibration_states/<tag>.json (committed). Resumable: a run whose result file
+exists is skipped, and ``--remeasure`` recomputes the measures from the folders without
+running the DEM again. Usage:
+
+    nice -n 10 python bench/vibration_states_study.py [--only TAG,...] [--remeasure]
+
+bench/vibration_states.py reads the result files, applies the classifier and writes
+docs/vibration_states.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import sys
+import time
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import xarray as xr  # noqa: E402
+
+from coupling.case import load_case  # noqa: E402
+from coupling.pipeline import run_case  # noqa: E402
+from coupling.analysis.states import state_metrics  # noqa: E402
+
+RESULTS = ROOT / "bench" / "results" / "vibration_states"
+OUT = ROOT / "out" / "vibration_states_study"
+TRANSIENT, ANALYSIS = 6, 4
+
+# (tag, set, f Hz, Γ, fidelity, the paper's text for the point). The calibration set is the
+# paper's five named states a-e; the validation set is other Fig. 6 points whose row the
+# paper's text labels, and two calibration points again with contacts 3x / 10x softer.
+RUNS = [
+    ("a_50_0.8", "calibration", 50, 0.8, "auto", "solid-like"),
+    ("b_250_1.2", "calibration", 250, 1.2, "auto", "micro-vibration"),
+    ("c_150_6", "calibration", 150, 6.0, "auto", "intermediate"),
+    ("d_25_2.5", "calibration", 25, 2.5, "auto", "strong"),
+    ("e_100_6", "calibration", 100, 6.0, "auto", "gas-like"),
+    ("v_200_0.8", "validation", 200, 0.8, "auto", "solid-like"),
+    ("v_100_1.2", "validation", 100, 1.2, "auto", "micro-vibration"),
+    ("v_300_2.5", "validation", 300, 2.5, "auto", "intermediate"),
+    ("v_50_6", "validation", 50, 6.0, "auto", "strong or gas-like"),
+    ("v_250_6", "validation", 250, 6.0, "auto", "intermediate"),
+    ("v_50_1.2", "validation", 50, 1.2, "auto", "micro-vibration"),
+    ("c_150_6_fast", "validation", 150, 6.0, "fast", "intermediate"),
+    ("e_100_6_fast", "validation", 100, 6.0, "fast", "gas-like"),
+    ("v_100_0.8", "validation", 100, 0.8, "auto", "solid-like"),
+    ("v_50_2.5", "validation", 50, 2.5, "auto", "strong or gas-like"),
+]
+
+
+def case_for(f, gamma, fidelity, tag):
+    sets = ['case.physics=["dem"]', f'case.fidelity="{fidelity}"', f"drive.frequency={f}",
+            f"drive.gamma={gamma}", f"drive.transient_periods={TRANSIENT}", f"drive.analysis_periods={ANALYSIS}",
+            f'case.name="{tag}"']
+    return load_case(ROOT / "cases" / "quickstart.toml", sets)
+
+
+def measure(tag, case, folder):
+    dem = xr.open_dataset(folder / "dem.nc")
+    energy = xr.open_dataset(folder / "energy.nc")
+    frames = xr.open_dataset(folder / "frames.nc")
+    m = state_metrics(dem, energy, case, frames=frames)
+    man = json.loads((folder / "manifest.json").read_text())
+    return m, man
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--only", default="")
+    ap.add_argument("--remeasure", action="store_true")
+    args = ap.parse_args()
+    only = set(filter(None, args.only.split(",")))
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    for tag, role, f, gamma, fidelity, paper in RUNS:
+        if only and tag not in only:
+            continue
+        path = RESULTS / f"{tag}.json"
+        old = json.loads(path.read_text()) if path.exists() else None
+        if old is not None and not args.remeasure:
+            continue
+        case = case_for(f, gamma, fidelity, tag)
+        folder = OUT / tag
+        if old is None:
+            t0, c0 = time.perf_counter(), time.process_time()
+            run_case(case, OUT, progress=False)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        else:
+            if not (folder / "dem.nc").exists():
+                print(f"{tag}: no run folder, kept as it is", flush=True)
+                continue
+            wall, cpu = old["wall_s"], old["cpu_s"]
+        man = json.loads((folder / "manifest.json").read_text())
+        try:
+            m, man = measure(tag, case, folder)
+        except Exception as err:  # the DEM is the costly part: keep its cost, measure again later
+            print(f"{tag}: measures failed ({err!r}); --remeasure after the fix", flush=True)
+            m = None
+        row = {"tag": tag, "role": role, "frequency": f, "gamma": gamma, "fidelity": fidelity, "paper": paper,
+               "stiffness_scale": man["fidelity_knobs"]["stiffness_scale"],
+               "time_step": man["fidelity_knobs"].get("time_step"),
+               "particles": case.particles.count, "transient_periods": TRANSIENT, "analysis_periods": ANALYSIS,
+               "wall_s": wall, "cpu_s": cpu, "metrics": m, "date": time.strftime("%Y-%m-%d")}
+        path.write_text(json.dumps(row, indent=1, default=float) + "\n")
+        print(f"{tag}: cpu {cpu:.0f} s " + " ".join(f"{k}={v:.4g}" for k, v in m.items()
+                                                     if isinstance(v, (int, float))) if m else "", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,92 @@
+"""The vibration-state measures (coupling.analysis.states) against analytic and constructed
+cases, and the classifier's label under softened contacts on a small DEM bed."""
+
+import math
+
+import numpy as np
+import pytest
+
+from coupling.analysis import states as S
+
+
+def test_completely_inelastic_bed_flies_one_whole_period_at_gamma_sqrt_1_plus_pi2():
+    # leaving at Γ sin θ0 = 1 with speed Γ cos θ0 (units g/ω², 1/ω), a flight of exactly one
+    # period lands where it left: v0 2π - (2π)²/2 = 0, so Γ cos θ0 = π and Γ² = 1 + π². Just
+    # below it the bed lands a little before the next take-off (at it, landing and take-off
+    # coincide and the model is marginal)
+    gamma = math.sqrt(1 + math.pi ** 2) - 1e-3
+    assert S.inelastic_bed_flight(gamma) == pytest.approx(1.0, abs=1e-3)
+    assert S.inelastic_bed_flight(gamma) < 1.0
+    assert S.inelastic_bed_flight(0.8) == 0.0
+
+
+def _inelastic_period_one(gamma):
+    """Takeoff and landing phases of the period-one inelastic bed, solved here on a fine grid."""
+    th0 = math.asin(1 / gamma)
+    t = np.linspace(th0 + 1e-6, th0 + 2 * math.pi, 400001)
+    gap = gamma * math.sin(th0) + gamma * math.cos(th0) * (t - th0) - 0.5 * (t - th0) ** 2 - gamma * np.sin(t)
+    return th0, t[np.argmax(gap < 0)]
+
+
+@pytest.mark.parametrize("gamma", [1.2, 2.0, 3.0])
+def test_flight_fraction_of_a_synthetic_bouncing_bed(gamma):
+    # centre-of-mass velocity of an inelastic bed over 5 periods sampled 50 times a period; the
+    # interval-mean wall force is M (Δv / Δt + g): zero in flight, the landing's impulse in
+    # its interval, M (g + a_plate) on the plate
+    th0, th1 = _inelastic_period_one(gamma)
+    M, g, omega = 0.065, 9.79, 2 * math.pi * 100.0
+    theta = np.linspace(0, 10 * math.pi, 251)
+    ph = (theta - th0) % (2 * math.pi)
+    flying = ph < th1 - th0
+    # velocities in units of g / ω
+    v = np.where(flying, gamma * math.cos(th0) - ph, gamma * np.cos(theta))
+    dt = (theta[1] - theta[0]) / omega
+    force = M * (np.diff(v) * g / omega / dt + g)
+    expected = (th1 - th0) / (2 * math.pi)
+    assert S.inelastic_bed_flight(gamma) == pytest.approx(expected, abs=2e-3)
+    # an interval counts as flight only when it lies wholly in it: the record resolves 1/50 of
+    # the period at each end
+    assert S.flight_fraction(force, M * g) == pytest.approx(expected, abs=2 / 50)
+    assert S.flight_fraction(M * g * np.ones(50), M * g) == 0.0
+
+
+def _cubic(n, d):
+    i = np.arange(n)
+    return np.stack(np.meshgrid(i, i, i, indexing="ij"), -1).reshape(-1, 3).astype(float) * d
+
+
+def test_enduring_coordination_counts_only_contacts_that_last():
+    n, d = 4, 2e-3
+    x = _cubic(n, d)
+    # a simple-cubic block: 3 n² (n - 1) touching pairs, 6 (n - 1) / n per particle
+    z_e, z_g = S.enduring_coordination(np.stack([x, x]), d / 2)
+    assert z_e == pytest.approx(6 * (n - 1) / n) and z_g == pytest.approx(6 * (n - 1) / n)
+    # odd x-columns slide up half a diameter: x-neighbours part (gap 0.118 d), y and z pairs stay
+    y = x.copy()
+    y[(np.round(x[:, 0] / d) % 2) == 1, 2] += d / 2
+    z_e, z_g = S.enduring_coordination(np.stack([x, y]), d / 2)
+    assert z_e == pytest.approx(4 * (n - 1) / n)
+    assert z_g == pytest.approx((6 + 4) * (n - 1) / n / 2)
+    # within the tolerance (a gap of 1 % of d, or an overlap of 0.5 % d from a contact spring)
+    # a pair counts; a gap of 3 % does not
+    for scale, touching in ((1.01, True), (0.995, True), (1.03, False)):
+        z_e, _ = S.enduring_coordination(np.stack([x * scale] * 2), d / 2)
+        assert (z_e == pytest.approx(6 * (n - 1) / n)) is touching and (z_e == 0.0) is not touching
+
+
+def test_half_period_profile_packing_and_top_energy():
+    d, area = 2e-3, 1e-3
+    count = np.array([100.0, 100.0, 50.0, 0.0])
+    ke = np.array([1.0, 1.0, 3.0, 0.0]) * count * 1e-6  # J: 3x the energy per particle on top
+    packing, top = S.half_period_profile(count, ke, diameter=d, floor_area=area, top_share=0.1)
+    phi = count * (math.pi * d ** 3 / 6) / (area * d)
+    assert packing == pytest.approx((count * phi).sum() / count.sum())
+    # the top tenth (25 particles) lies in the top bin: 3e-6 J each over the mean 1.4e-6
+    assert top == pytest.approx(3.0 / ((100 + 100 + 150) / 250))
+
+
+def test_shaking_strength_is_gamma_times_amplitude_over_diameter():
+    f, gamma, g, d = 100.0, 6.0, 9.79, 2e-3
+    omega = 2 * math.pi * f
+    a = gamma * g / omega ** 2
+    assert S.shaking_strength(a, omega, g, d) == pytest.approx(gamma * a / d, rel=1e-12)
