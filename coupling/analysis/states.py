@@ -12,8 +12,9 @@ bed's ballistics or its geometry, not by how long a contact lasts or how far it 
   drive (a completely inelastic bed takes off when the container's acceleration falls below
   -g and lands on a ballistic arc: :func:`inelastic_bed_flight`), not by the impact's
   duration, which is short against a record interval at every fidelity (a few µs).
-- ``lift``: the peak-to-peak excursion of the centre of mass relative to the container bottom,
-  in diameters, and ``lift_over_amplitude`` the same over the container's amplitude A. For a
+- ``lift``: the peak-to-peak excursion of the centre of mass relative to the container bottom
+  in a drive period (the median over the window's periods: a bed still settling drifts), in
+  diameters, and ``lift_over_amplitude`` the same over the container's amplitude A. For a
   bouncing bed both are ballistic: lift / A depends on Γ alone, and lift / d = (lift / A) S / Γ
   falls as 1 / f² at fixed Γ; a bed riding with the cup moves in it only by its contacts'
   compression, a small fraction of A where the fidelity keeps the bed's contact resonance
@@ -153,6 +154,18 @@ def inelastic_bed_flight(gamma: float, periods: int = 60, settle: int = 20) -> f
     return flying / (end - start_count)
 
 
+def period_excursion(z, t, frequency: float) -> float:
+    """Median over whole drive periods of the peak-to-peak of ``z`` (m) sampled at times ``t``
+    (s): the bed's excursion each period, without the slow drift of a bed still settling."""
+    z, t = np.asarray(z, float), np.asarray(t, float)
+    if z.size < 2:
+        return float("nan")
+    k = np.floor((t - t[0]) * frequency * (1 + 1e-9)).astype(int) if frequency > 0 else np.zeros(z.size, int)
+    # a sample on a period boundary closes the period before it as well as opening the next
+    p2p = [np.ptp(np.concatenate([z[k == j], z[k == j + 1][:1]])) for j in range(k.max()) if np.any(k == j)]
+    return float(np.median(p2p)) if p2p else float(np.ptp(z))
+
+
 def state_metrics(dem, energy, case, frames=None) -> dict:
     """The measures of one run from dem.nc, energy.nc and (for the coordination of lasting
     contacts) frames.nc; without frames those two are NaN."""
@@ -167,7 +180,7 @@ def state_metrics(dem, energy, case, frames=None) -> dict:
     aw = d.amplitude * d.omega
     z_cm = dem.potential_energy.values / (bed_mass * g) if g > 0 else np.zeros(dem.sizes["time"])
     rel = z_cm - dem.container_z.values
-    lift = float((rel.max() - rel.min()) / diameter)
+    lift = float(period_excursion(rel, dem.time.values, d.frequency) / diameter)
     coord = float(2.0 * dem.contacts.sel(contact="particle_particle").mean() / n)
     if frames is not None and frames.sizes.get("frame", 0) >= 2:
         radius = frames.radius.values if "radius" in frames else diameter / 2

@@ -90,3 +90,42 @@ def test_shaking_strength_is_gamma_times_amplitude_over_diameter():
     omega = 2 * math.pi * f
     a = gamma * g / omega ** 2
     assert S.shaking_strength(a, omega, g, d) == pytest.approx(gamma * a / d, rel=1e-12)
+
+
+def _small_bed(gamma, scale, frequency=100.0):
+    return {"case": {"name": f"soft{scale}", "seed": 3, "physics": ["dem"], "fidelity": "fast"},
+            "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": 300},
+            "container": {"material": "pmma", "inner_diameter": 20.0e-3, "inner_height": 20.0e-3,
+                          "wall_thickness": 3.0e-3, "lid": True},
+            "drive": {"frequency": frequency, "gamma": gamma, "transient_periods": 3, "analysis_periods": 2},
+            "dem": {"settle_time": 0.05, "time_step_fraction": 0.5, "stiffness_scale": scale}}
+
+
+@pytest.mark.parametrize("gamma, label", [(0.8, "solid-like"), (3.0, "intermediate")])
+def test_label_unchanged_when_contacts_are_softened_to_the_auto_choice(tmp_path, gamma, label):
+    from coupling.case import resolve_case
+    from coupling.pipeline import run_case
+
+    auto = _small_bed(gamma, 1.0)
+    auto["case"]["fidelity"] = "auto"
+    del auto["dem"]["stiffness_scale"], auto["dem"]["time_step_fraction"]
+    soft = resolve_case(auto).dem.stiffness_scale
+    # what fidelity = "auto" allows this 3-layer bed at 100 Hz: the softest rung whose contact
+    # resonance stays >= 5.86 f
+    assert soft == 0.03
+    got = {}
+    for scale in (soft, 0.3):  # contacts 10x stiffer: the contact time 2.5x shorter
+        e = run_case(resolve_case(_small_bed(gamma, scale)), tmp_path / str(scale), progress=False).energy
+        got[scale] = str(e.vibration_state.values)
+    assert got == {soft: label, 0.3: label}
+
+
+def test_period_excursion_ignores_drift():
+    f, spp, periods = 50.0, 50, 6
+    t = np.arange(periods * spp + 1) / (spp * f)
+    z = 3e-6 * np.sin(2 * np.pi * f * t) - 2e-5 * t / t[-1]  # 6 µm a period, sinking 20 µm over the window
+    # each period: the sine's 6 µm (sampled 50 times a period: its crests fall 0.2 % short)
+    # plus at most one period's sinking
+    assert 0.997 * 6e-6 <= S.period_excursion(z, t, f) <= 6e-6 + 2e-5 / periods
+    assert S.period_excursion(3e-6 * np.sin(2 * np.pi * f * t), t, f) == pytest.approx(6e-6, rel=3e-3)
+    assert np.ptp(z) > 3 * S.period_excursion(z, t, f)
