@@ -1,101 +1,179 @@
-"""The paper's five vibration states a-e as full 17,048-particle DEM runs.
+"""docs/vibration_states.md: the state classifier's calibration and validation runs, labelled.
 
-Runs cases/state_*.toml (fidelity and periods can be lowered from the command line, as the
-defaults take hours per state here), measures what the classifier uses, labels each run and
-writes docs/vibration_states.md. Usage:
+Reads the per-run result files of bench/vibration_states_study.py
+(bench/results/vibration_states/<tag>.json: 2000-ball beds at points of the paper's Fig. 6
+grid) and round 1's labels (round1_labels.json), labels every run with
+coupling.analysis.states.classify and writes docs/vibration_states.md: which runs set the
+thresholds, which checked them, the confusion tables against the paper's text, every run's
+measures, and where the paper's own labels are doubtful. Runs no DEM. Usage:
 
-    python bench/vibration_states.py [--fidelity fast] [--transient 10] [--analysis 10] [--states a,b,c,d,e]
+    python bench/vibration_states.py
 """
 
 from __future__ import annotations
 
-import argparse
 import json
+import math
 from pathlib import Path
 import sys
-import time
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
 
-from coupling.case import load_case  # noqa: E402
-from coupling.pipeline import run_case  # noqa: E402
-from coupling.analysis.states import classify, state_metrics  # noqa: E402
+from _provenance import stamp  # noqa: E402
+from coupling.analysis import states as S  # noqa: E402
 
-CASES = {"a": "state_a_solid_like", "b": "state_b_micro_vibration", "c": "state_c_intermediate",
-         "d": "state_d_strong", "e": "state_e_gas_like"}
-PAPER = {"a": "solid-like", "b": "micro-vibration", "c": "intermediate", "d": "strong", "e": "gas-like"}
+RESULTS = ROOT / "bench" / "results" / "vibration_states"
+DOC = ROOT / "docs" / "vibration_states.md"
+ORDER = ("solid-like", "micro-vibration", "intermediate", "strong", "gas-like")
+
+
+def agrees(paper: str, label: str) -> bool:
+    """The paper's text for a point names one state, or "strong or gas-like" for the low-f rows."""
+    return label in paper.split(" or ")
+
+
+def confusion(rows, title):
+    texts = [t for t in ("solid-like", "micro-vibration", "intermediate", "strong", "gas-like",
+                         "strong or gas-like") if any(r["paper"] == t for r in rows)]
+    out = [f"**{title}** ({sum(agrees(r['paper'], r['label']) for r in rows)} of {len(rows)} agree with "
+           "the paper's text; rows: the paper's text, columns: graindamp)", "",
+           "| paper \\ graindamp | " + " | ".join(ORDER) + " |", "|---|" + "---:|" * len(ORDER)]
+    for t in texts:
+        cells = []
+        for lab in ORDER:
+            k = sum(1 for r in rows if r["paper"] == t and r["label"] == lab)
+            cells.append(f"**{k}**" if k and agrees(t, lab) else str(k))
+        out.append(f"| {t} | " + " | ".join(cells) + " |")
+    return out + [""]
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--fidelity", default="fast")
-    ap.add_argument("--transient", type=int, default=10)
-    ap.add_argument("--analysis", type=int, default=10)
-    ap.add_argument("--states", default="a,b,c,d,e")
-    ap.add_argument("--out", default=str(ROOT / "out" / "vibration_states"))
-    ap.add_argument("--threads", type=int, default=1)
-    args = ap.parse_args()
-    rows = []
-    metrics_path = Path(args.out) / "metrics.json"
-    done = json.loads(metrics_path.read_text()) if metrics_path.exists() else {}
-    for key in args.states.split(","):
-        name = CASES[key]
-        sets = [f'case.fidelity="{args.fidelity}"', f"drive.transient_periods={args.transient}",
-                f"drive.analysis_periods={args.analysis}", f"dem.threads={args.threads}"]
-        tag = f"{key}:{args.fidelity}:{args.transient}:{args.analysis}"
-        if tag not in done:
-            case = load_case(ROOT / "cases" / f"{name}.toml", sets)
-            t0 = time.perf_counter()
-            res = run_case(case, args.out, progress=False)
-            wall = time.perf_counter() - t0
-            m = state_metrics(res.dem, res.energy, case)
-            m.update(wall_time=wall, input_power=float(res.energy.input_power),
-                     input_power_eq15=float(res.energy.input_power_eq15),
-                     loss_factor=float(res.energy.loss_factor), closure=float(res.energy.closure_relative))
-            done[tag] = m
-            metrics_path.parent.mkdir(parents=True, exist_ok=True)
-            metrics_path.write_text(json.dumps(done, indent=2))
-        m = done[tag]
-        label = classify(m)
-        rows.append((key, PAPER[key], label, m))
-        print(f"{key}: paper {PAPER[key]:<16} graindamp {label:<16} " + " ".join(
-            f"{k}={v:.4g}" for k, v in m.items() if isinstance(v, float)), flush=True)
-    write_doc(rows, args)
-
-
-def write_doc(rows, args):
-    lines = ["# The paper's five vibration states", "",
-             f"Measured by `bench/vibration_states.py --fidelity {args.fidelity} --transient {args.transient} "
-             f"--analysis {args.analysis}`: 17,048 steel balls of 2 mm (557 g) in the paper's cup, "
-             f"{time.strftime('%Y-%m-%d')}. The classifier and its thresholds are documented in "
-             "`coupling/analysis/states.py`.", "",
-             "| state | drive | paper | graindamp | P_in (W) | P_in eq. 15 (W) | loss factor | T_g / (Aω)² | flight fraction | lift / d | coordination | closure | wall time (s) |",
-             "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for key, paper, label, m in rows:
-        lines.append(f"| {key} | {m['frequency']:g} Hz, Γ {m['gamma']:g} | {paper} | {label} | {m['input_power']:.4g} | "
-                     f"{m['input_power_eq15']:.4g} | {m['loss_factor']:.3g} | {m['temperature_ratio']:.3g} | "
-                     f"{m['flight_fraction']:.3f} | {m['lift']:.3g} | {m['coordination']:.2f} | "
-                     f"{m['closure']:.1e} | {m['wall_time']:.0f} |")
-    ok = all(p == g for _, p, g, _ in rows)
-    lines += ["", f"All labels match the paper: {'yes' if ok else 'no'}.", "",
-              "Reading the table:", "",
-              "- The classifier's thresholds were placed after these runs (see `coupling/analysis/states.py`), so "
-              "matching labels show the measured quantities separate the states, not yet that the "
-              "thresholds predict new points.",
-              "- `fast` softens contacts 100x. That lowers the bed's contact resonance to a few hundred Hz: "
-              "at 250 Hz (state b) the dynamic mass turns negative (loss factor -13), a softening artefact; "
-              "states b and c need the standard fidelity (about 25x the cost) before their power numbers "
-              "are trusted.",
-              "- closure = ledger residual / input work over the window; in the solid-like state the input "
-              "work is tiny (0.5 mW) and the integrator's quadrature error on the loaded contacts dominates.",
-              "- lift: peak-to-peak excursion of the bed's centre of mass relative to the bottom, in "
-              "diameters; coordination: particle-particle contacts per particle at an instant; flight "
-              "fraction: record intervals in which the bottom received no impulse.", ""]
-    out = ROOT / "docs" / "vibration_states.md"
-    out.parent.mkdir(exist_ok=True)
-    out.write_text("\n".join(lines))
-    print(f"wrote {out}")
+    runs = []
+    for p in sorted(RESULTS.glob("*.json")):
+        r = json.loads(p.read_text())
+        if "tag" in r and r.get("metrics"):
+            r["label"] = S.classify(r["metrics"])
+            runs.append(r)
+    r1 = json.loads((RESULTS / "round1_labels.json").read_text())
+    by = lambda role: [r for r in runs if r["role"] == role]
+    cal1 = by("calibration")
+    val1 = by("validation")
+    cal2 = cal1 + val1
+    val2 = by("validation 2")
+    r1rows = lambda rows: [{"paper": r["paper"], "label": r1["labels"][r["tag"]]["label"]} for r in rows]
+    cpu = sum(r["cpu_s"] for r in runs)
+    rng = lambda vals, fmt: f"{fmt.format(min(vals))}-{fmt.format(max(vals))}"
+    flying = [r["metrics"] for r in runs if r["label"] != "solid-like"]
+    resting = [r["metrics"] for r in runs if r["label"] == "solid-like"]
+    lift_a = rng([m["lift_over_amplitude"] for m in flying], "{:.2g}")
+    z_inst = rng([m["coordination"] for m in flying], "{:.2g}")
+    z_last = rng([m["enduring_coordination"] for m in flying], "{:.2g}")
+    z_rest = rng([m["enduring_coordination"] for m in resting], "{:.2g}")
+    g12 = {r["frequency"]: r["metrics"]["flight_fraction"] for r in cal2 if r["gamma"] == 1.2}
+    g12_ze = rng([r["metrics"]["enduring_coordination"] for r in cal2 if r["gamma"] == 1.2], "{:.2g}")
+    s_paper = rng([r["metrics"]["shaking_strength"] for r in cal1], "{:.2g}")
+    L = ["# Vibration states: a classifier calibrated on some runs and checked on others", "",
+         stamp("bench/vibration_states.py", exclude=("docs/vibration_states.md",)) +
+         f" From the result files of `bench/vibration_states_study.py` ({len(runs)} DEM runs, "
+         f"{cpu / 60:.1f} CPU-minutes in all): 2000 steel balls of 2 mm (cases/quickstart.toml's bed, "
+         f"about two layers) in the paper's Φ72 mm cup, DEM only, fidelity \"auto\" unless the run's "
+         "stiffness is given, 6 transient + 4 analysis periods. The classifier and the reason for "
+         "each threshold: `coupling/analysis/states.py`; its measures: docs/physics.md §8.", "",
+         "## The measures", "",
+         "Each is set by the bed's ballistics or geometry, not by how long a contact lasts:", "",
+         f"- `lift / A`: the centre of mass's excursion in the cup each period over the cup's "
+         "amplitude. A bed riding with the cup moves in it only by its contacts' compression "
+         "(≈ (f / f_bed)² A, under 0.03 A where the fidelity keeps the contact resonance "
+         "f_bed ≥ 5.86 f); a bed that leaves the floor moves by about 2 A: its centre of mass "
+         f"stays nearly still in the lab while the cup swings under it ({lift_a} A in the runs "
+         "not labelled solid-like below).",
+         "- `lift / d`: the same in diameters, ≈ 2 A / d = 2 S / Γ for a flying bed: it falls as "
+         "1 / f² at fixed Γ. Half a diameter each period: the bed bounces as a whole.",
+         "- `Z_e`: particle pairs per particle within 2 % of a diameter of touching in two "
+         "consecutive frames (T / 50 apart, one period, frames.nc): contacts that last. Overlaps "
+         "are under 0.01 d at every allowed stiffness; a binary collision lasts µs.",
+         "- `flight`: fraction of the window in which the walls carry under 10 % of the bed's "
+         "weight (centre of mass in free fall), from the record-interval mean wall force. Shown "
+         "beside `inelastic` = the flight fraction of a completely inelastic ball at that Γ "
+         "(`states.inelastic_bed_flight`): a two-layer bed flies far less than the rigid-body model.",
+         "- `S` = (A ω)² / (g d), the Fig. 2 profile at 0.5 T (`pack`: particle-weighted packing "
+         "fraction of the height bins; `KE top`: energy per particle of the top tenth of the bed "
+         "over the bed's) and the response period multiple (`×T`) are reported, not used.",
+         "- Not used because they depend on the stiffness: contacts per particle at an instant "
+         f"(`Z`, {z_inst} where the bed moves in the cup, against {z_last} lasting pairs: a softer contact is caught "
+         "in progress more often) and T_g / (A ω)² (counts contact vibration speeds).", "",
+         "## Which runs set the thresholds and which checked them", "",
+         "Round 1. Thresholds placed on the paper's five states a-e (calibration), then checked on "
+         f"ten runs measured before they were fixed in code but looked at only after: {', '.join(r['tag'] for r in val1)}. "
+         "Round 1 split micro-vibration from intermediate by flight fraction (< 0.05).", ""]
+    L += confusion(r1rows(cal1), "Round 1, calibration (a-e)")
+    L += confusion(r1rows(val1), "Round 1, validation")
+    L += ["Round 1 missed 3 of 10: at Γ 1.2 the bed's flight grows as f falls ("
+          + ", ".join(f"{v:.2f} at {k:g} Hz" for k, v in sorted(g12.items(), reverse=True))
+          + f") while its contacts last (Z_e {g12_ze}), and at 300 Hz, "
+          "Γ 2.5 the bed never leaves the floor. Round 2 splits micro-vibration from intermediate "
+          "by Z_e instead; its thresholds were placed on round 1's fifteen runs (calibration) "
+          "and checked on "
+          f"{len(val2)} runs started after they were fixed in the code (validation): "
+          f"{', '.join(r['tag'] for r in val2)}; two of these repeat points with contacts stiffer "
+          "than fidelity \"auto\" chooses (`w_50_1.2_stiff`: 10x, `w_250_1.2_standard`: real stiffness), "
+          "as c and e were repeated 3x and 10x softer in round 1.", ""]
+    L += confusion(cal2, "Round 2 (the classifier in the code), calibration")
+    if val2:
+        L += confusion(val2, "Round 2, validation")
+    else:
+        L += ["Round 2's validation runs have not been made yet.", ""]
+    L += ["## Every run", "",
+          "| run | role | f (Hz) | Γ | S | stiffness | paper's text | graindamp (round 1) | graindamp | lift / A | lift / d | Z_e | flight | inelastic | pack | KE top | ×T | Z | CPU (s) |",
+          "|---|---|---:|---:|---:|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in sorted(runs, key=lambda r: (r["role"], r["gamma"], r["frequency"], r["tag"])):
+        m = r["metrics"]
+        lab1 = r1["labels"].get(r["tag"], {}).get("label", "—")
+        mark = lambda lab: lab if lab == "—" or agrees(r["paper"], lab) else f"**{lab}**"
+        L.append(f"| {r['tag']} | {r['role']} | {r['frequency']:g} | {r['gamma']:g} | {m['shaking_strength']:.3g} | "
+                 f"{r['stiffness_scale']:g} | {r['paper']} | {mark(lab1)} | {mark(r['label'])} | "
+                 f"{m['lift_over_amplitude']:.3g} | {m['lift']:.3g} | {m['enduring_coordination']:.2f} | "
+                 f"{m['flight_fraction']:.3f} | {S.inelastic_bed_flight(r['gamma']):.2f} | "
+                 f"{m['packing_half_period']:.3f} | {m['ke_top_ratio']:.2f} | {m['period_multiple']} | "
+                 f"{m['coordination']:.2f} | {r['cpu_s']:.0f} |")
+    L += ["", "Bold: a label the paper's text for that point contradicts. The paper's text per point: "
+          "its states a-e by name; Γ 0.8 \"solid-like\" at every f; Γ 1.2 \"generally in the "
+          "micro-vibration state\"; Γ 2.5 and 6 \"at a lower frequency ... strong vibrational state "
+          "or a gas-like state, the frequency increases, and the intermediate vibrational state "
+          "gradually appears\", read here as strong or gas-like at 20-50 Hz and intermediate from "
+          "150 Hz (100 Hz, between, is left out except the paper's own state e).", "",
+          "## Where the paper's labels are doubtful", "",
+          "- The published phase diagrams of vertically shaken beds (Eshuis et al., Phys. Rev. Lett. "
+          "95, 258001, 2005; Eshuis et al., Phys. Fluids 19, 123301, 2007) order the states in the "
+          "(Γ, S) plane, not by Γ alone: above Γ = 1 a bed first moves as a *bouncing bed*, a "
+          "dense block that leaves and hits the floor once per period (period-doubled at higher Γ), "
+          "and the fluidised states (Leidenfrost, convection, granular gas) appear only at larger "
+          f"S, the more so the more layers the bed has. The paper's states a-e sit at S = {s_paper} "
+          "(the S column): a particle leaving the floor at the cup's peak speed rises S d / 2, "
+          "under a diameter at every one of them. For the paper's 17-layer bed, its \"strong\" "
+          "state d (S 1.24) is a bouncing bed, and its \"gas-like\" e (Γ 6, S 0.45) and "
+          "\"intermediate\" c (Γ 6, S 0.20) lie, by those diagrams, in the bouncing-bed region too: "
+          "their difference is one of S at equal Γ, which the paper's Γ-wise text does not name.",
+          "- \"Intermediate as f rises\" at Γ 2.5 and 6: at 300 Hz, Γ 2.5 (S 0.009) the two-layer bed "
+          "never leaves the floor and keeps its contacts, like state b (S 0.003); graindamp calls it "
+          "micro-vibration. At fixed Γ the high-f end of the rows has the smallest S of the grid.",
+          "- The paper's \"solid-like at every f for Γ 0.8\" agrees with physics for a rigid bed "
+          "(Γ < 1: it cannot leave the floor); a real bed has its own contact resonance, and "
+          "the fast preset's softened contacts bring it near the drive: docs/fig6.md's fast map "
+          "calls Γ 0.8 micro-vibration from 100 Hz with the previous classifier.", "",
+          "## What this does not show", "",
+          "- The runs are two-layer beds of 2000 balls; the paper's bed has about 17 layers. Z_e's "
+          f"scale ({z_rest} lasting pairs per particle in the solid-like runs here) depends on the depth, so the "
+          "Z_e thresholds are this bed's. The 17-layer runs in bench/results/energy_distribution/ "
+          "do not hold frames or the new measures (their folders are gone), so they could not "
+          "check them.",
+          "- Windows are 4 periods after 6 transient periods: enough for the measures (each period "
+          "gives one excursion and 50 frames give 49 frame pairs), not for the power's "
+          "confidence interval.", ""]
+    DOC.write_text("\n".join(L))
+    print(f"wrote {DOC}")
 
 
 if __name__ == "__main__":

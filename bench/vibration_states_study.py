@@ -37,7 +37,10 @@ TRANSIENT, ANALYSIS = 6, 4
 
 # (tag, set, f Hz, Γ, fidelity, the paper's text for the point). The calibration set is the
 # paper's five named states a-e; the validation set is other Fig. 6 points whose row the
-# paper's text labels, and two calibration points again with contacts 3x / 10x softer.
+# paper's text labels, and two calibration points again with contacts 3x / 10x softer;
+# "validation 2" checks the thresholds revised on the first fifteen (two of them with contacts
+# 10x and 3.3x stiffer than fidelity "auto" chooses). A number for the fidelity: the fast
+# preset's time step fraction at that stiffness_scale.
 RUNS = [
     ("a_50_0.8", "calibration", 50, 0.8, "auto", "solid-like"),
     ("b_250_1.2", "calibration", 250, 1.2, "auto", "micro-vibration"),
@@ -54,11 +57,28 @@ RUNS = [
     ("e_100_6_fast", "validation", 100, 6.0, "fast", "gas-like"),
     ("v_100_0.8", "validation", 100, 0.8, "auto", "solid-like"),
     ("v_50_2.5", "validation", 50, 2.5, "auto", "strong or gas-like"),
+    # round 2's check: run after its thresholds were fixed on the fifteen above
+    ("w_20_0.8", "validation 2", 20, 0.8, "auto", "solid-like"),
+    ("w_150_0.8", "validation 2", 150, 0.8, "auto", "solid-like"),
+    ("w_300_0.8", "validation 2", 300, 0.8, "auto", "solid-like"),
+    ("w_20_1.2", "validation 2", 20, 1.2, "auto", "micro-vibration"),
+    ("w_150_1.2", "validation 2", 150, 1.2, "auto", "micro-vibration"),
+    ("w_300_1.2", "validation 2", 300, 1.2, "auto", "micro-vibration"),
+    ("w_20_2.5", "validation 2", 20, 2.5, "auto", "strong or gas-like"),
+    ("w_150_2.5", "validation 2", 150, 2.5, "auto", "intermediate"),
+    ("w_200_2.5", "validation 2", 200, 2.5, "auto", "intermediate"),
+    ("w_20_6", "validation 2", 20, 6.0, "auto", "strong or gas-like"),
+    ("w_200_6", "validation 2", 200, 6.0, "auto", "intermediate"),
+    ("w_300_6", "validation 2", 300, 6.0, "auto", "intermediate"),
+    ("w_50_1.2_stiff", "validation 2", 50, 1.2, 0.1, "micro-vibration"),
+    ("w_250_1.2_standard", "validation 2", 250, 1.2, "standard", "micro-vibration"),
 ]
 
 
 def case_for(f, gamma, fidelity, tag):
-    sets = ['case.physics=["dem"]', f'case.fidelity="{fidelity}"', f"drive.frequency={f}",
+    knob = [f'case.fidelity="{fidelity}"'] if isinstance(fidelity, str) else \
+        ['case.fidelity="fast"', f"dem.stiffness_scale={fidelity}"]
+    sets = ['case.physics=["dem"]', *knob, f"drive.frequency={f}",
             f"drive.gamma={gamma}", f"drive.transient_periods={TRANSIENT}", f"drive.analysis_periods={ANALYSIS}",
             f'case.name="{tag}"']
     return load_case(ROOT / "cases" / "quickstart.toml", sets)

@@ -39,9 +39,9 @@ bed's ballistics or its geometry, not by how long a contact lasts or how far it 
 - ``temperature_ratio``: T_g / (A ω)², T_g = <|v - <v>|²>/3 (stiffness-dependent: it
   counts the contact-vibration speeds of a loaded bed; kept for reference).
 
-``classify`` uses lift_over_amplitude, flight_fraction, lift and enduring_coordination; the
-thresholds, the runs that set them and the runs that checked them are below and in
-docs/vibration_states.md.
+``classify`` uses lift_over_amplitude, lift and enduring_coordination; flight_fraction, S, the
+Fig. 2 profile and the period multiple are reported beside them. The thresholds, the runs
+that set them and the runs that checked them are below and in docs/vibration_states.md.
 """
 
 from __future__ import annotations
@@ -205,16 +205,23 @@ def state_metrics(dem, energy, case, frames=None) -> dict:
             "coordination": coord}
 
 
-# Thresholds, with the reason for each. Placed on the calibration runs (the paper's states a-e
-# on 2000-ball beds, bench/vibration_states_study.py) between the neighbouring states' values,
-# at about their geometric mean, before any validation run was measured; docs/vibration_states.md
-# gives the values and the runs that checked them.
-SOLID_LIFT = 0.2  # the bed's excursion in the cup under 0.2 A: it rides with the cup (a 0.014, b 2.4).
-# A loaded bed's own contact compression stays under (f / f_bed)² ≈ 0.03 A where the fidelity
-# keeps its contact resonance f_bed ≥ 5.86 f (coupling.case.auto_fidelity.RATIO)
-MICRO_FLIGHT = 0.05  # airborne under 1/20 of the period: Γ just over 1 (b 0.010, c 0.20)
-STRONG_LIFT = 0.5  # the centre of mass rises half a diameter in the cup: the bed bounces as a whole (e 0.24, d 0.95)
-GAS_COORDINATION = 0.85  # under ~one lasting contact per particle: most fly free between collisions (e 0.65, c 1.09)
+# Thresholds, with the reason for each. Round 2 (docs/vibration_states.md): placed between the
+# neighbouring states' values on the 15 runs of round 1 (the paper's states a-e and ten Fig. 6
+# points on 2000-ball beds, bench/vibration_states_study.py), then checked on runs measured
+# after they were fixed. Round 1 split micro-vibration from intermediate by flight fraction
+# (under 0.05) and labelled 3 of its 10 check runs against the paper's text; the bed's flight
+# at Γ 1.2 grows as f falls (0.01 at 250 Hz, 0.10 at 100 Hz, 0.26 at 50 Hz) while its contacts
+# last (2.1-3.3 per particle), so round 2 splits them by the lasting contacts.
+SOLID_LIFT = 0.2  # the bed's excursion in the cup under 0.2 A: it rides with the cup (0.064 at most
+# where the paper says solid-like, 0.94 at least elsewhere). A loaded bed's own contact
+# compression stays under (f / f_bed)² ≈ 0.03 A where the fidelity keeps its contact
+# resonance f_bed ≥ 5.86 f (coupling.case.auto_fidelity.RATIO)
+STRONG_LIFT = 0.5  # the centre of mass rises half a diameter in the cup each period: the bed
+# bounces as a whole (0.24 at most below, 0.60 at least above)
+MICRO_COORDINATION = 1.7  # ≥ 1.7 lasting contacts per particle: the particles vibrate in place
+# (2.07 at least where the paper says micro-vibration, 1.43 at most where it says intermediate)
+GAS_COORDINATION = 0.85  # under ~one lasting contact per particle: most fly free between
+# collisions (0.67 at most where gas-like, 1.09 at least where intermediate)
 
 
 STATES = ("solid-like", "micro-vibration", "strong", "gas-like", "intermediate")  # what classify returns
@@ -224,17 +231,17 @@ def classify(m: dict) -> str:
     """Label a run from ``state_metrics``: solid-like, micro-vibration, strong, gas-like or intermediate.
 
     In order: a bed that moves in the cup by less than SOLID_LIFT of the cup's amplitude is
-    solid-like; one that moves in it but is airborne under MICRO_FLIGHT of the time is
-    micro-vibration; a flying bed whose centre of mass rises STRONG_LIFT diameters in the cup
-    is strong; below that, a bed with fewer than GAS_COORDINATION lasting contacts per
-    particle is gas-like, and one that keeps its contacts is intermediate. Without frames
-    (enduring_coordination NaN) that last split reads intermediate."""
+    solid-like; one whose centre of mass rises STRONG_LIFT diameters in the cup each period is
+    strong; otherwise by its lasting contacts per particle: at least MICRO_COORDINATION
+    micro-vibration, under GAS_COORDINATION gas-like, between them intermediate. Without
+    frames (enduring_coordination NaN) that last split reads intermediate."""
     if not m["lift_over_amplitude"] >= SOLID_LIFT:
         return "solid-like"
-    if m["flight_fraction"] < MICRO_FLIGHT:
-        return "micro-vibration"
     if m["lift"] >= STRONG_LIFT:
         return "strong"
-    if m.get("enduring_coordination", float("nan")) < GAS_COORDINATION:
+    z_e = m.get("enduring_coordination", float("nan"))
+    if z_e >= MICRO_COORDINATION:
+        return "micro-vibration"
+    if z_e < GAS_COORDINATION:
         return "gas-like"
     return "intermediate"

@@ -101,7 +101,7 @@ def _small_bed(gamma, scale, frequency=100.0):
             "dem": {"settle_time": 0.05, "time_step_fraction": 0.5, "stiffness_scale": scale}}
 
 
-@pytest.mark.parametrize("gamma, label", [(0.8, "solid-like"), (3.0, "intermediate")])
+@pytest.mark.parametrize("gamma, label", [(0.8, "solid-like"), (3.0, "micro-vibration")])
 def test_label_unchanged_when_contacts_are_softened_to_the_auto_choice(tmp_path, gamma, label):
     from coupling.case import resolve_case
     from coupling.pipeline import run_case
