@@ -78,7 +78,7 @@ def main():
          stamp("bench/vibration_states.py", exclude=("docs/vibration_states.md",)) +
          f" From the result files of `bench/vibration_states_study.py` ({len(runs)} DEM runs, "
          f"{cpu / 60:.1f} CPU-minutes in all): 2000 steel balls of 2 mm (cases/quickstart.toml's bed, "
-         f"about two layers) in the paper's Φ72 mm cup, DEM only, fidelity \"auto\" unless the run's "
+         f"about two layers; the depth check: the paper's 17,048) in the paper's Φ72 mm cup, DEM only, fidelity \"auto\" unless the run's "
          "stiffness is given, 6 transient + 4 analysis periods. The classifier and the reason for "
          "each threshold: `coupling/analysis/states.py`; its measures: docs/physics.md §8.", "",
          "## The measures", "",
@@ -125,14 +125,22 @@ def main():
         L += confusion(val2, "Round 2, validation")
     else:
         L += ["Round 2's validation runs have not been made yet.", ""]
+    deep = by("depth check")
+    if deep:
+        L += ["Depth check (not a validation: these thresholds are a two-layer bed's): the paper's "
+              "17,048-ball bed, about 17 layers, at states c and e, fidelity fast (softer than "
+              "\"auto\" allows this bed; auto wants real or 0.3x stiffness, hours here): "
+              + "; ".join(f"{r['tag']}: paper {r['paper']}, graindamp {r['label']} (lift / A "
+                          f"{r['metrics']['lift_over_amplitude']:.2g}, lift {r['metrics']['lift']:.2g} d, "
+                          f"Z_e {r['metrics']['enduring_coordination']:.2f})" for r in deep) + ".", ""]
     L += ["## Every run", "",
-          "| run | role | f (Hz) | Γ | S | stiffness | paper's text | graindamp (round 1) | graindamp | lift / A | lift / d | Z_e | flight | inelastic | pack | KE top | ×T | Z | CPU (s) |",
-          "|---|---|---:|---:|---:|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+          "| run | role | balls | f (Hz) | Γ | S | stiffness | paper's text | graindamp (round 1) | graindamp | lift / A | lift / d | Z_e | flight | inelastic | pack | KE top | ×T | Z | CPU (s) |",
+          "|---|---|---:|---:|---:|---:|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in sorted(runs, key=lambda r: (r["role"], r["gamma"], r["frequency"], r["tag"])):
         m = r["metrics"]
         lab1 = r1["labels"].get(r["tag"], {}).get("label", "—")
         mark = lambda lab: lab if lab == "—" or agrees(r["paper"], lab) else f"**{lab}**"
-        L.append(f"| {r['tag']} | {r['role']} | {r['frequency']:g} | {r['gamma']:g} | {m['shaking_strength']:.3g} | "
+        L.append(f"| {r['tag']} | {r['role']} | {r['particles']} | {r['frequency']:g} | {r['gamma']:g} | {m['shaking_strength']:.3g} | "
                  f"{r['stiffness_scale']:g} | {r['paper']} | {mark(lab1)} | {mark(r['label'])} | "
                  f"{m['lift_over_amplitude']:.3g} | {m['lift']:.3g} | {m['enduring_coordination']:.2f} | "
                  f"{m['flight_fraction']:.3f} | {S.inelastic_bed_flight(r['gamma']):.2f} | "

@@ -1,7 +1,7 @@
 """Calibration and validation runs of the vibration-state classifier (coupling/analysis/states.py).
 
 2000-ball beds (cases/quickstart.toml's bed, DEM only) at points of the paper's Fig. 6 grid
-with drive overrides. Each run's folder goes to out/vibration_states_study/<tag>/ (not
+with drive overrides, and the paper's 17,048-ball bed (cases/state_*.toml) at two of them. Each run's folder goes to out/vibration_states_study/<tag>/ (not
 committed); its measures (coupling.analysis.states.state_metrics, recomputed from the folder's
 dem.nc and frames.nc) and its cost go to one small file per run,
 bench/results/vibration_states/<tag>.json (committed). Resumable: a run whose result file
@@ -72,16 +72,20 @@ RUNS = [
     ("w_300_6", "validation 2", 300, 6.0, "auto", "intermediate"),
     ("w_50_1.2_stiff", "validation 2", 50, 1.2, 0.1, "micro-vibration"),
     ("w_250_1.2_standard", "validation 2", 250, 1.2, "standard", "micro-vibration"),
+    # the paper's 17,048-ball bed (about 17 layers) at c and e: whether the thresholds carry to
+    # depth. At the fast preset, softer than "auto" allows this bed (which wants 0.3-1: hours here)
+    ("c17k_150_6_fast", "depth check", 150, 6.0, "fast", "intermediate", "state_c_intermediate"),
+    ("e17k_100_6_fast", "depth check", 100, 6.0, "fast", "gas-like", "state_e_gas_like"),
 ]
 
 
-def case_for(f, gamma, fidelity, tag):
+def case_for(f, gamma, fidelity, tag, base="quickstart"):
     knob = [f'case.fidelity="{fidelity}"'] if isinstance(fidelity, str) else \
         ['case.fidelity="fast"', f"dem.stiffness_scale={fidelity}"]
     sets = ['case.physics=["dem"]', *knob, f"drive.frequency={f}",
             f"drive.gamma={gamma}", f"drive.transient_periods={TRANSIENT}", f"drive.analysis_periods={ANALYSIS}",
             f'case.name="{tag}"']
-    return load_case(ROOT / "cases" / "quickstart.toml", sets)
+    return load_case(ROOT / "cases" / f"{base}.toml", sets)
 
 
 def measure(tag, case, folder):
@@ -100,14 +104,14 @@ def main():
     args = ap.parse_args()
     only = set(filter(None, args.only.split(",")))
     RESULTS.mkdir(parents=True, exist_ok=True)
-    for tag, role, f, gamma, fidelity, paper in RUNS:
+    for tag, role, f, gamma, fidelity, paper, *base in RUNS:
         if only and tag not in only:
             continue
         path = RESULTS / f"{tag}.json"
         old = json.loads(path.read_text()) if path.exists() else None
         if old is not None and not args.remeasure:
             continue
-        case = case_for(f, gamma, fidelity, tag)
+        case = case_for(f, gamma, fidelity, tag, *base)
         folder = OUT / tag
         if old is None:
             t0, c0 = time.perf_counter(), time.process_time()
