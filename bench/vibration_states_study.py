@@ -72,6 +72,14 @@ RUNS = [
     ("w_300_6", "validation 2", 300, 6.0, "auto", "intermediate"),
     ("w_50_1.2_stiff", "validation 2", 50, 1.2, 0.1, "micro-vibration"),
     ("w_250_1.2_standard", "validation 2", 250, 1.2, "standard", "micro-vibration"),
+    # round 3's check: run after its thresholds were fixed on the twenty-nine above; the
+    # paper's text for rows Γ 0.8 and 1.2 covers every frequency; x_20_1.2_stiff: 10x stiffer than "auto"
+    ("x_30_1.2", "validation 3", 30, 1.2, "auto", "micro-vibration"),
+    ("x_40_1.2", "validation 3", 40, 1.2, "auto", "micro-vibration"),
+    ("x_75_1.2", "validation 3", 75, 1.2, "auto", "micro-vibration"),
+    ("x_30_0.8", "validation 3", 30, 0.8, "auto", "solid-like"),
+    ("x_250_2.5", "validation 3", 250, 2.5, "auto", "intermediate"),
+    ("x_20_1.2_stiff", "validation 3", 20, 1.2, 0.1, "micro-vibration"),
     # the paper's 17,048-ball bed (about 17 layers) at c and e: whether the thresholds carry to
     # depth. At the fast preset, softer than "auto" allows this bed (which wants 0.3-1: hours here)
     ("c17k_150_6_fast", "depth check", 150, 6.0, "fast", "intermediate", "state_c_intermediate"),

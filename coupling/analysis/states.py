@@ -39,7 +39,7 @@ bed's ballistics or its geometry, not by how long a contact lasts or how far it 
 - ``temperature_ratio``: T_g / (A ω)², T_g = <|v - <v>|²>/3 (stiffness-dependent: it
   counts the contact-vibration speeds of a loaded bed; kept for reference).
 
-``classify`` uses lift_over_amplitude, lift and enduring_coordination; flight_fraction, S, the
+``classify`` uses lift_over_amplitude, flight_fraction, lift and enduring_coordination; S, the
 Fig. 2 profile and the period multiple are reported beside them. The thresholds, the runs
 that set them and the runs that checked them are below and in docs/vibration_states.md.
 """
@@ -205,13 +205,17 @@ def state_metrics(dem, energy, case, frames=None) -> dict:
             "coordination": coord}
 
 
-# Thresholds, with the reason for each. Round 2 (docs/vibration_states.md): placed between the
-# neighbouring states' values on the 15 runs of round 1 (the paper's states a-e and ten Fig. 6
-# points on 2000-ball beds, bench/vibration_states_study.py), then checked on runs measured
-# after they were fixed. Round 1 split micro-vibration from intermediate by flight fraction
-# (under 0.05) and labelled 3 of its 10 check runs against the paper's text; the bed's flight
-# at Γ 1.2 grows as f falls (0.01 at 250 Hz, 0.10 at 100 Hz, 0.26 at 50 Hz) while its contacts
-# last (2.1-3.3 per particle), so round 2 splits them by the lasting contacts.
+# Thresholds, with the reason for each (docs/vibration_states.md gives the runs that set each
+# round's thresholds and the runs, measured after they were fixed, that checked them).
+# Round 1 placed them on the paper's states a-e (2000-ball beds, bench/vibration_states_study.py)
+# and split micro-vibration from intermediate by flight fraction (under 0.05): it labelled 3 of
+# its 10 check runs against the paper's text, as the bed's flight at Γ 1.2 grows as f falls
+# while its contacts last. Round 2 (thresholds placed on round 1's fifteen runs) split them by
+# the lasting contacts; of its check runs, 20 Hz Γ 1.2 flew 38 % of the time (as the inelastic
+# ball does at that Γ) yet moved in the cup by only 0.14 A, and read solid-like. Round 3 (on
+# rounds 1 and 2's runs) also asks a solid-like bed never to leave the floor.
+SOLID_FLIGHT = 0.02  # under one record interval in 50 in free fall: it never leaves the floor
+# (0 in every run the paper calls solid-like; 0.385 at 20 Hz, Γ 1.2)
 SOLID_LIFT = 0.2  # the bed's excursion in the cup under 0.2 A: it rides with the cup (0.064 at most
 # where the paper says solid-like, 0.94 at least elsewhere). A loaded bed's own contact
 # compression stays under (f / f_bed)² ≈ 0.03 A where the fidelity keeps its contact
@@ -230,12 +234,12 @@ STATES = ("solid-like", "micro-vibration", "strong", "gas-like", "intermediate")
 def classify(m: dict) -> str:
     """Label a run from ``state_metrics``: solid-like, micro-vibration, strong, gas-like or intermediate.
 
-    In order: a bed that moves in the cup by less than SOLID_LIFT of the cup's amplitude is
-    solid-like; one whose centre of mass rises STRONG_LIFT diameters in the cup each period is
+    In order: a bed that moves in the cup by less than SOLID_LIFT of the cup's amplitude and
+    never leaves its floor (flight fraction under SOLID_FLIGHT) is solid-like; one whose centre of mass rises STRONG_LIFT diameters in the cup each period is
     strong; otherwise by its lasting contacts per particle: at least MICRO_COORDINATION
     micro-vibration, under GAS_COORDINATION gas-like, between them intermediate. Without
     frames (enduring_coordination NaN) that last split reads intermediate."""
-    if not m["lift_over_amplitude"] >= SOLID_LIFT:
+    if not m["lift_over_amplitude"] >= SOLID_LIFT and not m["flight_fraction"] >= SOLID_FLIGHT:
         return "solid-like"
     if m["lift"] >= STRONG_LIFT:
         return "strong"
