@@ -62,7 +62,12 @@ def main():
     val1 = by("validation")
     cal2 = cal1 + val1
     val2 = by("validation 2")
+    cal3 = cal2 + val2
+    val3 = by("validation 3")
+    r2 = json.loads((RESULTS / "round2_labels.json").read_text())
     r1rows = lambda rows: [{"paper": r["paper"], "label": r1["labels"][r["tag"]]["label"]} for r in rows]
+    r2rows = lambda rows: [{"paper": r["paper"], "label": r2["labels"][r["tag"]]["label"]}
+                           for r in rows if r["tag"] in r2["labels"]]
     cpu = sum(r["cpu_s"] for r in runs)
     rng = lambda vals, fmt: f"{fmt.format(min(vals))}-{fmt.format(max(vals))}"
     flying = [r["metrics"] for r in runs if r["label"] != "solid-like"]
@@ -105,26 +110,40 @@ def main():
          f"(`Z`, {z_inst} where the bed moves in the cup, against {z_last} lasting pairs: a softer contact is caught "
          "in progress more often) and T_g / (A ω)² (counts contact vibration speeds).", "",
          "## Which runs set the thresholds and which checked them", "",
-         "Round 1. Thresholds placed on the paper's five states a-e (calibration), then checked on "
-         f"ten runs measured before they were fixed in code but looked at only after: {', '.join(r['tag'] for r in val1)}. "
-         "Round 1 split micro-vibration from intermediate by flight fraction (< 0.05).", ""]
+         "Three rounds. In each, thresholds were placed on a calibration set, fixed in the code, and "
+         "then checked on runs not used to place them (validation); the next round's calibration "
+         "set is all the runs before it. The classifier in the code is round 3's.", "",
+         "Round 1: placed on the paper's five states a-e; checked on ten runs made before the "
+         "thresholds were written down but looked at only after: "
+         f"{', '.join(r['tag'] for r in val1)}. It split micro-vibration from intermediate by "
+         "flight fraction (< 0.05).", ""]
     L += confusion(r1rows(cal1), "Round 1, calibration (a-e)")
     L += confusion(r1rows(val1), "Round 1, validation")
     L += ["Round 1 missed 3 of 10: at Γ 1.2 the bed's flight grows as f falls ("
           + ", ".join(f"{v:.2f} at {k:g} Hz" for k, v in sorted(g12.items(), reverse=True))
           + f") while its contacts last (Z_e {g12_ze}), and at 300 Hz, "
-          "Γ 2.5 the bed never leaves the floor. Round 2 splits micro-vibration from intermediate "
-          "by Z_e instead; its thresholds were placed on round 1's fifteen runs (calibration) "
-          "and checked on "
-          f"{len(val2)} runs started after they were fixed in the code (validation): "
-          f"{', '.join(r['tag'] for r in val2)}; two of these repeat points with contacts stiffer "
+          "Γ 2.5 the bed never leaves the floor. Round 2 split micro-vibration from intermediate "
+          "by Z_e instead; placed on round 1's fifteen runs, it was checked on "
+          f"{len(val2)} runs started after its thresholds were set in the code (committed unchanged in 2cdc844): "
+          f"{', '.join(r['tag'] for r in val2)}; two repeat points with contacts stiffer "
           "than fidelity \"auto\" chooses (`w_50_1.2_stiff`: 10x, `w_250_1.2_standard`: real stiffness), "
           "as c and e were repeated 3x and 10x softer in round 1.", ""]
-    L += confusion(cal2, "Round 2 (the classifier in the code), calibration")
-    if val2:
-        L += confusion(val2, "Round 2, validation")
+    L += confusion(r2rows(cal2), "Round 2, calibration")
+    L += confusion(r2rows(val2), "Round 2, validation")
+    w20 = next((r["metrics"] for r in val2 if r["tag"] == "w_20_1.2"), None)
+    if w20 is not None:
+        L += [f"Round 2 read 20 Hz, Γ 1.2 solid-like: the bed flew {w20['flight_fraction']:.3f} of the time "
+              f"(the inelastic ball: {S.inelastic_bed_flight(1.2):.3f}) as a block (Z_e "
+              f"{w20['enduring_coordination']:.2f}) but moved in the cup by only "
+              f"{w20['lift_over_amplitude']:.2f} A: near Γ = 1 a bouncing bed stays close to the floor. "
+              "Round 3 also asks a solid-like bed never to leave the floor (flight < 0.02); placed "
+              f"on the {len(cal3)} runs of rounds 1-2, it is checked on {len(val3)} runs started after it was "
+              f"committed (e5f3342): {', '.join(r['tag'] for r in val3)}.", ""]
+    L += confusion(cal3, "Round 3 (the classifier in the code), calibration")
+    if val3:
+        L += confusion(val3, "Round 3, validation")
     else:
-        L += ["Round 2's validation runs have not been made yet.", ""]
+        L += ["Round 3's validation runs have not been made yet.", ""]
     deep = by("depth check")
     if deep:
         L += ["Depth check (not a validation: these thresholds are a two-layer bed's): the paper's "
@@ -134,14 +153,15 @@ def main():
                           f"{r['metrics']['lift_over_amplitude']:.2g}, lift {r['metrics']['lift']:.2g} d, "
                           f"Z_e {r['metrics']['enduring_coordination']:.2f})" for r in deep) + ".", ""]
     L += ["## Every run", "",
-          "| run | role | balls | f (Hz) | Γ | S | stiffness | paper's text | graindamp (round 1) | graindamp | lift / A | lift / d | Z_e | flight | inelastic | pack | KE top | ×T | Z | CPU (s) |",
-          "|---|---|---:|---:|---:|---:|---:|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+          "| run | role | balls | f (Hz) | Γ | S | stiffness | paper's text | round 1 | round 2 | round 3 (graindamp) | lift / A | lift / d | Z_e | flight | inelastic | pack | KE top | ×T | Z | CPU (s) |",
+          "|---|---|---:|---:|---:|---:|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in sorted(runs, key=lambda r: (r["role"], r["gamma"], r["frequency"], r["tag"])):
         m = r["metrics"]
         lab1 = r1["labels"].get(r["tag"], {}).get("label", "—")
+        lab2 = r2["labels"].get(r["tag"], {}).get("label", "—")
         mark = lambda lab: lab if lab == "—" or agrees(r["paper"], lab) else f"**{lab}**"
         L.append(f"| {r['tag']} | {r['role']} | {r['particles']} | {r['frequency']:g} | {r['gamma']:g} | {m['shaking_strength']:.3g} | "
-                 f"{r['stiffness_scale']:g} | {r['paper']} | {mark(lab1)} | {mark(r['label'])} | "
+                 f"{r['stiffness_scale']:g} | {r['paper']} | {mark(lab1)} | {mark(lab2)} | {mark(r['label'])} | "
                  f"{m['lift_over_amplitude']:.3g} | {m['lift']:.3g} | {m['enduring_coordination']:.2f} | "
                  f"{m['flight_fraction']:.3f} | {S.inelastic_bed_flight(r['gamma']):.2f} | "
                  f"{m['packing_half_period']:.3f} | {m['ke_top_ratio']:.2f} | {m['period_multiple']} | "

@@ -129,3 +129,16 @@ def test_period_excursion_ignores_drift():
     assert 0.997 * 6e-6 <= S.period_excursion(z, t, f) <= 6e-6 + 2e-5 / periods
     assert S.period_excursion(3e-6 * np.sin(2 * np.pi * f * t), t, f) == pytest.approx(6e-6, rel=3e-3)
     assert np.ptp(z) > 3 * S.period_excursion(z, t, f)
+
+
+def test_classify_reads_its_measures_in_the_stated_order():
+    base = {"lift_over_amplitude": 2.0, "flight_fraction": 0.3, "lift": 0.1, "enduring_coordination": 1.2}
+    label = lambda **kw: S.classify({**base, **kw})
+    assert label(lift_over_amplitude=0.1, flight_fraction=0.0) == "solid-like"
+    # rides with the cup but leaves its floor (a bouncing bed near Γ = 1): not solid-like
+    assert label(lift_over_amplitude=0.1, enduring_coordination=4.0) == "micro-vibration"
+    assert label(lift=0.6, enduring_coordination=4.0) == "strong"  # lift decides before contacts
+    assert label(enduring_coordination=S.MICRO_COORDINATION) == "micro-vibration"
+    assert label() == "intermediate"
+    assert label(enduring_coordination=0.5) == "gas-like"
+    assert label(enduring_coordination=float("nan")) == "intermediate"  # no frames
