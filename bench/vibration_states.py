@@ -26,6 +26,8 @@ from coupling.analysis import states as S  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results" / "vibration_states"
 DOC = ROOT / "docs" / "vibration_states.md"
+PAIRS = (("c_150_6", "c_150_6_fast"), ("e_100_6", "e_100_6_fast"), ("v_50_1.2", "w_50_1.2_stiff"),
+         ("b_250_1.2", "w_250_1.2_standard"), ("w_20_1.2", "x_20_1.2_stiff"))
 ORDER = ("solid-like", "micro-vibration", "intermediate", "strong", "gas-like")
 
 
@@ -70,11 +72,10 @@ def main():
                            for r in rows if r["tag"] in r2["labels"]]
     cpu = sum(r["cpu_s"] for r in runs)
     rng = lambda vals, fmt: f"{fmt.format(min(vals))}-{fmt.format(max(vals))}"
-    flying = [r["metrics"] for r in runs if r["label"] != "solid-like"]
-    resting = [r["metrics"] for r in runs if r["label"] == "solid-like"]
-    lift_a = rng([m["lift_over_amplitude"] for m in flying], "{:.2g}")
-    z_inst = rng([m["coordination"] for m in flying], "{:.2g}")
-    z_last = rng([m["enduring_coordination"] for m in flying], "{:.2g}")
+    small = [r for r in runs if r["particles"] == 2000]
+    resting = [r["metrics"] for r in small if r["label"] == "solid-like"]
+    lift_a = rng([r["metrics"]["lift_over_amplitude"] for r in small if r["gamma"] >= 2.5], "{:.2g}")
+    low = min((r for r in small if r["gamma"] > 1), key=lambda r: r["metrics"]["lift_over_amplitude"])
     z_rest = rng([m["enduring_coordination"] for m in resting], "{:.2g}")
     g12 = {r["frequency"]: r["metrics"]["flight_fraction"] for r in cal2 if r["gamma"] == 1.2}
     g12_ze = rng([r["metrics"]["enduring_coordination"] for r in cal2 if r["gamma"] == 1.2], "{:.2g}")
@@ -92,8 +93,11 @@ def main():
          "amplitude. A bed riding with the cup moves in it only by its contacts' compression "
          "(≈ (f / f_bed)² A, under 0.03 A where the fidelity keeps the contact resonance "
          "f_bed ≥ 5.86 f); a bed that leaves the floor moves by about 2 A: its centre of mass "
-         f"stays nearly still in the lab while the cup swings under it ({lift_a} A in the runs "
-         "not labelled solid-like below).",
+         f"stays nearly still in the lab while the cup swings under it ({lift_a} A in the "
+         f"2000-ball runs at Γ ≥ 2.5). Near Γ = 1 at low f a bouncing bed flies close to the floor "
+         f"and moves less ({low['metrics']['lift_over_amplitude']:.2g} A at {low['frequency']:g} Hz, "
+         f"Γ {low['gamma']:g}, airborne {low['metrics']['flight_fraction']:.2f} of the time): hence the "
+         "flight fraction beside it.",
          "- `lift / d`: the same in diameters, ≈ 2 A / d = 2 S / Γ for a flying bed: it falls as "
          "1 / f² at fixed Γ. Half a diameter each period: the bed bounces as a whole.",
          "- `Z_e`: particle pairs per particle within 2 % of a diameter of touching in two "
@@ -104,12 +108,34 @@ def main():
          "beside `inelastic` = the flight fraction of a completely inelastic ball at that Γ "
          "(`states.inelastic_bed_flight`): a two-layer bed flies far less than the rigid-body model.",
          "- `S` = (A ω)² / (g d), the Fig. 2 profile at 0.5 T (`pack`: particle-weighted packing "
-         "fraction of the height bins; `KE top`: energy per particle of the top tenth of the bed "
+         "fraction of the height bins, particles counted by their centres; `KE top`: energy per particle of the top tenth of the bed "
          "over the bed's) and the response period multiple (`×T`) are reported, not used.",
          "- Not used because they depend on the stiffness: contacts per particle at an instant "
-         f"(`Z`, {z_inst} where the bed moves in the cup, against {z_last} lasting pairs: a softer contact is caught "
-         "in progress more often) and T_g / (A ω)² (counts contact vibration speeds).", "",
-         "## Which runs set the thresholds and which checked them", "",
+         "(`Z`: a softer contact is caught in progress more often; see the stiffness pairs below) "
+         "and T_g / (A ω)² (counts contact vibration speeds).", "",
+         "The same points at two stiffnesses (`stiffness` = E_sim / E; one of each pair is fidelity "
+         "\"auto\"'s choice, the other the fast preset's 0.01, 10x stiffer, or real):", "",
+         "| point | stiffness | label | lift / A | lift / d | Z_e | flight | Z |", "|---|---|---|---|---|---|---|---|"]
+    for pair in PAIRS:
+        rs = [next((r for r in runs if r["tag"] == t), None) for t in pair]
+        if None in rs:
+            continue
+        col = lambda key, fmt: " / ".join(fmt.format(r["metrics"][key]) for r in rs)
+        L.append(f"| {rs[0]['frequency']:g} Hz, Γ {rs[0]['gamma']:g} | "
+                 + " / ".join(f"{r['stiffness_scale']:g}" for r in rs) + " | "
+                 + " / ".join(r["label"] for r in rs) + " | " + col("lift_over_amplitude", "{:.2f}") + " | "
+                 + col("lift", "{:.3f}") + " | " + col("enduring_coordination", "{:.2f}") + " | "
+                 + col("flight_fraction", "{:.3f}") + " | " + col("coordination", "{:.3f}") + " |")
+    kept = [all(r["label"] == rs[0]["label"] for r in rs) for rs in
+            ([next((r for r in runs if r["tag"] == t), None) for t in pair] for pair in PAIRS) if None not in rs]
+    bb = [next((r for r in runs if r["tag"] == t), None) for t in ("b_250_1.2", "w_250_1.2_standard")]
+    L += ["", f"{sum(kept)} of {len(kept)} pairs keep their label."
+          + (f" The flight fraction is the least robust measure where S is tiny (250 Hz, Γ 1.2: "
+             f"{bb[0]['metrics']['flight_fraction']:.3f} at {bb[0]['stiffness_scale']:g}, "
+             f"{bb[1]['metrics']['flight_fraction']:.3f} at {bb[1]['stiffness_scale']:g}): round 1's flight "
+             "split would have relabelled it intermediate, one more reason round 2 dropped it."
+             if None not in bb else ""), ""]
+    L += ["## Which runs set the thresholds and which checked them", "",
          "Three rounds. In each, thresholds were placed on a calibration set, fixed in the code, and "
          "then checked on runs not used to place them (validation); the next round's calibration "
          "set is all the runs before it. The classifier in the code is round 3's.", "",
@@ -151,7 +177,17 @@ def main():
               "\"auto\" allows this bed; auto wants real or 0.3x stiffness, hours here): "
               + "; ".join(f"{r['tag']}: paper {r['paper']}, graindamp {r['label']} (lift / A "
                           f"{r['metrics']['lift_over_amplitude']:.2g}, lift {r['metrics']['lift']:.2g} d, "
-                          f"Z_e {r['metrics']['enduring_coordination']:.2f})" for r in deep) + ".", ""]
+                          f"Z_e {r['metrics']['enduring_coordination']:.2f})" for r in deep)
+              + ". A deep bed keeps many more lasting contacts per particle than a two-layer one "
+              "(its bulk particles have neighbours above and below), so the Z_e thresholds would have to "
+              "be placed per depth, or Z_e taken over the bed's value at rest. "
+              + ("Both runs leave the floor for " + rng([r["metrics"]["flight_fraction"] for r in deep], "{:.2f}")
+                 + " of the time as a dense block (Z_e " + rng([r["metrics"]["enduring_coordination"] for r in deep], "{:.1f}")
+                 + "): the bouncing bed of the published diagrams; their lifts differ as their S. "
+                 if len(deep) > 1 else ""), ""]
+    high_miss = [r for r in small if r["gamma"] >= 2.5 and r["paper"] == "intermediate"
+                 and not agrees(r["paper"], r["label"])]
+    b_s = next(r["metrics"]["shaking_strength"] for r in cal1 if r["tag"].startswith("b_"))
     L += ["## Every run", "",
           "| run | role | balls | f (Hz) | Γ | S | stiffness | paper's text | round 1 | round 2 | round 3 (graindamp) | lift / A | lift / d | Z_e | flight | inelastic | pack | KE top | ×T | Z | CPU (s) |",
           "|---|---|---:|---:|---:|---:|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -184,9 +220,14 @@ def main():
           "state d (S 1.24) is a bouncing bed, and its \"gas-like\" e (Γ 6, S 0.45) and "
           "\"intermediate\" c (Γ 6, S 0.20) lie, by those diagrams, in the bouncing-bed region too: "
           "their difference is one of S at equal Γ, which the paper's Γ-wise text does not name.",
-          "- \"Intermediate as f rises\" at Γ 2.5 and 6: at 300 Hz, Γ 2.5 (S 0.009) the two-layer bed "
-          "never leaves the floor and keeps its contacts, like state b (S 0.003); graindamp calls it "
-          "micro-vibration. At fixed Γ the high-f end of the rows has the smallest S of the grid.",
+          "- \"Intermediate as f rises\" at Γ 2.5 and 6: graindamp disagrees at "
+          + (", ".join(f"{r['frequency']:g} Hz, Γ {r['gamma']:g} (S {r['metrics']['shaking_strength']:.2g}, "
+                       f"flight {r['metrics']['flight_fraction']:.3f}, Z_e {r['metrics']['enduring_coordination']:.2f})"
+                       for r in high_miss) or "no point")
+          + ": the two-layer bed barely leaves the floor and keeps its contacts, as in state b "
+          f"(S {b_s:.2g}), and graindamp calls it micro-vibration. At fixed Γ the high-f end of the "
+          "rows has the smallest S of the grid; where a row turns from micro-vibration to "
+          "intermediate is a matter of S, and the paper's text does not say where.",
           "- The paper's \"solid-like at every f for Γ 0.8\" agrees with physics for a rigid bed "
           "(Γ < 1: it cannot leave the floor); a real bed has its own contact resonance, and "
           "the fast preset's softened contacts bring it near the drive: docs/fig6.md's fast map "
