@@ -4,8 +4,9 @@
 
 Runs nothing. It reads the committed result files of the studies that measure each claim:
 bench/results/energy_distribution/ (the paper's five states on their own 17,048-ball bed,
-bench/energy_distribution.py), and bench/results/sound_paths/ where it exists (sound generated
-inside the cup against sound radiated, bench/sound_paths.py). Each claim gets the paper's
+bench/energy_distribution.py), bench/results/vibration_states/ (the state classifier's
+calibration and check runs, bench/vibration_states_study.py), and bench/results/sound_paths/
+(sound generated inside the cup against sound radiated, bench/sound_paths.py). Each claim gets the paper's
 statement, graindamp's number with its 95 % interval and the run that gave it, and a verdict:
 agrees; disagrees because of a definition; disagrees because of a documented error in the
 paper; unexplained; or not measured, with what it would take. A claim is judged only on
@@ -231,16 +232,36 @@ def claim_heat_time(runs):
 
 
 def claim_states(runs):
-    rows = [r for r in runs.values()]
-    if not rows:
-        return "not measured", "no state run", "—"
-    text = "; ".join(f"{r['state']}: {r['label']}" + ("" if r["steady"] else " (window not steady)") for r in rows)
-    same = all(r["label"] == PAPER_STATE[r["state"]] for r in rows if r["steady"])
-    return (text, "not tested" if same else "disagrees",
-            "the classifier's thresholds (coupling/analysis/states.py) were placed on fast 10 + 10-period runs of "
-            "these same five states, so agreeing labels test nothing; the Fig. 6 state map (docs/fig6.md) is "
-            "on windows that are mostly not steady. A classifier calibrated on one set of runs and validated "
-            "on another is issue 14, point 1")
+    """The classifier (coupling/analysis/states.py) on the runs of bench/vibration_states_study.py:
+    each round's check runs were made after its thresholds were fixed."""
+    from coupling.analysis.states import classify
+
+    study = []
+    for p in sorted((RESULTS / "vibration_states").glob("*.json")):
+        r = json.loads(p.read_text())
+        if "tag" in r and r.get("metrics"):
+            study.append(dict(r, label=classify(r["metrics"])))
+    if not study:
+        return "not measured", "no classifier study", "—"
+    ok = lambda r: r["label"] in r["paper"].split(" or ")
+    last = max((r["role"] for r in study if r["role"].startswith("validation")), default=None)
+    check = [r for r in study if r["role"] == last]
+    deep = [r for r in study if r["role"] == "depth check"]
+    text = (f"on 2000-ball beds, the last round's check runs (made after its thresholds were fixed): "
+            f"{sum(map(ok, check))} of {len(check)} agree with the paper's text")
+    if deep:
+        text += "; on the paper's 17,048-ball bed: " + ", ".join(
+            f"{r['frequency']:g} Hz Γ {r['gamma']:g}: {r['label']} (paper {r['paper']})" for r in deep)
+    misses = [r for r in deep if not ok(r)]
+    if not misses:
+        return text, "agrees", "on runs the thresholds were not placed on (docs/vibration_states.md)"
+    return (text, "disagrees on the paper's bed, explained in part",
+            "the classifier was calibrated and checked on two-layer beds; on the 17-layer bed the state "
+            "c and e beds fly as a dense block about half the period (lift about 2 A) and keep their "
+            "lasting contacts, which its coordination threshold reads as micro-vibration. At the paper's "
+            "shaking strengths (S = 0.003–1.24) the published (Γ, S) diagrams put such beds in the "
+            "bouncing-bed regime, so the paper's own labels there are doubtful (docs/vibration_states.md). "
+            "The Fig. 6 map (docs/fig6.md) predates this classifier")
 
 
 CLAIMS = [
@@ -260,8 +281,8 @@ def main() -> None:
     paths = sound_paths()
     lines = ["# The paper's claims, checked", "",
              stamp("bench/paper_claims.py") + " It runs nothing: it reads the committed result files of "
-             "bench/energy_distribution.py (the five states on their own 17,048-ball bed) and "
-             "bench/sound_paths.py, and judges each claim of the source paper on steady windows only.", "",
+             "bench/energy_distribution.py (the five states on their own 17,048-ball bed), "
+             "bench/vibration_states_study.py and bench/sound_paths.py, and judges each claim of the source paper on steady windows only.", "",
              "Runs used (the best of each state: steady first, then the highest fidelity):", ""]
     for k, r in runs.items():
         win = ("steady, converged" if r["converged"] else "steady") if r["steady"] else "not steady"
