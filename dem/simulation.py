@@ -120,6 +120,7 @@ class Simulation:
         self.check_every = 1 if self.device.is_cpu else 10
         self._synced_step = -1
         self._flag_view = None
+        self._force_views = {}  # on the CPU: name -> (array, its NumPy view), see _forces
         self._cmds = None
         self._sample = None
         if n:
@@ -155,6 +156,7 @@ class Simulation:
         self.p_f = wp.zeros(self.cap, dtype=K.vec16d, device=self.device)
         self._cmds = None   # the packed launches point at the old arrays
         self._flag_view = None
+        self._force_views = {}
         self._sample = None
         self._table_start = -1  # the table's rows were for the old step count
 
@@ -479,11 +481,26 @@ class Simulation:
             if done == k and rec and on_sample is not None:
                 on_sample(self.sample())
 
+    _FORCE_ARRAYS = {"x": "x_sync", "force": "f_contact", "wall_force": "f_wall", "radius": "radius",
+                     "mass": "mass", "ids": "ids"}
+
     def _forces(self, t: float) -> ForceSample:
-        """Contact forces at the force evaluation of time t (views: see ForceSample)."""
-        return ForceSample(time=t, container_z=self.model.drive.position(t), x=self.x_sync.numpy(),
-                           force=self.f_contact.numpy(), wall_force=self.f_wall.numpy(),
-                           radius=self.radius.numpy(), mass=self.mass.numpy(), ids=self.ids.numpy())
+        """Contact forces at the force evaluation of time t (views: see ForceSample).
+
+        On the CPU the NumPy views are made once per array and kept until a rebuild or a restore
+        replaces the array: wp.array.numpy() costs ~0.07 ms, and a sound record asks for six
+        views per sample."""
+        if not self.device.is_cpu:
+            views = {k: getattr(self, a).numpy() for k, a in self._FORCE_ARRAYS.items()}
+        else:
+            cache, views = self._force_views, {}
+            for k, a in self._FORCE_ARRAYS.items():
+                arr = getattr(self, a)
+                hit = cache.get(k)
+                if hit is None or hit[0] is not arr:
+                    hit = cache[k] = (arr, arr.numpy())
+                views[k] = hit[1]
+        return ForceSample(time=t, container_z=self.model.drive.position(t), **views)
 
     def quench(self):
         """Set all velocities and spins to zero (packing preparation only: not physical)."""

@@ -113,7 +113,10 @@ class WallPatches:
         self.wall_of[self.offsets[2]:] = 2
 
     def normal_forces(self, x, z_container, wall_force):
-        """Normal force of each particle on each wall (N, 3) and the patch it presses on (N, 3)."""
+        """Normal force of each particle on each wall (N, 3) and the patch it presses on (N, 3).
+
+        ``z_container``: the container's displacement (m), one for all rows or one per row (rows
+        of several samples at once)."""
         rel_z = x[:, 2] - z_container
         r = np.hypot(x[:, 0], x[:, 1])
         safe = np.where(r > 0, r, 1.0)
@@ -160,6 +163,11 @@ def held_contact_threshold(case, factor: float = HELD_CONTACT_FACTOR, v_slow: fl
     return factor * hz.t_c
 
 
+# force samples whose wall contacts are turned into patch forces and sorted into impacts and
+# held contacts together: the per-sample NumPy and Python overheads are paid once per block
+BLOCK = 64
+
+
 class SoundRecorder:
     """``on_forces`` callback of the DEM: accumulates the energy spectra of both paths.
 
@@ -167,9 +175,20 @@ class SoundRecorder:
     far, on the frequency grid ``freq`` (Hz); ``duration`` the DEM time they cover (s). With
     ``acoustic.wall_model = "modal"`` (and ``modal``) ``modal`` holds the cup's modal response
     (coupling.stages.sound_modal), fed every wall segment.
+
+    Each sample's accelerations go into the segment at once; its wall contacts (the rows with
+    a wall force: the bed's boundary) are kept and handled ``block`` samples at a time, which
+    gives the same numbers, bit for bit, as one at a time (``block = 1``), since every sum is
+    taken in the same order. Only ``block = 1`` returns each sample's patch forces from the
+    call (the k-Wave windows' sources); otherwise the call returns None.
     """
 
-    def __init__(self, case, dem_time_step: float, separate_held: bool = True, modal: bool = True):
+    def __init__(self, case, dem_time_step: float, separate_held: bool = True, modal: bool = True,
+                 block: int = BLOCK):
+        self.block = max(1, int(block))
+        # the samples of the block not yet handled: wall contacts (z_c, ids, x, wall force), the
+        # accelerations in row order and, per run of samples in one row order, (first, ids)
+        self._pending, self._stage, self._groups = [], None, []
         self.plan = sample_plan(case, dem_time_step)
         self.dem_dt = dem_time_step
         c = case.container
@@ -207,25 +226,74 @@ class SoundRecorder:
                 segment_samples=ns)
 
     def __call__(self, f):
-        """Add one force sample; returns its wall-patch normal forces (N, time-compressed)."""
+        """Add one force sample; with ``block = 1`` returns its wall-patch normal forces (N,
+        time-compressed), else None."""
         c = self.plan.compression
         ids = f.ids
         if self.radius is None:
             self.radius = np.empty(ids.size)
             self.radius[ids] = f.radius
             self.accel = np.zeros((self.patch_force.shape[0], ids.size, 3), dtype=np.float32)
-        self.accel[self.k, ids] = f.force / (f.mass[:, None] * c)
-        keys, patch, fn = self.wall_contacts(f)
-        row = np.bincount(patch, weights=fn / c, minlength=self.patches.count)
-        self.patch_force[self.k] = row
-        if self.separator is not None:
-            self.separator.push(keys, patch, fn)
-            for seg in self.separator.segments():
-                self.add_wall_segment(seg, seg.shape[0] * self.plan.dt)
+        row = None
+        if self.block == 1:
+            self.accel[self.k, ids] = f.force / (f.mass[:, None] * c)
+            keys, patch, fn = self.wall_contacts(f)
+            row = np.bincount(patch, weights=fn / c, minlength=self.patches.count)
+            self.patch_force[self.k] = row
+            if self.separator is not None:
+                self.separator.push(keys, patch, fn)
+                self._wall_segments()
+        else:
+            j = len(self._pending)
+            if self._stage is None:
+                self._stage = np.empty((self.block, ids.size, 3), dtype=np.float32)
+            # the accelerations in the DEM's row order; put in particle order per block below
+            self._stage[j] = f.force / (f.mass[:, None] * c)
+            if not self._groups or not np.array_equal(self._groups[-1][1], ids):  # a rebuild reordered the rows
+                self._groups.append((j, ids.copy()))
+            wf = f.wall_force.reshape(len(ids), 9)
+            # rows with a normal component (bottom z, side x or y, lid z): few, the bed's boundary;
+            # the other rows' normal forces are zero on every wall, and zeros are dropped below
+            touching = np.flatnonzero((wf[:, 2] != 0) | (wf[:, 3] != 0) | (wf[:, 4] != 0) | (wf[:, 8] != 0))
+            self._pending.append((f.container_z, ids[touching], f.x[touching], f.wall_force[touching]))
         self.k += 1
+        if len(self._pending) == self.block or self.k == self.accel.shape[0]:
+            self._wall_block()
         if self.k == self.accel.shape[0]:
             self._transform()
         return row
+
+    def _wall_segments(self):
+        for seg in self.separator.segments():
+            self.add_wall_segment(seg, seg.shape[0] * self.plan.dt)
+
+    def _wall_block(self):
+        """The pending samples: accelerations into the segment, wall contacts to patch forces in the
+        segment and to the separator."""
+        if not self._pending:
+            return
+        c, n, nb = self.plan.compression, self.patches.count, len(self._pending)
+        k0 = self.k - nb
+        ends = [j for j, _ in self._groups[1:]] + [nb]
+        for (a, ids), b in zip(self._groups, ends):
+            inv = np.empty_like(ids)
+            inv[ids] = np.arange(ids.size, dtype=ids.dtype)
+            np.take(self._stage[a:b], inv, axis=1, out=self.accel[k0 + a:k0 + b])
+        self._groups = []
+        z, ids, x, wf = zip(*self._pending)
+        self._pending = []
+        counts = np.array([len(i) for i in ids])
+        ids, x, wf = np.concatenate(ids), np.concatenate(x), np.concatenate(wf)
+        fn, patch = self.patches.normal_forces(x, np.repeat(np.asarray(z, dtype=float), counts), wf)
+        on = fn != 0.0
+        sample = np.broadcast_to(np.repeat(np.arange(nb), counts)[:, None], on.shape)[on]
+        keys, patch, fn = (ids[:, None] * 3 + np.arange(3))[on], patch[on], fn[on]
+        # bincount adds in input order: each patch's sum is the one-sample-at-a-time sum
+        rows = np.bincount(sample * n + patch, weights=fn / c, minlength=nb * n).reshape(nb, n)
+        self.patch_force[self.k - nb:self.k] = rows
+        if self.separator is not None:
+            self.separator.push_block(sample, keys, patch, fn, nb)
+            self._wall_segments()
 
     def wall_contacts(self, f):
         """The sample's particle-wall contacts with a non-zero normal force: keys (particle id x 3
@@ -240,7 +308,11 @@ class SoundRecorder:
         """Add one segment of patch forces (output samples, patches) that covers ``covered``
         seconds of the window (DEM time)."""
         dt = self.plan.dt
-        f2 = np.abs(np.fft.rfft(patch_force, axis=0)) ** 2 * dt * dt
+        # only the patches pressed in this segment are transformed (most are not, and a column of
+        # zeros transforms to zeros); the sums below then add the same numbers in the same order
+        f2 = np.zeros((self.freq.size, patch_force.shape[1]))
+        pressed = np.flatnonzero(patch_force.any(axis=0))
+        f2[:, pressed] = (np.abs(np.fft.rfft(patch_force[:, pressed], axis=0)) ** 2 * dt * dt)
         for wall in range(3):
             self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
         if self.modal is not None:
@@ -249,6 +321,7 @@ class SoundRecorder:
 
     def flush(self):
         """End of the record: transform the samples held (zero-padded to a full segment)."""
+        self._wall_block()
         self._transform()
         if self.separator is not None:
             segments, valid = self.separator.finish()

@@ -169,10 +169,11 @@ def field_windows(case, sim: Simulation, progress=None) -> dict:
         start = t_first + w * period / a.field_windows
         if sim.time < start:
             sim.run(int(round((start - sim.time) / sim.dt)))
-        # the window's sources are the rows this recorder returns, compressed whole at softened
-        # stiffness; its analytic side must see the same, so no held-contact separation here:
-        # the band ratio then calibrates the propagation, not the source mapping
-        rec = SoundRecorder(case, sim.dt, separate_held=False, modal=False)
+        # the window's sources are the rows this recorder returns (block=1: one sample at a time),
+        # compressed whole at softened stiffness; its analytic side must see the same, so no
+        # held-contact separation here: the band ratio then calibrates the propagation, not the
+        # source mapping
+        rec = SoundRecorder(case, sim.dt, separate_held=False, modal=False, block=1)
         patch_series = []
         hp = {"x": None, "y": None}
 

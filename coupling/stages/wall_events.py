@@ -51,7 +51,8 @@ class WallImpactSeparator:
     """Streams per-sample particle-wall normal forces, yields finished output segments.
 
     ``push(keys, patches, forces)`` once per DEM sample with the non-zero normal forces
-    (N) of that sample; ``segments()`` returns the output segments (ns, n_patches) that no
+    (N) of that sample, or ``push_block`` once per block of samples (the same outputs, bit for
+    bit, at a fraction of the cost: the sound stage's path); ``segments()`` returns the output segments (ns, n_patches) that no
     undecided contact can still change; ``finish()`` decides every open contact by its age so
     far and returns the rest, the last segment zero-padded.
     """
@@ -139,6 +140,113 @@ class WallImpactSeparator:
             self._close(self.open.pop(key), impact=True)
         self.held &= now
         self.k += 1
+
+    def push_block(self, samples, keys, patches, forces, count: int):
+        """``count`` DEM samples at once, with the same outputs, bit for bit, as ``count`` calls of
+        ``push``: ``samples`` (0 .. count-1) is each record's sample within the block, and the
+        records come in sample order, each sample's in the order ``push`` would get them.
+
+        Bit for bit because every deposit lands in the same buffer cell in the same order: a
+        contact's records are grouped into runs of consecutive samples (one run, one contact),
+        each run's fate (impact, held, still open) follows from its start and length, and all
+        deposits of the block go into one ``np.add.at`` per buffer, sorted as ``push`` makes them
+        (by the sample that decides them; within it, contacts turning held in the sample's order,
+        then the held contacts' loads, then the contacts that ended, oldest first)."""
+        if count <= 0:
+            return
+        k0, last = self.k, self.k + count - 1
+        if len(keys) == 0 and not self.open:
+            self.held = set()
+            self.k += count
+            return
+        # open contacts carried in: their records, samples start .. k0-1, oldest contact first
+        carried = list(self.open.values())
+        nc = len(carried)
+        lens = np.array([len(e[2]) for e in carried], dtype=np.int64)
+        c_start = np.array([e[0] for e in carried], dtype=np.int64)
+        c_keys = np.array(list(self.open.keys()), dtype=np.int64)
+        S = np.concatenate([np.concatenate([np.arange(a, a + n) for a, n in zip(c_start, lens)]) if nc else
+                            np.zeros(0, np.int64), k0 + np.asarray(samples, dtype=np.int64)])
+        K = np.concatenate([np.repeat(c_keys, lens), np.asarray(keys, dtype=np.int64)])
+        P = np.concatenate([np.concatenate([np.asarray(e[1], dtype=np.int64) for e in carried]) if nc else
+                            np.zeros(0, np.int64), np.asarray(patches, dtype=np.int64)])
+        F = np.concatenate([np.concatenate([np.asarray(e[2], dtype=float) for e in carried]) if nc else
+                            np.zeros(0), np.asarray(forces, dtype=float)])
+        # R: order within a sample (the block's record index; carried records come before)
+        nr = len(K) - int(lens.sum())
+        R = np.concatenate([np.full(int(lens.sum()), -1, np.int64), np.arange(nr)])
+        # rank of each carried contact, by its first record; new contacts after all of them
+        rank = np.concatenate([np.repeat(np.arange(nc), lens), nc + np.arange(nr)])
+        o = np.lexsort((S, K))
+        S, K, P, F, R, rank = S[o], K[o], P[o], F[o], R[o], rank[o]
+        m = len(K)
+        new_run = np.ones(m, bool)
+        new_run[1:] = (K[1:] != K[:-1]) | (S[1:] != S[:-1] + 1)
+        first = np.flatnonzero(new_run)
+        end_idx = np.append(first[1:], m) - 1
+        start, end, run_key = S[first], S[end_idx], K[first]
+        run_of = np.cumsum(new_run) - 1
+        held_in = np.isin(run_key, np.fromiter(self.held, np.int64, len(self.held))) & (start == k0)
+        trig = start + self.max_samples
+        becomes = ~held_in & (end >= trig)
+        closes = ~held_in & ~becomes & (end < last)
+        stays = ~held_in & ~becomes & (end == last)
+        # deposits: (buffer row, patch, value, event sample, phase, order) per record
+        slow, fast = [], []
+        held_rec = held_in[run_of] | (becomes[run_of] & (S > trig[run_of]))
+        if held_rec.any():  # loads of held contacts: phase 1 of their own sample
+            slow.append((S[held_rec], P[held_rec], F[held_rec], S[held_rec], np.ones(int(held_rec.sum()), np.int64),
+                         R[held_rec]))
+        for j in np.flatnonzero(becomes):  # turning held at start + max_samples: phase 0
+            a, b = first[j], first[j] + self.max_samples + 1
+            e, order = int(trig[j]), int(R[b - 1])
+            self._held_deposits(slow, fast, int(start[j]), P[a:b], F[a:b], e, 0, order)
+        for j in np.flatnonzero(closes & (start == 0)):  # open when the record began: held
+            a, b = first[j], end_idx[j] + 1
+            self._held_deposits(slow, fast, 0, P[a:b], F[a:b], int(end[j]) + 1, 2, int(rank[a]))
+        imp = np.flatnonzero(closes & (start > 0))
+        if imp.size:  # impacts, compressed: phase 2 of the sample after their last, oldest first
+            rec = closes[run_of] & (start[run_of] > 0)
+            r0 = np.rint(start[run_of[rec]] / self.c).astype(np.int64)
+            fast.append((r0 + S[rec] - start[run_of[rec]], P[rec], F[rec] / self.c, end[run_of[rec]] + 1,
+                         np.full(int(rec.sum()), 2, np.int64), rank[first[run_of[rec]]]))
+            self.impacts += imp.size
+        self._add(slow, "slow", self.slow_base)
+        self._add(fast, "fast", self.out_base)
+        # what is carried out: contacts still open at the block's last sample, oldest first
+        self.open = {}
+        for j in sorted(np.flatnonzero(stays), key=lambda j: rank[first[j]]):
+            a, b = first[j], end_idx[j] + 1
+            self.open[int(run_key[j])] = [int(start[j]), P[a:b].tolist(), F[a:b].tolist()]
+        self.held = set(run_key[(held_in | becomes) & (end == last)].tolist())
+        self.k += count
+
+    def _held_deposits(self, slow, fast, start, patches, forces, event, phase, order):
+        """A contact decided held (``_close(impact=False)``), its deposits collected, not made."""
+        self.held_contacts += 1
+        n = len(forces)
+        rows = start + np.arange(n)
+        tag = lambda n, sub: (np.full(n, event), np.full(n, phase), np.full(n, order))
+        if start == 0 or not self.split_landings:
+            slow.append((rows, patches, forces, *tag(n, 0)))
+            return
+        landing, load = split_landing(np.asarray(forces, dtype=float))
+        if landing.any():
+            nl = len(landing)
+            fast.append((int(round(start / self.c)) + np.arange(nl), patches[:nl], landing / self.c, *tag(nl, 0)))
+        slow.append((rows, patches, load, *tag(n, 0)))
+
+    def _add(self, parts, name, base):
+        """Make the collected deposits into buffer ``name`` (rows absolute, ``base`` its first), in
+        the order ``push`` makes them: by event sample, phase, order, then within the deposit."""
+        if not parts:
+            return
+        rows, patches, values, event, phase, order = (np.concatenate(x) for x in zip(*parts))
+        within = np.concatenate([np.arange(len(p[0])) for p in parts])
+        o = np.lexsort((within, order, phase, event))
+        rows = rows[o] - base
+        self._grow(name, int(rows.max()) + 1)
+        np.add.at(getattr(self, name), (rows, patches[o]), values[o])
 
     # -- output ---------------------------------------------------------------------------
 
