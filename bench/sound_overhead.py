@@ -11,7 +11,7 @@ load falls on all of them alike. Each "on" run also prints a digest of the recor
 and new code can be checked to give the same numbers on the same bed.
 
 Usage: python bench/sound_overhead.py [--baseline DIR] [--repeat 3] [--case cases/quickstart.toml]
-       [--periods 1 3] [--set key=value ...] [--json out.json]
+       [--periods 1 3] [--set key=value ...] [--json out.json] [--no-floor]
 """
 
 from __future__ import annotations
@@ -95,12 +95,13 @@ def main(argv=None):
     ap.add_argument("--periods", type=int, nargs=2, default=(1, 3), metavar=("TRANSIENT", "ANALYSIS"))
     ap.add_argument("--set", action="append", default=[], help="a case override, key=value")
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--no-floor", action="store_true", help="skip the floor runs (samples to a callback that does nothing)")
     args = ap.parse_args(argv)
     roots = ([("before", args.baseline.resolve())] if args.baseline else []) + [("after", ROOT)]
     rows = []
     for r in range(args.repeat):
         for name, root in roots:
-            for sound in (False, "floor", True):
+            for sound in (False, True) if args.no_floor else (False, "floor", True):
                 res = run(root, args.case.resolve(), sound, *args.periods, args.set)
                 res.update(code=name, sound=sound, round=r)
                 rows.append(res)
@@ -112,7 +113,8 @@ def main(argv=None):
     ov = {name: [] for name, _ in roots}
     for name, _ in roots:
         for r in range(args.repeat):
-            off, fl, on = (get(name, r, s) for s in (False, "floor", True))
+            off, on = get(name, r, False), get(name, r, True)
+            fl = off if args.no_floor else get(name, r, "floor")
             n = on["periods"]
             po, pf, pn = off["analysis_cpu"] / n, fl["analysis_cpu"] / n, on["analysis_cpu"] / n
             ov[name].append(pn - po)

@@ -60,3 +60,6 @@ class ForceSample:
     radius: np.ndarray      # (N,) m
     mass: np.ndarray        # (N,) kg
     ids: np.ndarray         # (N,) original index of each row
+    # (N,) bit k set where wall k (dem.ledger.WALLS order) touches the particle at this force
+    # evaluation: every row with a non-zero wall_force has one (None: not given)
+    walls_touched: np.ndarray | None = None

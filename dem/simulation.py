@@ -482,13 +482,13 @@ class Simulation:
                 on_sample(self.sample())
 
     _FORCE_ARRAYS = {"x": "x_sync", "force": "f_contact", "wall_force": "f_wall", "radius": "radius",
-                     "mass": "mass", "ids": "ids"}
+                     "mass": "mass", "ids": "ids", "walls_touched": "wmask"}
 
     def _forces(self, t: float) -> ForceSample:
         """Contact forces at the force evaluation of time t (views: see ForceSample).
 
         On the CPU the NumPy views are made once per array and kept until a rebuild or a restore
-        replaces the array: wp.array.numpy() costs ~0.07 ms, and a sound record asks for six
+        replaces the array: wp.array.numpy() costs ~0.07 ms, and a sound record asks for seven
         views per sample."""
         if not self.device.is_cpu:
             views = {k: getattr(self, a).numpy() for k, a in self._FORCE_ARRAYS.items()}

@@ -249,12 +249,18 @@ class SoundRecorder:
                 self._stage = np.empty((self.block, ids.size, 3), dtype=np.float32)
             # the accelerations in the DEM's row order; put in particle order per block below
             self._stage[j] = f.force / (f.mass[:, None] * c)
-            if not self._groups or not np.array_equal(self._groups[-1][1], ids):  # a rebuild reordered the rows
-                self._groups.append((j, ids.copy()))
-            wf = f.wall_force.reshape(len(ids), 9)
-            # rows with a normal component (bottom z, side x or y, lid z): few, the bed's boundary;
-            # the other rows' normal forces are zero on every wall, and zeros are dropped below
-            touching = np.flatnonzero((wf[:, 2] != 0) | (wf[:, 3] != 0) | (wf[:, 4] != 0) | (wf[:, 8] != 0))
+            last = self._groups[-1] if self._groups else None
+            # a rebuild reorders the rows (and gives the DEM's arrays, so their views, anew)
+            if last is None or not (ids is last[2] or np.array_equal(last[1], ids)):
+                self._groups.append((j, ids.copy(), ids))
+            # the rows touching a wall: few, the bed's boundary. Without the DEM's mask, the rows
+            # with a normal component (bottom z, side x or y, lid z): the other rows' normal
+            # forces are zero on every wall, and zeros are dropped below
+            if f.walls_touched is not None:
+                touching = np.flatnonzero(f.walls_touched)
+            else:
+                wf = f.wall_force.reshape(len(ids), 9)
+                touching = np.flatnonzero((wf[:, 2] != 0) | (wf[:, 3] != 0) | (wf[:, 4] != 0) | (wf[:, 8] != 0))
             self._pending.append((f.container_z, ids[touching], f.x[touching], f.wall_force[touching]))
         self.k += 1
         if len(self._pending) == self.block or self.k == self.accel.shape[0]:
@@ -274,8 +280,8 @@ class SoundRecorder:
             return
         c, n, nb = self.plan.compression, self.patches.count, len(self._pending)
         k0 = self.k - nb
-        ends = [j for j, _ in self._groups[1:]] + [nb]
-        for (a, ids), b in zip(self._groups, ends):
+        ends = [j for j, _, _ in self._groups[1:]] + [nb]
+        for (a, ids, _), b in zip(self._groups, ends):
             inv = np.empty_like(ids)
             inv[ids] = np.arange(ids.size, dtype=ids.dtype)
             np.take(self._stage[a:b], inv, axis=1, out=self.accel[k0 + a:k0 + b])

@@ -263,7 +263,13 @@ class WallImpactSeparator:
         i = np.floor(t).astype(int)
         w = (t - i)[:, None]
         self._grow("slow", int(i.max()) + 2)
-        seg = (1 - w) * self.slow[i] + w * self.slow[i + 1]
+        # interpolated on the patches that hold a load in the rows read (the others give zeros)
+        i0 = int(i.min())
+        rows = self.slow[i0:int(i.max()) + 2]
+        cols = np.flatnonzero(rows.any(axis=0))
+        rows = rows[:, cols]
+        seg = np.zeros((self.ns, self.n))
+        seg[:, cols] = (1 - w) * rows[i - i0] + w * rows[i + 1 - i0]
         self._grow("fast", self.ns)
         seg += self.fast[:self.ns]
         # drop what is returned
