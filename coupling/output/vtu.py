@@ -34,6 +34,8 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+import threading
+import zlib
 
 import meshio
 import numpy as np
@@ -45,9 +47,38 @@ from coupling.output.files import atomic_write
 SECTORS = 48
 
 
-def _write(mesh: meshio.Mesh, path) -> Path:
+# zlib level of the VTU data blocks. meshio compresses at zlib's default (6) and takes no
+# level; its writer looks the compressor up as the module global ``zlib`` of meshio.vtu._vtu,
+# which _write swaps for one at this level while it writes. Any level decompresses to the same
+# bytes; level 1 is faster than 6 (docs/performance.md) for files a little larger.
+ZLIB_LEVEL = 1
+_swap = threading.Lock()
+
+
+class _Zlib:
+    """zlib at a fixed compression level, for meshio's VTU writer."""
+
+    def __init__(self, level: int):
+        self.level = level
+
+    def compress(self, data):
+        return zlib.compress(data, self.level)
+
+    def __getattr__(self, name):  # everything else (decompress, ...) as zlib has it
+        return getattr(zlib, name)
+
+
+def _write(mesh: meshio.Mesh, path, level: int | None = None) -> Path:
     path = Path(path)
-    atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
+    from meshio.vtu import _vtu
+
+    with _swap:
+        saved = _vtu.zlib
+        _vtu.zlib = _Zlib(ZLIB_LEVEL if level is None else level)
+        try:
+            atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
+        finally:
+            _vtu.zlib = saved
     return path
 
 
