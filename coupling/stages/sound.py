@@ -176,8 +176,9 @@ class SoundRecorder:
     ``acoustic.wall_model = "modal"`` (and ``modal``) ``modal`` holds the cup's modal response
     (coupling.stages.sound_modal), fed every wall segment.
 
-    Each sample's accelerations go into the segment at once; its wall contacts (the rows with
-    a wall force: the bed's boundary) are kept and handled ``block`` samples at a time, which
+    Each sample's accelerations go into the segment at once (dem.force_rows: one Warp kernel);
+    its wall contacts (the rows with a wall force: the bed's boundary) are kept and handled
+    ``block`` samples at a time, which
     gives the same numbers, bit for bit, as one at a time (``block = 1``), since every sum is
     taken in the same order. Only ``block = 1`` returns each sample's patch forces from the
     call (the k-Wave windows' sources); otherwise the call returns None.
@@ -186,9 +187,9 @@ class SoundRecorder:
     def __init__(self, case, dem_time_step: float, separate_held: bool = True, modal: bool = True,
                  block: int = BLOCK):
         self.block = max(1, int(block))
-        # the samples of the block not yet handled: wall contacts (z_c, ids, x, wall force), the
-        # accelerations in row order and, per run of samples in one row order, (first, ids)
-        self._pending, self._stage, self._groups = [], None, []
+        # the wall contacts of the block's samples not yet handled: (z_c, ids, x, wall force)
+        self._pending = []
+        self._rows = None  # dem.force_rows.RowWriter into self.accel (not pickled: made again)
         self.plan = sample_plan(case, dem_time_step)
         self.dem_dt = dem_time_step
         c = case.container
@@ -244,15 +245,10 @@ class SoundRecorder:
                 self.separator.push(keys, patch, fn)
                 self._wall_segments()
         else:
-            j = len(self._pending)
-            if self._stage is None:
-                self._stage = np.empty((self.block, ids.size, 3), dtype=np.float32)
-            # the accelerations in the DEM's row order; put in particle order per block below
-            self._stage[j] = f.force / (f.mass[:, None] * c)
-            last = self._groups[-1] if self._groups else None
-            # a rebuild reorders the rows (and gives the DEM's arrays, so their views, anew)
-            if last is None or not (ids is last[2] or np.array_equal(last[1], ids)):
-                self._groups.append((j, ids.copy(), ids))
+            if self._rows is None:
+                from dem.force_rows import RowWriter
+                self._rows = RowWriter(self.accel)
+            self._rows(self.k, f.force, f.mass, ids, c)  # f.force / (f.mass * c), bit for bit
             # the rows touching a wall: few, the bed's boundary. Without the DEM's mask, the rows
             # with a normal component (bottom z, side x or y, lid z): the other rows' normal
             # forces are zero on every wall, and zeros are dropped below
@@ -269,23 +265,18 @@ class SoundRecorder:
             self._transform()
         return row
 
+    def __getstate__(self):  # a checkpoint: the Warp alias of self.accel is made again on use
+        return {**self.__dict__, "_rows": None}
+
     def _wall_segments(self):
         for seg in self.separator.segments():
             self.add_wall_segment(seg, seg.shape[0] * self.plan.dt)
 
     def _wall_block(self):
-        """The pending samples: accelerations into the segment, wall contacts to patch forces in the
-        segment and to the separator."""
+        """The pending samples' wall contacts: patch forces into the segment, and to the separator."""
         if not self._pending:
             return
         c, n, nb = self.plan.compression, self.patches.count, len(self._pending)
-        k0 = self.k - nb
-        ends = [j for j, _, _ in self._groups[1:]] + [nb]
-        for (a, ids, _), b in zip(self._groups, ends):
-            inv = np.empty_like(ids)
-            inv[ids] = np.arange(ids.size, dtype=ids.dtype)
-            np.take(self._stage[a:b], inv, axis=1, out=self.accel[k0 + a:k0 + b])
-        self._groups = []
         z, ids, x, wf = zip(*self._pending)
         self._pending = []
         counts = np.array([len(i) for i in ids])
