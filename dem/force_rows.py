@@ -24,8 +24,10 @@ wp.set_module_options({"enable_backward": False})
 
 @wp.kernel
 def _scaled_rows(force: wp.array2d(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
-                 ids: wp.array(dtype=wp.int32), scale: wp.float64, row: int, out: wp.array3d(dtype=wp.float32)):
+                 ids: wp.array(dtype=wp.int32), scale: wp.float64, at: wp.array(dtype=wp.int32),
+                 out: wp.array3d(dtype=wp.float32)):
     i = wp.tid()
+    row = at[0]
     m = mass[i] * scale
     p = ids[i]
     for k in range(3):
@@ -42,6 +44,12 @@ class RowWriter:
         self.out_np = out
         self.out = wp.array(out, dtype=wp.float32, device="cpu", copy=False)
         self._wrapped = {}  # name -> (NumPy array, its Warp alias): the DEM's views last until a rebuild
+        # the row goes through an array the host writes in place, so the launch's arguments stay
+        # the same from sample to sample and it is packed once (dem.simulation._replay: a plain
+        # wp.launch costs more than the kernel for a small bed)
+        self._at = wp.zeros(1, dtype=wp.int32, device="cpu")
+        self._at_view = self._at.numpy()
+        self._cmd, self._key = None, None
 
     def _alias(self, name, a, convert):
         hit = self._wrapped.get(name)
@@ -57,4 +65,11 @@ class RowWriter:
         f = self._alias("force", force, as_wp(np.float64, (n, 3)))
         m = self._alias("mass", mass, as_wp(np.float64, (n,)))
         i = self._alias("ids", ids, as_wp(np.int32, (n,)))
-        wp.launch(_scaled_rows, n, inputs=[f, m, i, float(scale), int(row), self.out], device="cpu")
+        key = (f, m, i, float(scale))
+        if self._cmd is None or any(a is not b for a, b in zip(key[:3], self._key[:3])) or key[3] != self._key[3]:
+            from .simulation import _replay
+            self._cmd = _replay(wp.launch(_scaled_rows, n, inputs=[f, m, i, float(scale), self._at, self.out],
+                                          device="cpu", record_cmd=True))
+            self._key = key
+        self._at_view[0] = row
+        self._cmd.launch()
