@@ -197,7 +197,9 @@ def main(argv=None):
     lines += ["", "## DEM throughput", "", "Particle-steps per second on the bench scenes and the paper's "
               "closed cup, beside LIGGGHTS where it is installed, and thread scaling: "
               "[performance_dem.md](performance_dem.md) (`bench/dem_throughput.py`). The per-step floor: "
-              "[performance_overhead.md](performance_overhead.md) (`bench/dem_overhead.py`)."]
+              "[performance_overhead.md](performance_overhead.md) (`bench/dem_overhead.py`). What the sound "
+              "record costs the analysis window, before and after it was made cheap: "
+              "[performance_sound.md](performance_sound.md) (`bench/sound_overhead.py`)."]
     lines += ["", "## GPU", "", "No GPU has been lent to this project's sessions: the kernels have not yet "
               "been timed with `device=\"cuda\"` (the 3e8 particle-steps/s aim at 136k particles is unverified)."]
     DOC.write_text("\n".join(lines) + "\n")
