@@ -42,6 +42,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import weakref
 
 import numpy as np
 import scipy.fft
@@ -166,6 +167,9 @@ def held_contact_threshold(case, factor: float = HELD_CONTACT_FACTOR, v_slow: fl
 # force samples whose wall contacts are turned into patch forces and sorted into impacts and
 # held contacts together: the per-sample NumPy and Python overheads are paid once per block
 BLOCK = 64
+# each recorder's dem.force_rows.RowWriter (Warp aliases of its segment buffer), kept outside
+# the recorder so that a checkpoint holds plain values only; a resumed recorder makes its own
+_ROWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 class SoundRecorder:
@@ -189,7 +193,6 @@ class SoundRecorder:
         self.block = max(1, int(block))
         # the wall contacts of the block's samples not yet handled: (z_c, ids, x, wall force)
         self._pending = []
-        self._rows = None  # dem.force_rows.RowWriter into self.accel (not pickled: made again)
         self.plan = sample_plan(case, dem_time_step)
         self.dem_dt = dem_time_step
         c = case.container
@@ -245,10 +248,11 @@ class SoundRecorder:
                 self.separator.push(keys, patch, fn)
                 self._wall_segments()
         else:
-            if self._rows is None:
+            rows = _ROWS.get(self)
+            if rows is None:
                 from dem.force_rows import RowWriter
-                self._rows = RowWriter(self.accel)
-            self._rows(self.k, f.force, f.mass, ids, c)  # f.force / (f.mass * c), bit for bit
+                rows = _ROWS[self] = RowWriter(self.accel)
+            rows(self.k, f.force, f.mass, ids, c)  # f.force / (f.mass * c), bit for bit
             # the rows touching a wall: few, the bed's boundary. Without the DEM's mask, the rows
             # with a normal component (bottom z, side x or y, lid z): the other rows' normal
             # forces are zero on every wall, and zeros are dropped below
@@ -264,9 +268,6 @@ class SoundRecorder:
         if self.k == self.accel.shape[0]:
             self._transform()
         return row
-
-    def __getstate__(self):  # a checkpoint: the Warp alias of self.accel is made again on use
-        return {**self.__dict__, "_rows": None}
 
     def _wall_segments(self):
         for seg in self.separator.segments():
