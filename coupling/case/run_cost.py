@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from coupling.case.formulas import ASSUMED_PARTICLE_STEPS_PER_S, STEP_FLOOR_S, dem_cost, field_size
+from coupling.case.formulas import dem_cost, field_size
 
 __all__ = ["run_cost", "SOUND_FIXED_S", "SOUND_S_PER_PARTICLE_PERIOD", "FIELD_S_PER_CELL_STEP",
            "HEAT_FIXED_S_PER_STEP", "HEAT_S_PER_STEP_17K", "HEAT_EXPONENT", "WRITE_FIXED_S", "WRITE_S_PER_PARTICLE"]
@@ -52,8 +52,7 @@ WRITE_S_PER_PARTICLE = 4.9e-4
 
 def run_cost(case) -> dict:
     """CPU seconds by stage (``dem`` as the (shaken, dense) pair, the others as one number),
-    the whole run's range ``total``, and for "auto" windows the fewest periods' range
-    ``fewest_total`` (the stages other than the DEM taken at their largest)."""
+    and the whole run's range ``total`` (for "auto" windows, at their caps: the most they can take)."""
     dem = dem_cost(case)
     n = case.particles.count
     stages = {}
@@ -72,7 +71,4 @@ def run_cost(case) -> dict:
     rest = sum(stages.values())
     shaken, dense = dem["estimated_seconds_shaken"], dem["estimated_seconds"]
     return {"dem": (shaken, dense), **stages,
-            "total": (shaken + rest, dense + rest),
-            "fewest_total": (dem["fewest_estimated_seconds_shaken"] + rest,
-                             dem["fewest_particle_steps"] / ASSUMED_PARTICLE_STEPS_PER_S
-                             + (dem["fewest_drive_steps"] + dem["settle_steps"]) * STEP_FLOOR_S + rest)}
+            "total": (shaken + rest, dense + rest)}

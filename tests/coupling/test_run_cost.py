@@ -24,7 +24,7 @@ def _case(*overrides):
 
 def test_stages_follow_the_physics_a_case_runs():
     dem_only = rc.run_cost(_case('case.physics=["dem"]'))
-    assert set(dem_only) == {"dem", "write", "total", "fewest_total"}
+    assert set(dem_only) == {"dem", "write", "total"}
     d = dem_cost(_case('case.physics=["dem"]'))
     assert dem_only["dem"] == (d["estimated_seconds_shaken"], d["estimated_seconds"])
     assert dem_only["total"][0] == pytest.approx(dem_only["dem"][0] + dem_only["write"])
