@@ -264,7 +264,7 @@ def sound_stage(case, dem, sound, energy, attrs, progress=None):
 def recorded_case_matches(stored: dict | None, case) -> bool:
     """Whether a manifest's recorded case is this case (``Case.identity``) on every key it
     recorded: keys the case gained since, at their defaults, do not make a finished run stale."""
-    from coupling.case import IDENTITY_IGNORED
+    from coupling.case.model import identity_of
 
     def same(a, b):
         if isinstance(a, dict) and isinstance(b, dict):
@@ -272,7 +272,7 @@ def recorded_case_matches(stored: dict | None, case) -> bool:
         return a == b
     if not isinstance(stored, dict):
         return False
-    return same({k: v for k, v in stored.items() if k not in IDENTITY_IGNORED}, case.identity())
+    return same(identity_of(stored), case.identity())
 
 
 def load_result(directory) -> Result:

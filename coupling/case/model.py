@@ -20,7 +20,7 @@ from coupling.case.materials import DEFAULT_INTERACTION, Interaction, Material
 
 __all__ = ["Case", "Particles", "Container", "Drive", "Convergence", "DemSettings", "ThermalSettings", "AcousticSettings",
            "AirSettings",
-           "IDENTITY_IGNORED", "pair", "plain"]
+           "IDENTITY_IGNORED", "identity_of", "pair", "plain"]
 
 # top-level keys of Case.to_dict that do not change what a run computes
 IDENTITY_IGNORED = ("source", "warnings", "auto_fidelity")
@@ -248,12 +248,18 @@ class Case:
         """What makes two resolved cases the same run, as manifest.json stores it: ``to_dict``
         without the path the file was read from (another checkout runs the same case) and the
         warnings (derived from the rest). Checkpoints, benches and sweeps all compare this."""
-        plain = json.loads(json.dumps(self.to_dict(), default=str))
-        for k in IDENTITY_IGNORED:
-            plain.pop(k, None)
-        if self.air.drag == "off":  # a run in vacuum is the run it was before the air section existed
-            plain.pop("air", None)
-        return plain
+        return identity_of(json.loads(json.dumps(self.to_dict(), default=str)))
+
+
+def identity_of(recorded: dict) -> dict:
+    """A recorded case (``Case.to_dict``, as manifest.json stores it) as ``Case.identity`` sees
+    it: without the IDENTITY_IGNORED keys, and without an air section whose drag is off (a run
+    in vacuum is the run it was before the air section existed)."""
+    plain = {k: v for k, v in recorded.items() if k not in IDENTITY_IGNORED}
+    air = plain.get("air")
+    if isinstance(air, dict) and air.get("drag", "off") == "off":
+        plain.pop("air")
+    return plain
 
 
 def pair(a: str, b: str) -> tuple[str, str]:

@@ -97,11 +97,23 @@ UNDEFINED = {
     "acoustic.nc:level_near_10mm": "dB of zero power is -inf",
     "acoustic.nc:sound_power_level_a": "dB of zero power is -inf",
     "acoustic.nc:sound_power_level_a_total": "dB of zero power is -inf",
+    "acoustic.nc:radiated_to_generated": "radiated over generated sound where nothing was generated",
+    "energy.nc:acoustic_radiated_share": "sound over no input work",
+    "energy.nc:acoustic_generated_share": "sound over no input work",
+    "energy.nc:acoustic_generated_interior_share": "sound over no input work",
+    "energy.nc:acoustic_absorbed_share": "sound over no input work",
+    # the vibration-state measures (coupling.analysis.states), undefined for some scenes in any run
+    "energy.nc:state_shaking_strength": "S = (A ω)² / (g d) without gravity",
+    "energy.nc:state_flight_fraction": "a fraction of the bed's weight without gravity",
+    "energy.nc:state_enduring_coordination": "pairs per particle with fewer than two particles",
+    "energy.nc:state_geometric_coordination": "as state_enduring_coordination",
+    "energy.nc:state_ke_top_ratio": "the top layer's share of a kinetic energy of zero",
 }
 _SHARES = ("share", "share_half_width", "collision_share", "collision_share_half_width", "spring_release_share")
 _ALWAYS = ("bed_force_mean", "ir_bed_top", "input_power_half_width", "dissipation_power_half_width",
            "paper_acoustic_ratio", "paper_thermal_ratio", "third_octave_power", "third_octave_level",
-           "third_octave_level_a") + _SHARES
+           "third_octave_level_a", "state_shaking_strength", "state_flight_fraction",
+           "state_enduring_coordination", "state_geometric_coordination") + _SHARES
 _NO_WORK_ONLY = {k for k in UNDEFINED if k.split(":")[1] not in _ALWAYS}
 
 
@@ -111,7 +123,8 @@ def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np
     if key in _NO_WORK_ONLY:
         if not no_work:
             return False
-        return np.isneginf(ds[name].values) if file == "acoustic.nc" else True
+        # levels of zero power are -inf, a ratio of zero sounds NaN
+        return np.isneginf(ds[name].values) if file == "acoustic.nc" and name != "radiated_to_generated" else True
     if key == "dem.nc:bed_force_mean":
         mask = np.zeros(ds[name].shape, bool)
         if ds[name].dims[0] == "time":
@@ -133,6 +146,8 @@ def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np
         return "acoustic" not in physics or no_work
     if key == "energy.nc:paper_thermal_ratio":
         return "thermal" not in physics or no_work
+    if file == "energy.nc" and name_only.startswith("state_") and name_only in _ALWAYS:
+        return True  # a state measure its scene leaves undefined (UNDEFINED says which)
     if key == "thermal.nc:ir_bed_top":
         return True  # the finite pixels are checked against the particle temperatures
     if file == "acoustic.nc" and name_only.startswith("third_octave_"):
