@@ -165,6 +165,24 @@ WHAT = {
 }
 
 
+def _gather_text(f, d, contacts, part):
+    j = part("no_gather_j", "particle")
+    return (f"- the gather: {f:.0%} of the particle kernel, {d:.0f} ns"
+            + (", of which as second body {:.0%}, {:.0f} ns;".format(*j) if j else ";"))
+
+
+# how each variant's saving reads in the doc: (variant, the kernel it changes, the sentence)
+READING = (
+    ("no_law", "pair", lambda f, d, c, part: f"- the contact law: {f:.0%} of the pair kernel, {d:.0f} ns, "
+                                           f"{d / c:.0f} ns per contact;"),
+    ("no_store", "pair", lambda f, d, c, part: f"- the pair record's store: {f:.0%} of the pair kernel, {d:.0f} ns;"),
+    ("no_gather", "particle", _gather_text),
+    ("no_ledger", "particle", lambda f, d, c, part: f"- the ledger books: {f:.0%} of the particle kernel, {d:.0f} ns;"),
+    ("no_walls", "particle", lambda f, d, c, part: f"- the walls: {f:.0%} of the particle kernel, {d:.0f} ns "
+                                                  "(few lattice balls touch one)."),
+)
+
+
 def write_doc(path, head, rows, b, args, sim, contacts):
     pairs = sim.npairs / sim.n
     lines = [
@@ -189,23 +207,10 @@ def write_doc(path, head, rows, b, args, sim, contacts):
     med = dict(rows)
     lines += ["", "Read as shares of base's kernels (1 - ratio) and the ns they stand for at base's median:", ""]
     part = lambda name, k: (1.0 - med[name][k + "_ratio"], (1.0 - med[name][k + "_ratio"]) * b[k])
-    if "no_law" in med:
-        f, d = part("no_law", "pair")
-        lines.append(f"- the contact law: {f:.0%} of the pair kernel, {d:.0f} ns, {d / contacts:.0f} ns per contact;")
-    if "no_store" in med:
-        f, d = part("no_store", "pair")
-        lines.append(f"- the pair record's store: {f:.0%} of the pair kernel, {d:.0f} ns;")
-    if "no_gather" in med:
-        f, d = part("no_gather", "particle")
-        lines.append(f"- the gather: {f:.0%} of the particle kernel, {d:.0f} ns"
-                     + (", of which as second body {:.0%}, {:.0f} ns;".format(*part("no_gather_j", "particle"))
-                        if "no_gather_j" in med else ";"))
-    if "no_ledger" in med:
-        f, d = part("no_ledger", "particle")
-        lines.append(f"- the ledger books: {f:.0%} of the particle kernel, {d:.0f} ns;")
-    if "no_walls" in med:
-        f, d = part("no_walls", "particle")
-        lines.append(f"- the walls: {f:.0%} of the particle kernel, {d:.0f} ns (few lattice balls touch one).")
+    for name, kernel, text in READING:
+        if name in med:
+            f, d = part(name, kernel)
+            lines.append(text(f, d, contacts, lambda v, k: part(v, k) if v in med else None))
     Path(path).write_text("\n".join(lines) + "\n")
     print(f"wrote {path}")
 
