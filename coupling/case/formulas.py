@@ -16,10 +16,12 @@ from __future__ import annotations
 
 import math
 
+from coupling.case.materials import case_air
+
 __all__ = ["CONTACT_SPEED", "MIN_STEPS_PER_CONTACT", "ASSUMED_PARTICLE_STEPS_PER_S", "SHAKEN_PARTICLE_STEPS_PER_S", "STEP_FLOOR_S",
            "MEMORY_CAP_BYTES", "RECORD_SAMPLES_PER_PERIOD", "MIN_SAMPLES_PER_PERIOD", "MIN_STEPS_PER_DRIVE_PERIOD",
            "SOUND_SPEED_AIR", "hertz_contact_time", "min_steps_per_contact", "run_time_step", "workable_record_rate",
-           "sphere_volume", "ceil_steps", "dem_cost", "run_memory", "sound_step", "field_size"]
+           "sphere_volume", "ceil_steps", "dem_cost", "run_memory", "sound_sample_every", "sound_step", "field_size"]
 
 # Soft time-step bound (a warning): the realised restitution of an impact depends only on e and
 # the number of steps the contact lasts, t_c / dt (measured: a 3 m/s impact of real-stiffness
@@ -179,17 +181,23 @@ def run_memory(case) -> dict:
     return {"parts": parts, "total": sum(parts.values()), "cap": MEMORY_CAP_BYTES}
 
 
-def sound_step(case) -> float:
-    """The sound stage's sample step (coupling.stages.sound.sample_plan): a whole number of DEM
-    record-plan steps, scaled back to real contact times, no longer than the top band or the
-    field's CFL limit needs."""
-    a, dem = case.acoustic, case.dem
-    step, _, _ = run_time_step(case.drive.frequency, dem.record_rate, dem.time_step)
-    base = step * dem.stiffness_scale ** 0.4
+def sound_sample_every(case, base_step: float, sound_speed: float) -> int:
+    """DEM steps between sound samples, ``base_step`` the real-clock length of one (s): as many
+    as fit in the half period of acoustic.f_max and, for the field method, in the k-Wave CFL
+    step of the grid in air of ``sound_speed`` (m/s), so a field window steps once per sample."""
+    a = case.acoustic
     target = 0.5 / a.f_max
     if a.method == "field":
-        target = min(target, SOUND_CFL * a.grid_spacing / SOUND_SPEED_AIR)
-    return max(1, math.floor(target / base + 1e-9)) * base
+        target = min(target, SOUND_CFL * a.grid_spacing / sound_speed)
+    return max(1, math.floor(target / base_step + 1e-9))
+
+
+def sound_step(case) -> float:
+    """The sound stage's sample step (coupling.stages.sound.sample_plan) before the run: on the
+    DEM record plan's step, scaled back to real contact times."""
+    step, _, _ = run_time_step(case.drive.frequency, case.dem.record_rate, case.dem.time_step)
+    base = step * case.dem.stiffness_scale ** 0.4
+    return sound_sample_every(case, base, case_air(case).acoustic.c) * base
 
 
 def field_size(case) -> tuple[int, int]:
@@ -200,5 +208,6 @@ def field_size(case) -> tuple[int, int]:
     dt = sound_step(case)
     half = max(c.inner_radius + c.wall_thickness, 0.5 * c.inner_height + c.wall_thickness)
     n = 2 * (a.pml_size + FIELD_MARGIN + math.ceil(half / a.grid_spacing) + 2)
-    nt = max(8, round(a.field_window / dt)) + math.ceil(0.9 * n * a.grid_spacing / (SOUND_SPEED_AIR * dt)) + 8
+    crossing = 0.9 * n * a.grid_spacing / (case_air(case).acoustic.c * dt)
+    nt = max(8, round(a.field_window / dt)) + math.ceil(crossing) + 8
     return n, nt

@@ -51,6 +51,7 @@ from acoustic.fastpath import Plate, plate_radiated_energy_spectrum
 from acoustic.plate import infinite_plate_radiated_energy_spectrum
 from acoustic.sources import sphere_radiation_resistance, band_energies
 from acoustic.walls import cup_plates, stiffness_controlled, wall_mode_frequencies
+from coupling.case.formulas import SOUND_CFL, sound_sample_every
 from coupling.case.materials import case_air
 from coupling.output import scalars
 from coupling.output.cf import move_numbers
@@ -63,7 +64,7 @@ P_REF_PRESSURE = "20 µPa"   # the 20e-6 Pa of the pressure levels below
 PATHS = ["particles", "wall"]
 # diffuse-field absorption coefficient of the PMMA walls' inner faces (coupling.stages.sound_ledger)
 WALL_ABSORPTION = 0.02
-CFL = 0.3  # k-Wave Courant number used by the field windows
+CFL = SOUND_CFL  # k-Wave Courant number used by the field windows
 
 
 def band_labels(edges) -> list[str]:
@@ -90,10 +91,7 @@ def sample_plan(case, dem_time_step: float) -> SoundPlan:
     """
     a = case.acoustic
     c = case.dem.stiffness_scale ** 0.4
-    target = 0.5 / a.f_max
-    if a.method == "field":
-        target = min(target, CFL * a.grid_spacing / case_air(case).acoustic.c)
-    every = max(1, int(math.floor(target / (dem_time_step * c) + 1e-9)))
+    every = sound_sample_every(case, dem_time_step * c, case_air(case).acoustic.c)
     dt = every * dem_time_step * c
     return SoundPlan(every=every, dt=dt, compression=c, f_nyquist=0.5 / dt,
                      segment_samples=max(8, int(round(a.segment / dt))))

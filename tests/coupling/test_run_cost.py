@@ -55,3 +55,15 @@ def test_check_prints_the_whole_run():
     text = format_case(_case())
     line = next(x for x in text.splitlines() if "whole run" in x)
     assert "sound ≈" in line and "heat ≈" in line and "writing ≈" in line and "docs/cost_estimate.md" in line
+
+
+@pytest.mark.parametrize("overrides", [(), ('acoustic.method="field"',), ("thermal.ambient_temperature=330", 'acoustic.method="field"'),
+                                       ("dem.stiffness_scale=0.01", 'acoustic.method="field"')])
+def test_estimated_sound_step_is_the_one_the_run_takes(overrides):
+    # the estimate and the recorder share sound_sample_every; they part only if their DEM step does
+    from coupling.case import run_time_step
+    from coupling.case.formulas import sound_step
+    from coupling.stages.sound import sample_plan
+    case = _case(*overrides)
+    dt, _, _ = run_time_step(case.drive.frequency, case.dem.record_rate, case.dem.time_step)
+    assert sound_step(case) == pytest.approx(sample_plan(case, dt).dt, rel=1e-12)
