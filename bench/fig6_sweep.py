@@ -1,36 +1,51 @@
 """The paper's Fig. 6 as a sweep: vibration states and energy shares over (f, Γ).
 
-Runs the points of a sweep file that are not done yet (default cases/fig6_sweep_fast.toml,
-the 28 points of Fig. 6 at the fast preset and 10 + 10 periods) through `graindamp sweep`'s
-machinery, then writes docs/fig6.md: the state map against what the paper says of it, each
-point's input power, ledger shares, sound and heat, the classifier's measures and wall times,
-and docs/img/<sweep>_states.png and _shares.png. Usage:
+Runs points of a sweep file (default cases/fig6_sweep_fast.toml, the 28 points of Fig. 6 at the
+fast preset with auto windows) through `graindamp sweep`'s machinery, then writes docs/fig6.md:
+the state map against what the paper says of it, each point's input power, ledger shares, sound
+and heat, the classifier's measures and costs, and docs/img/<sweep>_states.png and _shares.png.
 
-    python bench/fig6_sweep.py [--sweep cases/fig6_sweep_fast.toml] [--out out] [--workers 2] [--no-run]
+Each finished point leaves one small result file, bench/results/fig6/<sweep>/<point>.json (the
+row this page shows, the resolved case it ran, and the date, machine and commit), which is
+committed: the page is built from those files, and a point whose file records the case it
+resolves to now is not run again. So a grid that costs more than one session resumes, on any
+machine, from committed state; ``--max-points`` sizes an invocation. Usage:
 
---no-run writes the doc from the points already done (the others are listed as missing).
+    python bench/fig6_sweep.py [--sweep cases/fig6_sweep_fast.toml] [--out out] [--workers 2]
+                               [--max-points N] [--points F:G,F:G] [--no-run]
+
+``--points`` runs those (f, Γ) points only; ``--no-run`` rebuilds the doc from the result files
+(and from finished point folders under --out that have none yet).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as _dt
 import json
 import math
+import os
 from pathlib import Path
 import sys
+import tempfile
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
+from bench._provenance import commit, machine  # noqa: E402
 from coupling import sweep as sweep_mod  # noqa: E402
 from coupling.output import cf  # noqa: E402
+from coupling.pipeline import recorded_case_matches  # noqa: E402
 from coupling.report.figures import state_map_figure, sweep_share_figure  # noqa: E402
 
 DOC = ROOT / "docs" / "fig6.md"
+RESULTS = ROOT / "bench" / "results" / "fig6"
+FORMS = ("collision", "acoustic", "spring_exchange", "other")
 
 # The paper's five measured states that lie on the Fig. 6 grid (state d, 25 Hz, does not).
 PAPER_POINTS = {(50.0, 0.8): "a, solid-like", (250.0, 1.2): "b, micro-vibration",
@@ -51,23 +66,29 @@ def _point_row(point, directory: Path) -> dict:
     manifest = json.loads((d / "manifest.json").read_text())
     e = xr.load_dataset(d / "energy.nc")
     row = {"f": float(point.case.drive.frequency), "gamma": float(point.case.drive.gamma),
-           "state": cf.text(e, "vibration_state"), "steady": bool(int(e.steady)) if "steady" in e else True,
-           "input_power": float(e.input_power), "loss_factor": float(e.loss_factor),
+           "state": cf.text(e, "vibration_state"), "steady": bool(int(cf.number(e, "steady", 1))),
+           "input_power": float(e.input_power),
            "stored_over_input": float(e.stored_energy_change / e.input_work),
            "closure": float(e.closure_relative),
+           "steady_reason": cf.text(e, "steady_reason"),
+           "transient_periods": int(cf.number(e, "transient_periods", -1)),
+           "analysis_periods": int(cf.number(e, "analysis_periods", -1)),
+           "input_power_hw": float(cf.number(e, "input_power_half_width", math.nan)),
            "lift": float(cf.number(e, "state_lift")), "flight": float(cf.number(e, "state_flight_fraction")),
+           "lift_over_amplitude": float(cf.number(e, "state_lift_over_amplitude", math.nan)),
+           "enduring_coordination": float(cf.number(e, "state_enduring_coordination", math.nan)),
            "coordination": float(cf.number(e, "state_coordination")),
            "temperature_ratio": float(cf.number(e, "state_temperature_ratio")),
            "wall_time": float(manifest["wall_time"]["total"]), "cpu_time": float(sum(manifest["cpu_time"].values())),
            "end": (d / "manifest.json").stat().st_mtime}
-    for form in ("collision", "acoustic", "spring_exchange", "other"):
+    for form in FORMS:
         row[form] = float(e.share.sel(form=form))
         row[f"{form}_hw"] = float(e.share_half_width.sel(form=form))
-    row["thermal"] = float(e.thermal_share)
     row["share_reason"] = e.attrs.get("share_reason", "")
-    for name in ("loss_factor", "paper_acoustic_ratio", "paper_thermal_ratio"):
-        row[name] = float(e[name])
-    row["heat_stored"] = float(e.heat_stored) if "heat_stored" in e else math.nan
+    # a point run without heat or sound has none of their numbers
+    for key, name in (("thermal", "thermal_share"), ("loss_factor", "loss_factor"), ("heat_stored", "heat_stored"),
+                      ("paper_acoustic_ratio", "paper_acoustic_ratio"), ("paper_thermal_ratio", "paper_thermal_ratio")):
+        row[key] = float(cf.number(e, name, math.nan))
     acoustic = d / "acoustic.nc"
     if acoustic.is_file():
         a = xr.load_dataset(acoustic)
@@ -79,6 +100,74 @@ def _point_row(point, directory: Path) -> dict:
     else:
         row["L_W"] = math.nan
     return row
+
+
+def _key(point) -> tuple[float, float]:
+    return float(point.case.drive.frequency), float(point.case.drive.gamma)
+
+
+def result_path(sweep, point) -> Path:
+    return RESULTS / sweep.name / f"{point.name}.json"
+
+
+def save_result(sweep, point, directory: Path) -> dict:
+    """The point's row, its resolved case and where it was measured, written atomically."""
+    d = directory / point.name
+    manifest = json.loads((d / "manifest.json").read_text())
+    row = _point_row(point, directory)
+    made = _dt.datetime.fromtimestamp(row["end"], _dt.timezone.utc).date().isoformat()
+    res = {"point": point.name, "row": row, "case": manifest["case"],
+           "measured": {"date": made, "machine": machine(), "commit": commit()}}
+    path = result_path(sweep, point)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(res, f, indent=1, default=float)
+    os.replace(tmp, path)
+    return res
+
+
+def load_results(sweep) -> tuple[dict, list[str]]:
+    """Rows of the points whose result file records the case the point resolves to now, and
+    the names of those whose file records another case (stale: run again)."""
+    rows, stale = {}, []
+    for p in sweep.points:
+        path = result_path(sweep, p)
+        if not path.is_file():
+            continue
+        res = json.loads(path.read_text())
+        if recorded_case_matches(res.get("case"), p.case):
+            rows[_key(p)] = dict(res["row"], measured=res["measured"])
+        else:
+            stale.append(p.name)
+    return rows, stale
+
+
+def rows_dataset(sweep, rows: dict) -> xr.Dataset:
+    """What the report's sweep figures read (vibration_state, share, share_half_width,
+    thermal_share, share_reason, status) on the (f, Γ) grid, from the rows; points without a
+    row are 'not run'."""
+    fs = sorted({_key(p)[0] for p in sweep.points})
+    gs = sorted({_key(p)[1] for p in sweep.points})
+    shape = (len(fs), len(gs))
+    share = np.full(shape + (len(FORMS),), np.nan)
+    half = np.full_like(share, np.nan)
+    thermal = np.full(shape, np.nan)
+    state = np.full(shape, "", dtype=object)
+    reason = np.full(shape, "", dtype=object)
+    status = np.full(shape, "failed", dtype=object)
+    for (f, g), r in rows.items():
+        i, j = fs.index(f), gs.index(g)
+        share[i, j] = [r[k] for k in FORMS]
+        half[i, j] = [r[f"{k}_hw"] for k in FORMS]
+        thermal[i, j], state[i, j], reason[i, j], status[i, j] = r["thermal"], r["state"], r["share_reason"], "ok"
+    dims = ("drive_frequency", "drive_gamma")
+    return xr.Dataset(
+        {"share": (dims + ("form",), share), "share_half_width": (dims + ("form",), half),
+         "thermal_share": (dims, thermal), "vibration_state": (dims, state.astype(str)),
+         "share_reason": (dims, reason.astype(str)), "status": (dims, status.astype(str))},
+        coords={"drive_frequency": ("drive_frequency", fs, {"units": "Hz"}),
+                "drive_gamma": ("drive_gamma", gs, {"units": "1"}), "form": list(FORMS)})
 
 
 def _bed(case) -> str:
@@ -155,20 +244,19 @@ def _agreement(rows: dict) -> list[str]:
         ok = sum(rows[k]["state"] == v.split(", ")[1] for k, v in named)
         lines.append(f"- The paper's own states on the grid: {ok} of {len(named)} labelled as the paper labels them "
                      "(the same runs the classifier's thresholds were placed on, so no test of it).")
-    relaxing = sorted(k for k, r in rows.items() if abs(r["stored_over_input"]) > 0.2)
-    if relaxing:
-        lines.append(f"- {len(relaxing)} of {len(rows)} windows are far from steady (|stored / W_in| > 0.2: the bed "
-                     "was still giving back its transient's energy): "
-                     + ", ".join(f"{f:g} Hz Γ {g:g}" for f, g in relaxing)
-                     + ". Their labels and shares describe a relaxing bed, and want longer transients.")
+    unsteady = sorted(k for k, r in rows.items() if not r["steady"])
+    if unsteady:
+        lines.append(f"- {len(unsteady)} of {len(rows)} windows are not steady (coupling.analysis.steady; the note "
+                     "column gives the test that failed): " + ", ".join(f"{f:g} Hz Γ {g:g}" for f, g in unsteady)
+                     + ". Their labels and shares describe a bed still changing.")
     return lines
 
 
-def write_doc(sweep, out_dir: Path, rows: dict, missing: list[str], elapsed: float | None, workers: int,
+def write_doc(sweep, rows: dict, missing: list[str], elapsed: float | None, workers: int,
               doc: Path = DOC) -> None:
     img = doc.parent / "img"
     img.mkdir(parents=True, exist_ok=True)
-    ds = xr.load_dataset(sweep.directory(out_dir) / "sweep.nc")
+    ds = rows_dataset(sweep, rows)
     figures = []
     for suffix, make in (("states", state_map_figure), ("shares", sweep_share_figure)):
         path = img / f"{sweep.name}_{suffix}.png"
@@ -181,31 +269,35 @@ def write_doc(sweep, out_dir: Path, rows: dict, missing: list[str], elapsed: flo
     periods = sorted({(p.case.drive.transient_periods, p.case.drive.analysis_periods) for p in sweep.points})
     cpu = sum(r["cpu_time"] for r in rows.values())
     wall = sum(r["wall_time"] for r in rows.values())
-    span = None
-    if rows:
-        span = max(r["end"] for r in rows.values()) - min(r["end"] - r["wall_time"] for r in rows.values())
+    where = sorted({(r["measured"]["date"], r["measured"]["commit"]) for r in rows.values() if "measured" in r})
+    machines = sorted({r["measured"]["machine"].split(", load")[0] for r in rows.values() if "measured" in r})
     out = [
         "# Fig. 6 of the paper as a sweep: vibration states and shares over (f, Γ)",
         "",
-        f"Measured by `bench/fig6_sweep.py --sweep {_shown(sweep.source)}` "
-        f"on {_dt.date.today().isoformat()} (2-core CPU, no GPU): {len(sweep.points)} points "
-        f"({' × '.join(f'{a.key} {len(a.values)}' for a in sweep.axes)}), base {sweep.base.name} "
-        f"({_bed(sweep.points[0].case)}), fidelity {', '.join(fid)}, "
-        f"{', '.join(f'{t} + {a}' for t, a in periods)} periods.",
+        f"Made by `bench/fig6_sweep.py --sweep {_shown(sweep.source)}` on {_dt.date.today().isoformat()} at "
+        f"commit {commit()} from the result files in bench/results/fig6/{sweep.name}/: "
+        f"{len(sweep.points)} points ({' × '.join(f'{a.key} {len(a.values)}' for a in sweep.axes)}), base "
+        f"{sweep.base.name} ({_bed(sweep.points[0].case)}), fidelity {', '.join(fid)}, "
+        f"{', '.join(f'{t} + {a}' for t, a in periods)} periods"
+        + (" (auto: until steady, then until the 95 % interval of ⟨P_in⟩ is within the convergence tolerance, "
+           "within the caps)" if any("auto" in map(str, q) for q in periods) else "") + ".",
+        "",
+        "Measured " + ("; ".join(f"on {d} at {c}" for d, c in where) or "nowhere yet")
+        + (f", on {'; '.join(machines)}" if machines else "") + ".",
         "",
         f"Points done: {len(rows)} of {len(sweep.points)}"
         + (f"; missing: {', '.join(missing)}" if missing else "") + ".",
-        f"Cost: {wall / 3600:.3g} h of point wall time in all ({cpu / 3600:.3g} CPU-hours)"
-        + (f"; {span / 3600:.3g} h from the first point's start to the last one's end" if span else "")
-        + f" on {workers} single-threaded dask workers (wall times include whatever else shared the cores; "
-          "CPU time does not)"
-        + (f"; this invocation ran {elapsed / 3600:.3g} h" if elapsed else "") + ".",
+        f"Cost: {cpu / 3600:.3g} CPU-hours in all ({wall / 3600:.3g} h of point wall time, which includes whatever "
+        f"else shared the cores); single-threaded points, {workers} at a time"
+        + (f"; this invocation ran {elapsed / 3600:.3g} h" if elapsed else "") + ". "
+        "Each point's result is kept, so the grid resumes where it stopped, on any machine.",
         "",
         "## The state map",
         "",
-        "Labels from `coupling/analysis/states.py`, whose thresholds were placed on the five states of "
-        "docs/vibration_states.md (fast preset, 10 + 10 periods); every other point here is a "
-        "prediction. Bold: a label the paper's text contradicts.",
+        "Labels from `coupling/analysis/states.py`, whose thresholds were placed and checked on a 2000-ball, "
+        "two-layer bed (docs/vibration_states.md); on a deeper bed they are predictions outside that "
+        "range (on the paper's 17-layer bed its depth check read states c and e as micro-vibration). "
+        "Bold: a label the paper's text contradicts.",
         "",
         *_state_map(sweep, rows),
         "",
@@ -223,23 +315,31 @@ def write_doc(sweep, out_dir: Path, rows: dict, missing: list[str], elapsed: flo
         "or its input work is ≤ 0 (note: energy.nc's share_reason). "
         "`stored / W_in` is the bed's stored-energy change over the window over the input work: near "
         "zero for a steady window, negative while the bed is still losing the transient's energy. "
-        "lift: peak-to-peak excursion of the bed's centre of mass relative to the bottom, in "
-        "diameters; flight: fraction of record intervals in which the bottom felt no impulse; "
-        "coordination: particle-particle contacts per particle.",
+        "periods: transient + analysis periods the auto windows used; P_in ± its 95 % half-width. "
+        "The classifier's measures (docs/physics.md §8): lift / A, the peak-to-peak excursion of the bed's "
+        "centre of mass in the cup over the cup's amplitude; Z_e, particle pairs per particle that stay "
+        "within 2 % of a diameter of touching over one period; flight, the fraction of the window in which "
+        "the walls carry under 10 % of the bed's weight.",
         "",
-        "| f (Hz) | Γ | state | P_in (W) | loss factor | collision | acoustic | spring exchange | other | thermal "
-        "| stored / W_in | L_W (dB) | heat 2 h (J) | lift / d | flight | coordination | wall (s) | note |",
-        "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        "| f (Hz) | Γ | state | steady | periods | P_in (W) | loss factor | collision | acoustic | spring exchange "
+        "| other | thermal | stored / W_in | L_W (dB) | heat 2 h (J) | lift / A | Z_e | flight | CPU (s) | note |",
+        "|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     stale = [k for k, r in rows.items() if r.get("sound_prefix")]
     for (f, g) in sorted(rows):
         r = rows[(f, g)]
         lw = _g(r["L_W"]) + ("†" if r.get("sound_prefix") else "")
-        out.append(f"| {f:g} | {g:g} | {r['state']} | {_g(r['input_power'], 4)} | {_g(r['loss_factor'])} | "
-                   + " | ".join(_share(r, k) for k in ("collision", "acoustic", "spring_exchange", "other"))
+        hw = r.get("input_power_hw", math.nan)
+        p_in = _g(r["input_power"], 4) + (f" ± {hw:.2g}" if math.isfinite(hw) else "")
+        steady = "yes" if r["steady"] else "no"
+        note = r["share_reason"] or ("" if r["steady"] else r.get("steady_reason", ""))
+        out.append(f"| {f:g} | {g:g} | {r['state']} | {steady} | {r.get('transient_periods', '?')} + "
+                   f"{r.get('analysis_periods', '?')} | {p_in} | {_g(r['loss_factor'])} | "
+                   + " | ".join(_share(r, k) for k in FORMS)
                    + f" | {_pct(r['thermal'])} | {_g(r['stored_over_input'])} | {lw} | "
-                   f"{_g(r['heat_stored'], 4)} | {_g(r['lift'])} | {_g(r['flight'])} | {_g(r['coordination'])} | "
-                   f"{r['wall_time']:.0f} | {r['share_reason'].replace('|', '/')} |")
+                   f"{_g(r['heat_stored'], 4)} | {_g(r.get('lift_over_amplitude', math.nan))} | "
+                   f"{_g(r.get('enduring_coordination', math.nan))} | {_g(r['flight'])} | "
+                   f"{r['cpu_time']:.0f} | {note.replace('|', '/')} |")
     if stale:
         out += ["", f"† {len(stale)} point(s) ran before the sound stage kept held wall contacts off the compressed "
                 "clock (coupling.stages.wall_events): at the fast preset their sound power level and acoustic share read "
@@ -259,34 +359,54 @@ def write_doc(sweep, out_dir: Path, rows: dict, missing: list[str], elapsed: flo
     print(text)
 
 
-def main():
+def _chosen(sweep, text: str | None) -> set | None:
+    if not text:
+        return None
+    keys = set()
+    for item in text.split(","):
+        try:
+            f, g = (float(v) for v in item.split(":"))
+        except ValueError:
+            raise SystemExit(f"--points: {item!r} is not F:G (drive frequency in Hz : Γ)")
+        if (f, g) not in {_key(p) for p in sweep.points}:
+            raise SystemExit(f"--points: ({f:g} Hz, Γ {g:g}) is not a point of {sweep.name}")
+        keys.add((f, g))
+    return keys
+
+
+def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--sweep", default=str(ROOT / "cases" / "fig6_sweep_fast.toml"))
     ap.add_argument("--out", default=str(ROOT / "out"))
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--max-points", type=int, default=None, help="run at most this many points now")
+    ap.add_argument("--points", default=None, help="F:G,F:G: run these points only")
     ap.add_argument("--no-run", action="store_true")
     ap.add_argument("--doc", default=str(DOC), help="where to write the markdown (figures go to its img/)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     sweep = sweep_mod.load_sweep(args.sweep)
-    elapsed = None
-    if not args.no_run:
-        t0 = time.perf_counter()
-        sweep_mod.run_sweep(sweep, args.out, workers=args.workers)
-        elapsed = time.perf_counter() - t0
     points_dir = sweep.points_dir(args.out)
-    rows, missing, records = {}, [], []
+    rows, stale = load_results(sweep)
+    chosen = _chosen(sweep, args.points)
+    todo = [p for p in sweep.points if _key(p) not in rows and (chosen is None or _key(p) in chosen)]
+    if args.max_points is not None:
+        todo = todo[:max(0, args.max_points)]
+    elapsed = None
+    if todo and not args.no_run:
+        t0 = time.perf_counter()
+        sweep_mod.run_sweep(dataclasses.replace(sweep, points=tuple(todo)), args.out, workers=args.workers)
+        elapsed = time.perf_counter() - t0
+    # a finished point folder without a result file (this run's, or one killed before its file)
     for p in sweep.points:
-        rec = sweep_mod.done_record(p, points_dir / p.name)
-        if rec is None:
-            missing.append(p.name.split("__", 1)[-1])
-            records.append(sweep_mod.point_record(p.name, "failed", "not run yet", ran=False))
-            continue
-        records.append(rec)
-        rows[(float(p.case.drive.frequency), float(p.case.drive.gamma))] = _point_row(p, points_dir)
-    if args.no_run:
-        from coupling.output.files import write_dataset
-        write_dataset(sweep_mod.combine(sweep, args.out, records), sweep.directory(args.out) / "sweep.nc")
-    write_doc(sweep, Path(args.out), rows, missing, elapsed, args.workers, Path(args.doc))
+        if _key(p) not in rows and sweep_mod.done_record(p, points_dir / p.name) is not None:
+            save_result(sweep, p, points_dir)
+    rows, stale = load_results(sweep)
+    if stale:
+        print(f"{len(stale)} result file(s) record another case and were left out: {', '.join(stale)}",
+              file=sys.stderr)
+    missing = [p.name.split("__", 1)[-1] for p in sweep.points if _key(p) not in rows]
+    write_doc(sweep, rows, missing, elapsed, args.workers, Path(args.doc))
+
 
 if __name__ == "__main__":
     main()
