@@ -132,7 +132,8 @@ def _point(energy: xr.Dataset) -> tuple[dict, dict, float]:
 
 def share_figure(energy: xr.Dataset, path, title: str = "") -> Path:
     """The ledger's energy distribution of the window as one stacked bar with 95 % intervals
-    (paper Fig. 5d's bar; the paper's own ratios are not a distribution and are not drawn)."""
+    (paper Fig. 5d's bar). The paper's own ratios are not a distribution: paper_ratio_figure
+    draws them as ratios."""
     path = Path(path)
     fig, ax = plt.subplots(figsize=(4.8, 4.4))
     values, errors, thermal = _point(energy)
@@ -149,6 +150,70 @@ def share_figure(energy: xr.Dataset, path, title: str = "") -> Path:
     _dedup_legend(ax)
     ax.grid(True, axis="y", alpha=0.3)
     fig.tight_layout()
+    save_figure(fig, path)
+    return path
+
+
+# the paper's three ratios (coupling.analysis.paper_ratios): variable, symbol, definition
+PAPER_RATIOS = (
+    ("loss_factor", "α_c = cot φ", "eq. 19: φ the phase of the shaker force against the container velocity"),
+    ("paper_acoustic_ratio", "α_a = Q_A / Q", "eq. 28: sound radiated over the window, over Q"),
+    ("paper_thermal_ratio", "α_h = Q_H / Q", "eq. 36: heat stored as the paper measures it, over Q of the heat run"),
+)
+
+
+def paper_ratio_plot(energy: xr.Dataset):
+    """The paper's ratios as what they are: dimensionless ratios on a log axis, with their 95 %
+    intervals where energy.nc has a ``<name>_half_width``. A negative ratio is drawn at its
+    magnitude with an open marker and says so; an undefined one is named. Returns the Figure;
+    the markers are the Line2D with gid ``paper_ratios`` (x: |ratio|, in PAPER_RATIOS order,
+    NaN where undefined)."""
+    rows = [r for r in PAPER_RATIOS if r[0] in energy]
+    values = np.array([float(energy[name]) for name, _, _ in rows])
+    mag = np.where(np.isfinite(values) & (values != 0), np.abs(values), np.nan)
+    y = np.arange(len(rows))[::-1]
+    fig, ax = plt.subplots(figsize=(7.4, 1.0 + 0.75 * max(len(rows), 1)))
+    ax.plot(mag, y, "o", color="tab:blue", ms=7, gid="paper_ratios", label="ratio")
+    neg = np.isfinite(mag) & (values < 0)
+    if neg.any():
+        ax.plot(mag[neg], y[neg], "o", mfc="white", mec="tab:red", ms=7, label="negative: drawn at its magnitude")
+    for k, (name, _, _) in enumerate(rows):
+        hw = float(energy[name + "_half_width"]) if name + "_half_width" in energy else np.nan
+        if np.isfinite(mag[k]) and np.isfinite(hw) and hw > 0:
+            # a log axis has no zero: an interval reaching it is drawn to a thousandth of the value
+            ax.errorbar(mag[k], y[k], xerr=[[min(hw, 0.999 * mag[k])], [hw]], fmt="none", ecolor="black",
+                        elinewidth=0.9, capsize=3)
+        text = "undefined" if not np.isfinite(values[k]) else f"{values[k]:.3g}" + (
+            f" ± {hw:.2g}" if np.isfinite(hw) else "")
+        ax.annotate(text, (mag[k] if np.isfinite(mag[k]) else 1.0, y[k]), xytext=(6, 6),
+                    textcoords="offset points", fontsize=8)
+    ax.set_xscale("log")
+    finite = mag[np.isfinite(mag)]
+    lo, hi = (finite.min(), finite.max()) if finite.size else (0.1, 10.0)
+    ax.set_xlim(min(lo, 1.0) / 5.0, max(hi, 1.0) * 5.0)
+    ax.axvline(1.0, color="0.5", lw=0.7, ls=":")
+    ax.set_yticks(y, [f"{sym}  ({d.split(':')[0]})" for _, sym, d in rows])
+    ax.set_ylim(-0.7, len(rows) - 0.3)
+    ax.set_xlabel("ratio (dimensionless), log scale")
+    note = [f"{sym}: {d}" for _, sym, d in rows]
+    if "input_energy_paper" in energy:
+        q, w = float(energy.input_energy_paper), float(energy.input_work) if "input_work" in energy else np.nan
+        note.append(f"Q (eq. 38) = periods × ½ m_bed mean|v_c|² = {q:.3g} J over the window; the shaker's work "
+                    f"W_in = {w:.3g} J (Q / W_in = {q / w if w else float('nan'):.3g})")
+    note.append("ratios, not shares of the input work: they need not lie in 0–1 nor sum to 1")
+    fig.text(0.01, -0.02, "\n".join(note), fontsize=6.5, va="top", wrap=True)
+    ax.grid(True, which="both", axis="x", alpha=0.3)
+    if neg.any():
+        ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def paper_ratio_figure(energy: xr.Dataset, path, title: str = "") -> Path:
+    """paper_ratio_plot written to ``path``."""
+    path = Path(path)
+    fig = paper_ratio_plot(energy)
+    fig.axes[0].set_title(title or "the paper's ratios", fontsize=9)
     save_figure(fig, path)
     return path
 
@@ -170,18 +235,24 @@ def _path_axes(ax, xlabel: str, ylabel: str, title: str):
 
 
 def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
-    """Sound power level per one-third-octave band by path (dB re 1 pW, with L_WA), and band energies.
+    """Sound power level per one-third-octave band by path (dB re 1 pW, with L_WA), band energies,
+    and, when acoustic.nc has one, the narrow-band wall-force level with the drive's harmonics.
 
     Bands the spectrum does not resolve (narrower than its bin spacing) are left out and the
-    lowest resolved band is named in the panel; an older acoustic.nc without one-third-octave
-    levels is drawn as its energy spectral density."""
+    lowest resolved band is named in the panel; so is a band of ``band_energy`` that lies
+    below the spectrum's first bin above DC (its energy is an interpolation to the DC bin, not
+    a measurement). An older acoustic.nc without one-third-octave levels is drawn as its energy
+    spectral density."""
     path = Path(path)
     has_third = "third_octave_level" in acoustic
     has_spec = has_third or "spectrum" in acoustic
     has_band = "band_energy" in acoustic
+    has_narrow = "wall_force_level" in acoustic
     n = int(has_spec) + int(has_band)
-    fig, axes = plt.subplots(1, n, figsize=(5.6 * n, 4.2), squeeze=False)
-    axes = list(axes.ravel())
+    top = [f"p{k}" for k in range(n)]
+    layout = [top] + ([["narrow"] * n] if has_narrow and n else [["narrow"]] if has_narrow else [])
+    fig, named = plt.subplot_mosaic(layout, figsize=(5.6 * max(n, 1), 4.2 * len(layout)))
+    axes = [named[k] for k in top]
     if has_third:
         ax = axes.pop(0)
         lv = acoustic.third_octave_level
@@ -209,27 +280,75 @@ def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
             ax.loglog(f[ok], y[ok], lw=1.0, label=_label(p))
         _path_axes(ax, "frequency (Hz)", "power spectral density (W/Hz)", "sound by path")
     if has_band:
-        ax = axes.pop(0)
-        b = acoustic.band_energy
-        bands = [str(x) for x in b.band.values]
-        paths = [str(p) for p in b.path.values]
-        x = np.arange(len(bands))
-        w = 0.8 / max(len(paths), 1)
-        for j, p in enumerate(paths):
-            vals = b.sel(path=p).values
-            ax.bar(x + (j - (len(paths) - 1) / 2) * w, np.where(vals > 0, vals, np.nan), w, label=_label(p))
-        ax.set_xticks(x, bands, fontsize=7, rotation=20)
-        if np.any(b.values > 0):
-            ax.set_yscale("log")
-        ax.set_ylabel("radiated energy over the window (J)")
-        ax.set_title("sound energy by band", fontsize=9)
-        ax.legend(fontsize=8)
-        ax.grid(True, axis="y", alpha=0.3)
+        _band_axes(axes.pop(0), acoustic)
+    if has_narrow:
+        narrowband_axes(named["narrow"], acoustic)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     save_figure(fig, path)
     return path
+
+
+def unresolved_bands(acoustic: xr.Dataset) -> np.ndarray:
+    """Whether each band of ``band_energy`` lies below the spectrum's first bin above DC, or is
+    narrower than its bins: its energy is then interpolated from the DC bin, not resolved."""
+    b = acoustic.band_energy
+    if "band_edges" not in acoustic or "frequency" not in acoustic.coords or acoustic.frequency.size < 2:
+        return np.zeros(b.sizes["band"], dtype=bool)
+    f = acoustic.frequency.values
+    edges = np.concatenate([[0.0], acoustic.band_edges.values, [max(f[-1], acoustic.band_edges.values[-1])]])
+    df = float(np.max(np.diff(f)))
+    lo, hi = edges[:-1], edges[1:]
+    return (hi <= f[1]) | (hi - lo < df)
+
+
+def _band_axes(ax, acoustic: xr.Dataset):
+    b = acoustic.band_energy
+    bands = [str(x) for x in b.band.values]
+    paths = [str(p) for p in b.path.values]
+    x = np.arange(len(bands))
+    w = 0.8 / max(len(paths), 1)
+    hidden = unresolved_bands(acoustic)
+    for j, p in enumerate(paths):
+        vals = np.where(hidden, np.nan, b.sel(path=p).values)
+        ax.bar(x + (j - (len(paths) - 1) / 2) * w, np.where(vals > 0, vals, np.nan), w, label=_label(p))
+    df = float(np.max(np.diff(acoustic.frequency.values))) if hidden.any() else 0.0
+    for k in np.flatnonzero(hidden):
+        ax.text(x[k], 0.5, f"not resolved\n(bins of {df:g} Hz;\nsee the narrow band)", ha="center",
+                va="center", fontsize=7, color="0.3", transform=ax.get_xaxis_transform())
+    ax.set_xticks(x, bands, fontsize=7, rotation=20)
+    if np.any(b.transpose("band", ...).values[~hidden] > 0):
+        ax.set_yscale("log")
+    ax.set_ylabel("radiated energy over the window (J)")
+    ax.set_title("sound energy by band", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+
+
+def narrowband_axes(ax, acoustic: xr.Dataset):
+    """The narrow-band wall-force level per wall (dB re 1 N, bins above DC) with the drive's
+    harmonics marked; the mean (DC bin) and rms of each wall's force in the legend."""
+    lv = acoustic.wall_force_level
+    f = acoustic.narrowband_frequency.values
+    fd = float(lv.attrs.get("drive_frequency", np.nan))
+    df = float(lv.attrs.get("resolution", f[1] - f[0] if f.size > 1 else np.nan))
+    pos = f > 0
+    for w in lv.wall.values:
+        y = lv.sel(wall=w).values
+        if not np.isfinite(y).any():
+            continue  # a wall the balls never touched (or an open top)
+        mean = 10.0 ** (y[0] / 20.0) if f[0] == 0 and np.isfinite(y[0]) else np.nan
+        rms = float(acoustic.wall_force_rms.sel(wall=w)) if "wall_force_rms" in acoustic else np.nan
+        ax.plot(f[pos], y[pos], lw=0.9, label=f"{_label(w)} (mean {mean:.3g} N, rms {rms:.3g} N)")
+    if np.isfinite(fd) and fd > 0 and f.size:
+        k = np.arange(1, int(f[-1] // fd) + 1)
+        ax.vlines(k * fd, 0, 1, transform=ax.get_xaxis_transform(), colors="0.6", lw=0.5, ls=":",
+                  label=f"drive harmonics k·f, f = {fd:g} Hz")
+    ax.set_xlim(0.0, float(f[-1]) if f.size else 1.0)
+    ratio = f" = f/{fd / df:.3g}" if np.isfinite(fd) and fd > 0 and df > 0 else ""
+    _path_axes(ax, "frequency (Hz)", "force level per bin (dB re 1 N)",
+               f"balls' normal force on each wall, narrow band (bins of {df:.4g} Hz{ratio}, whole window)")
 
 
 def temperature_figure(thermal: xr.Dataset, path, title: str = "") -> Path:

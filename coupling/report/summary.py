@@ -280,9 +280,9 @@ def _used(drive: dict, energy: xr.Dataset, key: str) -> str:
 
 def _energy_rows(e: xr.Dataset) -> list[list[str]]:
     w_in = float(e.input_work)
+    hw = float(e.input_power_half_width) if "input_power_half_width" in e else math.nan
     rows = [["input work W_in", _num(w_in, "J"), "over the analysis window"],
-            ["input power", _num(e.input_power, "W") + (f" ± {_num(e.input_power_half_width, 'W', 2)}"
-                                                         if "input_power_half_width" in e else ""),
+            ["input power", _num(e.input_power, "W") + (f" ± {_num(hw, 'W', 2)}" if math.isfinite(hw) else ""),
              "ledger, W_in / window (± 95 % half-width over response blocks)"]]
     for name, unit, note in (("input_power_eq15", "W", "paper eq. 15"), ("loss_factor", "1", "paper eq. 19"),
                              ("dynamic_mass", "kg", "paper eq. 18")):
@@ -323,12 +323,20 @@ def _energy_rows(e: xr.Dataset) -> list[list[str]]:
     return rows
 
 
-# the classifier's measures (coupling.analysis.states) with what they are measured in
+# the classifier's measures (coupling.analysis.states) with what they are measured in; one not
+# listed here shows the unit of its variable
 STATE_METRICS = {
-    "flight_fraction": ("flight", "of the record intervals without bottom contact"),
+    "shaking_strength": ("shaking strength S", "= (Aω)²/(g d), dimensionless"),
+    "flight_fraction": ("flight", "of the window with the bed in free fall"),
     "temperature_ratio": ("granular temperature", "× (Aω)²"),
     "granular_temperature": ("T_g", "m²/s²"),
     "lift": ("lift of the centre of mass", "particle diameters"),
+    "lift_over_amplitude": ("lift of the centre of mass", "drive amplitudes A"),
+    "enduring_coordination": ("enduring coordination", "pairs per particle"),
+    "geometric_coordination": ("geometric coordination", "pairs per particle"),
+    "packing_half_period": ("packing fraction at phase 0.5", "(volume fraction)"),
+    "ke_top_ratio": ("kinetic energy per particle of the top tenth", "× the bed's"),
+    "period_multiple": ("response period", "drive periods"),
     "coordination": ("coordination", "contacts per particle"),
 }
 
@@ -340,8 +348,15 @@ def _state_text(e: xr.Dataset) -> str:
     # scalar variables; attributes in files written before numbers were variables
     names = [k for k in (*e.data_vars, *e.attrs) if k.startswith("state_")]
     metrics = {k[len("state_"):]: cf.number(e, k) for k in dict.fromkeys(names)}
-    shown = ", ".join(f"{STATE_METRICS.get(k, (k.replace('_', ' '), ''))[0]} {_num(v, digits=3)}"
-                      + (f" {STATE_METRICS[k][1]}" if k in STATE_METRICS else "") for k, v in metrics.items())
+
+    def unit(key):
+        if key in STATE_METRICS:
+            return " " + STATE_METRICS[key][1]
+        u = str(e[f"state_{key}"].attrs.get("units", "1")) if f"state_{key}" in e.data_vars else "1"
+        return f" {u}" if u != "1" else " (dimensionless)"
+
+    shown = ", ".join(f"{STATE_METRICS.get(k, (k.replace('_', ' '), ''))[0]} {_num(v, digits=3)}{unit(k)}"
+                      for k, v in metrics.items())
     return f"vibration state: **{state}**" + (f" ({shown})" if shown else "")
 
 
@@ -410,11 +425,19 @@ def _run_report(d: Path) -> list[Path]:
             "collision still stored as heat (paper Fig. 5d)")
     else:
         skipped.append("share bars (paper Fig. 5d): energy.nc has no `share` variable with dim (form)")
+    if any(name in energy for name, _, _ in rf.PAPER_RATIOS):
+        fig(rf.paper_ratio_figure(energy, out / "paper_ratios.png", head),
+            "the paper's ratios cot φ (eq. 19), Q_A/Q (eq. 28) and Q_H/Q (eq. 36), Q its eq. 38 input energy: "
+            "ratios on a log axis, not shares of the input work")
+    else:
+        skipped.append("the paper's ratios: energy.nc has none of loss_factor, paper_acoustic_ratio, paper_thermal_ratio")
     if acoustic is None:
         skipped.append("sound spectra: no acoustic.nc (the case's physics has no \"acoustic\", or its stage did not run)")
     elif "spectrum" in acoustic or "band_energy" in acoustic:
         fig(rf.spectra_figure(acoustic, out / "sound_spectra.png", head),
-            "radiated sound by path (particles, wall): energy spectra and band energies")
+            "radiated sound by path (particles, wall): one-third-octave levels and band energies"
+            + ("; the balls' force on each wall, narrow band, with the drive's harmonics"
+               if "wall_force_level" in acoustic else ""))
         if "spectrum" not in acoustic:
             skipped.append("sound spectrum lines: acoustic.nc has no `spectrum` (band energies drawn)")
         if "band_energy" not in acoustic:

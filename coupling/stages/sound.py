@@ -216,6 +216,12 @@ class SoundRecorder:
         self.duration = 0.0
         self.segments = 0
         self.radius = None
+        # the total normal force on each wall at every sample of the window, on the DEM clock
+        # (a buffer grown by doubling; its first _load_n rows are the record): the narrow-band
+        # spectrum of the drive's harmonics needs the whole window, not 1 ms segments
+        self._load = np.zeros((1024, len(WALLS)))
+        self._load_n = 0
+        self.load_dt = self.plan.every * dem_time_step
         # softened contacts: wall impacts compressed, held contacts on the real clock
         # (coupling.stages.wall_events); the k-Wave windows pass False, as their sources are the
         # compressed rows this recorder returns
@@ -242,6 +248,7 @@ class SoundRecorder:
         if self.block == 1:
             self.accel[self.k, ids] = f.force / (f.mass[:, None] * c)
             keys, patch, fn = self.wall_contacts(f)
+            self._keep_load(np.bincount(keys % 3, weights=fn, minlength=3)[None, :])
             row = np.bincount(patch, weights=fn / c, minlength=self.patches.count)
             self.patch_force[self.k] = row
             if self.separator is not None:
@@ -289,9 +296,29 @@ class SoundRecorder:
         # bincount adds in input order: each patch's sum is the one-sample-at-a-time sum
         rows = np.bincount(sample * n + patch, weights=fn / c, minlength=nb * n).reshape(nb, n)
         self.patch_force[self.k - nb:self.k] = rows
+        self._keep_load(np.bincount(sample * 3 + keys % 3, weights=fn, minlength=nb * 3).reshape(nb, 3))
         if self.separator is not None:
             self.separator.push_block(sample, keys, patch, fn, nb)
             self._wall_segments()
+
+    def _keep_load(self, rows):
+        """Append samples' total normal force per wall (samples, 3), N as the DEM felt them."""
+        n = self._load_n + rows.shape[0]
+        if n > self._load.shape[0]:
+            grown = np.zeros((max(n, 2 * self._load.shape[0]), self._load.shape[1]))
+            grown[:self._load_n] = self._load[:self._load_n]
+            self._load = grown
+        self._load[self._load_n:n] = rows
+        self._load_n = n
+
+    @property
+    def wall_load(self) -> np.ndarray | None:
+        """Total normal force of the balls on bottom, side and lid at each sample of the window
+        (samples, 3), N, every ``load_dt`` s of DEM time; None for a recorder restored from a
+        checkpoint written before it was kept."""
+        if not hasattr(self, "_load"):
+            return None
+        return self._load[:self._load_n]
 
     def wall_contacts(self, f):
         """The sample's particle-wall contacts with a non-zero normal force: keys (particle id x 3
@@ -497,6 +524,9 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
         variables, coords = modal_variables(rec.modal, rec.wall_duration)
         ds = ds.assign_coords(coords).assign(variables)
     variables, coords = ledger_variables(ledger, edges, window, None if field is None else field["ratio"])
+    ds = ds.assign_coords(coords).assign(variables)
+    from coupling.stages.sound_narrowband import narrowband_variables
+    variables, coords = narrowband_variables(rec.wall_load, rec.load_dt, case.drive.frequency)
     ds = ds.assign_coords(coords).assign(variables)
     ds = move_numbers(ds, scalars.ACOUSTIC)
     return ds.assign(acoustician_variables(spectrum / window, freq, edges,

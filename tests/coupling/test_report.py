@@ -273,8 +273,8 @@ def test_container_vtu_is_the_revolved_cup(run):
 
 # ------------------------------------------------------------------------ report
 
-RUN_FILES = {"ke_profile.png", "ledger.png", "temperature.png", "ir_outer_surface.png", "ir_bed_top.png",
-             "camera.gif", "camera_strip.png", "summary.md", "summary.html"}
+RUN_FILES = {"ke_profile.png", "ledger.png", "paper_ratios.png", "temperature.png", "ir_outer_surface.png",
+             "ir_bed_top.png", "camera.gif", "camera_strip.png", "summary.md", "summary.html"}
 
 
 def test_report_writes_figures_and_says_what_it_skipped(run, report):
@@ -310,7 +310,7 @@ def test_report_skips_an_absent_share(run, tmp_path):
         shutil.copy(src / f, d)
     xr.load_dataset(src / "energy.nc").drop_vars(["share"], errors="ignore").to_netcdf(d / "energy.nc")
     written = {p.name for p in make_report(d)}
-    assert written == {"ke_profile.png", "ledger.png", "summary.md", "summary.html"}
+    assert written == {"ke_profile.png", "ledger.png", "paper_ratios.png", "summary.md", "summary.html"}
     md = (d / "report" / "summary.md").read_text()
     assert "share bars (paper Fig. 5d): energy.nc has no `share` variable with dim (form)" in md
     assert "no thermal.nc" in md and "no frames.nc" in md
@@ -351,6 +351,63 @@ def test_report_draws_shares_and_sound_when_present(run, tmp_path):
     assert "no thermal.nc" in md and "no frames.nc" in md and "no dem.nc" in md
     assert "| L_W, wall path | 63.7 dB re 1 pW |" in md and "| L_WA, both paths | 55.6 dB re 1 pW |" in md
     assert "- **warning**: fidelity fast: softened contacts are 32 % off" in md
+
+
+def test_paper_ratios_are_drawn_as_the_datasets_ratios_on_a_log_axis(run):
+    import matplotlib.pyplot as plt
+    from coupling.report.figures import paper_ratio_plot
+    e = run[1].energy.copy()
+    e["loss_factor"] = ((), 0.0933, {"units": "1"})
+    e["paper_acoustic_ratio"] = ((), 0.0092, {"units": "1"})
+    e["paper_acoustic_ratio_half_width"] = ((), 0.002, {"units": "1"})
+    e["paper_thermal_ratio"] = ((), -1.88, {"units": "1"})
+    fig = paper_ratio_plot(e)
+    try:
+        ax = fig.axes[0]
+        line = next(a for a in ax.get_lines() if a.get_gid() == "paper_ratios")
+        # the dataset's own numbers, in the paper's order, a negative one at its magnitude
+        np.testing.assert_array_equal(line.get_xdata(), [0.0933, 0.0092, 1.88])
+        assert ax.get_xscale() == "log"
+        ticks = [t.get_text() for t in ax.get_yticklabels()]
+        assert ticks == ["α_c = cot φ  (eq. 19)", "α_a = Q_A / Q  (eq. 28)", "α_h = Q_H / Q  (eq. 36)"]
+        texts = [t.get_text() for t in fig.texts + ax.texts] + [ax.get_xlabel()]
+        assert any("Q (eq. 38)" in t for t in texts) and any("-1.88" in t for t in texts)
+        assert not any("%" in t for t in texts), texts   # ratios, never per cent of the input
+        bars = [c for c in ax.collections if c.get_segments()]
+        (seg,) = bars[0].get_segments()
+        np.testing.assert_allclose(seg[:, 0], [0.0092 - 0.002, 0.0092 + 0.002])  # the 95 % interval
+    finally:
+        plt.close(fig)
+
+
+def test_sound_figure_marks_the_drive_harmonics_and_leaves_the_dc_band_out():
+    import matplotlib.pyplot as plt
+    from coupling.report.figures import narrowband_axes, unresolved_bands
+    f = np.arange(0.0, 5001.0, 25.0)
+    level = np.stack([-20 - 0.01 * f, np.full(f.size, -60.0), np.full(f.size, np.nan)])
+    ds = xr.Dataset(
+        {"wall_force_level": (("wall", "narrowband_frequency"), level,
+                              {"units": "dB", "reference": "1 N", "drive_frequency": 100.0, "resolution": 25.0}),
+         "wall_force_rms": (("wall",), [0.5, 0.01, 0.0], {"units": "N"}),
+         "band_energy": (("band", "path"), np.ones((4, 2)), {"units": "J"}),
+         "band_edges": (("band_edge",), [20.0, 20e3, 50e3])},
+        coords={"wall": ["bottom", "side", "lid"], "narrowband_frequency": f,
+                "frequency": np.arange(0.0, 150e3, 1000.0), "band": ["<20", "20-20k", "20k-50k", ">50k"],
+                "path": ["particles", "wall"]})
+    # the band below the first bin above DC is an interpolation to the DC bin: not resolved
+    np.testing.assert_array_equal(unresolved_bands(ds), [True, False, False, False])
+    fig, ax = plt.subplots()
+    try:
+        narrowband_axes(ax, ds)
+        lines = ax.get_lines()
+        assert [ln.get_label().split(" ")[0] for ln in lines] == ["bottom", "side"]  # the lid carried nothing
+        np.testing.assert_array_equal(lines[0].get_xdata(), f[1:])                     # bins above DC
+        assert "mean 0.1 N" in lines[0].get_label()                                    # 10^(-20/20) from the DC bin
+        (marks,) = [c for c in ax.collections if "harmonics" in str(c.get_label())]
+        np.testing.assert_allclose([s[0, 0] for s in marks.get_segments()], 100.0 * np.arange(1, 51))
+        assert "f/4" in ax.get_title() and ax.get_ylabel() == "force level per bin (dB re 1 N)"
+    finally:
+        plt.close(fig)
 
 
 def _sweep(directory):

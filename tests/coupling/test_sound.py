@@ -165,6 +165,8 @@ def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
         if a[v].dtype.kind == "f":
             # one-third-octave bands narrower than the spectrum's bins are NaN by definition
             x = a[v].values[..., resolved] if a[v].dims[-1:] == ("third_octave",) else a[v].values
+            if v == "wall_force_level":  # and so is the level of a wall no ball touched
+                x = x[a.wall_force_rms.values > 0]
             assert np.isfinite(x).all(), v
 
 
