@@ -173,6 +173,11 @@ def run_memory(case) -> dict:
     if "acoustic" in case.physics:
         dt = sound_step(case)
         parts["sound"] = p.count * max(8, round(a.segment / dt)) * MEMORY_PER_SOUND_VALUE
+        # the whole window's total force per wall (coupling.stages.sound_narrowband): 3 float64 a
+        # force sample, held twice while its buffer doubles; force samples are dt / s^(2/5) apart
+        if d.frequency > 0:
+            window = d.analysis_range[1] / d.frequency
+            parts["sound narrow band"] = 2 * 24 * math.ceil(window * dem.stiffness_scale ** 0.4 / dt)
         if a.method == "field":  # coupling.stages.sound_field.field_grid and acoustic.stream's surface record
             n, nt = field_size(case)
             parts["sound field"] = n**3 * MEMORY_PER_FIELD_CELL + 48 * nt * n * n

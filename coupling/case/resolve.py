@@ -635,6 +635,9 @@ class _Resolver:
                         analysis if analysis != "auto" else convergence.max_analysis_periods,
                         "use fewer periods or a lower dem.record_rate"),
             "sound": (atab.key("segment"), acoustic.segment, "use a shorter segment or a lower acoustic.f_max"),
+            "sound narrow band": (dtab.key("analysis_periods") if analysis != "auto" else ("convergence", "max_analysis_periods"),
+                                  analysis if analysis != "auto" else convergence.max_analysis_periods,
+                                  "use fewer periods or a lower acoustic.f_max"),
             "sound field": (atab.key("grid_spacing"), acoustic.grid_spacing, "use a coarser grid")})
         return self._with_cost_warning(case)
 
