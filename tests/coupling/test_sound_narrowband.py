@@ -64,3 +64,9 @@ def test_the_narrow_band_is_written_as_cf(held, tmp_path):
     write_dataset(ds, tmp_path / "acoustic.nc")
     assert file_problems(tmp_path / "acoustic.nc") == []
     assert ds.narrowband_frequency.attrs["units"] == "Hz" and "long_name" in ds.narrowband_frequency.attrs
+    # and the report draws it under the one-third-octave and band panels
+    from PIL import Image
+    from coupling.report.figures import spectra_figure
+    with Image.open(spectra_figure(ds, tmp_path / "sound_spectra.png")) as im:
+        w, h = im.size
+    assert h > 0.6 * w  # two rows of panels, not one
