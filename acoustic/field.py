@@ -258,8 +258,11 @@ def compensate_source_kappa(sig, dt, floor=0.5):
 
 
 def make_simulation(grid: FieldGrid, source=None, *, dtype=np.float32, fft_workers: int | None = None,
-                    record_center: bool = True):
-    """k-Wave ``Simulation`` on ``grid`` (homogeneous air, PML inside), set up, not stepped.
+                    record_center: bool = True, density=None):
+    """k-Wave ``Simulation`` on ``grid`` (air, PML inside), set up, not stepped.
+
+    ``density``: None (homogeneous air) or an (n, n, n) array of ρ₀ (kg/m³); the sound speed is
+    the air's everywhere, so the k-space correction stays exact away from density jumps.
 
     ``source``: a k-Wave source namespace (None: no sources; the caller may replace the
     solver's source operators after setup).  The solver insists on a sensor; it is one
@@ -271,7 +274,7 @@ def make_simulation(grid: FieldGrid, source=None, *, dtype=np.float32, fft_worke
     N = (g.n,) * 3
     kgrid = kw.kWaveGrid(list(N), [g.dx] * 3)
     kgrid.setTime(g.nt, g.dt)
-    medium = SimpleNamespace(sound_speed=med.c, density=med.rho)
+    medium = SimpleNamespace(sound_speed=med.c, density=med.rho if density is None else density)
     sensor = SimpleNamespace(mask=np.zeros(N, dtype=bool), record=("p",))
     sensor.mask[g.center, g.center, g.center] = True
     if not record_center:
