@@ -14,16 +14,25 @@ Pure functions on NumPy arrays (no DEM, no case).
   would be an interpolation between two bins, so it is NaN and flagged.
 - **L_WA** is 10 lg(∫ S(f) 10^(A(f)/10) df / 1 pW) over the audible range, integrated on the
   spectrum's own grid (not band by band), so it does not depend on the bands being resolved.
+- **ISO 3744 measurement surfaces** (:func:`iso3744_microphones`, :func:`iso3744_power`): the
+  standard's default, a hemisphere of radius r over a reflecting plane (its 10 key positions,
+  centre on the plane), or, as an option, the free-field sphere of 20 positions. Over the plane
+  the pressure at a microphone is that of the source and of its image across the rigid plane,
+  P(x) = P_free(x) + P_free(x'), x' the microphone mirrored across the plane (the source's own
+  scattering of its image's sound is left out); the power is S ⟨|p|²⟩/(ρc), S = 2πr² or 4πr².
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from acoustic.sources import band_energies
+from acoustic.power import iso3744_positions
+from acoustic.sources import AIR, Air, band_energies
 
 __all__ = ["BASE10_RATIO", "third_octave_bands", "nominal_frequency", "a_weighting_db",
-           "band_powers", "weighted_power", "level_db"]
+           "band_powers", "weighted_power", "level_db", "SURFACES", "iso3744_microphones", "iso3744_power"]
+
+SURFACES = ("hemisphere", "sphere")   # ISO 3744: over a reflecting plane (default), free field
 
 BASE10_RATIO = 10.0 ** 0.3         # G: an octave in the base-10 system (IEC 61260-1)
 AUDIBLE = (20.0, 20.0e3)           # Hz: the band L_WA is taken over
@@ -102,3 +111,27 @@ def level_db(power, reference: float) -> np.ndarray:
     p = np.asarray(power, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
         return 10.0 * np.log10(p / reference)
+
+
+def iso3744_microphones(radius: float = 1.0, centre=(0.0, 0.0, 0.0), surface: str = "hemisphere"):
+    """(microphones, images) (n, 3), m. ``"hemisphere"``: the 10 key positions over the reflecting
+    plane z = centre[2], and their mirror images across it, where the free field is to be added;
+    ``"sphere"``: the 20 free-field positions about ``centre``, images None."""
+    if surface not in SURFACES:
+        raise ValueError(f"surface = {surface!r}: must be one of {SURFACES}")
+    centre = np.asarray(centre, dtype=float)
+    if surface == "sphere":
+        return iso3744_positions(radius, n=20, center=centre), None
+    mics = iso3744_positions(radius, n=10, center=centre)
+    images = mics.copy()
+    images[:, 2] = 2 * centre[2] - mics[:, 2]
+    return mics, images
+
+
+def iso3744_power(mean_square, radius: float = 1.0, surface: str = "hemisphere", medium: Air = AIR):
+    """S ⟨p²⟩/(ρc) over the microphones (first axis of ``mean_square``: Pa², or Pa² s for energy):
+    S = 2πr² over the plane, 4πr² for the free-field sphere."""
+    if surface not in SURFACES:
+        raise ValueError(f"surface = {surface!r}: must be one of {SURFACES}")
+    area = (2.0 if surface == "hemisphere" else 4.0) * np.pi * radius**2
+    return area * np.mean(np.asarray(mean_square, dtype=float), axis=0) / (medium.rho * medium.c)

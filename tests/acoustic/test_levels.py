@@ -64,3 +64,46 @@ def test_a_weighted_power_of_white_noise_and_of_a_tone():
         s = np.where(np.abs(f - f0) < 0.5, 1e-6, 0.0)
         lin = np.trapezoid(s, f)
         assert level_db(weighted_power(f, s), 1e-12) - level_db(lin, 1e-12) == pytest.approx(drop, abs=0.06)
+
+
+def _monopole(points, source, k, q=1e-5):
+    """Free-field pressure amplitude of a monopole of volume velocity amplitude q (m³/s)."""
+    from acoustic.sources import AIR
+
+    r = np.linalg.norm(points - source, axis=1)
+    return 1j * k * AIR.c * AIR.rho * q * np.exp(-1j * k * r) / (4 * np.pi * r)
+
+
+@pytest.mark.parametrize("kh", [0.05, 0.5, 1.0, 1.5])
+def test_iso3744_hemisphere_over_a_rigid_floor_gives_the_image_source_power(kh):
+    """A monopole at height h over a rigid plane radiates W0 (1 + sin 2kh / 2kh) into the half
+    space (W0 its free-field power): +3 dB as kh -> 0, the interference pattern above."""
+    from acoustic.levels import iso3744_microphones, iso3744_power
+    from acoustic.sources import AIR
+
+    h = 0.01 if kh < 0.1 else 0.1
+    k, q = kh / h, 1e-5
+    source = np.array([0.0, 0.0, h])
+    w0 = AIR.rho * AIR.c * k**2 * q**2 / (8 * np.pi)
+    mics, images = iso3744_microphones(1.0, (0.0, 0.0, 0.0), "hemisphere")
+    np.testing.assert_allclose(images[:, 2], -mics[:, 2])
+    p = _monopole(mics, source, k, q) + _monopole(images, source, k, q)
+    w = iso3744_power(np.abs(p) ** 2 / 2, 1.0, "hemisphere")
+    exact = w0 * (1 + np.sin(2 * kh) / (2 * kh))
+    # the 10 key positions sample the lobes: measured within 0.011 dB to kh = 1.5
+    assert 10 * np.log10(w / exact) == pytest.approx(0.0, abs=0.1)
+    if kh < 0.1:
+        assert 10 * np.log10(w / w0) == pytest.approx(10 * np.log10(2.0), abs=0.02)
+        free, none = iso3744_microphones(1.0, (0.0, 0.0, 0.0), "sphere")
+        assert none is None and free.shape == (20, 3)
+        # free field: the 20 positions give W0 (measured 1 + 3e-5)
+        assert iso3744_power(np.abs(_monopole(free, source, k, q)) ** 2 / 2, 1.0, "sphere") == pytest.approx(w0, rel=1e-3)
+
+
+def test_iso3744_surface_names_are_checked():
+    from acoustic.levels import iso3744_microphones, iso3744_power
+
+    with pytest.raises(ValueError, match="surface"):
+        iso3744_microphones(1.0, surface="box")
+    with pytest.raises(ValueError, match="surface"):
+        iso3744_power(np.ones(10), surface="box")
