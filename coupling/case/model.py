@@ -146,6 +146,7 @@ class AcousticSettings:
     wall_patch: float = 5e-3        # m
     wall_loss_factor: float = 0.03
     wall_model: str = "plate"
+    wall_field: str = "off"         # off | calibrate (coupling.stages.sound_wall_field)
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,7 @@ Whatever ``check`` accepts must run: nothing may overflow, exhaust memory or run
 - Acoustic band edges must lie below ``acoustic.f_max`` (given or the default 150 kHz).
 - ``acoustic.wall_model = "modal"`` needs a cup of at most :data:`MAX_MODAL_MODES` (1000) modes
   below 20 kHz by the plate estimate :func:`estimated_cup_modes` (the paper's cup: about 150).
+- ``acoustic.wall_field = "calibrate"`` needs ``acoustic.wall_model = "modal"`` and a lid.
 - ``dem.device = "cuda"`` or ``"cuda:N"`` needs that CUDA device (Warp is asked, only then).
 """
 
@@ -408,6 +409,7 @@ class _Resolver:
             wall_patch=atab.get("wall_patch"),
             wall_loss_factor=atab.get("wall_loss_factor"),
             wall_model=atab.get("wall_model"),
+            wall_field=atab.get("wall_field"),
         )
 
         # ---------------------------------------------------------------- derivations --
@@ -488,6 +490,11 @@ class _Resolver:
         mass = self._container_mass(ctab, given_mass, wm, inner_radius, inner_height, wall, lid)
         if "acoustic" in physics and acoustic.wall_model == "modal":
             _check_modal_size(atab, wm, inner_radius, inner_height, wall, lid)
+        if acoustic.wall_field == "calibrate" and (acoustic.wall_model != "modal" or not lid):
+            raise CaseError(atab.key("wall_field"), "calibrate",
+                            "needs acoustic.wall_model = \"modal\" and container.lid = true (the k-Wave field "
+                            f"radiates the lidded cup's modal velocity); here wall_model = \"{acoustic.wall_model}\", "
+                            f"lid = {str(bool(lid)).lower()}")
 
         # drive
         omega = 2.0 * math.pi * frequency

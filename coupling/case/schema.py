@@ -26,7 +26,7 @@ from coupling.case.errors import MISSING, CaseError, format_key
 from coupling.case.materials import DEFAULT_INTERACTION
 
 __all__ = ["Key", "KEYS", "SECTIONS", "Table", "PHYSICS_CHOICES", "FIDELITY_CHOICES", "RESTITUTION_MAPPINGS",
-           "ACOUSTIC_METHODS", "WALL_MODELS", "FACE_BOUNDARIES", "BOTTOM_BOUNDARIES", "range_text",
+           "ACOUSTIC_METHODS", "WALL_MODELS", "WALL_FIELDS", "FACE_BOUNDARIES", "BOTTOM_BOUNDARIES", "range_text",
            "check_number"]
 
 PHYSICS_CHOICES = ("dem", "thermal", "acoustic")
@@ -36,6 +36,7 @@ DEFAULT_TARGET_ERROR = 0.02
 RESTITUTION_MAPPINGS = ("edem", "calibrated")
 ACOUSTIC_METHODS = ("analytic", "field")
 WALL_MODELS = ("plate", "infinite_plate", "modal")
+WALL_FIELDS = ("off", "calibrate")  # acoustic.wall_field: k-Wave calibration of the modal wall path
 # outer faces of the cup: "room" natural convection + radiation, "insulated" no heat,
 # "shaker" (bottom only) conduction through thermal.contact_conductance to the shaker table
 FACE_BOUNDARIES = ("room", "insulated")
@@ -272,6 +273,9 @@ _TABLE = (
         "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections) | "
         "modal (the clamped cup's modes below 20 kHz; Rayleigh integral of lid, plate radiation efficiency of side)",
         default="plate", choices=WALL_MODELS),
+    Key("acoustic", "wall_field", "choice",
+        "off | calibrate (k-Wave radiates the cup's modal velocity, once per cup, and scales the modal wall "
+        "path by octave to 20 kHz; needs wall_model = modal and a lid)", default="off", choices=WALL_FIELDS),
 
     Key("air", "drag", "choice", "off | di_felice | ergun (Ergun below voidage 0.8, Wen–Yu above)",
         default="off", choices=AIR_DRAG_LAWS),

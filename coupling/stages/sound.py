@@ -213,6 +213,10 @@ class SoundRecorder:
         if self.wall_model == "modal" and modal:  # the k-Wave windows pass False: no modes there
             from coupling.stages.sound_modal import modal_recorder
             self.modal = modal_recorder(case, self.patches, self.plan, self.medium)
+        self.wall_calibration = None  # acoustic.wall_field = "calibrate": k-Wave / analytic by octave
+        if self.modal is not None and case.acoustic.wall_field == "calibrate":
+            from coupling.stages.sound_wall_field import wall_field_calibration
+            self.wall_calibration = wall_field_calibration(case, self.patches)
         self.duration = 0.0
         self.segments = 0
         self.radius = None
@@ -377,7 +381,9 @@ class SoundRecorder:
             f1 = wall_mode_frequencies(self.patches.R, wall)
         if model == "modal":
             from coupling.stages.sound_modal import modal_wall_spectra
-            return modal_wall_spectra(self.modal, self.plates, self.medium)
+            out = modal_wall_spectra(self.modal, self.plates, self.medium)
+            cal = getattr(self, "wall_calibration", None)  # None also in recorders checkpointed before the key
+            return out if cal is None else out * cal.factor(self.freq)
         out = np.zeros((3, self.freq.size))
         for wall in range(3):
             f2 = self.wall_f2[wall]
@@ -495,6 +501,10 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
     if rec.modal is not None:
         from coupling.stages.sound_modal import modal_variables
         variables, coords = modal_variables(rec.modal, rec.wall_duration)
+        ds = ds.assign_coords(coords).assign(variables)
+    if getattr(rec, "wall_calibration", None) is not None:  # getattr: recorders checkpointed before the key
+        from coupling.stages.sound_wall_field import calibration_variables
+        variables, coords = calibration_variables(rec.wall_calibration)
         ds = ds.assign_coords(coords).assign(variables)
     variables, coords = ledger_variables(ledger, edges, window, None if field is None else field["ratio"])
     ds = ds.assign_coords(coords).assign(variables)

@@ -111,3 +111,27 @@ def test_body_checks_its_inputs():
     nodes = W.body_nodes(g, solid)
     with pytest.raises(ValueError, match="rows"):
         W.run_body_field(g, solid, nodes, np.zeros((nodes.count + 1, 2)))
+
+
+def test_cup_body_and_its_nearest_outer_points():
+    """The voxel cup holds the solid cylinder's volume, and each point maps to the nearest of the
+    bottom's underside, the side and the lid's top, with that face's outward normal."""
+    from acoustic.cup_field import cup_body, cup_grid, nearest_outer_point
+    from acoustic.cup_modes import Cup
+
+    cup = Cup(0.036, 0.0375, 0.005, lid=True)
+    g = cup_grid(cup, 2.5e-3, 1e-6, 1)
+    solid = cup_body(g, cup)
+    volume = np.pi * cup.outer_radius**2 * (cup.inner_height + 2 * cup.wall_thickness)
+    assert solid.sum() * g.dx**3 == pytest.approx(volume, rel=0.03)  # staircase of 2.5 mm cells
+    pts = np.array([[0.0, 0.0, 0.040],     # under the lid's top (z = 42.5 mm)
+                    [0.0, 0.0, -0.004],    # above the bottom's underside (z = -5 mm)
+                    [0.0, 0.039, 0.020],   # inside the side (r = 41 mm)
+                    [0.050, 0.0, 0.020],   # outside the side: onto it
+                    [0.0, 0.0, 0.060]])    # above the lid: onto it
+    at, normal = nearest_outer_point(cup, pts)
+    np.testing.assert_allclose(at.z, [0.0425, -0.005, 0.020, 0.020, 0.0425], atol=1e-12)
+    np.testing.assert_allclose(at.r, [0.0, 0.0, 0.041, 0.041, 0.0], atol=1e-12)
+    np.testing.assert_allclose(normal, [[0, 0, 1], [0, 0, -1], [0, 1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)
+    with pytest.raises(ValueError, match="container.lid"):
+        cup_body(g, Cup(0.036, 0.0375, 0.005, lid=False))
