@@ -224,10 +224,33 @@ def main():
         for i, name in enumerate(OCTAVE_NAMES):
             lines.append(f"| {forcing} | {dx * 1e3:g} | {name} | {kw[i]:.3g} | {tot[i]:.3g} | {kw[i] / tot[i]:.2f} | "
                          f"{an['side'][i] / tot[i]:.2f} / {an['lid'][i] / tot[i]:.2f} |")
-    lines += ["", "A k-Wave/analytic ratio below 1 at 1-2 kHz is the lid's Rayleigh baffle: the lid of the "
-              "cup is a disc on top of a cylinder, not in an infinite wall, and radiates less at long "
-              "wavelengths. The rows of the two forcings say how far the ratio is a property of the cup "
-              "and how far of what drives it.", ""]
+    ratio = {k: octave(r["freq"], r["field"].energy) / octave(r["freq"], sum(r["analytic"].values()))
+             for k, r in runs.items()}
+    spread = np.abs(ratio[("B", args.dx)] / ratio[("A", args.dx)] - 1)
+    lines += ["", "Below 1 at 1-2 kHz, where the lid radiates nearly all: the Rayleigh integral's infinite "
+              "baffle; the cup's lid is a disc on top of a cylinder and radiates less at long wavelengths. "
+              "Above 1 at 4 kHz, where the side's n = 3 and 4 modes (3.6 and 4.3 kHz) begin to radiate: "
+              "the plate efficiency is a band average over a plate's modes, not these modes' own. "
+              f"Forcing B over forcing A differs by {', '.join(f'{100 * x:.0f}' for x in spread)} % per octave: "
+              "the ratio is mostly the cup's, partly what drives it."]
+    if args.fine > 0:
+        change = np.abs(ratio[("A", args.fine)] / ratio[("A", args.dx)] - 1)
+        lines += [f"The finer grid ({args.fine * 1e3:g} mm against {args.dx * 1e3:g} mm) changes the ratio by "
+                  f"{', '.join(f'{100 * x:.0f}' for x in change)} % per octave: the grid is not converged to a few "
+                  "per cent in every octave (the side's higher-n modes radiate through a small residue of "
+                  "cancelling lobes, which the staircase surface resolves less well than a smooth one)."]
+    lines.append("")
+    from coupling.stages.sound import WallPatches
+    from coupling.stages.sound_wall_field import OCTAVES as CAL_OCTAVES, PPW, compute_calibration
+    c = case.container
+    cal = compute_calibration(case, WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, c.lid))
+    lines += ["### The calibration `acoustic.wall_field = \"calibrate\"` applies to this cup", "",
+              f"Unit forces with random phases at all {WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, c.lid).count} "
+              f"wall patches (coupling.stages.sound_wall_field), {PPW:g} points per wavelength at 20 kHz "
+              f"({cal.grid_n}³ grid), k-Wave run {cal.seconds:.1f} s, once per cup (cached).", "",
+              "| octave (Hz) | k-Wave / analytic |", "|---|---|"]
+    lines += [f"| {lo:.0f}-{hi:.0f} | {r:.2f} |" for (lo, hi), r in zip(CAL_OCTAVES, cal.ratio)]
+    lines.append("")
 
     lv = levels(runs[("A", args.dx)])
     lines += ["## 3. Levels from the field (forcing A)", "",
@@ -247,10 +270,12 @@ def main():
         g = run["grid"]
         lines.append(f"| {forcing} | {dx * 1e3:g} | {g.n}³ | {g.nt} | {run['field'].nodes.count} | "
                      f"{run['t_field']:.1f} | {run['t_analytic']:.1f} |")
-    lines += ["", "The analytic time builds the modal response (kernels, face matrices, Rayleigh matrices) "
-              "and projects one segment. The k-Wave field needs about 8 points per wavelength at the "
-              "top band for a few per cent (section 1), so a 20 kHz field on the cup is a 60³ grid or "
-              "finer: its cost is that of the second-last column per 1 ms of steady state.", ""]
+    lines += ["", "The analytic column builds the modal response (kernels, face matrices, Rayleigh matrices) "
+              "and projects one segment; the k-Wave column is two 1 ms periods of the steady state. Section 1 "
+              "puts the body's field within 2.5 % at 8.6 points per wavelength and within 5 % at 5.7, so a "
+              "20 kHz field on this cup is a 60³ grid or finer: tens of seconds per 1 ms of steady state "
+              "against seconds for the analytic path. acoustic.wall_field is therefore off by default, "
+              "and its calibration runs once per cup and is cached.", ""]
     args.out.write_text("\n".join(lines))
     print(f"wrote {args.out}")
 
