@@ -254,12 +254,17 @@ class Case:
 
 def identity_of(recorded: dict) -> dict:
     """A recorded case (``Case.to_dict``, as manifest.json stores it) as ``Case.identity`` sees
-    it: without the IDENTITY_IGNORED keys, and without an air section whose drag is off (a run
-    in vacuum is the run it was before the air section existed)."""
+    it: without the IDENTITY_IGNORED keys, without an air section whose drag is off (a run
+    in vacuum is the run it was before the air section existed), and without
+    ``acoustic.wall_field`` when it is off."""
     plain = {k: v for k, v in recorded.items() if k not in IDENTITY_IGNORED}
     air = plain.get("air")
     if isinstance(air, dict) and air.get("drag", "off") == "off":
         plain.pop("air")
+    acoustic = plain.get("acoustic")
+    if isinstance(acoustic, dict) and acoustic.get("wall_field", "off") == "off":
+        # likewise a run without the k-Wave wall calibration is the run it was before the key existed
+        plain["acoustic"] = {k: v for k, v in acoustic.items() if k != "wall_field"}
     return plain
 
 

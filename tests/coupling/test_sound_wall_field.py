@@ -52,3 +52,11 @@ def test_calibration_scales_the_modal_wall_path_and_is_cached(tmp_path, monkeypa
     np.testing.assert_allclose(got, plain * cal.factor(rec_on.freq)[None, :], rtol=1e-12)
     again = W.wall_field_calibration(on, rec_on.patches)
     assert again.from_cache and np.array_equal(again.ratio, cal.ratio, equal_nan=True)
+
+
+def test_a_case_without_the_calibration_keeps_its_identity():
+    """Checkpoints and recorded runs from before the key resume: off leaves the identity as it was."""
+    off = impact_case(lid=True, container=CONTAINER, acoustic=MODAL)
+    on = impact_case(lid=True, container=CONTAINER, acoustic=MODAL + (("wall_field", "calibrate"),))
+    assert "wall_field" not in off.identity()["acoustic"]
+    assert on.identity()["acoustic"]["wall_field"] == "calibrate"
