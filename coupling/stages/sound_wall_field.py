@@ -152,6 +152,8 @@ def calibration_variables(cal: WallFieldCalibration) -> tuple[dict, dict]:
         "units": "1", "long_name": "k-Wave / analytic radiated energy of the modal wall path per octave "
         "(acoustic.wall_field = calibrate; scales the wall path)", "grid_cells_per_axis": cal.grid_n,
         "kwave_seconds": cal.seconds})}
-    coords = {"wall_octave": np.sqrt(edges[:, 0] * edges[:, 1]).round(),
-              "wall_octave_edges": (("wall_octave", "edge"), edges, {"units": "Hz", "long_name": "octave band edges"})}
+    coords = {"wall_octave": (("wall_octave",), np.sqrt(edges[:, 0] * edges[:, 1]).round(),
+                              {"units": "Hz", "long_name": "centre of the calibration's octave band"}),
+              "wall_octave_edges": (("wall_octave", "bounds"), edges,
+                                    {"units": "Hz", "long_name": "edges of the calibration's octave band"})}
     return variables, coords
