@@ -13,17 +13,17 @@ imposed on the fields at every step:
   motion: the staircase faces along a cover the projected area |n_a| dS of a surface element,
   so their volume flux is Σ_a v_n n_a · n_a dS = v_n dS. The nodes inside carry the same
   velocity continued inward along the normal, so that u has no jump at the surface for the
-  spectral derivatives to ring on (with the inside held at rest, a breathing sphere radiated
-  10-15 % too much, measured).
+  spectral derivatives to ring on (with the inside held at rest, a breathing sphere of 4 cells
+  radiated 8-14 % too much, measured).
 * **Pressure.** The density of each solid cell is overwritten by its value at the cell's
   mirror image across the surface (:func:`mirror_stencil`, trilinear from air cells), the
   rigid-wall image: the pressure is even across the wall, its gradient there is carried by
   the imposed velocity, and the air inside a hollow body (filled solid here) does not exist.
 
-Measured on a breathing sphere (tests/acoustic/test_wall_field.py): the radiated power of the
-voxel sphere is within 1 % of the analytic one at 10 points per wavelength or more and falls
-below it as the grid coarsens (−5 % at 6, −17 % at 3.4 points per wavelength): a body needs a
-finer grid than the free field's 3 points per wavelength.
+Measured (tests/acoustic/test_wall_field.py, docs/wall_radiation.md): a breathing sphere of 6
+cells radiates within 0.9 % of the analytic power at 11 points per wavelength or more, a baffled
+piston of 5 cells within 1.1 %; both fall below it as the grid coarsens (the piston 2.5 % low at
+8.6, 5.2 % at 5.7 points per wavelength): a body needs a finer grid than the free field's 3.
 
 Timing: after step n (0-based) ``sim.u`` holds u((n + ½)dt), so sample n of a node's signal
 is the wall velocity at (n + ½)dt.

@@ -270,12 +270,14 @@ def main():
         g = run["grid"]
         lines.append(f"| {forcing} | {dx * 1e3:g} | {g.n}³ | {g.nt} | {run['field'].nodes.count} | "
                      f"{run['t_field']:.1f} | {run['t_analytic']:.1f} |")
+    worst = lambda i: 100 * max(abs(sph[0][i] - 1), abs(pis[0][i] - 1))
     lines += ["", "The analytic column builds the modal response (kernels, face matrices, Rayleigh matrices) "
               "and projects one segment; the k-Wave column is two 1 ms periods of the steady state. Section 1 "
-              "puts the body's field within 2.5 % at 8.6 points per wavelength and within 5 % at 5.7, so a "
-              "20 kHz field on this cup is a 60³ grid or finer: tens of seconds per 1 ms of steady state "
-              "against seconds for the analytic path. acoustic.wall_field is therefore off by default, "
-              "and its calibration runs once per cup and is cached.", ""]
+              f"puts the body's field within {worst(3):.1f} % at {sph[1][3]:.1f} points per wavelength and "
+              f"within {worst(4):.1f} % at {sph[1][4]:.1f}, so a 20 kHz field on this cup is a 60³ grid or finer: "
+              "tens of seconds per 1 ms of steady state against seconds for the analytic path. "
+              "acoustic.wall_field is therefore off by default, and its calibration runs once per cup and is "
+              "cached.", ""]
     args.out.write_text("\n".join(lines))
     print(f"wrote {args.out}")
 

@@ -43,7 +43,7 @@ from coupling.case.resolve import MODAL_F_MAX
 from coupling.stages.sound_modal import case_cup_modes, patch_points
 
 PERIOD = 1e-3  # s: the harmonics are 1 kHz apart, as the sound stage's default segment
-PPW = 7.0      # points per wavelength at MODAL_F_MAX: within 5 % on the references (docs/wall_radiation.md)
+PPW = 7.0      # points per wavelength at MODAL_F_MAX: the references are 2.5 % low at 8.6, 5.2 % at 5.7 (docs/wall_radiation.md)
 CFL = 0.5
 OCTAVES = ((707.0, 1414.0), (1414.0, 2828.0), (2828.0, 5657.0), (5657.0, 11314.0), (11314.0, MODAL_F_MAX))
 CACHE_VERSION = 1
