@@ -7,7 +7,7 @@ import pytest
 
 from coupling.case.errors import CaseError
 from coupling.stages import sound_wall_field as W
-from coupling.stages.sound import SoundRecorder
+from coupling.stages.sound import SoundRecorder, acoustic_dataset
 from coupling.stages.sound_modal import modal_wall_spectra
 
 from test_sound import impact_case
@@ -45,11 +45,15 @@ def test_calibration_scales_the_modal_wall_path_and_is_cached(tmp_path, monkeypa
     assert np.all(cal.analytic_energy[:3] > 0) and np.all(np.isfinite(cal.ratio[:3]) & (cal.ratio[:3] > 0))
     forces = np.zeros((rec_on.plan.segment_samples, rec_on.patches.count))
     forces[3, ::7] = np.random.default_rng(0).normal(size=forces[3, ::7].size)
-    rec_on.modal.add_segment(forces)
+    rec_on.add_wall_segment(forces, rec_on.plan.segment_samples * rec_on.plan.dt)
+    rec_on.flush()
     got = rec_on.wall_spectra("modal")
     plain = modal_wall_spectra(rec_on.modal, rec_on.plates, rec_on.medium)  # what wall_field = off reports
     assert plain.sum() > 0
     np.testing.assert_allclose(got, plain * cal.factor(rec_on.freq)[None, :], rtol=1e-12)
+    ds = acoustic_dataset(on, rec_on, 1e-3, {})  # acoustic.nc records what scaled the wall path
+    np.testing.assert_array_equal(ds["wall_field_ratio"].values, cal.ratio)
+    assert ds["wall_octave_edges"].attrs["units"] == "Hz"
     again = W.wall_field_calibration(on, rec_on.patches)
     assert again.from_cache and np.array_equal(again.ratio, cal.ratio, equal_nan=True)
 
