@@ -231,7 +231,9 @@ def format_case(case: Case) -> str:
     if "acoustic" in case.physics:
         a = case.acoustic
         lines.append(f"acoustic    band edges {', '.join(f'{x:g}' for x in a.band_edges)} Hz, records to {a.f_max:g} Hz, "
-                     f"wall model {a.wall_model}, method {a.method}"
+                     f"wall model {a.wall_model}"
+                     + (f" ({a.wall_support}, modes to {a.modal_f_max:g} Hz)" if a.wall_model == "modal" else "")
+                     + f", method {a.method}"
                      + (f" ({a.field_windows} k-Wave window(s) of {a.field_window * 1e3:g} ms, grid {a.grid_spacing * 1e3:g} mm, "
                         f"PML {a.pml_size})" if a.method == "field" else ""))
     if case.warnings:

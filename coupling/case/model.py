@@ -146,6 +146,8 @@ class AcousticSettings:
     wall_patch: float = 5e-3        # m
     wall_loss_factor: float = 0.03
     wall_model: str = "plate"
+    wall_support: str = "clamped"   # acoustic.wall_model = "modal": clamped | free
+    modal_f_max: float = 20e3       # Hz, highest mode of the modal wall model
 
 
 @dataclass(frozen=True)
@@ -253,12 +255,18 @@ class Case:
 
 def identity_of(recorded: dict) -> dict:
     """A recorded case (``Case.to_dict``, as manifest.json stores it) as ``Case.identity`` sees
-    it: without the IDENTITY_IGNORED keys, and without an air section whose drag is off (a run
-    in vacuum is the run it was before the air section existed)."""
+    it: without the IDENTITY_IGNORED keys, without an air section whose drag is off (a run
+    in vacuum is the run it was before the air section existed), and without the modal wall
+    model's support and mode limit where they are the defaults (a run recorded before those
+    keys existed solved the clamped cup to 20 kHz)."""
     plain = {k: v for k, v in recorded.items() if k not in IDENTITY_IGNORED}
     air = plain.get("air")
     if isinstance(air, dict) and air.get("drag", "off") == "off":
         plain.pop("air")
+    acoustic = plain.get("acoustic")
+    if isinstance(acoustic, dict):
+        defaults = (("wall_support", "clamped"), ("modal_f_max", 20e3))
+        plain["acoustic"] = {k: v for k, v in acoustic.items() if (k, v) not in defaults}
     return plain
 
 

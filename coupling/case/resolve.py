@@ -54,7 +54,10 @@ Whatever ``check`` accepts must run: nothing may overflow, exhaust memory or run
   at least 20 steps per period, and lengthening it by more than 5 % is a warning.
 - Acoustic band edges must lie below ``acoustic.f_max`` (given or the default 150 kHz).
 - ``acoustic.wall_model = "modal"`` needs a cup of at most :data:`MAX_MODAL_MODES` (1000) modes
-  below 20 kHz by the plate estimate :func:`estimated_cup_modes` (the paper's cup: about 150).
+  below ``acoustic.modal_f_max`` by the plate estimate :func:`estimated_cup_modes` (the paper's
+  cup: about 150 below 20 kHz); a ``modal_f_max`` at most the frequency its section mesh resolves
+  (:func:`modal_resolved_frequency`); and a wall no thinner than a section mesh of at most
+  :data:`MAX_SECTION_ELEMENTS` elements holds (:func:`section_elements`).
 - ``dem.device = "cuda"`` or ``"cuda:N"`` needs that CUDA device (Warp is asked, only then).
 """
 
@@ -108,8 +111,18 @@ MAX_STEP_ROUNDING = 0.05
 # acoustic.wall_model = "modal" solves every mode of the cup below MODAL_F_MAX (coupling.stages.sound_modal);
 # the paper's cup has about 150 by the estimate below (182 solved). The cost grows as the mode
 # count squared (pair kernels, Rayleigh matrices), so the count is bounded.
-MODAL_F_MAX = 20e3
+MODAL_F_MAX = 20e3  # the default of acoustic.modal_f_max (coupling.case.schema.DEFAULT_MODAL_F_MAX)
 MAX_MODAL_MODES = 1000
+# The section mesh (acoustic.cup_modes.cup_section) has elements of edge t/2. Quadratic elements
+# need about 4 per half wavelength for a frequency within 1 % (docs/cup_modes.md: t/2 against t/4
+# moves no mode of the paper's cup below 20 kHz by more than 0.55 %, at 4.4 elements per half
+# bending wavelength at 20 kHz), so a mode's frequency must not exceed the one whose Kirchhoff
+# bending half wavelength is 4 elements, 2 t.
+MODAL_ELEMENTS_PER_HALF_WAVELENGTH = 4
+# A thin wall makes the t/2 mesh fine everywhere: its element count grows as 1/t. 20 000 elements
+# are about 250 000 dofs per harmonic (the paper's cup: 98 elements, 1485 dofs, 5 s for all
+# harmonics).
+MAX_SECTION_ELEMENTS = 20_000
 # A cost estimate (Case.cost_estimate) above a week, even for a shaken bed, is a warning.
 COST_WARNING_SECONDS = 7 * 86400.0
 # what a derived-quantity error suggests instead of a value that overflows (2 mm steel)
@@ -145,12 +158,41 @@ def estimated_cup_modes(material, inner_radius, inner_height, wall, lid, f_max=M
     return area * f_max * math.sqrt(3) / (wall * c_l)
 
 
-def _check_modal_size(atab, material, inner_radius, inner_height, wall, lid):
-    n = estimated_cup_modes(material, inner_radius, inner_height, wall, lid)
+def modal_resolved_frequency(material, wall) -> float:
+    """The highest frequency whose Kirchhoff bending half wavelength in a wall of thickness
+    ``wall`` spans :data:`MODAL_ELEMENTS_PER_HALF_WAVELENGTH` section elements of edge wall/2:
+    λ_B = 2π (D/(ρt))^¼ / √ω = 2π (t c_L/√12)^½ / √ω = 2 × 4 × t/2, so
+    f = π c_L t / (2 √12 (2t)²) (c_L of :func:`estimated_cup_modes`)."""
+    c_l = math.sqrt(material.youngs_modulus / (material.density * (1 - material.poisson_ratio**2)))
+    half = MODAL_ELEMENTS_PER_HALF_WAVELENGTH * wall / 2
+    return math.pi * c_l * wall / (2 * math.sqrt(12) * half**2)
+
+
+def section_elements(inner_radius, inner_height, wall, lid) -> int:
+    """Elements of the cup's (r, z) section mesh at edge wall/2 (acoustic.cup_modes.cup_section)."""
+    h = wall / 2
+    nr = math.ceil(inner_radius / h - 1e-9) + 2
+    return 2 * nr * (2 if lid else 1) + 2 * math.ceil(inner_height / h - 1e-9)
+
+
+def _check_modal_size(atab, ctab, acoustic, material, inner_radius, inner_height, wall, lid):
+    elements = section_elements(inner_radius, inner_height, wall, lid)
+    if not elements <= MAX_SECTION_ELEMENTS:
+        t_min = wall * elements / MAX_SECTION_ELEMENTS
+        raise CaseError(ctab.key("wall_thickness"), wall,
+                        f"must be ≥ {t_min:.3g} m with acoustic.wall_model = \"modal\": the cup's section mesh "
+                        f"(edge t/2) would need {elements} elements, at most {MAX_SECTION_ELEMENTS}")
+    f_top = modal_resolved_frequency(material, wall)
+    if not acoustic.modal_f_max <= f_top:
+        raise CaseError(atab.key("modal_f_max"), acoustic.modal_f_max,
+                        f"must be in (0, {f_top:.6g}] Hz: above it the section mesh (edge t/2 = {wall / 2:.3g} m) "
+                        f"has fewer than {MODAL_ELEMENTS_PER_HALF_WAVELENGTH} elements per half bending wavelength")
+    n = estimated_cup_modes(material, inner_radius, inner_height, wall, lid, acoustic.modal_f_max)
     if not n <= MAX_MODAL_MODES:
         raise CaseError(atab.key("wall_model"), "modal",
-                        f"allows at most {MAX_MODAL_MODES} modes below {MODAL_F_MAX:g} Hz, this cup has about "
-                        f"{n:.0f}: use \"plate\", a thicker wall or a smaller container")
+                        f"allows at most {MAX_MODAL_MODES} modes below {acoustic.modal_f_max:g} Hz "
+                        f"(acoustic.modal_f_max), this cup has about {n:.0f}: use \"plate\", a lower "
+                        "acoustic.modal_f_max, a thicker wall or a smaller container")
 
 
 def _derived(what: str, fn, inputs) -> float:
@@ -408,6 +450,8 @@ class _Resolver:
             wall_patch=atab.get("wall_patch"),
             wall_loss_factor=atab.get("wall_loss_factor"),
             wall_model=atab.get("wall_model"),
+            wall_support=atab.get("wall_support"),
+            modal_f_max=atab.get("modal_f_max"),
         )
 
         # ---------------------------------------------------------------- derivations --
@@ -487,7 +531,7 @@ class _Resolver:
 
         mass = self._container_mass(ctab, given_mass, wm, inner_radius, inner_height, wall, lid)
         if "acoustic" in physics and acoustic.wall_model == "modal":
-            _check_modal_size(atab, wm, inner_radius, inner_height, wall, lid)
+            _check_modal_size(atab, ctab, acoustic, wm, inner_radius, inner_height, wall, lid)
 
         # drive
         omega = 2.0 * math.pi * frequency

@@ -26,7 +26,7 @@ from coupling.case.errors import MISSING, CaseError, format_key
 from coupling.case.materials import DEFAULT_INTERACTION
 
 __all__ = ["Key", "KEYS", "SECTIONS", "Table", "PHYSICS_CHOICES", "FIDELITY_CHOICES", "RESTITUTION_MAPPINGS",
-           "ACOUSTIC_METHODS", "WALL_MODELS", "FACE_BOUNDARIES", "BOTTOM_BOUNDARIES", "range_text",
+           "ACOUSTIC_METHODS", "WALL_MODELS", "WALL_SUPPORTS", "FACE_BOUNDARIES", "BOTTOM_BOUNDARIES", "range_text",
            "check_number"]
 
 PHYSICS_CHOICES = ("dem", "thermal", "acoustic")
@@ -36,6 +36,10 @@ DEFAULT_TARGET_ERROR = 0.02
 RESTITUTION_MAPPINGS = ("edem", "calibrated")
 ACOUSTIC_METHODS = ("analytic", "field")
 WALL_MODELS = ("plate", "infinite_plate", "modal")
+# acoustic.wall_support: the cup's outer bottom face bolted to a rigid shaker table, or free
+# (acoustic.cup_modes.SUPPORTS; tests/coupling/test_modal_case.py checks the copy)
+WALL_SUPPORTS = ("clamped", "free")
+DEFAULT_MODAL_F_MAX = 20e3          # Hz: the audible band (issue 17)
 # outer faces of the cup: "room" natural convection + radiation, "insulated" no heat,
 # "shaker" (bottom only) conduction through thermal.contact_conductance to the shaker table
 FACE_BOUNDARIES = ("room", "insulated")
@@ -270,8 +274,15 @@ _TABLE = (
         default=0.03, gt=0, le=1),
     Key("acoustic", "wall_model", "choice",
         "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections) | "
-        "modal (the clamped cup's modes below 20 kHz; Rayleigh integral of lid, plate radiation efficiency of side)",
+        "modal (the cup's modes below acoustic.modal_f_max; Rayleigh integral of lid, plate radiation efficiency of side)",
         default="plate", choices=WALL_MODELS),
+    Key("acoustic", "wall_support", "choice", "the modal cup's support: clamped (outer bottom face bolted to a "
+        "rigid shaker table) | free (no support; its rigid-body modes are left out)",
+        default="clamped", choices=WALL_SUPPORTS),
+    Key("acoustic", "modal_f_max", "float", "highest natural frequency of the cup's modes the modal wall model "
+        "solves", "Hz", default=DEFAULT_MODAL_F_MAX, gt=0,
+        default_text="20 kHz; at most the frequency the section mesh resolves (4 elements per half bending "
+        "wavelength: 24.5 kHz for the paper's 5 mm PMMA cup)"),
 
     Key("air", "drag", "choice", "off | di_felice | ergun (Ergun below voidage 0.8, Wen–Yu above)",
         default="off", choices=AIR_DRAG_LAWS),

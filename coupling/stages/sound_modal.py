@@ -4,7 +4,8 @@ The sound recorder's wall-patch forces (coupling.stages.sound: held contacts on 
 clock, impacts time-compressed for softened contacts) act at the patch centres on the inner
 faces, along the face's normal out of the cavity, and drive the modes of the case's cup
 (acoustic.cup_modes: the case's inner radius and height, wall thickness, wall material and lid,
-the outer bottom face clamped to the shaker table, every mode below :data:`MODAL_F_MAX`). Forces
+``acoustic.wall_support``: the outer bottom face clamped to the shaker table, the default, or
+free; every mode below ``acoustic.modal_f_max``, default 20 kHz). Forces
 within a patch add coherently, and so do the patches: all of them drive the same modes.
 acoustic.modal_response accumulates the outer faces' normal-velocity spectra and each mode's
 kinetic energy. The flat faces (the lid's top; the bottom's underside, still when clamped)
@@ -29,10 +30,7 @@ import numpy as np
 from acoustic.axisym_elastic import Solid
 from acoustic.cup_modes import Cup, cup_modes
 from acoustic.modal_response import ContactPoints, ModalWallResponse, radiated_energy
-from coupling.case.resolve import MODAL_F_MAX  # Hz, highest mode solved (issue 17: all modes to 20 kHz)
 from dem.ledger import WALLS
-
-SUPPORT = "clamped"  # the paper's cup is bolted to the shaker table
 
 
 def modes_cache_dir() -> Path:
@@ -41,11 +39,13 @@ def modes_cache_dir() -> Path:
 
 
 def case_cup_modes(case):
-    """The modes of the case's cup below :data:`MODAL_F_MAX` (cached)."""
+    """The modes of the case's cup on its ``acoustic.wall_support`` below ``acoustic.modal_f_max``
+    (cached, keyed by both)."""
     c, wm = case.container, case.wall_material
     cup = Cup(c.inner_radius, c.inner_height, c.wall_thickness, c.lid)
     solid = Solid(wm.youngs_modulus, wm.poisson_ratio, wm.density)
-    return cup_modes(cup, solid, SUPPORT, f_max=MODAL_F_MAX, cache_dir=modes_cache_dir())
+    a = case.acoustic
+    return cup_modes(cup, solid, a.wall_support, f_max=a.modal_f_max, cache_dir=modes_cache_dir())
 
 
 def patch_points(patches) -> ContactPoints:
