@@ -1,11 +1,12 @@
 """The cup's modal response to contact forces on its inner faces, in the frequency domain.
 
 Forces and modes (:class:`acoustic.cup_modes.CupModes`, unit modal mass ∫ρ|φ_k|² dV = 1):
-point forces F_p(t) act at points x_p of the inner faces along the unit vector n_p (normal
-forces of the balls, pointing out of the cavity into the wall). With the DFT convention of
+point forces F_p(t) act at points x_p of the inner faces along unit vectors e_p (a ball's force
+on the wall in components: its normal component out of the cavity into the wall, and the two in
+the face's plane, the friction force, each a point of its own). With the DFT convention of
 the sound stage, F(ω) = Δt Σ f(t) e^(−iωt) (N s), mode k is driven by the generalized force
 
-    Q_k(ω) = Σ_p F_p(ω) φ_k(x_p)·n_p
+    Q_k(ω) = Σ_p F_p(ω) φ_k(x_p)·e_p
 
 and answers with the amplitude (hysteretic modal damping, loss factor η, time factor e^(iωt))
 
@@ -66,8 +67,9 @@ _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(3)
 
 @dataclass(frozen=True)
 class ContactPoints:
-    """Points on the inner faces, (r, θ, z) (m, rad, m), each with the section unit vector
-    (n_r, n_z) its force acts along (P, 2)."""
+    """Points on the inner faces, (r, θ, z) (m, rad, m), each with the unit vector its force
+    acts along: (P, 2) section vectors (n_r, n_z), or (P, 3) vectors (e_r, e_θ, e_z) in the
+    cylindrical frame at the point."""
 
     r: np.ndarray
     theta: np.ndarray
@@ -76,10 +78,12 @@ class ContactPoints:
 
 
 def modal_coupling(modes: CupModes, points: ContactPoints) -> np.ndarray:
-    """φ_k(x_p)·n_p, the generalized force on mode k of a unit force at point p: (modes, P)."""
+    """φ_k(x_p)·e_p, the generalized force on mode k of a unit force at point p: (modes, P)."""
     u = modes.shapes_at(points.r, points.theta, points.z)
     n = np.asarray(points.normal, dtype=float)
-    return u[:, 0] * n[None, :, 0] + u[:, 2] * n[None, :, 1]
+    if n.shape[1] == 2:
+        return u[:, 0] * n[None, :, 0] + u[:, 2] * n[None, :, 1]
+    return np.einsum("kcp,pc->kp", u, n)
 
 
 def receptance(freq, mode_frequency, eta: float) -> np.ndarray:

@@ -89,7 +89,7 @@ def replay(state, data, factor=None, split_landings=True) -> tuple[np.ndarray, d
     case = fast_case(state)
     dt_dem, every = float(data["dt_dem"]), int(data["every"])
     rec = SoundRecorder(case, dt_dem, separate_held=False)
-    ns, c, n = rec.plan.segment_samples, rec.plan.compression, rec.patches.count
+    ns, c, n = rec.plan.segment_samples, rec.plan.compression, rec.patches.columns
     counts, keys, patch, force = data["counts"], data["keys"], data["patch"], data["force"]
     offsets = np.concatenate([[0], np.cumsum(counts)])
     info = {}
@@ -102,7 +102,8 @@ def replay(state, data, factor=None, split_landings=True) -> tuple[np.ndarray, d
             rec.add_wall_segment(seg, min(ns, len(counts) - s0) * every * dt_dem)  # DEM time the segment holds
     else:
         max_samples = math.ceil(held_contact_threshold(case, factor=factor) / (every * dt_dem))
-        sep = WallImpactSeparator(n, c, max_samples, ns, split_landings=split_landings)
+        sep = WallImpactSeparator(n, c, max_samples, ns, split_landings=split_landings,
+                                  normal_columns=rec.patches.count)
         for k in range(len(counts)):
             a, b = offsets[k], offsets[k + 1]
             sep.push(keys[a:b], patch[a:b], force[a:b])

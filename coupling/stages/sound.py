@@ -100,7 +100,12 @@ def sample_plan(case, dem_time_step: float) -> SoundPlan:
 
 
 class WallPatches:
-    """Patch index of each particle-wall contact: squares on bottom and lid, arc x height on the side."""
+    """Patch index of each particle-wall contact: squares on bottom and lid, arc x height on the side.
+
+    A patch has three force columns in the records: its normal force (column ``patch``), then
+    the two components in the face's plane (columns ``count + 2 patch`` and ``count + 2 patch +
+    1``): x and y on bottom and lid, the circumferential θ and the axial z on the side, all
+    forces of the balls on the wall (:meth:`wall_forces`)."""
 
     def __init__(self, inner_radius: float, inner_height: float, patch: float, lid: bool):
         self.R, self.H, self.p, self.lid = inner_radius, inner_height, patch, lid
@@ -113,17 +118,39 @@ class WallPatches:
         self.wall_of[self.offsets[1]:self.offsets[2]] = 1
         self.wall_of[self.offsets[2]:] = 2
 
-    def normal_forces(self, x, z_container, wall_force):
-        """Normal force of each particle on each wall (N, 3) and the patch it presses on (N, 3).
+    @property
+    def columns(self) -> int:
+        """Force columns of a record: three per patch (normal, then the two in-plane components)."""
+        return 3 * self.count
 
-        ``z_container``: the container's displacement (m), one for all rows or one per row (rows
-        of several samples at once)."""
+    def normal_forces(self, x, z_container, wall_force):
+        """Normal force of each particle on each wall (N, 3) and the patch it presses on (N, 3)."""
+        f, patch = self.wall_forces(x, z_container, wall_force, tangential=False)
+        return f[..., 0], patch
+
+    def wall_forces(self, x, z_container, wall_force, tangential: bool = True):
+        """Force of each particle on each wall, (N, 3 walls, 3): the normal component (out of the
+        cavity: −z on the bottom, +r on the side, +z on the lid), then the two in the face's plane
+        (x, y on bottom and lid; θ, z on the side; zeros with ``tangential=False``), and the patch
+        it presses on (N, 3).
+
+        ``wall_force``: the force of each wall on each particle (dem.samples.ForceSample), whose
+        reaction the wall feels. ``z_container``: the container's displacement (m), one for all
+        rows or one per row (rows of several samples at once)."""
         rel_z = x[:, 2] - z_container
         r = np.hypot(x[:, 0], x[:, 1])
         safe = np.where(r > 0, r, 1.0)
-        fn = np.stack([wall_force[:, 0, 2],
-                       -(wall_force[:, 1, 0] * x[:, 0] + wall_force[:, 1, 1] * x[:, 1]) / safe,
-                       -wall_force[:, 2, 2]], axis=1)
+        ex, ey = np.where(r > 0, x[:, 0] / safe, 1.0), np.where(r > 0, x[:, 1] / safe, 0.0)
+        f = np.zeros((len(x), 3, 3))
+        f[:, 0, 0] = wall_force[:, 0, 2]
+        f[:, 1, 0] = -(wall_force[:, 1, 0] * ex + wall_force[:, 1, 1] * ey)
+        f[:, 2, 0] = -wall_force[:, 2, 2]
+        if tangential:
+            f[:, 0, 1:] = -wall_force[:, 0, :2]
+            f[:, 1, 1] = -(wall_force[:, 1, 1] * ex - wall_force[:, 1, 0] * ey)
+            f[:, 1, 2] = -wall_force[:, 1, 2]
+            f[:, 2, 1:] = -wall_force[:, 2, :2]
+        fn = f
         clip = lambda v, n: np.clip(v, 0, n - 1)
         ix = clip(np.floor((x[:, 0] + self.R) / self.p).astype(int), self.nb)
         iy = clip(np.floor((x[:, 1] + self.R) / self.p).astype(int), self.nb)
@@ -136,6 +163,14 @@ class WallPatches:
         if not self.lid:
             fn[:, 2] = 0.0
         return fn, patch
+
+    def contact_columns(self, patch, fn, keys):
+        """Flatten (N, 3 walls, 3 components) forces, their patches (N, 3) and contact keys (N, 3)
+        to the non-zero entries: record columns (class doc), forces, and keys with the component
+        (contact key × 3 + component), in row, wall, component order."""
+        col = np.stack([patch, self.count + 2 * patch, self.count + 2 * patch + 1], axis=2)
+        on = fn != 0.0
+        return col[on], fn[on], (keys[:, :, None] * 3 + np.arange(3))[on]
 
 def wall_plate(case) -> Plate:
     """The container's wall as acoustic takes it: material, thickness and loss factor."""
@@ -202,7 +237,7 @@ class SoundRecorder:
         self.plates = cup_plates(c.inner_radius, c.inner_height, wall)
         ns = self.plan.segment_samples
         self.accel = None  # (segment samples, N, 3), allocated at the first sample
-        self.patch_force = np.zeros((ns, self.patches.count))
+        self.patch_force = np.zeros((ns, self.patches.columns))  # normal, then in-plane columns
         self.k = 0
         self.freq = np.fft.rfftfreq(ns, self.plan.dt)
         self.particles = np.zeros_like(self.freq)  # dE/df of the balls' dipoles, J/Hz
@@ -225,13 +260,13 @@ class SoundRecorder:
             from coupling.stages.wall_events import WallImpactSeparator
             self.max_impact = held_contact_threshold(case)
             self.separator = WallImpactSeparator(
-                self.patches.count, self.plan.compression,
+                self.patches.columns, self.plan.compression,
                 max_samples=math.ceil(self.max_impact / (self.plan.every * dem_time_step)),
-                segment_samples=ns)
+                segment_samples=ns, normal_columns=self.patches.count)
 
     def __call__(self, f):
         """Add one force sample; with ``block = 1`` returns its wall-patch normal forces (N,
-        time-compressed), else None."""
+        time-compressed; the record's first ``patches.count`` columns), else None."""
         c = self.plan.compression
         ids = f.ids
         if self.radius is None:
@@ -242,8 +277,8 @@ class SoundRecorder:
         if self.block == 1:
             self.accel[self.k, ids] = f.force / (f.mass[:, None] * c)
             keys, patch, fn = self.wall_contacts(f)
-            row = np.bincount(patch, weights=fn / c, minlength=self.patches.count)
-            self.patch_force[self.k] = row
+            self.patch_force[self.k] = np.bincount(patch, weights=fn / c, minlength=self.patches.columns)
+            row = self.patch_force[self.k, :self.patches.count].copy()
             if self.separator is not None:
                 self.separator.push(keys, patch, fn)
                 self._wall_segments()
@@ -277,15 +312,15 @@ class SoundRecorder:
         """The pending samples' wall contacts: patch forces into the segment, and to the separator."""
         if not self._pending:
             return
-        c, n, nb = self.plan.compression, self.patches.count, len(self._pending)
+        c, n, nb = self.plan.compression, self.patches.columns, len(self._pending)
         z, ids, x, wf = zip(*self._pending)
         self._pending = []
         counts = np.array([len(i) for i in ids])
         ids, x, wf = np.concatenate(ids), np.concatenate(x), np.concatenate(wf)
-        fn, patch = self.patches.normal_forces(x, np.repeat(np.asarray(z, dtype=float), counts), wf)
+        fn, patch = self.patches.wall_forces(x, np.repeat(np.asarray(z, dtype=float), counts), wf)
         on = fn != 0.0
-        sample = np.broadcast_to(np.repeat(np.arange(nb), counts)[:, None], on.shape)[on]
-        keys, patch, fn = (ids[:, None] * 3 + np.arange(3))[on], patch[on], fn[on]
+        sample = np.broadcast_to(np.repeat(np.arange(nb), counts)[:, None, None], on.shape)[on]
+        patch, fn, keys = self.patches.contact_columns(patch, fn, ids[:, None] * 3 + np.arange(3))
         # bincount adds in input order: each patch's sum is the one-sample-at-a-time sum
         rows = np.bincount(sample * n + patch, weights=fn / c, minlength=nb * n).reshape(nb, n)
         self.patch_force[self.k - nb:self.k] = rows
@@ -294,23 +329,26 @@ class SoundRecorder:
             self._wall_segments()
 
     def wall_contacts(self, f):
-        """The sample's particle-wall contacts with a non-zero normal force: keys (particle id x 3
-        + wall: bottom, side, lid), wall patches and normal forces (N, as the DEM felt them)."""
+        """The sample's non-zero particle-wall force components: keys ((particle id x 3 + wall:
+        bottom, side, lid) x 3 + component: normal, then the two in the face's plane), record
+        columns (WallPatches) and forces (N, as the DEM felt them)."""
         wf = f.wall_force
         touching = np.flatnonzero(wf.reshape(len(wf), -1).any(axis=1))  # few: the bed's boundary
-        fn, patch = self.patches.normal_forces(f.x[touching], f.container_z, wf[touching])
-        on = fn != 0.0
-        return (f.ids[touching][:, None] * 3 + np.arange(3))[on], patch[on], fn[on]
+        fn, patch = self.patches.wall_forces(f.x[touching], f.container_z, wf[touching])
+        patch, fn, keys = self.patches.contact_columns(patch, fn, f.ids[touching][:, None] * 3 + np.arange(3))
+        return keys, patch, fn
 
     def add_wall_segment(self, patch_force, covered: float):
-        """Add one segment of patch forces (output samples, patches) that covers ``covered``
-        seconds of the window (DEM time)."""
+        """Add one segment of patch forces (output samples, record columns: WallPatches) that
+        covers ``covered`` seconds of the window (DEM time). The plate models see the normal
+        columns, the modal model all of them."""
         dt = self.plan.dt
+        normal = patch_force[:, :self.patches.count]
         # only the patches pressed in this segment are transformed (most are not, and a column of
         # zeros transforms to zeros); the sums below then add the same numbers in the same order
-        f2 = np.zeros((self.freq.size, patch_force.shape[1]))
-        pressed = np.flatnonzero(patch_force.any(axis=0))
-        f2[:, pressed] = (np.abs(np.fft.rfft(patch_force[:, pressed], axis=0)) ** 2 * dt * dt)
+        f2 = np.zeros((self.freq.size, normal.shape[1]))
+        pressed = np.flatnonzero(normal.any(axis=0))
+        f2[:, pressed] = (np.abs(np.fft.rfft(normal[:, pressed], axis=0)) ** 2 * dt * dt)
         for wall in range(3):
             self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
         if self.modal is not None:

@@ -2,7 +2,8 @@
 
 The sound recorder's wall-patch forces (coupling.stages.sound: held contacts on the real
 clock, impacts time-compressed for softened contacts) act at the patch centres on the inner
-faces, along the face's normal out of the cavity, and drive the modes of the case's cup
+faces, the normal force along the face's normal out of the cavity and the friction force along
+the face's two in-plane directions, and drive the modes of the case's cup
 (acoustic.cup_modes: the case's inner radius and height, wall thickness, wall material and lid,
 ``acoustic.wall_support``: the outer bottom face clamped to the shaker table, the default, or
 free; every mode below ``acoustic.modal_f_max``, default 20 kHz). Forces
@@ -49,9 +50,11 @@ def case_cup_modes(case):
 
 
 def patch_points(patches) -> ContactPoints:
-    """Centre of each wall patch (coupling.stages.sound.WallPatches) on its inner face, with the
-    face normal out of the cavity: −z on the bottom, +r on the side, +z on the lid. A square
-    patch whose centre lies outside the disc is moved radially onto its rim."""
+    """The force columns of the records (coupling.stages.sound.WallPatches) as points on the
+    inner faces: each patch's centre three times, with its normal out of the cavity (−z on the
+    bottom, +r on the side, +z on the lid), then its two in-plane directions (x and y on bottom
+    and lid, θ and z on the side). A square patch whose centre lies outside the disc is moved
+    radially onto its rim."""
     R, H, p = patches.R, patches.H, patches.p
     edge = -R + p * np.arange(patches.nb)
     cx = 0.5 * (edge + np.minimum(edge + p, R))
@@ -63,13 +66,22 @@ def patch_points(patches) -> ContactPoints:
     zc = p * np.arange(patches.nz)
     z_side = 0.5 * (zc + np.minimum(zc + p, H))
     TH, Z = np.meshgrid(th_side, z_side, indexing="ij")  # offsets[1] + js * nz + jz
-    parts = [(r_disc, th_disc, np.zeros_like(r_disc), (0.0, -1.0)),
-             (np.full(TH.size, R), TH.ravel(), Z.ravel(), (1.0, 0.0))]
+    c, s, zero, one = np.cos(th_disc), np.sin(th_disc), np.zeros_like(th_disc), np.ones_like(th_disc)
+    disc_x = np.stack([c, -s, zero], axis=1)  # x̂ and ŷ in (r, θ, z) at the patch centre
+    disc_y = np.stack([s, c, zero], axis=1)
+    ns = TH.size
+    side = lambda v: np.tile(np.asarray(v, float), (ns, 1))
+    parts = [(r_disc, th_disc, zero, np.stack([zero, zero, -one], axis=1), disc_x, disc_y),
+             (np.full(ns, R), TH.ravel(), Z.ravel(), side((1, 0, 0)), side((0, 1, 0)), side((0, 0, 1)))]
     if patches.lid:
-        parts.append((r_disc, th_disc, np.full_like(r_disc, H), (0.0, 1.0)))
+        parts.append((r_disc, th_disc, np.full_like(r_disc, H), np.stack([zero, zero, one], axis=1), disc_x, disc_y))
     r, th, z = (np.concatenate([q[i] for q in parts]) for i in range(3))
-    normal = np.concatenate([np.tile(q[3], (q[0].size, 1)) for q in parts])
-    return ContactPoints(r, th, z, normal)
+    normal, t1, t2 = (np.concatenate([q[i] for q in parts]) for i in (3, 4, 5))
+    # columns: normal of every patch, then (t1, t2) of each patch in turn
+    tangential = np.stack([t1, t2], axis=1).reshape(-1, 3)
+    twice = lambda a: np.repeat(a, 2)
+    return ContactPoints(np.concatenate([r, twice(r)]), np.concatenate([th, twice(th)]),
+                         np.concatenate([z, twice(z)]), np.concatenate([normal, tangential]))
 
 
 def modal_recorder(case, patches, plan, medium) -> ModalWallResponse:

@@ -19,7 +19,11 @@ landing that starts it, the part of its first force peak above a straight loadin
 (:func:`split_landing`), is an impact like the others and is compressed.
 
 Output rows are per wall patch, sampled at ``c × (DEM sample interval)``, the same clock as the
-particles path, so both paths share the frequency grid.
+particles path, so both paths share the frequency grid. The columns may carry more than normal
+forces (the sound stage's in-plane components, after its ``normal_columns`` normal ones): each
+component is a contact of its own key, sorted by its own duration, but only a normal force's
+landing is split off a held contact (a friction force has no loading ramp to split it from: a held
+contact's in-plane force stays whole on the real clock), and only normal contacts are counted.
 """
 
 from __future__ import annotations
@@ -58,7 +62,7 @@ class WallImpactSeparator:
     """
 
     def __init__(self, n_patches: int, compression: float, max_samples: int, segment_samples: int,
-                 split_landings: bool = True):
+                 split_landings: bool = True, normal_columns: int | None = None):
         if not 0.0 < compression < 1.0:
             raise ValueError(f"compression {compression} must lie in (0, 1): at 1 nothing is softened")
         self.n = n_patches
@@ -66,6 +70,7 @@ class WallImpactSeparator:
         self.max_samples = max(1, int(max_samples))
         self.ns = segment_samples
         self.split_landings = split_landings  # False: a held contact's landing stays softened too
+        self.normal_columns = n_patches if normal_columns is None else int(normal_columns)
         self.k = 0                               # DEM samples pushed so far
         self.open: dict[int, list] = {}          # contact key -> [start sample, patches, forces]
         self.held: set[int] = set()              # keys of contacts known to be held
@@ -89,28 +94,29 @@ class WallImpactSeparator:
         self._grow("slow", int(rows.max()) + 1)
         np.add.at(self.slow, (rows, np.asarray(patches)), np.asarray(forces))
 
-    def _deposit_impact(self, start: int, patches, forces):
+    def _deposit_impact(self, start: int, patches, forces, count: bool = True):
         # output samples before out_base are returned already; segments() only returns what no
         # open contact can reach, so a pulse never starts before out_base
         rows = int(round(start / self.c)) - self.out_base + np.arange(len(forces))
         self._grow("fast", int(rows.max()) + 1)
         np.add.at(self.fast, (rows, np.asarray(patches)), np.asarray(forces) / self.c)
-        self.impacts += 1
+        self.impacts += int(count and patches[0] < self.normal_columns)
 
     def _close(self, entry: list, impact: bool):
         start, patches, forces = entry
         if impact and start > 0:
             self._deposit_impact(start, patches, forces)
             return
-        self.held_contacts += 1
+        normal = patches[0] < self.normal_columns
+        self.held_contacts += int(normal)
         rows = start + np.arange(len(forces))
-        if start == 0 or not self.split_landings:  # open when the record began: no landing in the record
+        # open when the record began: no landing in the record
+        if start == 0 or not self.split_landings or not normal:
             self._deposit_slow(rows, patches, forces)
             return
         landing, load = split_landing(np.asarray(forces, dtype=float))
         if landing.any():
-            self._deposit_impact(start, patches[:len(landing)], landing)
-            self.impacts -= 1  # counted as the held contact it is
+            self._deposit_impact(start, patches[:len(landing)], landing, count=False)  # the held contact's
         self._deposit_slow(rows, patches, load)
 
     def push(self, keys, patches, forces):
@@ -210,7 +216,7 @@ class WallImpactSeparator:
             r0 = np.rint(start[run_of[rec]] / self.c).astype(np.int64)
             fast.append((r0 + S[rec] - start[run_of[rec]], P[rec], F[rec] / self.c, end[run_of[rec]] + 1,
                          np.full(int(rec.sum()), 2, np.int64), rank[first[run_of[rec]]]))
-            self.impacts += imp.size
+            self.impacts += int((P[first[imp]] < self.normal_columns).sum())
         self._add(slow, "slow", self.slow_base)
         self._add(fast, "fast", self.out_base)
         # what is carried out: contacts still open at the block's last sample, oldest first
@@ -223,11 +229,12 @@ class WallImpactSeparator:
 
     def _held_deposits(self, slow, fast, start, patches, forces, event, phase, order):
         """A contact decided held (``_close(impact=False)``), its deposits collected, not made."""
-        self.held_contacts += 1
+        normal = patches[0] < self.normal_columns
+        self.held_contacts += int(normal)
         n = len(forces)
         rows = start + np.arange(n)
         tag = lambda n, sub: (np.full(n, event), np.full(n, phase), np.full(n, order))
-        if start == 0 or not self.split_landings:
+        if start == 0 or not self.split_landings or not normal:
             slow.append((rows, patches, forces, *tag(n, 0)))
             return
         landing, load = split_landing(np.asarray(forces, dtype=float))

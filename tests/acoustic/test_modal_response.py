@@ -233,3 +233,61 @@ def test_lid_rayleigh_energy_is_the_double_integral_of_its_modal_velocity(modes)
         assert resp.rayleigh_energy[lid, b] == pytest.approx(direct, rel=5e-3)
     assert resp.rayleigh_energy[resp.faces.index("side")].max() == 0
     assert resp.rayleigh_energy[resp.faces.index("bottom")].max() < 1e-20 * resp.rayleigh_energy[lid].max()
+
+
+def torsional_mode(modes):
+    """The first n = 0 mode whose kinetic energy is all along θ (a pure twist of the cup)."""
+    _, comps = modes.energy_shares()
+    sec = int(np.flatnonzero((modes.section_harmonic == 0) & (comps[:, 1] > 0.999))[0])
+    return int(np.flatnonzero(modes.section == sec)[0])
+
+
+def test_an_in_plane_force_drives_a_twisting_mode_through_its_projection(modes):
+    """A harmonic force on the side's inner face, in the face's plane at 30° from the
+    circumferential direction, at the first torsional mode's resonance (η = 0.01): the drive point
+    moves along θ as one oscillator of mass 1/φ_θ(x)² driven by F cos 30° (the axial part cannot
+    twist it, and the n = 0 modes it does drive have no θ motion): the part in quadrature with the
+    force within 0.5 %. The n ≥ 1 modes also move the point along θ, off resonance and so nearly
+    in phase with the force (measured: an in-phase part 4 % of the resonant one, for which the
+    quadrature part is η² small). The mode's kinetic energy is ω²|q|²/4 with q = F cos 30° φ_θ H
+    to 1e-9."""
+    k, eta, F, a = torsional_mode(modes), 0.01, 0.2, math.radians(30)
+    fk = modes.frequency[k]
+    where = (np.array([CUP.inner_radius]), np.array([0.4]), np.array([0.5 * CUP.inner_height]))
+    push = ContactPoints(*where, np.array([[0.0, math.cos(a), math.sin(a)]]))
+    along_theta = ContactPoints(*where, np.array([[0.0, 1.0, 0.0]]))
+    dt, force, b = harmonic_record(fk, F)
+    n = force.size
+    resp = ModalWallResponse(modes, push, n, dt, eta, kernel="point")
+    spectra = np.fft.rfft(force)[:, None] * dt
+    resp.add_spectra(spectra)
+    v = normal_velocity(modes, push, spectra, resp.freq, eta, along_theta)[b, 0]
+    w = 2 * math.pi * fk
+    u_amplitude = 2 * v / (1j * w * n * dt)
+    phi = modes.shapes_at(*where)[k, :, 0]
+    assert np.abs(phi[[0, 2]]).max() < 1e-12 * abs(phi[1])
+    sdof = F * math.cos(a) * phi[1] ** 2 / (w**2 * (1 + 1j * eta) - w**2)
+    assert abs(u_amplitude.imag / sdof.imag - 1) < 5e-3
+    q = F * math.cos(a) * phi[1] / (w**2 * (1 + 1j * eta) - w**2)
+    assert resp.kinetic_energy[k].sum() / (n * dt) ** 2 == pytest.approx(0.25 * w**2 * abs(q) ** 2, rel=1e-9)
+
+
+def test_an_in_plane_force_cannot_drive_a_mode_that_moves_only_normal_to_the_face_there(modes):
+    """At the lid's centre every n = 0 mode moves along z only (the axis): a force in the lid's
+    plane (along x) drives none of them, and drives the n = 1 modes; on the side, a radial or
+    axial force cannot twist the cup (the torsional mode moves only along θ)."""
+    rng = np.random.default_rng(5)
+    x_dir = ContactPoints(np.array([0.0]), np.array([0.0]), np.array([CUP.inner_height]), np.array([[1.0, 0.0, 0.0]]))
+    resp = ModalWallResponse(modes, x_dir, 64, 1e-5, 0.03)
+    resp.add_segment(rng.normal(size=(64, 1)))
+    ke = resp.kinetic_energy.sum(axis=1)
+    assert ke[modes.harmonic == 1].max() > 0
+    assert ke[modes.harmonic != 1].max() < 1e-20 * ke.max()
+    k = torsional_mode(modes)
+    for e in ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0]):
+        side = ContactPoints(np.array([CUP.inner_radius]), np.array([0.4]), np.array([0.5 * CUP.inner_height]),
+                             np.array([e]))
+        resp = ModalWallResponse(modes, side, 64, 1e-5, 0.03)
+        resp.add_segment(rng.normal(size=(64, 1)))
+        ke = resp.kinetic_energy.sum(axis=1)
+        assert ke[k] < 1e-20 * ke.max()

@@ -56,7 +56,7 @@ def test_lid_impact_rings_each_mode_with_the_energy_of_its_share_of_the_pulse(li
     t = np.arange(0, 3 * hz.t_c, tf)
     freq, F = force_history_spectrum(hertz_force_pulse(t, hz), tf, nfft=1 << 18)
     pts = patch_points(rec.patches)
-    hit = rec.patches.offsets[2] + np.argmax(np.abs(rec.patch_force).sum(axis=0)[rec.patches.offsets[2]:])
+    hit = rec.patches.offsets[2] + np.argmax(np.abs(rec.patch_force).sum(axis=0)[rec.patches.offsets[2]:rec.patches.count])
     assert pts.z[hit] == case.container.inner_height and pts.r[hit] < 1e-3
     phi = modes.shapes_at(pts.r[hit:hit + 1], pts.theta[hit:hit + 1], pts.z[hit:hit + 1])[:, 2, 0]
     eta = case.acoustic.wall_loss_factor
@@ -113,3 +113,39 @@ def test_a_cup_with_too_many_modes_is_refused_before_any_compute():
     with pytest.raises(CaseError, match="acoustic.wall_model") as err:
         impact_case(lid=True, container=(1.0, 1.0, 2e-3), acoustic=(("wall_model", "modal"),))
     assert "at most 1000 modes below 20000 Hz" in str(err.value)
+
+
+@pytest.mark.parametrize("block", [1, 64])
+def test_recorded_wall_force_columns_carry_the_balls_impulse_normal_and_in_plane(block):
+    """A ball hits the bottom off-axis and at a slant (friction 0.3, contacts not softened): the
+    record's normal column of the patch hit sums, over the samples, to m Δv_z, and its two in-plane
+    columns to −m Δv_x and −m Δv_y (the wall feels the reaction of the friction that turns the
+    ball), within 1 % of the impulse (the samples are ~70 per contact); one sample at a time and
+    in blocks give the same record."""
+    case = impact_case()
+    pm, wm = case.particle_material, case.wall_material
+    hz = hertz_impact(1.0, 1e-3, pm.density, pm.youngs_modulus, pm.poisson_ratio,
+                      radius2=np.inf, rho2=np.inf, E2=wm.youngs_modulus, nu2=wm.poisson_ratio)
+    dt = hz.t_c / 400
+    model, _ = build(case, dt)
+    v0 = np.array([0.5, -0.3, -1.0])
+    sim = Simulation(model, np.array([[4e-3, 3e-3, 1e-3 + 20 * dt]]), velocities=v0[None, :])
+    rec = SoundRecorder(case, dt, block=block)
+    seen = []
+    add = rec.add_wall_segment
+    rec.add_wall_segment = lambda seg, covered: (seen.append(seg.copy()), add(seg, covered))
+    sim.run(int(1.5 * hz.t_c / dt) + 40, force_every=rec.plan.every, on_forces=rec)
+    rec.flush()
+    sim.step(record=True)
+    impulse = np.concatenate(seen).sum(axis=0) * rec.plan.dt
+    p = rec.patches
+    hit = int(np.argmax(np.abs(impulse[:p.count])))
+    assert p.wall_of[hit] == 0
+    m = pm.density * 4 / 3 * math.pi * 1e-9
+    dv = sim.sample().v[0] - v0
+    got = np.array([impulse[hit], impulse[p.count + 2 * hit], impulse[p.count + 2 * hit + 1]])
+    want = m * np.array([dv[2], -dv[0], -dv[1]])
+    assert abs(dv[0]) > 0.05 * abs(dv[2])  # friction did turn it
+    np.testing.assert_allclose(got, want, rtol=0, atol=0.01 * np.linalg.norm(want))
+    others = np.delete(impulse, [hit, p.count + 2 * hit, p.count + 2 * hit + 1])
+    assert np.abs(others).max() == 0
