@@ -177,7 +177,9 @@ def face_gram(modes: CupModes, face) -> tuple[np.ndarray, float]:
 
 
 class ModalWallResponse:
-    """Accumulates the modal response of ``modes`` to segments of force records at ``points``.
+    """Accumulates the modal response of ``modes`` to segments of force records at ``points``
+    (or of any record columns whose generalized forces per unit entry are ``coupling``, modes ×
+    columns).
 
     Each segment holds ``n_samples`` samples ``dt`` apart. :meth:`add_segment` (a record, samples ×
     points, N) or :meth:`add_spectra` (its DFT ×Δt, bins × points, N s) adds to ``velocity_energy``
@@ -191,12 +193,13 @@ class ModalWallResponse:
     :mod:`acoustic.rayleigh` up to :data:`RAYLEIGH_TOP` × the highest mode, and above it
     R_jk = ρc S C_jk (radiation efficiency 1), where only the modes' far tails remain."""
 
-    def __init__(self, modes: CupModes, points: ContactPoints, n_samples: int, dt: float,
-                 eta: float, kernel: str = "bin", medium: Air | None = None):
+    def __init__(self, modes: CupModes, points: ContactPoints | None, n_samples: int, dt: float,
+                 eta: float, kernel: str = "bin", medium: Air | None = None, coupling=None):
         self.n_samples, self.dt, self.eta, self.kernel = n_samples, dt, eta, kernel
         self.mode_frequency, self.mode_harmonic = modes.frequency.copy(), modes.harmonic.copy()
         self.freq = np.fft.rfftfreq(n_samples, dt)
-        self.coupling = modal_coupling(modes, points)               # (modes, P)
+        # (modes, P): each record column's generalized force per unit entry
+        self.coupling = modal_coupling(modes, points) if coupling is None else np.asarray(coupling, dtype=float)
         faces = modes.cup.outer_faces()
         self.faces = [f[0] for f in faces]
         grams, areas = zip(*(face_gram(modes, f) for f in faces))

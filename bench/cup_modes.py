@@ -1,8 +1,9 @@
 """The paper's cup's modes (acoustic.cup_modes): writes docs/cup_modes.md and docs/img/cup_modes_shapes.png.
 
-Solves the cup (R = 36 mm, H = 37.5 mm, t = 5 mm, the project's PMMA) bottom clamped with the
-lid on, free with the lid on, and clamped without the lid, to 20 kHz on the default mesh (t/2)
-and on t/4 to show the mesh error; lists the first ten modes and the cost.
+Solves the cup (R = 36 mm, H = 37.5 mm, t = 5 mm, the project's PMMA) bottom clamped and free,
+lid on and off, to 20 kHz on the default mesh (t/2) and on t/4 to show the mesh error; lists the
+first ten modes and the cost, and draws the six lowest of each (coupling.report.modes_figure,
+the drawing `graindamp report` uses).
 
     python bench/cup_modes.py            # from the repository root
 """
@@ -37,53 +38,12 @@ def _mesh_error(coarse, fine) -> float:
     return worst
 
 
-def _figure(modes, path: Path, count: int = 6) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import PolyCollection
-
-    mesh = modes.mesh
-    picks = []
-    for k in range(modes.frequency.size):
-        if modes.orientation[k] == 0 and modes.section[k] not in picks:
-            picks.append(modes.section[k])
-        if len(picks) == count:
-            break
-    labels = modes.labels()
-    fig, axes = plt.subplots(1, count, figsize=(2.3 * count, 3.4), sharey=True)
-    span = max(modes.cup.outer_radius, modes.cup.inner_height + 2 * modes.cup.wall_thickness)
-    for ax, s in zip(axes, picks):
-        uvw = modes.section_values(mesh.p[0], mesh.p[1])[s]
-        amp = np.abs(uvw).max()
-        scale = 0.12 * span / amp
-        corners = mesh.t.T
-        ax.add_collection(PolyCollection(mesh.p.T[corners] * 1e3, facecolor="none",
-                                         edgecolor="0.8", linewidth=0.4))
-        moved = (mesh.p + scale * uvw[[0, 2]]).T[corners] * 1e3
-        ax.add_collection(PolyCollection(moved, array=np.linalg.norm(uvw, axis=0)[corners].mean(1),
-                                         cmap="viridis", edgecolor="k", linewidth=0.2))
-        ax.set_xlim(-2, modes.cup.outer_radius * 1e3 + 8)
-        ax.set_ylim(-modes.cup.wall_thickness * 1e3 - 6, (modes.cup.inner_height + modes.cup.wall_thickness) * 1e3 + 6)
-        ax.set_aspect("equal")
-        n = modes.section_harmonic[s]
-        ax.set_title(f"{modes.section_frequency[s]:.0f} Hz, n = {n}\n{labels[s].split(' (')[0]}",
-                     fontsize=8)
-        ax.set_xlabel("r (mm)")
-    axes[0].set_ylabel("z (mm)")
-    fig.suptitle("Cup modes in the (r, z) section (bottom clamped, lid on); colour: |(U, V, W)|, "
-                 "grey: rest shape; u_θ adds to the colour, not to the drawn shape", fontsize=8)
-    fig.tight_layout(rect=(0, 0, 1, 0.92))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def main() -> None:
     pmma = BUILTIN_MATERIALS["pmma"]
     solid = Solid(pmma.youngs_modulus, pmma.poisson_ratio, pmma.density)
     started = datetime.datetime.now().astimezone()
     machine = _provenance.machine()
-    rows, cases = [], [("clamped", True), ("free", True), ("clamped", False)]
+    rows, cases = [], [("clamped", True), ("free", True), ("clamped", False), ("free", False)]
     results = {}
     for support, lid in cases:
         cup = Cup(0.036, 0.0375, 0.005, lid=lid)
@@ -133,7 +93,11 @@ def main() -> None:
             "(cos nθ and sin nθ). \"Where\" is the part holding most of the kinetic energy, "
             "\"how\" its dominant displacement component there.", "",
             "![mode shapes](img/cup_modes_shapes.png)", ""]
-    _figure(results[("clamped", True)], ROOT / "docs" / "img" / "cup_modes_shapes.png")
+    from coupling.report.modes_figure import mode_shapes_figure
+    mode_shapes_figure([(f"bottom {sup}, lid {'on' if lid else 'off'}", results[(sup, lid)]) for sup, lid in cases],
+                       ROOT / "docs" / "img" / "cup_modes_shapes.png",
+                       title="the paper's cup: six lowest modes per support, in the (r, z) section; colour "
+                             "|(U, V, W)|, grey the rest shape, u_θ only in the colour")
     (ROOT / "docs" / "cup_modes.md").write_text("\n".join(out))
     print("\n".join(out))
 

@@ -62,7 +62,7 @@ def main():
     from acoustic.cup_modes import Cup, cup_modes
     from acoustic.axisym_elastic import Solid
     from acoustic.modal_response import ModalWallResponse
-    from coupling.stages.sound_modal import case_cup_modes, modal_wall_spectra, modes_cache_dir, patch_points
+    from coupling.stages.sound_modal import case_cup_modes, modal_wall_spectra, modes_cache_dir, patch_coupling
     from dem.ledger import WALLS
 
     header = stamp("python bench/modal_wall.py")
@@ -77,8 +77,9 @@ def main():
     free_modes = cup_modes(Cup(c.inner_radius, c.inner_height, c.wall_thickness, c.lid),
                            Solid(wm.youngs_modulus, wm.poisson_ratio, wm.density), "free",
                            f_max=modes.f_max, cache_dir=modes_cache_dir())
-    free = ModalWallResponse(free_modes, patch_points(rec.patches), rec.plan.segment_samples, rec.plan.dt,
-                             case.acoustic.wall_loss_factor, medium=rec.medium)
+    free = ModalWallResponse(free_modes, None, rec.plan.segment_samples, rec.plan.dt,
+                             case.acoustic.wall_loss_factor, medium=rec.medium,
+                             coupling=patch_coupling(free_modes, rec.patches))
     clamped_segment = rec.add_wall_segment
 
     def both(patch_force, covered):  # the free cup sees the very forces the clamped one does
@@ -100,7 +101,7 @@ def main():
     power = {m: band_energies(rec.freq, s, edges) / dur for m, s in by_model.items()}  # (wall, band) W
 
     # the projection's cost per segment, on random patch forces of the recorder's shape
-    seg = np.random.default_rng(0).normal(size=(rec.plan.segment_samples, rec.patches.count))
+    seg = np.random.default_rng(0).normal(size=(rec.plan.segment_samples, rec.patches.columns))
     probe = type(rec.modal).__new__(type(rec.modal))
     probe.__dict__.update({k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in vars(rec.modal).items()})
     t0 = time.perf_counter()

@@ -421,6 +421,11 @@ def _run_report(d: Path) -> list[Path]:
             skipped.append("sound band bars: acoustic.nc has no `band_energy` (spectra drawn)")
     else:
         skipped.append("sound spectra: acoustic.nc has neither `spectrum` nor `band_energy`")
+    from coupling.report.modes_figure import modal_figures
+    drawn, not_drawn = modal_figures(acoustic, case, out, head)
+    for path, caption in drawn:
+        fig(path, caption)
+    skipped += not_drawn
     if thermal is None:
         skipped.append("temperatures and IR maps: no thermal.nc (the case's physics has no \"thermal\")")
     else:

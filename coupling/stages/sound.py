@@ -9,7 +9,8 @@ Two paths (docs/physics.md §6):
   walls' mass law, or the open top) comes from a diffuse-field balance of the interior
   (coupling.stages.sound_ledger, acoustic.interior), which also books the walls' inner faces.
 * **wall**: the normal forces of the balls on the wall, summed over patches of
-  ``acoustic.wall_patch`` (forces within a patch add coherently, patches incoherently),
+  ``acoustic.wall_patch`` (forces within a patch add coherently, patches incoherently; the modal
+  model also takes the friction forces in the wall's plane and where in its patch a force acts),
   drive the wall as a thin plate: ``acoustic.wall_model = "plate"`` (default) a finite plate
   of each wall's area and loss factor (acoustic.fastpath: drive-point radiation plus the
   reverberant bending field), or ``"infinite_plate"`` (acoustic.plate: the damped infinite
@@ -102,13 +103,21 @@ def sample_plan(case, dem_time_step: float) -> SoundPlan:
 class WallPatches:
     """Patch index of each particle-wall contact: squares on bottom and lid, arc x height on the side.
 
-    A patch has three force columns in the records: its normal force (column ``patch``), then
-    the two components in the face's plane (columns ``count + 2 patch`` and ``count + 2 patch +
-    1``): x and y on bottom and lid, the circumferential θ and the axial z on the side, all
-    forces of the balls on the wall (:meth:`wall_forces`)."""
+    A patch has ``components`` columns in the records (:meth:`wall_forces`, forces of the balls on
+    the wall): 1, its normal force (column ``patch``), all the plate models use; or 5 (the modal
+    model's): the normal force, the two force components in the face's plane (columns
+    ``count + 2 patch`` and ``+ 1``: x and y on bottom and lid, the circumferential θ and the axial z
+    on the side); and the first moments of its normal force about the patch's centre along the same
+    two in-plane axes, Σ F_n d (columns ``3 count + 2 patch`` and ``+ 1``; d the contact's offset
+    from the centre: x − x_c, y − y_c on the discs, R(θ − θ_c), z − z_c on the side), from which a
+    force lands where it acts within its patch, to first order (coupling.stages.sound_modal). The
+    centres are :attr:`centre` ((x_c, y_c) on the discs, a centre off the disc moved radially onto
+    its rim; (θ_c, z_c) on the side)."""
 
-    def __init__(self, inner_radius: float, inner_height: float, patch: float, lid: bool):
-        self.R, self.H, self.p, self.lid = inner_radius, inner_height, patch, lid
+    def __init__(self, inner_radius: float, inner_height: float, patch: float, lid: bool, components: int = 1):
+        if components not in (1, 5):
+            raise ValueError(f"components must be 1 or 5, got {components}")
+        self.R, self.H, self.p, self.lid, self.components = inner_radius, inner_height, patch, lid, components
         self.nb = max(1, math.ceil(2 * inner_radius / patch))
         self.ns = max(1, math.ceil(2 * math.pi * inner_radius / patch))
         self.nz = max(1, math.ceil(inner_height / patch))
@@ -117,11 +126,24 @@ class WallPatches:
         self.wall_of = np.zeros(self.count, dtype=int)
         self.wall_of[self.offsets[1]:self.offsets[2]] = 1
         self.wall_of[self.offsets[2]:] = 2
+        R, H, p = inner_radius, inner_height, patch
+        edge = -R + p * np.arange(self.nb)
+        cx = 0.5 * (edge + np.minimum(edge + p, R))
+        X, Y = np.meshgrid(cx, cx, indexing="ij")  # flat index ix * nb + iy
+        r = np.hypot(X, Y).ravel()
+        pull = np.where(r > R, R / np.where(r > 0, r, 1.0), 1.0)
+        disc = np.stack([X.ravel() * pull, Y.ravel() * pull], axis=1)
+        arc = p * np.arange(self.ns) / R
+        zc = p * np.arange(self.nz)
+        TH, Z = np.meshgrid(0.5 * (arc + np.minimum(arc + p / R, 2 * math.pi)),
+                            0.5 * (zc + np.minimum(zc + p, H)), indexing="ij")  # js * nz + jz
+        self.centre = np.concatenate([disc, np.stack([TH.ravel(), Z.ravel()], axis=1)]
+                                     + ([disc] if lid else []))
 
     @property
     def columns(self) -> int:
-        """Force columns of a record: three per patch (normal, then the two in-plane components)."""
-        return 3 * self.count
+        """Columns of a record: ``components`` per patch (class doc)."""
+        return self.components * self.count
 
     def normal_forces(self, x, z_container, wall_force):
         """Normal force of each particle on each wall (N, 3) and the patch it presses on (N, 3)."""
@@ -129,10 +151,11 @@ class WallPatches:
         return f[..., 0], patch
 
     def wall_forces(self, x, z_container, wall_force, tangential: bool = True):
-        """Force of each particle on each wall, (N, 3 walls, 3): the normal component (out of the
-        cavity: −z on the bottom, +r on the side, +z on the lid), then the two in the face's plane
-        (x, y on bottom and lid; θ, z on the side; zeros with ``tangential=False``), and the patch
-        it presses on (N, 3).
+        """Force of each particle on each wall and where, (N, 3 walls, components): the normal
+        component (out of the cavity: −z on the bottom, +r on the side, +z on the lid) and, with 5
+        components, the two in the face's plane (x, y on bottom and lid; θ, z on the side) and the
+        normal force's two moments about the patch centre (class doc; zero with
+        ``tangential=False``), and the patch it presses on (N, 3).
 
         ``wall_force``: the force of each wall on each particle (dem.samples.ForceSample), whose
         reaction the wall feels. ``z_container``: the container's displacement (m), one for all
@@ -140,17 +163,10 @@ class WallPatches:
         rel_z = x[:, 2] - z_container
         r = np.hypot(x[:, 0], x[:, 1])
         safe = np.where(r > 0, r, 1.0)
-        ex, ey = np.where(r > 0, x[:, 0] / safe, 1.0), np.where(r > 0, x[:, 1] / safe, 0.0)
-        f = np.zeros((len(x), 3, 3))
+        f = np.zeros((len(x), 3, self.components))
         f[:, 0, 0] = wall_force[:, 0, 2]
-        f[:, 1, 0] = -(wall_force[:, 1, 0] * ex + wall_force[:, 1, 1] * ey)
+        f[:, 1, 0] = -(wall_force[:, 1, 0] * x[:, 0] + wall_force[:, 1, 1] * x[:, 1]) / safe
         f[:, 2, 0] = -wall_force[:, 2, 2]
-        if tangential:
-            f[:, 0, 1:] = -wall_force[:, 0, :2]
-            f[:, 1, 1] = -(wall_force[:, 1, 1] * ex - wall_force[:, 1, 0] * ey)
-            f[:, 1, 2] = -wall_force[:, 1, 2]
-            f[:, 2, 1:] = -wall_force[:, 2, :2]
-        fn = f
         clip = lambda v, n: np.clip(v, 0, n - 1)
         ix = clip(np.floor((x[:, 0] + self.R) / self.p).astype(int), self.nb)
         iy = clip(np.floor((x[:, 1] + self.R) / self.p).astype(int), self.nb)
@@ -160,17 +176,33 @@ class WallPatches:
         flat = ix * self.nb + iy
         patch = np.stack([flat, self.offsets[1] + js * self.nz + jz,
                           self.offsets[2] + flat if self.lid else np.zeros_like(flat)], axis=1)
+        if tangential and self.components == 5:
+            ex, ey = np.where(r > 0, x[:, 0] / safe, 1.0), np.where(r > 0, x[:, 1] / safe, 0.0)
+            f[:, 0, 1:3] = -wall_force[:, 0, :2]
+            f[:, 1, 1] = -(wall_force[:, 1, 1] * ex - wall_force[:, 1, 0] * ey)
+            f[:, 1, 2] = -wall_force[:, 1, 2]
+            f[:, 2, 1:3] = -wall_force[:, 2, :2]
+            disc = x[:, None, :2] - self.centre[patch[:, [0, 2]]]          # (N, 2 discs, 2)
+            side_c = self.centre[patch[:, 1]]
+            side = np.stack([self.R * (np.mod(theta - side_c[:, 0] + math.pi, 2 * math.pi) - math.pi),
+                             rel_z - side_c[:, 1]], axis=1)
+            f[:, 0, 3:] = f[:, 0, :1] * disc[:, 0]
+            f[:, 1, 3:] = f[:, 1, :1] * side
+            f[:, 2, 3:] = f[:, 2, :1] * disc[:, 1]
         if not self.lid:
-            fn[:, 2] = 0.0
-        return fn, patch
+            f[:, 2] = 0.0
+        return f, patch
 
     def contact_columns(self, patch, fn, keys):
-        """Flatten (N, 3 walls, 3 components) forces, their patches (N, 3) and contact keys (N, 3)
-        to the non-zero entries: record columns (class doc), forces, and keys with the component
-        (contact key × 3 + component), in row, wall, component order."""
-        col = np.stack([patch, self.count + 2 * patch, self.count + 2 * patch + 1], axis=2)
+        """Flatten (N, 3 walls, components) values, their patches (N, 3) and contact keys (N, 3)
+        to the non-zero entries: record columns (class doc), values, and keys with the component
+        (contact key × components + component), in row, wall, component order."""
+        n, m = self.count, self.components
+        col = patch[:, :, None] if m == 1 else np.stack(
+            [patch, n + 2 * patch, n + 2 * patch + 1, 3 * n + 2 * patch, 3 * n + 2 * patch + 1], axis=2)
         on = fn != 0.0
-        return col[on], fn[on], (keys[:, :, None] * 3 + np.arange(3))[on]
+        return col[on], fn[on], (keys[:, :, None] * m + np.arange(m))[on]
+
 
 def wall_plate(case) -> Plate:
     """The container's wall as acoustic takes it: material, thickness and loss factor."""
@@ -231,13 +263,15 @@ class SoundRecorder:
         self.plan = sample_plan(case, dem_time_step)
         self.dem_dt = dem_time_step
         c = case.container
-        self.patches = WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, c.lid)
+        # the modal model also takes the forces in the face's plane and where in a patch they act
+        self.patches = WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, c.lid,
+                                   components=5 if case.acoustic.wall_model == "modal" else 1)
         self.medium = case_air(case).acoustic
         wall = wall_plate(case)
         self.plates = cup_plates(c.inner_radius, c.inner_height, wall)
         ns = self.plan.segment_samples
         self.accel = None  # (segment samples, N, 3), allocated at the first sample
-        self.patch_force = np.zeros((ns, self.patches.columns))  # normal, then in-plane columns
+        self.patch_force = np.zeros((ns, self.patches.columns))  # WallPatches' columns
         self.k = 0
         self.freq = np.fft.rfftfreq(ns, self.plan.dt)
         self.particles = np.zeros_like(self.freq)  # dE/df of the balls' dipoles, J/Hz
@@ -329,9 +363,10 @@ class SoundRecorder:
             self._wall_segments()
 
     def wall_contacts(self, f):
-        """The sample's non-zero particle-wall force components: keys ((particle id x 3 + wall:
-        bottom, side, lid) x 3 + component: normal, then the two in the face's plane), record
-        columns (WallPatches) and forces (N, as the DEM felt them)."""
+        """The sample's non-zero particle-wall record entries: keys ((particle id x 3 + wall:
+        bottom, side, lid) x components + component: normal; with the modal model also the two in
+        the face's plane and the two moments), record columns (WallPatches) and values (N and N m,
+        as the DEM felt them)."""
         wf = f.wall_force
         touching = np.flatnonzero(wf.reshape(len(wf), -1).any(axis=1))  # few: the bed's boundary
         fn, patch = self.patches.wall_forces(f.x[touching], f.container_z, wf[touching])

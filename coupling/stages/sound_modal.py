@@ -3,7 +3,9 @@
 The sound recorder's wall-patch forces (coupling.stages.sound: held contacts on the real
 clock, impacts time-compressed for softened contacts) act at the patch centres on the inner
 faces, the normal force along the face's normal out of the cavity and the friction force along
-the face's two in-plane directions, and drive the modes of the case's cup
+the face's two in-plane directions; the normal force's first moments about the patch centre
+move it to where it acts within the patch, to first order (:func:`patch_coupling`). They drive
+the modes of the case's cup
 (acoustic.cup_modes: the case's inner radius and height, wall thickness, wall material and lid,
 ``acoustic.wall_support``: the outer bottom face clamped to the shaker table, the default, or
 free; every mode below ``acoustic.modal_f_max``, default 20 kHz). Forces
@@ -30,7 +32,7 @@ import numpy as np
 
 from acoustic.axisym_elastic import Solid
 from acoustic.cup_modes import Cup, cup_modes
-from acoustic.modal_response import ContactPoints, ModalWallResponse, radiated_energy
+from acoustic.modal_response import ContactPoints, ModalWallResponse, modal_coupling, radiated_energy
 from dem.ledger import WALLS
 
 
@@ -50,45 +52,70 @@ def case_cup_modes(case):
 
 
 def patch_points(patches) -> ContactPoints:
-    """The force columns of the records (coupling.stages.sound.WallPatches) as points on the
-    inner faces: each patch's centre three times, with its normal out of the cavity (−z on the
-    bottom, +r on the side, +z on the lid), then its two in-plane directions (x and y on bottom
-    and lid, θ and z on the side). A square patch whose centre lies outside the disc is moved
-    radially onto its rim."""
-    R, H, p = patches.R, patches.H, patches.p
-    edge = -R + p * np.arange(patches.nb)
-    cx = 0.5 * (edge + np.minimum(edge + p, R))
-    X, Y = np.meshgrid(cx, cx, indexing="ij")  # flat index ix * nb + iy, as WallPatches
-    r_disc = np.minimum(np.hypot(X, Y).ravel(), R)
-    th_disc = np.arctan2(Y, X).ravel()
-    arc = p * np.arange(patches.ns) / R
-    th_side = 0.5 * (arc + np.minimum(arc + p / R, 2 * math.pi))
-    zc = p * np.arange(patches.nz)
-    z_side = 0.5 * (zc + np.minimum(zc + p, H))
-    TH, Z = np.meshgrid(th_side, z_side, indexing="ij")  # offsets[1] + js * nz + jz
-    c, s, zero, one = np.cos(th_disc), np.sin(th_disc), np.zeros_like(th_disc), np.ones_like(th_disc)
-    disc_x = np.stack([c, -s, zero], axis=1)  # x̂ and ŷ in (r, θ, z) at the patch centre
-    disc_y = np.stack([s, c, zero], axis=1)
-    ns = TH.size
-    side = lambda v: np.tile(np.asarray(v, float), (ns, 1))
-    parts = [(r_disc, th_disc, zero, np.stack([zero, zero, -one], axis=1), disc_x, disc_y),
-             (np.full(ns, R), TH.ravel(), Z.ravel(), side((1, 0, 0)), side((0, 1, 0)), side((0, 0, 1)))]
+    """The force columns of the records (coupling.stages.sound.WallPatches: normal, then in-plane)
+    as points on the inner faces: each patch's centre three times, with its normal out of the
+    cavity (−z on the bottom, +r on the side, +z on the lid), then its two in-plane directions
+    (x and y on bottom and lid, θ and z on the side)."""
+    R, H, c, n = patches.R, patches.H, patches.centre, patches.count
+    disc = lambda sl: (np.hypot(c[sl, 0], c[sl, 1]), np.arctan2(c[sl, 1], c[sl, 0]))
+    o = patches.offsets
+    r_b, th_b = disc(slice(o[0], o[1]))
+    parts = [(r_b, th_b, np.zeros_like(r_b), -1.0)]
+    parts.append((np.full(o[2] - o[1], R), c[o[1]:o[2], 0], c[o[1]:o[2], 1], None))
     if patches.lid:
-        parts.append((r_disc, th_disc, np.full_like(r_disc, H), np.stack([zero, zero, one], axis=1), disc_x, disc_y))
+        r_l, th_l = disc(slice(o[2], n))
+        parts.append((r_l, th_l, np.full_like(r_l, H), 1.0))
     r, th, z = (np.concatenate([q[i] for q in parts]) for i in range(3))
-    normal, t1, t2 = (np.concatenate([q[i] for q in parts]) for i in (3, 4, 5))
-    # columns: normal of every patch, then (t1, t2) of each patch in turn
-    tangential = np.stack([t1, t2], axis=1).reshape(-1, 3)
+    e = np.zeros((n, 3, 3))  # per patch: normal, t1, t2 in (r, θ, z) at the centre
+    for (rr, tt, _, nz), sl in zip(parts, (slice(o[0], o[1]), slice(o[1], o[2]), slice(o[2], n))):
+        if nz is None:
+            e[sl] = np.eye(3)
+        else:
+            cs, sn = np.cos(tt), np.sin(tt)
+            e[sl, 0, 2] = nz
+            e[sl, 1] = np.stack([cs, -sn, np.zeros_like(cs)], axis=1)  # x̂
+            e[sl, 2] = np.stack([sn, cs, np.zeros_like(cs)], axis=1)   # ŷ
     twice = lambda a: np.repeat(a, 2)
     return ContactPoints(np.concatenate([r, twice(r)]), np.concatenate([th, twice(th)]),
-                         np.concatenate([z, twice(z)]), np.concatenate([normal, tangential]))
+                         np.concatenate([z, twice(z)]), np.concatenate([e[:, 0], e[:, 1:].reshape(-1, 3)]))
+
+
+def patch_coupling(modes, patches, step: float | None = None) -> np.ndarray:
+    """The generalized force on every mode of a unit entry in each record column, (modes, 5 count):
+    φ_k·e at the patch centres for the force columns (:func:`patch_points`), and for the moment
+    columns the derivative of φ_k·n along the in-plane axis (∂/∂x, ∂/∂y on the discs, ∂/∂(Rθ),
+    ∂/∂z on the side) at the centre, by central differences ``step`` apart (default 1e-3 patch):
+    a normal force F at offset d from the centre then drives F φ·n(c) + F d·∇(φ·n)(c), its value
+    at the true point to first order in d."""
+    if patches.components != 5:
+        raise ValueError("the modal model's records have five columns per patch (WallPatches(components=5))")
+    h = 1e-3 * patches.p if step is None else step
+    pts = patch_points(patches)
+    n, o, R = patches.count, patches.offsets, patches.R
+    normal = ContactPoints(pts.r[:n], pts.theta[:n], pts.z[:n], pts.normal[:n])
+    x, y = normal.r * np.cos(normal.theta), normal.r * np.sin(normal.theta)
+    side = np.zeros(n, bool)
+    side[o[1]:o[2]] = True
+    grads = []
+    for axis in (0, 1):
+        moved = []
+        for sign in (1.0, -1.0):
+            dx = sign * h * (axis == 0)
+            dy = sign * h * (axis == 1)
+            r = np.where(side, normal.r, np.hypot(x + dx, y + dy))
+            th = np.where(side, normal.theta + (sign * h / R if axis == 0 else 0.0), np.arctan2(y + dy, x + dx))
+            z = normal.z + np.where(side & (axis == 1), sign * h, 0.0)
+            moved.append(modal_coupling(modes, ContactPoints(r, th, z, normal.normal)))
+        grads.append((moved[0] - moved[1]) / (2 * h))
+    moment = np.stack(grads, axis=2).reshape(modes.frequency.size, 2 * n)  # columns 2 patch + axis
+    return np.concatenate([modal_coupling(modes, pts), moment], axis=1)
 
 
 def modal_recorder(case, patches, plan, medium) -> ModalWallResponse:
     """The modal response the sound recorder feeds, on its segment grid, in air ``medium``."""
     modes = case_cup_modes(case)
-    return ModalWallResponse(modes, patch_points(patches), plan.segment_samples, plan.dt,
-                             case.acoustic.wall_loss_factor, kernel="bin", medium=medium)
+    return ModalWallResponse(modes, None, plan.segment_samples, plan.dt, case.acoustic.wall_loss_factor,
+                             kernel="bin", medium=medium, coupling=patch_coupling(modes, patches))
 
 
 def modal_wall_spectra(response: ModalWallResponse, plates, medium, flat: str = "rayleigh") -> np.ndarray:
