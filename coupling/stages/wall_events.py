@@ -74,9 +74,13 @@ class WallImpactSeparator:
         self.k = 0                               # DEM samples pushed so far
         self.open: dict[int, list] = {}          # contact key -> [start sample, patches, forces]
         self.held: set[int] = set()              # keys of contacts known to be held
-        self.slow = np.zeros((0, n_patches))     # held forces per DEM sample, from slow_base on
+        # the buffers hold only the columns a contact has touched: column j of the record is
+        # buffer column slot[j] (-1: never touched), and buffer column i is record column used[i]
+        self.slot = np.full(n_patches, -1, dtype=np.int64)
+        self.used = np.zeros(0, dtype=np.int64)
+        self.slow = np.zeros((0, 0))             # held forces per DEM sample, from slow_base on
         self.slow_base = 0
-        self.fast = np.zeros((0, n_patches))     # compressed impacts per output sample, from out_base on
+        self.fast = np.zeros((0, 0))             # compressed impacts per output sample, from out_base on
         self.out_base = 0                        # first output sample not yet returned
         self.impacts = 0
         self.held_contacts = 0
@@ -87,19 +91,36 @@ class WallImpactSeparator:
         buf = getattr(self, name)
         if buf.shape[0] < rows:
             extra = max(rows - buf.shape[0], buf.shape[0], 64)
-            setattr(self, name, np.vstack([buf, np.zeros((extra, self.n))]))
+            setattr(self, name, np.vstack([buf, np.zeros((extra, buf.shape[1]))]))
+
+    def _columns(self, patches) -> np.ndarray:
+        """Buffer columns of record columns ``patches``, making room for ones not touched before."""
+        patches = np.asarray(patches, dtype=np.int64)
+        new = np.unique(patches[self.slot[patches] < 0])
+        if new.size:
+            self.slot[new] = self.used.size + np.arange(new.size)
+            self.used = np.concatenate([self.used, new])
+            for name in ("slow", "fast"):
+                buf = getattr(self, name)
+                if buf.shape[1] < self.used.size:
+                    wide = np.zeros((buf.shape[0], max(2 * buf.shape[1], self.used.size, 16)))
+                    wide[:, :buf.shape[1]] = buf
+                    setattr(self, name, wide)
+        return self.slot[patches]
 
     def _deposit_slow(self, rows, patches, forces):
         rows = np.asarray(rows) - self.slow_base
+        cols = self._columns(patches)
         self._grow("slow", int(rows.max()) + 1)
-        np.add.at(self.slow, (rows, np.asarray(patches)), np.asarray(forces))
+        np.add.at(self.slow, (rows, cols), np.asarray(forces))
 
     def _deposit_impact(self, start: int, patches, forces, count: bool = True):
         # output samples before out_base are returned already; segments() only returns what no
         # open contact can reach, so a pulse never starts before out_base
         rows = int(round(start / self.c)) - self.out_base + np.arange(len(forces))
+        cols = self._columns(patches)
         self._grow("fast", int(rows.max()) + 1)
-        np.add.at(self.fast, (rows, np.asarray(patches)), np.asarray(forces) / self.c)
+        np.add.at(self.fast, (rows, cols), np.asarray(forces) / self.c)
         self.impacts += int(count and patches[0] < self.normal_columns)
 
     def _close(self, entry: list, impact: bool):
@@ -252,8 +273,9 @@ class WallImpactSeparator:
         within = np.concatenate([np.arange(len(p[0])) for p in parts])
         o = np.lexsort((within, order, phase, event))
         rows = rows[o] - base
+        cols = self._columns(patches[o])
         self._grow(name, int(rows.max()) + 1)
-        np.add.at(getattr(self, name), (rows, patches[o]), values[o])
+        np.add.at(getattr(self, name), (rows, cols), values[o])
 
     # -- output ---------------------------------------------------------------------------
 
@@ -276,9 +298,9 @@ class WallImpactSeparator:
         cols = np.flatnonzero(rows.any(axis=0))
         rows = rows[:, cols]
         seg = np.zeros((self.ns, self.n))
-        seg[:, cols] = (1 - w) * rows[i - i0] + w * rows[i + 1 - i0]
+        seg[:, self.used[cols]] = (1 - w) * rows[i - i0] + w * rows[i + 1 - i0]
         self._grow("fast", self.ns)
-        seg += self.fast[:self.ns]
+        seg[:, self.used] += self.fast[:self.ns, :self.used.size]
         # drop what is returned
         self.fast = self.fast[self.ns:]
         self.out_base += self.ns
