@@ -200,8 +200,9 @@ def main():
         "normal force energy; lid off is the same forces without the lid's, on the open cup's modes "
         "(its open top's inner faces do not radiate here).", "",
         f"Cost: DEM with the recorder {t_dem:.0f} s, mode solves {t_modes:.0f} s "
-        f"({sum(not m['from_cache'] for m in mode_info.values())} of {len(mode_info)} solved, the rest read "
-        f"from the cache), modal responses built {t_build:.0f} s; {cpu_total:.0f} s CPU in all.", "",
+        f"({sum(not m['from_cache'] for m in mode_info.values())} of {len(mode_info)} solved here, the others read "
+        f"from the cache; each solve's own time is in the last table), modal responses built {t_build:.0f} s; "
+        f"{cpu_total:.0f} s CPU in all.", "",
         "## One input at a time", "",
         f"From the modal model with E {gpa(BASE['E'])} GPa, η {BASE['eta']:g}, bottom clamped, lid on "
         f"(audible {base['audible_J']:.3g} J, above 20 kHz {base['ultrasonic_J']:.3g} J, L_W "
@@ -232,7 +233,18 @@ def main():
         E, sup, lid = key.split()
         lines.append(f"| {float(E) / 1e9:.3g} | {sup} | {'on' if lid == 'lid' else 'off'} | {m['modes']} | "
                      f"{m['first_hz']:.0f} | {m['solve_s']:.1f} |")
-    lines += ["", "Reading it: the modal model has no modes above 20 kHz (acoustic.modal_f_max), so its "
+    delta = {name: db(find(**kw)["audible_J"]) - db(base["audible_J"]) for name, kw in changes}
+    lines += ["", "Reading it (audible band): the support decides most. Clamped, the bottom's outer face cannot "
+              "move, so the forces on the bottom, nearly all of the bed's, go into the table; free, the bottom "
+              f"flexes and radiates ({delta['bottom free']:+.1f} dB), and the plate model, which lets every wall "
+              f"radiate as a free plate, is then within {abs(db(find(model='plate')['audible_J']) - db(find(support='free')['audible_J'])):.1f} dB "
+              f"of it. The modulus comes next on the clamped cup ({delta['E 3.3 GPa']:+.1f} dB at 3.3 GPa: fewer, "
+              f"stiffer modes), far less in the plate model ({delta['plate model, E 3.3 GPa'] - delta['plate model']:+.1f} dB). "
+              f"The loss factor acts as 1/η, as a resonant response does ({delta['η 0.02']:+.1f} and "
+              f"{delta['η 0.06']:+.1f} dB for η 0.02 and 0.06 against 0.04; 10 lg 2 = 3.0, 10 lg(2/3) = −1.8). "
+              "What a real bolted cup radiates lies between the clamped and the free rows: its bottom is held "
+              "at its bolts, not over its whole face.", "",
+              "The modal model has no modes above 20 kHz (acoustic.modal_f_max), so its "
               "column above 20 kHz holds only the tails of the modes below and is a lower bound, not "
               "comparable with the plate model's there. Energies are over the recorded window "
               f"({dur:.4g} s of wall record); L_W is the wall path's alone, all bands.", ""]

@@ -113,6 +113,7 @@ def wall_velocity_figure(acoustic, path, title: str = "") -> Path:
 def recorded_cup_modes(case: dict):
     """The modes a recorded case (manifest.json's ``case``) solved, from the mode cache (or solved
     again), or None where the record does not say enough."""
+    # here, not at the top: a report of a run without modal variables never loads scikit-fem
     from acoustic.axisym_elastic import Solid
     from acoustic.cup_modes import Cup, cup_modes
     from coupling.stages.sound_modal import modes_cache_dir

@@ -27,6 +27,7 @@ import numpy as np
 import xarray as xr
 
 from coupling.report import figures as rf
+from coupling.report.modes_figure import modal_figures
 from coupling.output import cf
 from coupling.output.files import atomic_write
 from coupling.output.run_folder import OutputError
@@ -421,7 +422,6 @@ def _run_report(d: Path) -> list[Path]:
             skipped.append("sound band bars: acoustic.nc has no `band_energy` (spectra drawn)")
     else:
         skipped.append("sound spectra: acoustic.nc has neither `spectrum` nor `band_energy`")
-    from coupling.report.modes_figure import modal_figures
     drawn, not_drawn = modal_figures(acoustic, case, out, head)
     for path, caption in drawn:
         fig(path, caption)
