@@ -183,6 +183,14 @@ def _auto_fidelity_lines(case: Case) -> list:
     return [f"{'fidelity' if i == 0 else '':<12}{line}" for i, line in enumerate(summary_lines(case.auto_fidelity))]
 
 
+def _cup_modes(case: Case) -> float:
+    """Modes of the case's cup below acoustic.modal_f_max, by the plate estimate check bounds."""
+    from coupling.case.resolve import estimated_cup_modes
+    c = case.container
+    return estimated_cup_modes(case.wall_material, c.inner_radius, c.inner_height, c.wall_thickness, c.lid,
+                               case.acoustic.modal_f_max)
+
+
 def format_case(case: Case) -> str:
     """Human-readable summary of a resolved case (what ``graindamp check`` prints)."""
     p, c, d, dem = case.particles, case.container, case.drive, case.dem
@@ -232,7 +240,8 @@ def format_case(case: Case) -> str:
         a = case.acoustic
         lines.append(f"acoustic    band edges {', '.join(f'{x:g}' for x in a.band_edges)} Hz, records to {a.f_max:g} Hz, "
                      f"wall model {a.wall_model}"
-                     + (f" ({a.wall_support}, modes to {a.modal_f_max:g} Hz)" if a.wall_model == "modal" else "")
+                     + (f" ({a.wall_support}, modes to {a.modal_f_max:g} Hz: about {_cup_modes(case):.0f} by the "
+                        "plate estimate)" if a.wall_model == "modal" else "")
                      + f", method {a.method}"
                      + (f" ({a.field_windows} k-Wave window(s) of {a.field_window * 1e3:g} ms, grid {a.grid_spacing * 1e3:g} mm, "
                         f"PML {a.pml_size})" if a.method == "field" else ""))

@@ -28,6 +28,17 @@ def test_unknown_support_exits_2_naming_the_key():
     assert_bad_case(proc, "acoustic.wall_support", "bolted", "clamped", "free")
 
 
+def test_check_prints_the_support_the_mode_limit_and_the_estimated_mode_count():
+    from coupling.case.resolve import estimated_cup_modes
+
+    proc = graindamp("check", QUICKSTART, "--set", "acoustic.wall_model=modal", "--set", "acoustic.wall_support=free",
+                     "--set", "acoustic.modal_f_max=15000")
+    assert proc.returncode == 0, proc.stderr
+    paper = impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=MODAL)
+    n = estimated_cup_modes(paper.wall_material, 36e-3, 37.5e-3, 5e-3, True, 15e3)
+    assert f"wall model modal (free, modes to 15000 Hz: about {n:.0f} by the plate estimate)" in proc.stdout
+
+
 def test_mode_limit_stops_where_the_bending_half_wavelength_spans_four_elements():
     """At the limit the Kirchhoff bending wavenumber k⁴ = ρtω²/D (computed here from E, ν, ρ, t)
     makes the half wavelength π/k exactly four t/2 elements; 1 Hz above it is refused, at it the
