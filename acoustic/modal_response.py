@@ -1,11 +1,12 @@
 """The cup's modal response to contact forces on its inner faces, in the frequency domain.
 
 Forces and modes (:class:`acoustic.cup_modes.CupModes`, unit modal mass ∫ρ|φ_k|² dV = 1):
-point forces F_p(t) act at points x_p of the inner faces along the unit vector n_p (normal
-forces of the balls, pointing out of the cavity into the wall). With the DFT convention of
+point forces F_p(t) act at points x_p of the inner faces along unit vectors e_p (a ball's force
+on the wall in components: its normal component out of the cavity into the wall, and the two in
+the face's plane, the friction force, each a point of its own). With the DFT convention of
 the sound stage, F(ω) = Δt Σ f(t) e^(−iωt) (N s), mode k is driven by the generalized force
 
-    Q_k(ω) = Σ_p F_p(ω) φ_k(x_p)·n_p
+    Q_k(ω) = Σ_p F_p(ω) φ_k(x_p)·e_p
 
 and answers with the amplitude (hysteretic modal damping, loss factor η, time factor e^(iωt))
 
@@ -66,8 +67,9 @@ _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(3)
 
 @dataclass(frozen=True)
 class ContactPoints:
-    """Points on the inner faces, (r, θ, z) (m, rad, m), each with the section unit vector
-    (n_r, n_z) its force acts along (P, 2)."""
+    """Points on the inner faces, (r, θ, z) (m, rad, m), each with the unit vector its force
+    acts along: (P, 2) section vectors (n_r, n_z), or (P, 3) vectors (e_r, e_θ, e_z) in the
+    cylindrical frame at the point."""
 
     r: np.ndarray
     theta: np.ndarray
@@ -76,10 +78,12 @@ class ContactPoints:
 
 
 def modal_coupling(modes: CupModes, points: ContactPoints) -> np.ndarray:
-    """φ_k(x_p)·n_p, the generalized force on mode k of a unit force at point p: (modes, P)."""
+    """φ_k(x_p)·e_p, the generalized force on mode k of a unit force at point p: (modes, P)."""
     u = modes.shapes_at(points.r, points.theta, points.z)
     n = np.asarray(points.normal, dtype=float)
-    return u[:, 0] * n[None, :, 0] + u[:, 2] * n[None, :, 1]
+    if n.shape[1] == 2:
+        return u[:, 0] * n[None, :, 0] + u[:, 2] * n[None, :, 1]
+    return np.einsum("kcp,pc->kp", u, n)
 
 
 def receptance(freq, mode_frequency, eta: float) -> np.ndarray:
@@ -173,7 +177,9 @@ def face_gram(modes: CupModes, face) -> tuple[np.ndarray, float]:
 
 
 class ModalWallResponse:
-    """Accumulates the modal response of ``modes`` to segments of force records at ``points``.
+    """Accumulates the modal response of ``modes`` to segments of force records at ``points``
+    (or of any record columns whose generalized forces per unit entry are ``coupling``, modes ×
+    columns).
 
     Each segment holds ``n_samples`` samples ``dt`` apart. :meth:`add_segment` (a record, samples ×
     points, N) or :meth:`add_spectra` (its DFT ×Δt, bins × points, N s) adds to ``velocity_energy``
@@ -187,12 +193,13 @@ class ModalWallResponse:
     :mod:`acoustic.rayleigh` up to :data:`RAYLEIGH_TOP` × the highest mode, and above it
     R_jk = ρc S C_jk (radiation efficiency 1), where only the modes' far tails remain."""
 
-    def __init__(self, modes: CupModes, points: ContactPoints, n_samples: int, dt: float,
-                 eta: float, kernel: str = "bin", medium: Air | None = None):
+    def __init__(self, modes: CupModes, points: ContactPoints | None, n_samples: int, dt: float,
+                 eta: float, kernel: str = "bin", medium: Air | None = None, coupling=None):
         self.n_samples, self.dt, self.eta, self.kernel = n_samples, dt, eta, kernel
         self.mode_frequency, self.mode_harmonic = modes.frequency.copy(), modes.harmonic.copy()
         self.freq = np.fft.rfftfreq(n_samples, dt)
-        self.coupling = modal_coupling(modes, points)               # (modes, P)
+        # (modes, P): each record column's generalized force per unit entry
+        self.coupling = modal_coupling(modes, points) if coupling is None else np.asarray(coupling, dtype=float)
         faces = modes.cup.outer_faces()
         self.faces = [f[0] for f in faces]
         grams, areas = zip(*(face_gram(modes, f) for f in faces))

@@ -147,6 +147,8 @@ class AcousticSettings:
     wall_loss_factor: float = 0.03
     wall_model: str = "plate"
     wall_field: str = "off"         # off | calibrate (coupling.stages.sound_wall_field)
+    wall_support: str = "clamped"   # acoustic.wall_model = "modal": clamped | free
+    modal_f_max: float = 20e3       # Hz, highest mode of the modal wall model
 
 
 @dataclass(frozen=True)
@@ -255,16 +257,19 @@ class Case:
 def identity_of(recorded: dict) -> dict:
     """A recorded case (``Case.to_dict``, as manifest.json stores it) as ``Case.identity`` sees
     it: without the IDENTITY_IGNORED keys, without an air section whose drag is off (a run
-    in vacuum is the run it was before the air section existed), and without
-    ``acoustic.wall_field`` when it is off."""
+    in vacuum is the run it was before the air section existed), without ``acoustic.wall_field``
+    when it is off, and without the modal wall model's support and mode limit where they are
+    the defaults (a run recorded before those keys existed solved the clamped cup to 20 kHz)."""
     plain = {k: v for k, v in recorded.items() if k not in IDENTITY_IGNORED}
     air = plain.get("air")
     if isinstance(air, dict) and air.get("drag", "off") == "off":
         plain.pop("air")
     acoustic = plain.get("acoustic")
-    if isinstance(acoustic, dict) and acoustic.get("wall_field", "off") == "off":
-        # likewise a run without the k-Wave wall calibration is the run it was before the key existed
-        plain["acoustic"] = {k: v for k, v in acoustic.items() if k != "wall_field"}
+    if isinstance(acoustic, dict):
+        # a run without the k-Wave wall calibration, or with the modal defaults, is the run it was
+        # before those keys existed
+        defaults = (("wall_field", "off"), ("wall_support", "clamped"), ("modal_f_max", 20e3))
+        plain["acoustic"] = {k: v for k, v in acoustic.items() if (k, v) not in defaults}
     return plain
 
 

@@ -9,7 +9,8 @@ Two paths (docs/physics.md §6):
   walls' mass law, or the open top) comes from a diffuse-field balance of the interior
   (coupling.stages.sound_ledger, acoustic.interior), which also books the walls' inner faces.
 * **wall**: the normal forces of the balls on the wall, summed over patches of
-  ``acoustic.wall_patch`` (forces within a patch add coherently, patches incoherently),
+  ``acoustic.wall_patch`` (forces within a patch add coherently, patches incoherently; the modal
+  model also takes the friction forces in the wall's plane and where in its patch a force acts),
   drive the wall as a thin plate: ``acoustic.wall_model = "plate"`` (default) a finite plate
   of each wall's area and loss factor (acoustic.fastpath: drive-point radiation plus the
   reverberant bending field), or ``"infinite_plate"`` (acoustic.plate: the damped infinite
@@ -98,10 +99,23 @@ def sample_plan(case, dem_time_step: float) -> SoundPlan:
 
 
 class WallPatches:
-    """Patch index of each particle-wall contact: squares on bottom and lid, arc x height on the side."""
+    """Patch index of each particle-wall contact: squares on bottom and lid, arc x height on the side.
 
-    def __init__(self, inner_radius: float, inner_height: float, patch: float, lid: bool):
-        self.R, self.H, self.p, self.lid = inner_radius, inner_height, patch, lid
+    A patch has ``components`` columns in the records (:meth:`wall_forces`, forces of the balls on
+    the wall): 1, its normal force (column ``patch``), all the plate models use; or 5 (the modal
+    model's): the normal force, the two force components in the face's plane (columns
+    ``count + 2 patch`` and ``+ 1``: x and y on bottom and lid, the circumferential θ and the axial z
+    on the side); and the first moments of its normal force about the patch's centre along the same
+    two in-plane axes, Σ F_n d (columns ``3 count + 2 patch`` and ``+ 1``; d the contact's offset
+    from the centre: x − x_c, y − y_c on the discs, R(θ − θ_c), z − z_c on the side), from which a
+    force lands where it acts within its patch, to first order (coupling.stages.sound_modal). The
+    centres are :attr:`centre` ((x_c, y_c) on the discs, a centre off the disc moved radially onto
+    its rim; (θ_c, z_c) on the side)."""
+
+    def __init__(self, inner_radius: float, inner_height: float, patch: float, lid: bool, components: int = 1):
+        if components not in (1, 5):
+            raise ValueError(f"components must be 1 or 5, got {components}")
+        self.R, self.H, self.p, self.lid, self.components = inner_radius, inner_height, patch, lid, components
         self.nb = max(1, math.ceil(2 * inner_radius / patch))
         self.ns = max(1, math.ceil(2 * math.pi * inner_radius / patch))
         self.nz = max(1, math.ceil(inner_height / patch))
@@ -110,18 +124,47 @@ class WallPatches:
         self.wall_of = np.zeros(self.count, dtype=int)
         self.wall_of[self.offsets[1]:self.offsets[2]] = 1
         self.wall_of[self.offsets[2]:] = 2
+        R, H, p = inner_radius, inner_height, patch
+        edge = -R + p * np.arange(self.nb)
+        cx = 0.5 * (edge + np.minimum(edge + p, R))
+        X, Y = np.meshgrid(cx, cx, indexing="ij")  # flat index ix * nb + iy
+        r = np.hypot(X, Y).ravel()
+        pull = np.where(r > R, R / np.where(r > 0, r, 1.0), 1.0)
+        disc = np.stack([X.ravel() * pull, Y.ravel() * pull], axis=1)
+        arc = p * np.arange(self.ns) / R
+        zc = p * np.arange(self.nz)
+        TH, Z = np.meshgrid(0.5 * (arc + np.minimum(arc + p / R, 2 * math.pi)),
+                            0.5 * (zc + np.minimum(zc + p, H)), indexing="ij")  # js * nz + jz
+        self.centre = np.concatenate([disc, np.stack([TH.ravel(), Z.ravel()], axis=1)]
+                                     + ([disc] if lid else []))
+
+    @property
+    def columns(self) -> int:
+        """Columns of a record: ``components`` per patch (class doc)."""
+        return self.components * self.count
 
     def normal_forces(self, x, z_container, wall_force):
-        """Normal force of each particle on each wall (N, 3) and the patch it presses on (N, 3).
+        """Normal force of each particle on each wall (N, 3) and the patch it presses on (N, 3)."""
+        f, patch = self.wall_forces(x, z_container, wall_force, tangential=False)
+        return f[..., 0], patch
 
-        ``z_container``: the container's displacement (m), one for all rows or one per row (rows
-        of several samples at once)."""
+    def wall_forces(self, x, z_container, wall_force, tangential: bool = True):
+        """Force of each particle on each wall and where, (N, 3 walls, components): the normal
+        component (out of the cavity: −z on the bottom, +r on the side, +z on the lid) and, with 5
+        components, the two in the face's plane (x, y on bottom and lid; θ, z on the side) and the
+        normal force's two moments about the patch centre (class doc; zero with
+        ``tangential=False``), and the patch it presses on (N, 3).
+
+        ``wall_force``: the force of each wall on each particle (dem.samples.ForceSample), whose
+        reaction the wall feels. ``z_container``: the container's displacement (m), one for all
+        rows or one per row (rows of several samples at once)."""
         rel_z = x[:, 2] - z_container
         r = np.hypot(x[:, 0], x[:, 1])
         safe = np.where(r > 0, r, 1.0)
-        fn = np.stack([wall_force[:, 0, 2],
-                       -(wall_force[:, 1, 0] * x[:, 0] + wall_force[:, 1, 1] * x[:, 1]) / safe,
-                       -wall_force[:, 2, 2]], axis=1)
+        f = np.zeros((len(x), 3, self.components))
+        f[:, 0, 0] = wall_force[:, 0, 2]
+        f[:, 1, 0] = -(wall_force[:, 1, 0] * x[:, 0] + wall_force[:, 1, 1] * x[:, 1]) / safe
+        f[:, 2, 0] = -wall_force[:, 2, 2]
         clip = lambda v, n: np.clip(v, 0, n - 1)
         ix = clip(np.floor((x[:, 0] + self.R) / self.p).astype(int), self.nb)
         iy = clip(np.floor((x[:, 1] + self.R) / self.p).astype(int), self.nb)
@@ -131,9 +174,33 @@ class WallPatches:
         flat = ix * self.nb + iy
         patch = np.stack([flat, self.offsets[1] + js * self.nz + jz,
                           self.offsets[2] + flat if self.lid else np.zeros_like(flat)], axis=1)
+        if tangential and self.components == 5:
+            ex, ey = np.where(r > 0, x[:, 0] / safe, 1.0), np.where(r > 0, x[:, 1] / safe, 0.0)
+            f[:, 0, 1:3] = -wall_force[:, 0, :2]
+            f[:, 1, 1] = -(wall_force[:, 1, 1] * ex - wall_force[:, 1, 0] * ey)
+            f[:, 1, 2] = -wall_force[:, 1, 2]
+            f[:, 2, 1:3] = -wall_force[:, 2, :2]
+            disc = x[:, None, :2] - self.centre[patch[:, [0, 2]]]          # (N, 2 discs, 2)
+            side_c = self.centre[patch[:, 1]]
+            side = np.stack([self.R * (np.mod(theta - side_c[:, 0] + math.pi, 2 * math.pi) - math.pi),
+                             rel_z - side_c[:, 1]], axis=1)
+            f[:, 0, 3:] = f[:, 0, :1] * disc[:, 0]
+            f[:, 1, 3:] = f[:, 1, :1] * side
+            f[:, 2, 3:] = f[:, 2, :1] * disc[:, 1]
         if not self.lid:
-            fn[:, 2] = 0.0
-        return fn, patch
+            f[:, 2] = 0.0
+        return f, patch
+
+    def contact_columns(self, patch, fn, keys):
+        """Flatten (N, 3 walls, components) values, their patches (N, 3) and contact keys (N, 3)
+        to the non-zero entries: record columns (class doc), values, and keys with the component
+        (contact key × components + component), in row, wall, component order."""
+        n, m = self.count, self.components
+        col = patch[:, :, None] if m == 1 else np.stack(
+            [patch, n + 2 * patch, n + 2 * patch + 1, 3 * n + 2 * patch, 3 * n + 2 * patch + 1], axis=2)
+        on = fn != 0.0
+        return col[on], fn[on], (keys[:, :, None] * m + np.arange(m))[on]
+
 
 def wall_plate(case) -> Plate:
     """The container's wall as acoustic takes it: material, thickness and loss factor."""
@@ -194,13 +261,15 @@ class SoundRecorder:
         self.plan = sample_plan(case, dem_time_step)
         self.dem_dt = dem_time_step
         c = case.container
-        self.patches = WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, c.lid)
+        # the modal model also takes the forces in the face's plane and where in a patch they act
+        self.patches = WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, c.lid,
+                                   components=5 if case.acoustic.wall_model == "modal" else 1)
         self.medium = case_air(case).acoustic
         wall = wall_plate(case)
         self.plates = cup_plates(c.inner_radius, c.inner_height, wall)
         ns = self.plan.segment_samples
         self.accel = None  # (segment samples, N, 3), allocated at the first sample
-        self.patch_force = np.zeros((ns, self.patches.count))
+        self.patch_force = np.zeros((ns, self.patches.columns))  # WallPatches' columns
         self.k = 0
         self.freq = np.fft.rfftfreq(ns, self.plan.dt)
         self.particles = np.zeros_like(self.freq)  # dE/df of the balls' dipoles, J/Hz
@@ -233,13 +302,13 @@ class SoundRecorder:
             from coupling.stages.wall_events import WallImpactSeparator
             self.max_impact = held_contact_threshold(case)
             self.separator = WallImpactSeparator(
-                self.patches.count, self.plan.compression,
+                self.patches.columns, self.plan.compression,
                 max_samples=math.ceil(self.max_impact / (self.plan.every * dem_time_step)),
-                segment_samples=ns)
+                segment_samples=ns, normal_columns=self.patches.count)
 
     def __call__(self, f):
         """Add one force sample; with ``block = 1`` returns its wall-patch normal forces (N,
-        time-compressed), else None."""
+        time-compressed; the record's first ``patches.count`` columns), else None."""
         c = self.plan.compression
         ids = f.ids
         if self.radius is None:
@@ -250,9 +319,9 @@ class SoundRecorder:
         if self.block == 1:
             self.accel[self.k, ids] = f.force / (f.mass[:, None] * c)
             keys, patch, fn = self.wall_contacts(f)
-            self._keep_load(np.bincount(keys % 3, weights=fn, minlength=3)[None, :])
-            row = np.bincount(patch, weights=fn / c, minlength=self.patches.count)
-            self.patch_force[self.k] = row
+            self._keep_load(self._wall_loads(keys, fn))
+            self.patch_force[self.k] = np.bincount(patch, weights=fn / c, minlength=self.patches.columns)
+            row = self.patch_force[self.k, :self.patches.count].copy()
             if self.separator is not None:
                 self.separator.push(keys, patch, fn)
                 self._wall_segments()
@@ -286,22 +355,31 @@ class SoundRecorder:
         """The pending samples' wall contacts: patch forces into the segment, and to the separator."""
         if not self._pending:
             return
-        c, n, nb = self.plan.compression, self.patches.count, len(self._pending)
+        c, n, nb = self.plan.compression, self.patches.columns, len(self._pending)
         z, ids, x, wf = zip(*self._pending)
         self._pending = []
         counts = np.array([len(i) for i in ids])
         ids, x, wf = np.concatenate(ids), np.concatenate(x), np.concatenate(wf)
-        fn, patch = self.patches.normal_forces(x, np.repeat(np.asarray(z, dtype=float), counts), wf)
+        fn, patch = self.patches.wall_forces(x, np.repeat(np.asarray(z, dtype=float), counts), wf)
         on = fn != 0.0
-        sample = np.broadcast_to(np.repeat(np.arange(nb), counts)[:, None], on.shape)[on]
-        keys, patch, fn = (ids[:, None] * 3 + np.arange(3))[on], patch[on], fn[on]
+        sample = np.broadcast_to(np.repeat(np.arange(nb), counts)[:, None, None], on.shape)[on]
+        patch, fn, keys = self.patches.contact_columns(patch, fn, ids[:, None] * 3 + np.arange(3))
         # bincount adds in input order: each patch's sum is the one-sample-at-a-time sum
         rows = np.bincount(sample * n + patch, weights=fn / c, minlength=nb * n).reshape(nb, n)
         self.patch_force[self.k - nb:self.k] = rows
-        self._keep_load(np.bincount(sample * 3 + keys % 3, weights=fn, minlength=nb * 3).reshape(nb, 3))
+        self._keep_load(self._wall_loads(keys, fn, sample, nb))
         if self.separator is not None:
             self.separator.push_block(sample, keys, patch, fn, nb)
             self._wall_segments()
+
+    def _wall_loads(self, keys, fn, sample=None, nb: int = 1):
+        """Total normal force on bottom, side and lid (nb samples, 3) from wall_contacts' keys and
+        values: the normal component's entries only (component 0 of each contact key)."""
+        m = self.patches.components
+        normal = keys % m == 0
+        wall = (keys[normal] // m) % 3
+        at = wall if sample is None else sample[normal] * 3 + wall
+        return np.bincount(at, weights=fn[normal], minlength=nb * 3).reshape(nb, 3)
 
     def _keep_load(self, rows):
         """Append samples' total normal force per wall (samples, 3), N as the DEM felt them."""
@@ -323,23 +401,27 @@ class SoundRecorder:
         return self._load[:self._load_n]
 
     def wall_contacts(self, f):
-        """The sample's particle-wall contacts with a non-zero normal force: keys (particle id x 3
-        + wall: bottom, side, lid), wall patches and normal forces (N, as the DEM felt them)."""
+        """The sample's non-zero particle-wall record entries: keys ((particle id x 3 + wall:
+        bottom, side, lid) x components + component: normal; with the modal model also the two in
+        the face's plane and the two moments), record columns (WallPatches) and values (N and N m,
+        as the DEM felt them)."""
         wf = f.wall_force
         touching = np.flatnonzero(wf.reshape(len(wf), -1).any(axis=1))  # few: the bed's boundary
-        fn, patch = self.patches.normal_forces(f.x[touching], f.container_z, wf[touching])
-        on = fn != 0.0
-        return (f.ids[touching][:, None] * 3 + np.arange(3))[on], patch[on], fn[on]
+        fn, patch = self.patches.wall_forces(f.x[touching], f.container_z, wf[touching])
+        patch, fn, keys = self.patches.contact_columns(patch, fn, f.ids[touching][:, None] * 3 + np.arange(3))
+        return keys, patch, fn
 
     def add_wall_segment(self, patch_force, covered: float):
-        """Add one segment of patch forces (output samples, patches) that covers ``covered``
-        seconds of the window (DEM time)."""
+        """Add one segment of patch forces (output samples, record columns: WallPatches) that
+        covers ``covered`` seconds of the window (DEM time). The plate models see the normal
+        columns, the modal model all of them."""
         dt = self.plan.dt
+        normal = patch_force[:, :self.patches.count]
         # only the patches pressed in this segment are transformed (most are not, and a column of
         # zeros transforms to zeros); the sums below then add the same numbers in the same order
-        f2 = np.zeros((self.freq.size, patch_force.shape[1]))
-        pressed = np.flatnonzero(patch_force.any(axis=0))
-        f2[:, pressed] = (np.abs(np.fft.rfft(patch_force[:, pressed], axis=0)) ** 2 * dt * dt)
+        f2 = np.zeros((self.freq.size, normal.shape[1]))
+        pressed = np.flatnonzero(normal.any(axis=0))
+        f2[:, pressed] = (np.abs(np.fft.rfft(normal[:, pressed], axis=0)) ** 2 * dt * dt)
         for wall in range(3):
             self.wall_f2[wall] += f2[:, self.patches.wall_of == wall].sum(axis=1)
         if self.modal is not None:

@@ -31,14 +31,14 @@ import json
 import os
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
 from acoustic.cup_field import cup_grid, periodic_cup_field
 from acoustic.cup_modes import Cup
-from acoustic.modal_response import ModalWallResponse, radiated_energy
+from acoustic.modal_response import ContactPoints, ModalWallResponse, radiated_energy
 from coupling.case.resolve import MODAL_F_MAX
 from coupling.stages.sound_modal import case_cup_modes, patch_points
 
@@ -82,8 +82,13 @@ def _key(case, dx: float) -> str:
     blob = json.dumps({"v": CACHE_VERSION, "cup": [c.inner_radius, c.inner_height, c.wall_thickness, c.lid],
                        "wall": [wm.youngs_modulus, wm.poisson_ratio, wm.density, case.acoustic.wall_loss_factor],
                        "air": [air.rho, air.c], "patch": case.acoustic.wall_patch, "dx": dx, "period": PERIOD,
-                       "f_max": MODAL_F_MAX, "cfl": CFL}, sort_keys=True)
+                       "f_max": MODAL_F_MAX, "cfl": CFL, "support": case.acoustic.wall_support,
+                       "modal_f_max": case.acoustic.modal_f_max}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
+def _normal_columns(points: ContactPoints, count: int) -> ContactPoints:
+    return ContactPoints(*(getattr(points, f.name)[:count] for f in fields(ContactPoints)))
 
 
 def case_air_of(case):
@@ -106,7 +111,9 @@ def compute_calibration(case, patches, dx: float | None = None) -> WallFieldCali
     samples = int(round(PERIOD * air.c / (CFL * dx)))
     dt = PERIOD / samples
     grid = cup_grid(cup, dx, dt, 2 * samples, medium=air)
-    points = patch_points(patches)
+    # the normal columns only: the calibration forces each patch along its normal, as measured
+    # in docs/wall_radiation.md (the in-plane columns follow them in patch_points)
+    points = _normal_columns(patch_points(patches), patches.count)
     freq = np.fft.rfftfreq(samples, dt)
     phase = np.random.default_rng(0).random((freq.size, points.r.size))
     spectra = np.exp(2j * np.pi * phase) * ((freq > 0) & (freq <= MODAL_F_MAX))[:, None]
