@@ -377,15 +377,23 @@ def run_field(grid: FieldGrid, sources: Sequence, *, record_surface: bool = True
         src.u_mode = "additive"
 
     sim = make_simulation(g, src, dtype=dtype, fft_workers=fft_workers)
-    recorder = SurfaceRecorder(g, g.nt, dtype) if record_surface else None
-    for n in range(g.nt):
+    return step_field(sim, g, record_surface=record_surface, dtype=dtype, on_step=on_step)
+
+
+def step_field(sim, grid: FieldGrid, *, record_surface: bool, dtype, on_step: Callable | None = None,
+               before_step: Callable | None = None) -> FieldResult:
+    """Step ``sim`` ``grid.nt`` times, recording the surface after each step when asked;
+    ``before_step(n)`` and ``on_step(sim, n)`` run before and after step n."""
+    recorder = SurfaceRecorder(grid, grid.nt, dtype) if record_surface else None
+    for n in range(grid.nt):
+        if before_step is not None:
+            before_step(n)
         sim.step()
         if recorder is not None:
             recorder.record(sim, n)
         if on_step is not None:
             on_step(sim, n)
-    surf = recorder.surface if recorder is not None else None
-    return FieldResult(grid=g, surface=surf, extra={"sim": sim})
+    return FieldResult(grid=grid, surface=recorder.surface if recorder is not None else None, extra={"sim": sim})
 
 
 # ---------------------------------------------------------------------------

@@ -64,7 +64,7 @@ from typing import Callable
 
 import numpy as np
 
-from .field import FieldGrid, FieldResult, SurfaceRecorder, make_simulation
+from .field import FieldGrid, FieldResult, make_simulation, step_field
 
 __all__ = ["StepSources", "run_field_streamed", "INJECTIONS"]
 
@@ -175,17 +175,13 @@ def run_field_streamed(grid: FieldGrid, sources_at: Callable[[int], StepSources 
     sim._source_u_ops = [u_op(a) for a in range(3)]
     sim._source_p_ops = [rho_op, keep, keep]
 
-    recorder = SurfaceRecorder(g, g.nt, dtype) if record_surface else None
-    prev = None
-    for n in range(g.nt):
+    prev = [None]
+
+    def next_sources(n):
         s = sources_at(n)
         if s is not None:
             _check_cells(g, s.cells, record_surface, n)
-        now[0] = StepSources.concat([s, prev], [0.5, 0.5]) if injection == "average" else s
-        prev = s
-        sim.step()
-        if recorder is not None:
-            recorder.record(sim, n)
-        if on_step is not None:
-            on_step(sim, n)
-    return FieldResult(grid=g, surface=recorder.surface if recorder is not None else None, extra={"sim": sim})
+        now[0] = StepSources.concat([s, prev[0]], [0.5, 0.5]) if injection == "average" else s
+        prev[0] = s
+
+    return step_field(sim, g, record_surface=record_surface, dtype=dtype, on_step=on_step, before_step=next_sources)

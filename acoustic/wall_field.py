@@ -41,7 +41,7 @@ from typing import Callable
 import numpy as np
 from scipy import ndimage
 
-from .field import FieldGrid, FieldResult, SurfaceRecorder, make_simulation
+from .field import FieldGrid, FieldResult, make_simulation, step_field
 
 __all__ = ["BodyNodes", "body_nodes", "mirror_stencil", "node_signals", "run_body_field", "baffled_energy"]
 
@@ -152,14 +152,7 @@ def run_body_field(grid: FieldGrid, solid: np.ndarray, nodes: BodyNodes, u_nodes
 
     sim._source_u_ops = [hold(a) for a in range(3)]
     sim._source_p_ops = [mirror] * 3  # each density split is mirrored alike: p = c² Σ ρ_i
-    recorder = SurfaceRecorder(grid, grid.nt, dtype) if record_surface else None
-    for n in range(grid.nt):
-        sim.step()
-        if recorder is not None:
-            recorder.record(sim, n)
-        if on_step is not None:
-            on_step(sim, n)
-    return FieldResult(grid=grid, surface=recorder.surface if recorder is not None else None, extra={"sim": sim})
+    return step_field(sim, grid, record_surface=record_surface, dtype=dtype, on_step=on_step)
 
 
 def baffled_energy(result: FieldResult, faces=((2, -1),)) -> FieldResult:
