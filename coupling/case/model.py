@@ -147,6 +147,7 @@ class AcousticSettings:
     wall_loss_factor: float = 0.03
     wall_model: str = "plate"
     wall_field: str = "off"         # off | calibrate (coupling.stages.sound_wall_field)
+    measurement_surface: str = "hemisphere"  # ISO 3744: hemisphere over the table | sphere (free field)
     wall_support: str = "clamped"   # acoustic.wall_model = "modal": clamped | free
     modal_f_max: float = 20e3       # Hz, highest mode of the modal wall model
 
@@ -257,18 +258,18 @@ class Case:
 def identity_of(recorded: dict) -> dict:
     """A recorded case (``Case.to_dict``, as manifest.json stores it) as ``Case.identity`` sees
     it: without the IDENTITY_IGNORED keys, without an air section whose drag is off (a run
-    in vacuum is the run it was before the air section existed), without ``acoustic.wall_field``
-    when it is off, and without the modal wall model's support and mode limit where they are
-    the defaults (a run recorded before those keys existed solved the clamped cup to 20 kHz)."""
+    in vacuum is the run it was before the air section existed), and without these acoustic keys
+    at their defaults: ``wall_field`` off, the modal wall model's support and mode limit (a run
+    recorded before those keys existed solved the clamped cup to 20 kHz), and the measurement
+    surface (it changes only the field method's microphone levels, which no bench keeps)."""
     plain = {k: v for k, v in recorded.items() if k not in IDENTITY_IGNORED}
     air = plain.get("air")
     if isinstance(air, dict) and air.get("drag", "off") == "off":
         plain.pop("air")
     acoustic = plain.get("acoustic")
     if isinstance(acoustic, dict):
-        # a run without the k-Wave wall calibration, or with the modal defaults, is the run it was
-        # before those keys existed
-        defaults = (("wall_field", "off"), ("wall_support", "clamped"), ("modal_f_max", 20e3))
+        defaults = (("wall_field", "off"), ("wall_support", "clamped"), ("modal_f_max", 20e3),
+                    ("measurement_surface", "hemisphere"))
         plain["acoustic"] = {k: v for k, v in acoustic.items() if (k, v) not in defaults}
     return plain
 

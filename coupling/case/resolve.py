@@ -452,6 +452,7 @@ class _Resolver:
             wall_loss_factor=atab.get("wall_loss_factor"),
             wall_model=atab.get("wall_model"),
             wall_field=atab.get("wall_field"),
+            measurement_surface=atab.get("measurement_surface"),
             wall_support=atab.get("wall_support"),
             modal_f_max=atab.get("modal_f_max"),
         )

@@ -26,7 +26,7 @@ from coupling.case.errors import MISSING, CaseError, format_key
 from coupling.case.materials import DEFAULT_INTERACTION
 
 __all__ = ["Key", "KEYS", "SECTIONS", "Table", "PHYSICS_CHOICES", "FIDELITY_CHOICES", "RESTITUTION_MAPPINGS",
-           "ACOUSTIC_METHODS", "WALL_MODELS", "WALL_FIELDS", "WALL_SUPPORTS", "FACE_BOUNDARIES", "BOTTOM_BOUNDARIES", "range_text",
+           "ACOUSTIC_METHODS", "WALL_MODELS", "WALL_FIELDS", "WALL_SUPPORTS", "MEASUREMENT_SURFACES", "FACE_BOUNDARIES", "BOTTOM_BOUNDARIES", "range_text",
            "check_number"]
 
 PHYSICS_CHOICES = ("dem", "thermal", "acoustic")
@@ -37,6 +37,9 @@ RESTITUTION_MAPPINGS = ("edem", "calibrated")
 ACOUSTIC_METHODS = ("analytic", "field")
 WALL_MODELS = ("plate", "infinite_plate", "modal")
 WALL_FIELDS = ("off", "calibrate")  # acoustic.wall_field: k-Wave calibration of the modal wall path
+# acoustic.measurement_surface: ISO 3744 hemisphere over the table plane, or the free-field sphere
+# (acoustic.levels.SURFACES; tests/coupling/test_sound_field.py checks the copy)
+MEASUREMENT_SURFACES = ("hemisphere", "sphere")
 # acoustic.wall_support: the cup's outer bottom face bolted to a rigid shaker table, or free
 # (acoustic.cup_modes.SUPPORTS; tests/coupling/test_modal_case.py checks the copy)
 WALL_SUPPORTS = ("clamped", "free")
@@ -277,6 +280,11 @@ _TABLE = (
         "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections) | "
         "modal (the cup's modes below acoustic.modal_f_max; Rayleigh integral of lid, plate radiation efficiency of side)",
         default="plate", choices=WALL_MODELS),
+    Key("acoustic", "measurement_surface", "choice",
+        "ISO 3744 surface of the field method's microphone levels: hemisphere (1 m, the 10 key positions over "
+        "the rigid shaker-table plane through the cup's outer bottom face, each with its image; the standard's "
+        "default) | sphere (free field, the 20 positions on 1 m about the container's centre)",
+        default="hemisphere", choices=MEASUREMENT_SURFACES),
     Key("acoustic", "wall_field", "choice",
         "off | calibrate (k-Wave radiates the cup's modal velocity, once per cup, and scales the modal wall "
         "path by octave to 20 kHz; needs wall_model = modal and a lid)", default="off", choices=WALL_FIELDS),

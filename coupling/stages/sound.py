@@ -540,15 +540,28 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
         if field["wall_field"]:
             p2 = p2 + field["exposure"][1] / fe[1] * energy[1] / window
         else:
-            r = np.linalg.norm(field["microphones"] - np.array([0.0, 0.0, 0.5 * case.container.inner_height]), axis=1)
-            p2 = p2 + (rec.medium.rho * rec.medium.c * (energy[1] / window))[None, :] / (4 * math.pi * r[:, None] ** 2)
+            # the wall's power spread evenly over the measurement surface's solid angle (2π over
+            # the table, 4π free), from its centre; the near-field microphone as in free field
+            hemi = field.get("surface", "sphere") == "hemisphere"
+            c = case.container
+            middle = np.array([0.0, 0.0, 0.5 * c.inner_height])
+            origin = np.array([0.0, 0.0, -c.wall_thickness]) if hemi else middle
+            r = np.linalg.norm(field["microphones"] - origin, axis=1)
+            r[-1] = np.linalg.norm(field["microphones"][-1] - middle)
+            spread = np.full(r.shape, 4 * math.pi)
+            spread[:-1] = 2 * math.pi if hemi else 4 * math.pi
+            p2 = p2 + (rec.medium.rho * rec.medium.c * (energy[1] / window))[None, :] / (spread[:, None] * r[:, None] ** 2)
         lp = _level(p2, 20e-6**2)
+        where = ("the 10 ISO 3744 key positions on a 1 m hemisphere over the rigid table plane through the cup's "
+                 "outer bottom face (each pressure with its image's)" if field.get("surface") == "hemisphere" else
+                 "the 20 ISO 3744 positions on a 1 m sphere about the container (free field)")
         extra["level_iso3744"] = (("microphone", "band"), lp[:-1], {
-            "units": "dB", "reference": P_REF_PRESSURE, "long_name": "sound pressure level at the 20 ISO 3744 positions on a 1 m sphere "
-            "about the container (free field), Kirchhoff-Helmholtz extrapolation of the k-Wave windows"})
+            "units": "dB", "reference": P_REF_PRESSURE, "long_name": f"sound pressure level at {where}, "
+            "Kirchhoff-Helmholtz extrapolation of the k-Wave windows", "surface": field.get("surface", "sphere")})
         extra["level_near_field_mic"] = (("band",), lp[-1], {
             "units": "dB", "reference": P_REF_PRESSURE, "long_name": "sound pressure level 10 mm off the side wall at mid height "
-            "(the paper's near-field microphone), Kirchhoff-Helmholtz extrapolation"})
+            "(the paper's near-field microphone), Kirchhoff-Helmholtz extrapolation; over the hemisphere with the "
+            "table's image"})
         mic_coords = {"microphone": np.arange(lp.shape[0] - 1),
                       "microphone_position": (("microphone", "component"), field["microphones"][:-1],
                                               {"units": "m", "long_name": "ISO 3744 position, container frame"}),

@@ -113,24 +113,39 @@ def patch_centres(rec: SoundRecorder, case):
     return out
 
 
-def microphones(case) -> np.ndarray:
-    """The 20 ISO 3744 positions on a 1 m sphere about the container's centre (free field:
-    no reflecting floor in the model), then the near-field microphone 10 mm off the side wall
-    at mid height (container frame, m)."""
-    from acoustic.power import iso3744_positions
+def microphones(case) -> tuple[np.ndarray, np.ndarray | None]:
+    """(microphones, images) (container frame, m): the ISO 3744 positions of
+    ``acoustic.measurement_surface``, then the near-field microphone 10 mm off the side wall at
+    mid height. ``"hemisphere"``: the 10 key positions on 1 m about the point of the table plane
+    (the cup's outer bottom face, z = −wall thickness) under the cup's axis, and every
+    microphone's mirror image across that plane, where the free field is added (the rigid
+    table's reflection, acoustic.levels); ``"sphere"``: the 20 free-field positions on 1 m about
+    the container's centre, images None."""
+    from acoustic.levels import iso3744_microphones
 
     c = case.container
-    centre = np.array([0.0, 0.0, 0.5 * c.inner_height])
-    near = np.array([[c.inner_radius + c.wall_thickness + 0.01, 0.0, centre[2]]])
-    return np.concatenate([iso3744_positions(1.0, n=20, center=centre), near])
+    mid = 0.5 * c.inner_height
+    near = np.array([[c.inner_radius + c.wall_thickness + 0.01, 0.0, mid]])
+    surface = case.acoustic.measurement_surface
+    centre = (0.0, 0.0, -c.wall_thickness) if surface == "hemisphere" else (0.0, 0.0, mid)
+    mics, images = iso3744_microphones(1.0, centre, surface)
+    mics = np.concatenate([mics, near])
+    if images is not None:
+        near_image = near.copy()
+        near_image[:, 2] = 2 * centre[2] - near[:, 2]
+        images = np.concatenate([images, near_image])
+    return mics, images
 
 
-def mic_exposures(result, points, edges, f_top) -> np.ndarray:
+def mic_exposures(result, points, edges, f_top, images=None) -> np.ndarray:
     """∫p² dt per band (Pa² s) at ``points`` (m, from the grid centre) by Kirchhoff-Helmholtz
-    extrapolation from the recording surface, bands above f_top left at 0."""
+    extrapolation from the recording surface, bands above f_top left at 0; with ``images``
+    (the points mirrored across a rigid plane) the free field there is added to each point's."""
     from acoustic.power import kirchhoff_helmholtz, spectrum_band_energies
 
     freq, P = kirchhoff_helmholtz(result, points, f_max=f_top)
+    if images is not None:
+        P = P + kirchhoff_helmholtz(result, images, f_max=f_top)[1]
     return spectrum_band_energies(freq, P, edges)
 
 
@@ -154,7 +169,9 @@ def field_windows(case, sim: Simulation, progress=None) -> dict:
     upper = edges + [a.f_max]
     # a band is resolved when the grid carries its top and the window its bottom (a few bins)
     resolved = np.array([u <= f_top and (u >= 4.0 / (n_samples * dt)) for u in upper])
-    mics = microphones(case) - centre
+    mics, images = microphones(case)
+    mics = mics - centre
+    images = None if images is None else images - centre
     exposure = np.zeros((2, mics.shape[0], n_bands))
     field_e = np.zeros((2, n_bands))
     analytic_e = np.zeros((2, n_bands))
@@ -208,7 +225,7 @@ def field_windows(case, sim: Simulation, progress=None) -> dict:
         inside = run_field_streamed(grid, sources_at)
         rec.flush()
         field_e[0] += inside.band_energies(edges)
-        exposure[0] += mic_exposures(inside, mics, edges, f_top)
+        exposure[0] += mic_exposures(inside, mics, edges, f_top, images)
         z = np.exp(-2j * math.pi * rec.freq * dt)
         h2 = np.abs(alpha * (1 - z) / (1 - alpha * z)) ** 2  # the same high-pass, on the analytic side
         analytic_e[0] += band_energies(rec.freq, rec.particles * h2, edges)
@@ -233,7 +250,7 @@ def field_windows(case, sim: Simulation, progress=None) -> dict:
         if progress is not None:
             progress("sound field", w + 1, a.field_windows, sim.time)
         # the sheet's pressure outside is the wall's (the factor 1/2 is the inward half's energy)
-        exposure[1] += mic_exposures(outside, mics, edges, f_top)
+        exposure[1] += mic_exposures(outside, mics, edges, f_top, images)
     ratio = np.ones((2, n_bands))
     ok = np.stack([resolved, resolved & wall_field]) & (analytic_e > 0)
     ratio[ok] = field_e[ok] / analytic_e[ok]
@@ -243,4 +260,5 @@ def field_windows(case, sim: Simulation, progress=None) -> dict:
         method[1] = f"analytic ({model} wall model; the field needs acoustic.wall_model = infinite_plate)"
     return {"ratio": ratio, "band_method": method, "field_energy": field_e, "analytic_energy": analytic_e,
             "exposure": exposure, "microphones": mics + centre, "wall_field": wall_field,
+            "surface": case.acoustic.measurement_surface,
             "f_top": f_top, "windows": a.field_windows, "window": n_samples * dt, "grid_n": grid.n}

@@ -16,14 +16,14 @@ from coupling.stages.sound_field import field_windows, outer_surface
 from dem.simulation import Simulation
 
 
-def impact_case():
+def impact_case(surface="sphere"):
     return sound_case(container=(16.0e-3, 8.0e-3, 2.0e-3), acoustic=(
         ("method", "field"), ("field_windows", 1), ("field_window", 1.0e-3), ("grid_spacing", 1.5e-3),
-        ("pml_size", 8)))
+        ("pml_size", 8), ("measurement_surface", surface)))
 
 
-def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
-    case = impact_case()
+def impact_windows(surface):
+    case = impact_case(surface)
     pm, wm = case.particle_material, case.wall_material
     hz = hertz_impact(1.0, 1e-3, pm.density, pm.youngs_modulus, pm.poisson_ratio,
                       radius2=np.inf, rho2=np.inf, E2=wm.youngs_modulus, nu2=wm.poisson_ratio)
@@ -31,7 +31,11 @@ def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
     model, _ = build(case, dt)
     # the ball touches the bottom 30 µs into the window, well before its end
     sim = Simulation(model, np.array([[0.0, 0.0, 1e-3 + 3e-5]]), velocities=np.array([[0.0, 0.0, -1.0]]))
-    out = field_windows(case, sim)
+    return case, field_windows(case, sim)
+
+
+def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
+    case, out = impact_windows("sphere")
     ratio, e_field, e_ana = out["ratio"], out["field_energy"], out["analytic_energy"]
     assert e_ana[0, 1] > 0 and e_field[0, 1] > 0
     # audible band: the grid resolves it many times over; the point dipole 2 pi rho a^3 A is the
@@ -51,6 +55,47 @@ def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
     assert r == pytest.approx(1.0)
     iso = out["exposure"][0, :-1].mean(axis=0) * 4 * math.pi / (AIR.rho * AIR.c)
     assert iso[1:3] == pytest.approx(e_field[0, 1:3], rel=0.05)  # measured 0.999, 1.013
+
+
+def test_hemisphere_over_the_table_hears_the_impact_and_its_image(monkeypatch):
+    """ISO 3744's default surface: the 10 key positions on 1 m over the table plane (the cup's
+    outer bottom face), each pressure with that of its mirror point, which is the field of the
+    source's image across the rigid plane. The impact is a vertical dipole at height h over the
+    plane; its image points the other way, so at a microphone at angle θ from the vertical its
+    pressure is −e^(−ik 2h cos θ) times the direct one (far field, r ≫ h), and the key positions
+    hear the pair, not the free dipole."""
+    import coupling.stages.sound_field as sf
+    from acoustic.levels import SURFACES
+    from acoustic.power import kirchhoff_helmholtz
+    from acoustic.sources import AIR
+    from coupling.case.schema import MEASUREMENT_SURFACES
+
+    assert MEASUREMENT_SURFACES == SURFACES
+    seen = []
+    real = sf.mic_exposures
+    monkeypatch.setattr(sf, "mic_exposures", lambda result, points, edges, f_top, images=None: (
+        seen.append((result, points, images)) or real(result, points, edges, f_top, images)))
+    case, out = impact_windows("hemisphere")
+    t = case.container.wall_thickness
+    mics, images = sf.microphones(case)
+    assert mics.shape == (11, 3) and np.allclose(images[:, :2], mics[:, :2])
+    assert np.allclose(0.5 * (mics[:, 2] + images[:, 2]), -t)  # mirrored across the table plane
+    assert np.linalg.norm(mics[:-1] - [0.0, 0.0, -t], axis=1) == pytest.approx(1.0)
+    result, points, imgs = seen[0]
+    freq, P = kirchhoff_helmholtz(result, points[:-1], f_max=20e3)
+    Q = kirchhoff_helmholtz(result, imgs[:-1], f_max=20e3)[1]
+    # the ball's centre over the plane while it touches the bottom, plus half a cell: k-Wave's
+    # z-force acts on the staggered z-velocity nodes, dx/2 above the cell centre
+    h = 1e-3 + t + 0.5 * result.grid.dx
+    cos = (mics[:-1, 2] + t)
+    for f0 in (2e3, 5e3, 10e3):
+        k = np.argmin(abs(freq - f0))
+        expected = -np.exp(-2j * (2 * math.pi * freq[k] / AIR.c) * h * cos)
+        assert np.abs(Q[:, k] / P[:, k] - expected).max() < 0.1  # at 2, 5 and 10 kHz
+    # the run's exposures are those of the summed pressure (direct alone: half the free
+    # field's energy on the hemisphere, as the dipole's pattern is symmetric about its height)
+    hemi = out["exposure"][0, :-1].mean(axis=0) * 2 * math.pi / (AIR.rho * AIR.c)
+    assert hemi[1] / out["field_energy"][0, 1] == pytest.approx(0.90, abs=0.05)  # measured 0.901
 
 
 def test_outer_surface_points_lie_on_the_cup_and_sample_it_evenly():
