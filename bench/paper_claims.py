@@ -6,7 +6,8 @@ Runs nothing. It reads the committed result files of the studies that measure ea
 bench/results/energy_distribution/ (the paper's five states on their own 17,048-ball bed,
 bench/energy_distribution.py), bench/results/vibration_states/ (the state classifier's
 calibration and check runs, bench/vibration_states_study.py), and bench/results/sound_paths/
-(sound generated inside the cup against sound radiated, bench/sound_paths.py). Each claim gets the paper's
+(sound generated inside the cup against sound radiated, bench/sound_paths.py), and
+bench/results/fig7/ (the Fig. 7 size sweep, bench/fig7_sweep.py). Each claim gets the paper's
 statement, graindamp's number with its 95 % interval and the run that gave it, and a verdict:
 agrees; disagrees because of a definition; disagrees because of a documented error in the
 paper; unexplained; or not measured, with what it would take. A claim is judged only on
@@ -213,9 +214,61 @@ def claim_acoustic_low_f(runs):
     return text, "not resolved", f"at Γ {g:g} the two frequencies agree within their intervals"
 
 
-def claim_size(runs):
-    return ("no run", "not measured",
-            "`cases/fig7_sweep.toml` (1–5 mm at 557 g) has not run to steady windows; 1 mm is 136k balls")
+def size_runs() -> list[dict]:
+    """The Fig. 7 sweep's sizes (bench/fig7_sweep.py), one result file each, by diameter."""
+    rows = []
+    for p in sorted((RESULTS / "fig7").glob("d*.json")):
+        r = json.loads(p.read_text())
+        r["file"] = p.relative_to(ROOT).as_posix()
+        rows.append(r)
+    return sorted(rows, key=lambda r: r["diameter_mm"])
+
+
+def claim_size(runs, sizes=()):
+    """On the paper's own collision share, α_c = cot φ (eq. 19), which is what its Fig. 7 plots:
+    the ledger's collision share is 1 within its interval at every steady window."""
+    if not sizes:
+        return ("no run", "not measured",
+                "`cases/fig7_sweep.toml` (1–5 mm at 557 g) has not run to steady windows; 1 mm is 136k balls")
+    st = [r for r in sizes if r["steady"]]
+    fmt = lambda r: (f"{r['loss_factor']:.3g} ± {r['loss_factor_half_width']:.2g}"
+                     if np.isfinite(r["loss_factor_half_width"]) else f"{r['loss_factor']:.3g} (no interval)")
+    text = ("100 Hz, Γ 6, fast, auto windows; the paper's collision share α_c = cot φ: "
+            + "; ".join(f"{r['diameter_mm']:g} mm ({r['particles']:,} balls): {fmt(r)}" for r in st)
+            + ". Ledger collision share: " + "; ".join(f"{r['diameter_mm']:g} mm {share(r, 'collision')}" for r in st)
+            + f" (`bench/results/fig7/`, docs/fig7.md)")
+    not_steady = [r for r in sizes if not r["steady"]]
+    if not_steady:
+        text += ". Not steady: " + ", ".join(f"{r['diameter_mm']:g} mm" for r in not_steady)
+    missing = sorted({1.0, 2.0, 3.0, 4.0, 5.0} - {r["diameter_mm"] for r in st})
+    gap = (f"; not measured at {', '.join(f'{m:g}' for m in missing)} mm"
+           + (" (1 mm: 136k balls, its projected cost in docs/fig7.md)" if 1.0 in missing else "")) if missing else ""
+    if len(st) < 2:
+        return text, "not measured", "fewer than two sizes have steady windows" + gap
+    steps = []
+    for a, b in zip(st, st[1:]):
+        d = b["loss_factor"] - a["loss_factor"]
+        h = np.hypot(a["loss_factor_half_width"], b["loss_factor_half_width"])
+        # a step whose interval is unknown counts by its sign, marked so the reason can say it
+        steps.append(0 if np.isfinite(h) and abs(d) <= h else (1 if d > 0 else -1) * (1 if np.isfinite(h) else 0.5))
+    lo, hi = st[0], st[-1]
+    ratio = hi["loss_factor"] / lo["loss_factor"]
+    span_ = f"{lo['diameter_mm']:g}–{hi['diameter_mm']:g} mm"
+    ledger = ("; the ledger's collision share is 1 within its interval at every size (every joule the shaker "
+              "puts in leaves through the contacts but for the sound), so the claim is read on the paper's own "
+              "ratio, a loss factor that also depends on the container's mass (the same cup at every size)")
+    if all(s > 0 for s in steps):
+        bare = sum(s == 0.5 for s in steps)
+        return (text, "agrees", f"cot φ rises at every step of size, {ratio:.2g}× over {span_}, beyond the "
+                "intervals" + (f" ({bare} of {len(steps)} steps without an interval on one side: by its sign)"
+                               if bare else "") + ledger + gap + ". One drive only (100 Hz, Γ 6); the paper's "
+                "Fig. 7 also varies the drive")
+    if all(s >= 0 for s in steps) and any(s > 0 for s in steps):
+        return (text, "partly agrees", f"cot φ rises {ratio:.2g}× over {span_}, but not at every step beyond "
+                "the intervals" + ledger + gap)
+    if all(s < 0 for s in steps):
+        return text, "disagrees, unexplained", f"cot φ falls at every step of size ({ratio:.2g}× over {span_})" + ledger + gap
+    return text, "not resolved", "cot φ does not change monotonically with size beyond its intervals" + ledger + gap
 
 
 def claim_heat_time(runs):
@@ -279,10 +332,11 @@ CLAIMS = [
 def main() -> None:
     runs = state_runs()
     paths = sound_paths()
+    sizes = size_runs()
     lines = ["# The paper's claims, checked", "",
              stamp("bench/paper_claims.py") + " It runs nothing: it reads the committed result files of "
              "bench/energy_distribution.py (the five states on their own 17,048-ball bed), "
-             "bench/vibration_states_study.py and bench/sound_paths.py, and judges each claim of the source paper on steady windows only.", "",
+             "bench/vibration_states_study.py, bench/sound_paths.py and bench/fig7_sweep.py (the size sweep), and judges each claim of the source paper on steady windows only.", "",
              "Runs used (the best of each state: steady first, then the highest fidelity):", ""]
     for k, r in runs.items():
         win = ("steady, converged" if r["converged"] else "steady") if r["steady"] else "not steady"
@@ -293,7 +347,8 @@ def main() -> None:
     lines += ["", "| # | the paper | graindamp | verdict | why |", "|---|---|---|---|---|"]
     verdicts = {}
     for n, statement, fn in CLAIMS:
-        number, verdict, why = (fn(runs, paths) if fn in (claim_audible, claim_ultrasound) else fn(runs))
+        number, verdict, why = (fn(runs, paths) if fn in (claim_audible, claim_ultrasound)
+                                else fn(runs, sizes) if fn is claim_size else fn(runs))
         verdicts[n] = verdict
         lines.append(f"| {n} | {statement} | {number} | {verdict} | {why} |")
     lines += ["", "Shares are fractions of the input work over the window, with their 95 % intervals "
