@@ -257,14 +257,22 @@ def cpu(r) -> float:
     return sum(r["cpu_time"].values())
 
 
+def driven_per_period(r) -> float:
+    """CPU seconds of the driven DEM (transient and analysis) per drive period of a full run."""
+    return (r["cpu_time"].get("transient", 0.0) + r["cpu_time"].get("analysis", 0.0)) / (
+        r["transient_periods"] + r["analysis_periods"])
+
+
 def trend(rows, value, half) -> str:
     """How a quantity (``value(row)``, 95 % half-width ``half(row)``) changes from one steady
-    size to the next: up, down or level within the intervals ('up?' / 'down?': no interval)."""
+    size to the next: up, down or level within the intervals ('up?' / 'down?': neither side has one)."""
     st = [r for r in rows if r["steady"] and fin(value(r))]
     out = []
     for a, b in zip(st, st[1:]):
         d = value(b) - value(a)
-        h = math.hypot(half(a), half(b)) if fin(half(a)) and fin(half(b)) else float("nan")
+        hw = [x for x in (half(a), half(b)) if fin(x)]
+        # with one side's interval unknown, the other side's alone is a lower bound on the step's
+        h = math.hypot(*hw) if len(hw) == 2 else (hw[0] if hw else float("nan"))
         word = "level" if fin(h) and abs(d) <= h else ("up" if d > 0 else "down") + ("" if fin(h) else "?")
         out.append(f"{a['diameter_mm']:g}→{b['diameter_mm']:g} mm {word}")
     return ", ".join(out) or "fewer than two steady sizes"
@@ -277,21 +285,37 @@ def form(name):
 COT = (lambda r: r["loss_factor"]), (lambda r: r["loss_factor_half_width"])
 
 
-def projection(probe, rows) -> str:
+def projection(probe, rows, calibration=None, case=None) -> str:
     """The cost of a steady window at a probed size: its measured CPU s per period times the
-    periods the steady sizes needed, plus the full settle at the probe's measured rate."""
+    periods the steady sizes needed, plus the full settle at the probe's measured rate.
+    ``calibration``: (size, probe / full-run cost per period there), to correct for a probe's
+    loose bed costing other than a steady one; ``case``: the size's case, for the estimated
+    (not measured) sound and heat stages of coupling.case.run_cost."""
     st = [r for r in rows if r["steady"]]
     if not st:
         return "no steady size to take period counts from"
     n = [r["transient_periods"] + r["analysis_periods"] for r in st]
     settle_cpu = probe["cpu_total"] - sum(probe["cpu_time"].values())
     settle_full = settle_cpu * SETTLE_TIME / probe["settle_time"]
-    lo, hi = min(n) * probe["cpu_per_period"], max(n) * probe["cpu_per_period"]
+    per = probe["cpu_per_period"]
+    lo, hi = min(n) * per, max(n) * per
     heat = [r["cpu_time"].get("heat", 0.0) + r["cpu_time"].get("acoustic", 0.0) for r in st]
-    return (f"{probe['cpu_per_period']:.0f} CPU s per period × {min(n)}–{max(n)} periods (the steady sizes' "
-            f"auto windows) = {lo / 3600:.2g}–{hi / 3600:.2g} CPU-h of driven DEM, plus a 0.3 s settle at the "
-            f"probe's settling rate ≈ {settle_full / 3600:.2g} CPU-h (once: the settled bed is cached), plus sound "
-            f"and heat (at most {max(heat):.0f} CPU s at the sizes run; more with more balls)")
+    text = (f"{per:.0f} CPU s per period × {min(n)}–{max(n)} periods (the auto windows of the sizes run; this "
+            "size's own may differ) = "
+            f"{lo / 3600:.2g}–{hi / 3600:.2g} CPU-h of driven DEM")
+    if calibration:
+        size, ratio = calibration
+        text += (f" (÷ {ratio:.2f}, the probe / full-run ratio at {size:g} mm: "
+                 f"{lo / ratio / 3600:.2g}–{hi / ratio / 3600:.2g} CPU-h)")
+    text += (f", plus a {SETTLE_TIME:g} s settle at the probe's rate of settling and setting up ≈ "
+             f"{settle_full / 3600:.2g} CPU-h (once: the settled bed is cached), plus sound and heat (measured: at "
+             f"most {max(heat):.0f} CPU s at the sizes run")
+    if case is not None:
+        from coupling.case.run_cost import run_cost
+        est = run_cost(case)
+        text += (f"; estimated by coupling.case.run_cost for this size, not measured: heat "
+                 f"{est.get('heat', 0) / 60:.2g} CPU-min, sound at most {est.get('sound', 0) / 60:.2g} CPU-min")
+    return text + ")"
 
 
 def write(rows, probes) -> None:
@@ -307,7 +331,8 @@ def write(rows, probes) -> None:
         + f" | {100 * r['thermal_share']:.3g} % | {r['closure_relative']:.1e} | {cpu(r):.0f} |" for r in rows]
     paper_lines = [
         f"| {r['diameter_mm']:g} mm | {pm(r['loss_factor'], r['loss_factor_half_width'], 1, '', 3)}"
-        f"{'' if r['loss_factor_blocks'] else ' (no blocks kept)'} | {r['paper_acoustic_ratio']:.3g} | "
+        f"{'' if r['loss_factor_blocks'] else ' (no interval: the run folder was not kept)'} | "
+        f"{r['paper_acoustic_ratio']:.3g} | "
         f"{r['paper_thermal_ratio']:.3g} | {r['paper_input_over_work']:.3g} |" for r in rows]
     m = lambda r, k, f=".3g": format(r["measures"][k], f) if fin(r["measures"].get(k)) else "n/a"
     state_lines = [
@@ -360,16 +385,28 @@ def write(rows, probes) -> None:
     if missing:
         lines.append("No result file yet for " + ", ".join(f"{mm:g} mm ({cases[mm].particles.count:,} balls)"
                                                            for mm in missing)
-                     + ": run them with `--sizes D` (one result file per size; a killed run resumes from its "
+                     + ": `--sizes D` runs one (one result file per size; a killed run resumes from its "
                      "checkpoint in out/fig7/).")
+    by_size = {r["diameter_mm"]: r for r in rows}
+    calib = next(((p["diameter_mm"], p["cpu_per_period"] / driven_per_period(by_size[p["diameter_mm"]]))
+                  for p in probes if by_size.get(p["diameter_mm"], {}).get("source") == "this sweep"), None)
     for p in probes:
+        full = by_size.get(p["diameter_mm"])
+        if full is not None and full["source"] == "this sweep":
+            per = driven_per_period(full)
+            lines.append(f"- {p['diameter_mm']:g} mm, the probe against the full run: {p['cpu_per_period']:.3g} CPU s "
+                         f"per period in the probe, {per:.3g} in the full run's driven DEM (probe / run = "
+                         f"{p['cpu_per_period'] / per:.2f}; the full run also records the collisions for the sound and "
+                         f"the contacts for the heat, the probe runs the DEM alone on a bed "
+                         f"{p['settle_time']:g} s after pouring); `{p['file']}`.")
+            continue
         lines.append(
             f"- {p['diameter_mm']:g} mm, cost measured: {p['particles']:,} balls, {p['steps_per_period']:.0f} steps "
             f"per period (dt {p['time_step']:.3g} s), DEM only, {p['settle_time']:g} s settle + {p['periods']} "
             f"periods: {p['cpu_per_period']:.0f} CPU s per period (a loose, just-poured bed; "
             f"{p['cpu_total']:.0f} CPU s and {p['wall_total']:.0f} s wall in all, "
             f"{p['measured']['date']} at {p['measured']['commit']}, `{p['file']}`). Projected to a steady window: "
-            + projection(p, rows) + ".")
+            + projection(p, rows, calib, cases.get(p['diameter_mm'])) + ".")
     lines += [
         "- One drive only (100 Hz, Γ 6): the paper's Fig. 7 is measured 'under different reduced accelerations "
         "and frequencies'; add `drive.frequency` / `drive.gamma` axes to the sweep file for those.",
@@ -402,7 +439,19 @@ def reading(rows) -> list[str]:
         "α_a = Q_A/Q: " + ", ".join(f"{r['diameter_mm']:g} mm {r['paper_acoustic_ratio']:.3g}" for r in st) + ".",
         "- Thermal (of collision, after 2 h): " + ", ".join(f"{r['diameter_mm']:g} mm {100 * r['thermal_share']:.3g} %"
                                                            for r in st) + ".",
+        "- Vibration states: " + ", ".join(f"{r['diameter_mm']:g} mm {r['state']}" for r in st)
+        + "; flight fraction " + spread(st, "flight_fraction", ".2f") + ", lift / A " + spread(st, "lift_over_amplitude")
+        + ", lasting contacts per particle " + spread(st, "enduring_coordination") + ", S "
+        + spread(st, "shaking_strength") + ".",
     ]
+
+
+def spread(rows, key, fmt=".3g") -> str:
+    v = [r["measures"][key] for r in rows if fin(r["measures"].get(key))]
+    if not v:
+        return "n/a"
+    a, b = format(min(v), fmt), format(max(v), fmt)
+    return a if a == b else f"{a}–{b}"
 
 
 def main(argv=None):
