@@ -1,6 +1,6 @@
 """The paper's Fig. 7: the energy distribution against particle size at 557 g, all three physics.
 
-    python bench/fig7_sweep.py [--sizes 5,4,3] [--reuse-2mm] [--probe 1:2]
+    python bench/fig7_sweep.py [--sizes 5,4,3] [--reuse-2mm] [--probe 1:2[:0.02]]
 
 The points are those of cases/fig7_sweep.toml (304 steel balls of 1-5 mm, always 557 g, in
 the closed PMMA cup at state e's drive, 100 Hz, Γ 6), each run at fidelity "fast" with
@@ -16,11 +16,15 @@ killed part-way continues from its checkpoint in out/fig7/ (coupling.pipeline.ru
 
 ``--reuse-2mm`` takes the 2 mm point from bench/results/energy_distribution/e_fast_auto_auto.json:
 the 2 mm point of the sweep resolves to the same case as state e (checked here, case name
-aside), so that run is this point; its file lacks a few fields this page shows (n/a).
+aside), so that run is this point; its file has no cot φ interval (the run folder is not here),
+and its state measures come from the classifier study's shorter run of that bed. ``--sizes 2``
+runs it again instead; the page then compares the two.
 
-``--probe D:P`` measures the cost of size D mm: D mm's bed settled, then P drive periods of DEM
-only (fixed windows), and stores the CPU seconds per period in bench/results/fig7/probe_d<mm>mm.json;
-the page projects from it the cost of the periods an auto window would need.
+``--probe D:P[:SETTLE]`` measures the cost of size D mm: the lattice settled for SETTLE s (default
+0.02, not the full 0.3 s), then P drive periods of DEM alone (fixed windows), and stores the CPU
+seconds per period in bench/results/fig7/probe_d<mm>mm.json. The page projects from it the cost
+of a steady window (the period counts of the sizes run, scaled by the probe / full-run ratio of a
+size that has both).
 
 The paper's Fig. 7 plots its own ratios per size (collision α_c = cot φ, eq. 19; acoustic
 α_a = Q_A/Q, eq. 28; thermal α_h = Q_H/Q, eq. 36, with Q the eq. 38 input energy), so the page
@@ -92,10 +96,17 @@ def run(case) -> Path:
     mf = d / "manifest.json"
     if not (mf.exists() and json.loads(mf.read_text()).get("status") == "ok"
             and recorded_case_matches(json.loads(mf.read_text()).get("case"), case)):
+        made_at = commit()
         t0 = time.perf_counter()
         run_case(case, OUT, progress=False, resume=True)
         print(f"{case.name}: {time.perf_counter() - t0:.0f} s wall", flush=True)
+        # the manifest records no commit; kept beside the run folder, not in it (the run owns it)
+        made_at_file(case).write_text(json.dumps({"commit": made_at, "machine": machine()}))
     return d
+
+
+def made_at_file(case) -> Path:
+    return OUT / f"{case.name}.made_at.json"
 
 
 def cot_phi_interval(d: Path, case, energy: xr.Dataset) -> tuple[float, int]:
@@ -134,15 +145,15 @@ def result(d: Path, mm: float, case) -> dict:
     be = a.band_energy
     w_in = float(e.input_work)
     half_cot, blocks = cot_phi_interval(d, case, e)
-    from coupling.analysis.states import classify
     measures = {k: float(number(e, f"state_{k}", np.nan)) for k in MEASURES}
-    full = {k[len("state_"):]: float(number(e, k, np.nan)) for k in (*e.data_vars, *e.attrs)
-            if k.startswith("state_") and k != "state_reason"}
+    mf = made_at_file(case)
+    made_at = (json.loads(mf.read_text()) if mf.exists()
+               else {"commit": "not recorded", "machine": "not recorded"})
     return {
         "diameter_mm": mm, "run": f"{FIDELITY}_{WINDOWS[0]}_{WINDOWS[1]}", "source": "this sweep",
         "particles": int(case.particles.count), "fidelity": m["case"]["fidelity"],
         "drive": [m["case"]["drive"]["frequency"], m["case"]["drive"]["gamma"]],
-        "state": text(e, "vibration_state", "?"), "state_now": classify(full) if full else "?",
+        "state": text(e, "vibration_state", "?"),
         "measures": measures,
         "steady": int(number(e, "steady", 0)), "converged": int(number(e, "converged", 0)),
         "reason": text(e, "steady_reason"), "share_reason": str(e.attrs.get("share_reason", "")),
@@ -162,8 +173,9 @@ def result(d: Path, mm: float, case) -> dict:
         "paper_input_over_work": float(e.input_energy_paper) / w_in if w_in else np.nan,
         "sound_audible": float(be.isel(band=1).sum()), "sound_above_20k": float(be.isel(band=slice(2, None)).sum()),
         "wall_time": m["wall_time"], "cpu_time": m.get("cpu_time", {}),
+        "settle": m.get("settle", {}),
         "measured": {"date": time.strftime("%Y-%m-%d", time.gmtime((d / "manifest.json").stat().st_mtime)),
-                     "machine": machine(), "commit": commit()},
+                     **made_at},
     }
 
 
@@ -196,7 +208,7 @@ def from_state_e(case) -> dict:
     }
 
 
-def probe(case, mm: float, periods: int, settle: float) -> dict:
+def probe(mm: float, periods: int, settle: float) -> dict:
     """CPU seconds per drive period of size ``mm``: DEM only, a short settle, fixed windows
     (1 transient period + the rest analysis). The bed is not settled, so this is the cost per
     period of a loose bed being shaken, not of its steady window."""
@@ -307,15 +319,43 @@ def projection(probe, rows, calibration=None, case=None) -> str:
         size, ratio = calibration
         text += (f" (÷ {ratio:.2f}, the probe / full-run ratio at {size:g} mm: "
                  f"{lo / ratio / 3600:.2g}–{hi / ratio / 3600:.2g} CPU-h)")
-    text += (f", plus a {SETTLE_TIME:g} s settle at the probe's rate of settling and setting up ≈ "
-             f"{settle_full / 3600:.2g} CPU-h (once: the settled bed is cached), plus sound and heat (measured: at "
-             f"most {max(heat):.0f} CPU s at the sizes run")
+    settled = [r["settle"]["soft"]["time"] + r["settle"]["stiff"]["time"] for r in st
+               if "soft" in r.get("settle", {}) and "stiff" in r["settle"]]
+    text += (f", plus a settle of at most {SETTLE_TIME:g} s (it stops at its tolerance"
+             + (f": the sizes run settled in {min(settled):.2g}–{max(settled):.2g} s" if settled else "")
+             + f") at the probe's rate of settling and setting up ≈ {settle_full / 3600:.2g} CPU-h at most (once: "
+             f"the settled bed is cached), plus sound and heat (measured: at most {max(heat):.0f} CPU s at the "
+             "sizes run")
     if case is not None:
         from coupling.case.run_cost import run_cost
         est = run_cost(case)
         text += (f"; estimated by coupling.case.run_cost for this size, not measured: heat "
                  f"{est.get('heat', 0) / 60:.2g} CPU-min, sound at most {est.get('sound', 0) / 60:.2g} CPU-min")
     return text + ")"
+
+
+def two_mm_note(rows) -> str:
+    """Where the 2 mm row (state e's bed) comes from, and how it compares with state e's own run
+    when this sweep ran it again."""
+    r = next((x for x in rows if x["diameter_mm"] == 2.0), None)
+    if r is None:
+        return "The 2 mm point is state e's bed; `--reuse-2mm` takes it from state e's result file."
+    if r["source"] != "this sweep":
+        return ("The 2 mm point is state e's bed: its row is state e's run "
+                f"(`{STATE_E.relative_to(ROOT).as_posix()}`), whose case is the sweep's 2 mm point (checked, case "
+                "name aside); its state measures come from the classifier study's shorter run of the same bed "
+                f"(`{STATE_STUDY.relative_to(ROOT).as_posix()}`).")
+    if not STATE_E.exists():
+        return "The 2 mm point is state e's bed, run here."
+    e = json.loads(STATE_E.read_text())
+    return ("The 2 mm point is state e's bed, run here again (its state measures and cot φ's interval need the "
+            f"run folder); state e's own run of the same case (`{STATE_E.relative_to(ROOT).as_posix()}`, "
+            f"{e['measured']['commit']}) gave ⟨P_in⟩ = {e['input_power']:.4g} ± {e['input_power_half_width']:.2g} W, "
+            f"cot φ {e['loss_factor']:.3g}, acoustic {100 * e['share']['acoustic']:.4g} %, thermal of collision "
+            f"{100 * e['thermal_share']:.3g} % in {e['transient_periods']}+{e['analysis_periods']} periods; this run: "
+            f"{r['input_power']:.4g} ± {r['input_power_half_width']:.2g} W, cot φ {r['loss_factor']:.3g}, acoustic "
+            f"{100 * r['share']['acoustic']:.4g} %, thermal {100 * r['thermal_share']:.3g} % in "
+            f"{r['transient_periods']}+{r['analysis_periods']}.")
 
 
 def write(rows, probes) -> None:
@@ -349,10 +389,7 @@ def write(rows, probes) -> None:
         "(Φ72 mm × 37.5 mm), driven at state e's 100 Hz, Γ 6; physics dem + thermal + acoustic, 2 h of heat; "
         "fidelity fast with `auto` windows (until steady, then until the 95 % interval of ⟨P_in⟩ is within "
         "2 %), the setting of docs/energy_distribution.md. The paper's Fig. 7 has 1, 2, 3, 4 and 5 mm (no "
-        "1.5 mm). The 2 mm point is state e's bed: its row is state e's run "
-        f"(`{STATE_E.relative_to(ROOT).as_posix()}`), whose case is the sweep's 2 mm point (checked, case "
-        "name aside); its state measures come from the classifier study's shorter run of the same bed "
-        f"(`{STATE_STUDY.relative_to(ROOT).as_posix()}`).", "",
+        "1.5 mm). " + two_mm_note(rows), "",
         "## The ledger's distribution", "",
         "Shares of the energy supplied over the analysis window, ± the 95 % half-width from batch means over "
         "response blocks (docs/physics.md §7); `other` is the stored-energy change and the closure residual; "
@@ -470,7 +507,7 @@ def main(argv=None):
         print("saved", save(from_state_e(cases[2.0]), f"{label(2.0)}_{FIDELITY}_auto_auto"))
     for spec in args.probe:
         mm, periods, settle = (spec.split(":") + ["0.02"])[:3]
-        print("saved", save(probe(cases[float(mm)], float(mm), int(periods), float(settle)),
+        print("saved", save(probe(float(mm), int(periods), float(settle)),
                             f"probe_{label(float(mm))}"))
     write(*load_results())
 
