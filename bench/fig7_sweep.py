@@ -465,7 +465,9 @@ def reading(rows) -> list[str]:
         "assembly is more likely to occur, so that the collision energy consumption and the proportion of "
         "other energy consumption forms due to collision friction also increase accordingly\"; and for small "
         "balls \"the collision friction effect inside the granular assembly is not obvious, so the proportion "
-        "of energy consumption such as collision energy consumption is not high\".", "",
+        "of energy consumption such as collision energy consumption is not high\". The figure itself is not in "
+        "the text graindamp has of the paper (its caption only), so only the direction of the trend can be "
+        "compared, not its values; docs/paper_claims.md (claim 6) gives the verdict from these result files.", "",
         f"- The paper's quantity, α_c = cot φ, over the steady sizes: {cot}. From size to size: "
         f"{trend(st, *COT)}.",
         f"- The ledger's collision share: {coll}; from size to size: "
