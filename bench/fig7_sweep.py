@@ -64,21 +64,22 @@ DOC = ROOT / "docs" / "fig7.md"
 SETTLE_TIME = 0.3  # s, the schema's dem.settle_time default: what a full run settles for
 FIDELITY = "fast"
 WINDOWS = ("auto", "auto")
-EXTRA = [f'case.fidelity="{FIDELITY}"', 'drive.transient_periods="auto"', 'drive.analysis_periods="auto"',
-         'case.physics=["dem", "thermal", "acoustic"]']
+EXTRA = ['drive.transient_periods="auto"', 'drive.analysis_periods="auto"', 'case.physics=["dem", "thermal", "acoustic"]']
+RANK = {"fast": 0, "standard": 1, "reference": 2}
 FORMS = ("collision", "acoustic", "air_drag", "spring_exchange", "other")
 MEASURES = ("shaking_strength", "flight_fraction", "lift", "lift_over_amplitude", "enduring_coordination",
             "packing_half_period", "ke_top_ratio", "period_multiple")
 
 
-def points() -> dict:
-    """{diameter in mm: the sweep point's case at this page's fidelity and windows}."""
+def points(fidelity: str = FIDELITY) -> dict:
+    """{diameter in mm: the sweep point's case at ``fidelity`` and this page's windows}."""
     sw = sweep_mod.load_sweep(SWEEP)
     key = next(a.key for a in sw.axes if a.key == "particles.diameter")
     out = {}
     for p in sw.points:
         d = float(p.values[0])
-        case = load_case(sw.base, [*sw.settings, f"{key}={d!r}", *EXTRA, f"case.name={json.dumps(p.name)}"])
+        case = load_case(sw.base, [*sw.settings, f"{key}={d!r}", f'case.fidelity="{fidelity}"', *EXTRA,
+                                   f"case.name={json.dumps(p.name)}"])
         out[round(d * 1e3, 3)] = case
     return out
 
@@ -87,8 +88,13 @@ def label(mm: float) -> str:
     return f"d{mm:g}mm".replace(".", "p")
 
 
+def out_dir(case) -> Path:
+    """out/fig7/ for the fast runs, out/fig7/<fidelity>/ for the others (one name per sweep point)."""
+    return OUT if case.fidelity == FIDELITY else OUT / case.fidelity
+
+
 def run_dir(case) -> Path:
-    return OUT / case.name
+    return out_dir(case) / case.name
 
 
 def run(case) -> Path:
@@ -98,7 +104,7 @@ def run(case) -> Path:
             and recorded_case_matches(json.loads(mf.read_text()).get("case"), case)):
         made_at = commit()
         t0 = time.perf_counter()
-        run_case(case, OUT, progress=False, resume=True)
+        run_case(case, out_dir(case), progress=False, resume=True)
         print(f"{case.name}: {time.perf_counter() - t0:.0f} s wall", flush=True)
         # the manifest records no commit; kept beside the run folder, not in it (the run owns it)
         made_at_file(case).write_text(json.dumps({"commit": made_at, "machine": machine()}))
@@ -106,7 +112,7 @@ def run(case) -> Path:
 
 
 def made_at_file(case) -> Path:
-    return OUT / f"{case.name}.made_at.json"
+    return out_dir(case) / f"{case.name}.made_at.json"
 
 
 def cot_phi_interval(d: Path, case, energy: xr.Dataset) -> tuple[float, int]:
@@ -150,7 +156,7 @@ def result(d: Path, mm: float, case) -> dict:
     made_at = (json.loads(mf.read_text()) if mf.exists()
                else {"commit": "not recorded", "machine": "not recorded"})
     return {
-        "diameter_mm": mm, "run": f"{FIDELITY}_{WINDOWS[0]}_{WINDOWS[1]}", "source": "this sweep",
+        "diameter_mm": mm, "run": f"{case.fidelity}_{WINDOWS[0]}_{WINDOWS[1]}", "source": "this sweep",
         "particles": int(case.particles.count), "fidelity": m["case"]["fidelity"],
         "drive": [m["case"]["drive"]["frequency"], m["case"]["drive"]["gamma"]],
         "state": text(e, "vibration_state", "?"),
@@ -186,7 +192,7 @@ def from_state_e(case) -> dict:
     a shorter window), labelled by today's classifier."""
     from coupling.analysis.states import classify
 
-    state = load_case(ROOT / "cases" / "state_e_gas_like.toml", EXTRA)
+    state = load_case(ROOT / "cases" / "state_e_gas_like.toml", [f'case.fidelity="{FIDELITY}"', *EXTRA])
     if not recorded_case_matches(dict(state.to_dict(), name=case.name), case):
         raise SystemExit("--reuse-2mm: state e's case differs from the sweep's 2 mm point; run it instead")
     r = json.loads(STATE_E.read_text())
@@ -246,7 +252,13 @@ def load_results() -> tuple[list[dict], list[dict]]:
         r = json.loads(p.read_text())
         r["file"] = p.relative_to(ROOT).as_posix()
         (probes if p.name.startswith("probe_") else rows).append(r)
-    return sorted(rows, key=lambda r: r["diameter_mm"]), sorted(probes, key=lambda r: r["diameter_mm"])
+    return (sorted(rows, key=lambda r: (r["diameter_mm"], RANK.get(r["fidelity"], 9))),
+            sorted(probes, key=lambda r: r["diameter_mm"]))
+
+
+def size(r) -> str:
+    """A row's size, with its fidelity where it is not the page's."""
+    return f"{r['diameter_mm']:g} mm" + ("" if r["fidelity"] == FIDELITY else f" ({r['fidelity']})")
 
 
 def fin(x) -> bool:
@@ -360,23 +372,24 @@ def two_mm_note(rows) -> str:
 
 def write(rows, probes) -> None:
     cases = points()
-    have = {r["diameter_mm"] for r in rows}
+    fast = [r for r in rows if r["fidelity"] == FIDELITY]
+    have = {r["diameter_mm"] for r in fast}
     head = ("| d | N | source | periods (T+A) | ⟨P_in⟩ | windows | collision | acoustic | other | thermal "
             "(of collision) | closure | CPU s |\n|---:|---:|---|---|---:|---|---:|---:|---:|---:|---:|---:|")
     share_lines = [
-        f"| {r['diameter_mm']:g} mm | {r['particles']:,} | {'this sweep' if r['source'] == 'this sweep' else 'state e'} | "
+        f"| {size(r)} | {r['particles']:,} | {'this sweep' if r['source'] == 'this sweep' else 'state e'} | "
         f"{r['transient_periods']}+{r['analysis_periods']} | "
         f"{r['input_power']:.4g} ± {r['input_power_half_width']:.2g} W | {windows(r)} | "
         + " | ".join(pm(r["share"].get(f), r["share_half_width"].get(f)) for f in ("collision", "acoustic", "other"))
         + f" | {100 * r['thermal_share']:.3g} % | {r['closure_relative']:.1e} | {cpu(r):.0f} |" for r in rows]
     paper_lines = [
-        f"| {r['diameter_mm']:g} mm | {pm(r['loss_factor'], r['loss_factor_half_width'], 1, '', 3)}"
+        f"| {size(r)} | {pm(r['loss_factor'], r['loss_factor_half_width'], 1, '', 3)}"
         f"{'' if r['loss_factor_blocks'] else ' (no interval: the run folder was not kept)'} | "
         f"{r['paper_acoustic_ratio']:.3g} | "
         f"{r['paper_thermal_ratio']:.3g} | {r['paper_input_over_work']:.3g} |" for r in rows]
     m = lambda r, k, f=".3g": format(r["measures"][k], f) if fin(r["measures"].get(k)) else "n/a"
     state_lines = [
-        f"| {r['diameter_mm']:g} mm | {r['state']} | {m(r, 'shaking_strength')} | {m(r, 'flight_fraction', '.2f')} | "
+        f"| {size(r)} | {r['state']} | {m(r, 'shaking_strength')} | {m(r, 'flight_fraction', '.2f')} | "
         f"{m(r, 'lift_over_amplitude')} | {m(r, 'lift')} | {m(r, 'enduring_coordination')} | "
         f"{m(r, 'packing_half_period')} | {m(r, 'ke_top_ratio')} | {m(r, 'period_multiple', '.0f')} |" for r in rows]
     measured = sorted({(r["measured"]["date"], r["measured"]["commit"]) for r in rows})
@@ -389,7 +402,8 @@ def write(rows, probes) -> None:
         "(Φ72 mm × 37.5 mm), driven at state e's 100 Hz, Γ 6; physics dem + thermal + acoustic, 2 h of heat; "
         "fidelity fast with `auto` windows (until steady, then until the 95 % interval of ⟨P_in⟩ is within "
         "2 %), the setting of docs/energy_distribution.md. The paper's Fig. 7 has 1, 2, 3, 4 and 5 mm (no "
-        "1.5 mm). " + two_mm_note(rows), "",
+        "1.5 mm). " + two_mm_note(fast) + " Rows marked with another fidelity check the fast preset; the "
+        "trend is read on the fast rows.", "",
         "## The ledger's distribution", "",
         "Shares of the energy supplied over the analysis window, ± the 95 % half-width from batch means over "
         "response blocks (docs/physics.md §7); `other` is the stored-energy change and the closure residual; "
@@ -416,7 +430,7 @@ def write(rows, probes) -> None:
         "| d | state | S | flight | lift / A | lift / d | enduring coordination | packing at 0.5 T | KE top / bed | "
         "period (T) |", "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|", *state_lines, "",
     ]
-    lines += ["## Against the paper's Fig. 7", "", *reading(rows), ""]
+    lines += ["## Against the paper's Fig. 7", "", *reading(fast), *fidelity_check(rows), ""]
     missing = [mm for mm in sorted(cases) if mm not in have]
     lines += ["## What is missing", ""]
     if missing:
@@ -447,10 +461,30 @@ def write(rows, probes) -> None:
     lines += [
         "- One drive only (100 Hz, Γ 6): the paper's Fig. 7 is measured 'under different reduced accelerations "
         "and frequencies'; add `drive.frequency` / `drive.gamma` axes to the sweep file for those.",
-        "- The fast preset softens contacts 100×; docs/energy_distribution.md and docs/fidelity.md say what "
-        "that costs in accuracy on the 2 mm bed; no size here was run at standard.", ""]
+        "- The fast preset softens contacts 100×; docs/fidelity.md says what that costs in accuracy on the "
+        "2 mm bed; " + (("checked here at " + ", ".join(size(r) for r in rows if r["fidelity"] != FIDELITY)
+                         + " only (above)") if any(r["fidelity"] != FIDELITY for r in rows)
+                        else "no size here was run at a higher fidelity") + ".", ""]
     DOC.write_text("\n".join(lines) + "\n")
     print(DOC.read_text())
+
+
+def fidelity_check(rows) -> list[str]:
+    """Sizes run at fast and at a higher fidelity: the paper's cot φ and the ledger's acoustic share at both."""
+    out = []
+    for mm in sorted({r["diameter_mm"] for r in rows}):
+        at = {r["fidelity"]: r for r in rows if r["diameter_mm"] == mm and r["steady"]}
+        for hi in (f for f in at if f != FIDELITY):
+            if FIDELITY not in at:
+                continue
+            f, h = at[FIDELITY], at[hi]
+            out.append(f"- Fidelity check at {mm:g} mm, fast against {hi}: cot φ "
+                       f"{pm(f['loss_factor'], f['loss_factor_half_width'], 1, '', 3)} against "
+                       f"{pm(h['loss_factor'], h['loss_factor_half_width'], 1, '', 3)}; ⟨P_in⟩ {f['input_power']:.4g} "
+                       f"against {h['input_power']:.4g} W; acoustic {pm(f['share']['acoustic'], f['share_half_width']['acoustic'])} "
+                       f"against {pm(h['share']['acoustic'], h['share_half_width']['acoustic'])}; state {f['state']} "
+                       f"against {h['state']}; CPU {cpu(f):.0f} against {cpu(h):.0f} s.")
+    return out
 
 
 def reading(rows) -> list[str]:
@@ -496,17 +530,19 @@ def spread(rows, key, fmt=".3g") -> str:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="5,4,3", help="comma-separated diameters in mm to run ('' for none)")
+    ap.add_argument("--fidelity", default=FIDELITY, choices=sorted(RANK),
+                    help="fidelity of the --sizes runs (the page's trend is read on fast; others check it)")
     ap.add_argument("--reuse-2mm", action="store_true", help="take 2 mm from state e's result file")
     ap.add_argument("--probe", action="append", default=[], help="D:P[:SETTLE], cost of P periods of DEM at D mm "
                     "after SETTLE s of settling (default 0.02)")
     args = ap.parse_args(argv)
-    cases = points()
+    cases = points(args.fidelity)
     for s in filter(None, args.sizes.split(",")):
         mm = float(s)
         case = cases[mm]
-        print("saved", save(result(run(case), mm, case), f"{label(mm)}_{FIDELITY}_auto_auto"), flush=True)
+        print("saved", save(result(run(case), mm, case), f"{label(mm)}_{args.fidelity}_auto_auto"), flush=True)
     if args.reuse_2mm:
-        print("saved", save(from_state_e(cases[2.0]), f"{label(2.0)}_{FIDELITY}_auto_auto"))
+        print("saved", save(from_state_e(points()[2.0]), f"{label(2.0)}_{FIDELITY}_auto_auto"))
     for spec in args.probe:
         mm, periods, settle = (spec.split(":") + ["0.02"])[:3]
         print("saved", save(probe(float(mm), int(periods), float(settle)),

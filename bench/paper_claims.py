@@ -217,7 +217,7 @@ def claim_acoustic_low_f(runs):
 def size_runs() -> list[dict]:
     """The Fig. 7 sweep's sizes (bench/fig7_sweep.py), one result file each, by diameter."""
     rows = []
-    for p in sorted((RESULTS / "fig7").glob("d*.json")):
+    for p in sorted((RESULTS / "fig7").glob("d*mm_*.json")):
         r = json.loads(p.read_text())
         r["file"] = p.relative_to(ROOT).as_posix()
         rows.append(r)
@@ -226,7 +226,10 @@ def size_runs() -> list[dict]:
 
 def claim_size(runs, sizes=()):
     """On the paper's own collision share, α_c = cot φ (eq. 19), which is what its Fig. 7 plots:
-    the ledger's collision share is 1 within its interval at every steady window."""
+    the ledger's collision share is 1 within its interval at every steady window. The trend is
+    read on the fast rows; a size also run at a higher fidelity checks them."""
+    checks = [r for r in sizes if r["fidelity"] != "fast" and r["steady"]]
+    sizes = [r for r in sizes if r["fidelity"] == "fast"]
     if not sizes:
         return ("no run", "not measured",
                 "`cases/fig7_sweep.toml` (1–5 mm at 557 g) has not run to steady windows; 1 mm is 136k balls")
@@ -245,7 +248,11 @@ def claim_size(runs, sizes=()):
     one = (f" (136k balls; measured {json.loads(probe.read_text())['cpu_per_period']:.0f} CPU s per period "
            "of DEM alone on a just-poured bed, hours of CPU to a steady window: docs/fig7.md)" if probe.exists()
            else " (136k balls, not run)")
-    gap = (f"; not measured at {', '.join(f'{m:g}' for m in missing)} mm" + (one if 1.0 in missing else "")
+    fast_at = {r["diameter_mm"]: r for r in sizes if r["steady"]}
+    check = "".join(
+        f"; at {c['fidelity']} fidelity {c['diameter_mm']:g} mm gives cot φ {fmt(c)} against fast's "
+        f"{fmt(fast_at[c['diameter_mm']])}" for c in checks if c["diameter_mm"] in fast_at)
+    gap = check + (f"; not measured at {', '.join(f'{m:g}' for m in missing)} mm" + (one if 1.0 in missing else "")
            if missing else "")
     if len(st) < 2:
         return text, "not measured", "fewer than two sizes have steady windows" + gap
