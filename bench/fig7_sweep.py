@@ -173,7 +173,8 @@ def result(d: Path, mm: float, case) -> dict:
         "thermal_share": float(number(e, "thermal_share", np.nan)),
         "closure_relative": float(e.closure_relative),
         "loss_factor": float(number(e, "loss_factor", np.nan)), "loss_factor_half_width": half_cot,
-        "loss_factor_blocks": blocks,
+        "loss_factor_blocks": blocks, "dynamic_mass": float(number(e, "dynamic_mass", np.nan)),
+        "input_power_eq15": float(number(e, "input_power_eq15", np.nan)),
         "paper_acoustic_ratio": float(number(e, "paper_acoustic_ratio", np.nan)),
         "paper_thermal_ratio": float(number(e, "paper_thermal_ratio", np.nan)),
         "paper_input_over_work": float(e.input_energy_paper) / w_in if w_in else np.nan,
@@ -385,6 +386,7 @@ def write(rows, probes) -> None:
     paper_lines = [
         f"| {size(r)} | {pm(r['loss_factor'], r['loss_factor_half_width'], 1, '', 3)}"
         f"{'' if r['loss_factor_blocks'] else ' (no interval: the run folder was not kept)'} | "
+        f"{r.get('input_power_eq15', float('nan')):.4g} | {1e3 * r.get('dynamic_mass', float('nan')):.4g} | "
         f"{r['paper_acoustic_ratio']:.3g} | "
         f"{r['paper_thermal_ratio']:.3g} | {r['paper_input_over_work']:.3g} |" for r in rows]
     m = lambda r, k, f=".3g": format(r["measures"][k], f) if fin(r["measures"].get(k)) else "n/a"
@@ -406,9 +408,11 @@ def write(rows, probes) -> None:
         "trend is read on the fast rows.", "",
         "## The ledger's distribution", "",
         "Shares of the energy supplied over the analysis window, ± the 95 % half-width from batch means over "
-        "response blocks (docs/physics.md §7); `other` is the stored-energy change and the closure residual; "
-        "the air-drag and spring-exchange rows are 0 at every size (air drag off; the springs released "
-        "energy). Thermal: the part of collision still stored as heat after 2 h, not a row. CPU s: the "
+        "response blocks (docs/physics.md §7); `other` is the stored-energy change and the closure residual. "
+        + ("The air-drag and spring-exchange rows, not shown, are 0 at every size (air drag off; the springs "
+           "released energy). " if all(r["share"].get(k, 0.0) == 0.0 for r in rows for k in ("air_drag", "spring_exchange"))
+           else "Air drag and spring exchange are in the result files. ")
+        + "Thermal: the part of collision still stored as heat after 2 h, not a row. CPU s: the "
         "driven DEM, sound, heat and writing (settling excluded: beds are cached).", "",
         head, *share_lines, "",
         "## The paper's quantities", "",
@@ -420,7 +424,13 @@ def write(rows, probes) -> None:
         "does). These are ratios, not a distribution (docs/physics.md §7, §10). cot φ's 95 % half-width: "
         "batch means of the impedance head applied to each response block of the window "
         "(`cot_phi_interval`); α_a and α_h have none.", "",
-        "| d | α_c = cot φ | α_a = Q_A / Q | α_h = Q_H / Q | Q / W_in |", "|---:|---:|---:|---:|---:|",
+        "cot φ = P_in / (ω · ½ m |V|²) with m the dynamic mass (eq. 18): at one drive |V| is the same at every "
+        "size, so cot φ follows the eq. 15 input power over the dynamic mass; both are shown. The dynamic mass is "
+        f"that of cup and bed together (the shaker force moves both; cup {points()[5.0].container.mass * 1e3:.1f} g, "
+        "bed 557 g): under the cup's own mass, the bed's force on the cup at the drive frequency is in phase "
+        "with the cup's acceleration, so the bed helps the shaker move the cup.", "",
+        "| d | α_c = cot φ | eq. 15 P_in (W) | dynamic mass (g) | α_a = Q_A / Q | α_h = Q_H / Q | Q / W_in |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
         *paper_lines, "",
         "## Vibration states", "",
         "Label and measures from `coupling/analysis/states.py` (docs/vibration_states.md): S = (Aω)²/(g d), "
