@@ -494,6 +494,10 @@ def fidelity_check(rows) -> list[str]:
                        f"against {h['input_power']:.4g} W; acoustic {pm(f['share']['acoustic'], f['share_half_width']['acoustic'])} "
                        f"against {pm(h['share']['acoustic'], h['share_half_width']['acoustic'])}; state {f['state']} "
                        f"against {h['state']}; CPU {cpu(f):.0f} against {cpu(h):.0f} s.")
+    for hi in sorted({r["fidelity"] for r in rows} - {FIDELITY}):
+        at = [r for r in rows if r["fidelity"] == hi]
+        if sum(r["steady"] for r in at) >= 2:
+            out.append(f"- At {hi} fidelity, cot φ from size to size: {trend(at, *COT)}.")
     return out
 
 

@@ -249,9 +249,25 @@ def claim_size(runs, sizes=()):
            "of DEM alone on a just-poured bed, hours of CPU to a steady window: docs/fig7.md)" if probe.exists()
            else " (136k balls, not run)")
     fast_at = {r["diameter_mm"]: r for r in sizes if r["steady"]}
-    check = "".join(
-        f"; at {c['fidelity']} fidelity {c['diameter_mm']:g} mm gives cot φ {fmt(c)} against fast's "
-        f"{fmt(fast_at[c['diameter_mm']])}" for c in checks if c["diameter_mm"] in fast_at)
+    check = ""
+    for c in checks:
+        f = fast_at.get(c["diameter_mm"])
+        if f is None:
+            continue
+        apart = abs(c["loss_factor"] - f["loss_factor"]) > np.hypot(c["loss_factor_half_width"], f["loss_factor_half_width"])
+        check += (f"; at {c['fidelity']} fidelity {c['diameter_mm']:g} mm gives cot φ {fmt(c)} against fast's "
+                  f"{fmt(f)}" + (" (beyond the intervals: the fast preset's softened contacts move cot φ, so the "
+                                 "size of the rise on fast rows is uncertain)" if apart else " (within the intervals)"))
+    hi = sorted((c for c in checks if np.isfinite(c["loss_factor"])), key=lambda r: r["diameter_mm"])
+    for fid in sorted({c["fidelity"] for c in hi}):
+        at = [c for c in hi if c["fidelity"] == fid]
+        if len(at) >= 2:
+            a, b = at[0], at[-1]
+            h = np.hypot(a["loss_factor_half_width"], b["loss_factor_half_width"])
+            word = "level within the intervals" if abs(b["loss_factor"] - a["loss_factor"]) <= h else (
+                "rises" if b["loss_factor"] > a["loss_factor"] else "falls")
+            check += (f"; at {fid} fidelity cot φ {word} from {a['diameter_mm']:g} mm ({fmt(a)}) to "
+                      f"{b['diameter_mm']:g} mm ({fmt(b)})")
     gap = check + (f"; not measured at {', '.join(f'{m:g}' for m in missing)} mm" + (one if 1.0 in missing else "")
            if missing else "")
     if len(st) < 2:
