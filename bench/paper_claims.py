@@ -224,6 +224,22 @@ def size_runs() -> list[dict]:
     return sorted(rows, key=lambda r: r["diameter_mm"])
 
 
+WORD = {1: "up", 0: "level", -1: "down"}
+
+
+def cot_steps(rows) -> dict:
+    """{"a→b mm": +1 up, 0 level within the 95 % intervals, -1 down} for cot φ between
+    consecutive sizes; with one side's interval unknown, the other side's alone is a lower bound
+    on the step's."""
+    out = {}
+    for a, b in zip(rows, rows[1:]):
+        d = b["loss_factor"] - a["loss_factor"]
+        hw = [x for x in (a["loss_factor_half_width"], b["loss_factor_half_width"]) if np.isfinite(x)]
+        h = float(np.hypot(*hw)) if len(hw) == 2 else (hw[0] if hw else float("nan"))
+        out[f"{a['diameter_mm']:g}→{b['diameter_mm']:g} mm"] = 0 if np.isfinite(h) and abs(d) <= h else (1 if d > 0 else -1)
+    return out
+
+
 def claim_size(runs, sizes=()):
     """On the paper's own collision share, α_c = cot φ (eq. 19), which is what its Fig. 7 plots:
     the ledger's collision share is 1 within its interval at every steady window. The trend is
@@ -256,30 +272,24 @@ def claim_size(runs, sizes=()):
             continue
         apart = abs(c["loss_factor"] - f["loss_factor"]) > np.hypot(c["loss_factor_half_width"], f["loss_factor_half_width"])
         check += (f"; at {c['fidelity']} fidelity {c['diameter_mm']:g} mm gives cot φ {fmt(c)} against fast's "
-                  f"{fmt(f)}" + (" (beyond the intervals: the fast preset's softened contacts move cot φ, so the "
-                                 "size of the rise on fast rows is uncertain)" if apart else " (within the intervals)"))
-    hi = sorted((c for c in checks if np.isfinite(c["loss_factor"])), key=lambda r: r["diameter_mm"])
-    for fid in sorted({c["fidelity"] for c in hi}):
-        at = [c for c in hi if c["fidelity"] == fid]
-        if len(at) >= 2:
-            a, b = at[0], at[-1]
-            h = np.hypot(a["loss_factor_half_width"], b["loss_factor_half_width"])
-            word = "level within the intervals" if abs(b["loss_factor"] - a["loss_factor"]) <= h else (
-                "rises" if b["loss_factor"] > a["loss_factor"] else "falls")
-            check += (f"; at {fid} fidelity cot φ {word} from {a['diameter_mm']:g} mm ({fmt(a)}) to "
-                      f"{b['diameter_mm']:g} mm ({fmt(b)})")
+                  f"{fmt(f)} ({'beyond' if apart else 'within'} the intervals)")
+    steps = cot_steps(st)
+    contra = []
+    for fid in sorted({c["fidelity"] for c in checks}):
+        at = sorted((c for c in checks if c["fidelity"] == fid), key=lambda r: r["diameter_mm"])
+        if len(at) < 2:
+            continue
+        theirs = cot_steps(at)
+        check += f"; at {fid} fidelity, from size to size: " + ", ".join(
+            f"{n} {WORD[x]}" for n, x in theirs.items())
+        contra += [f"{n} (fast {WORD[steps[n]]}, {fid} {WORD[x]})" for n, x in theirs.items()
+                   if n in steps and steps[n] * x < 0]
     gap = check + (f"; not measured at {', '.join(f'{m:g}' for m in missing)} mm" + (one if 1.0 in missing else "")
            if missing else "")
     if len(st) < 2:
         return text, "not measured", "fewer than two sizes have steady windows" + gap
-    steps, names = [], []
-    for a, b in zip(st, st[1:]):
-        d = b["loss_factor"] - a["loss_factor"]
-        hw = [x for x in (a["loss_factor_half_width"], b["loss_factor_half_width"]) if np.isfinite(x)]
-        # with one side's interval unknown, the other side's alone is a lower bound on the step's
-        h = float(np.hypot(*hw)) if len(hw) == 2 else (hw[0] if hw else float("nan"))
-        steps.append(0 if np.isfinite(h) and abs(d) <= h else (1 if d > 0 else -1))
-        names.append(f"{a['diameter_mm']:g}→{b['diameter_mm']:g} mm")
+    names = list(steps)
+    steps = list(steps.values())
     lo, hi = st[0], st[-1]
     ratio = hi["loss_factor"] / lo["loss_factor"]
     span_ = f"{lo['diameter_mm']:g}–{hi['diameter_mm']:g} mm"
@@ -291,6 +301,12 @@ def claim_size(runs, sizes=()):
     ledger = (others + "; the ledger's collision share is 1 within its interval at every size (every joule the shaker "
               "puts in leaves through the contacts but for the sound), so the claim is read on the paper's own "
               "ratio, a loss factor that also depends on the container's mass (the same cup at every size)")
+    if contra:
+        return (text, "not resolved",
+                f"on the fast rows cot φ goes {', '.join(f'{n} {WORD[x]}' for n, x in zip(names, steps))} "
+                f"({ratio:.2g}× over {span_}), but a higher fidelity reverses a step: {'; '.join(contra)}. The fast "
+                "preset's softened contacts move cot φ by as much as the steps between sizes, so these runs do "
+                "not establish its direction with size" + ledger + gap)
     if all(s > 0 for s in steps):
         return (text, "agrees", f"cot φ rises at every step of size, {ratio:.2g}× over {span_}, beyond the "
                 "intervals" + ledger + gap + ". One drive only (100 Hz, Γ 6); the paper's Fig. 7 also varies the drive")
