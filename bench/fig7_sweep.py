@@ -467,7 +467,7 @@ def write(rows, probes) -> None:
             f"periods: {p['cpu_per_period']:.0f} CPU s per period (a loose, just-poured bed; "
             f"{p['cpu_total']:.0f} CPU s and {p['wall_total']:.0f} s wall in all, "
             f"{p['measured']['date']} at {p['measured']['commit']}, `{p['file']}`). Projected to a steady window: "
-            + projection(p, rows, calib, cases.get(p['diameter_mm'])) + ".")
+            + projection(p, fast, calib, cases.get(p['diameter_mm'])) + ".")
     lines += [
         "- One drive only (100 Hz, Γ 6): the paper's Fig. 7 is measured 'under different reduced accelerations "
         "and frequencies'; add `drive.frequency` / `drive.gamma` axes to the sweep file for those.",
