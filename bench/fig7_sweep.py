@@ -1,6 +1,6 @@
 """The paper's Fig. 7: the energy distribution against particle size at 557 g, all three physics.
 
-    python bench/fig7_sweep.py [--sizes 5,4,3] [--reuse-2mm] [--probe 1:2[:0.02]]
+    python bench/fig7_sweep.py [--sizes 5,4,3] [--force] [--reuse-2mm] [--probe 1:2[:0.02]]
 
 The points are those of cases/fig7_sweep.toml (304 steel balls of 1-5 mm, always 557 g, in
 the closed PMMA cup at state e's drive, 100 Hz, Γ 6), each run at fidelity "fast" with
@@ -11,7 +11,8 @@ dem + thermal + acoustic: the setting of bench/energy_distribution.py's rows.
 Every size leaves one small result file, bench/results/fig7/d<mm>mm_fast_auto_auto.json (the
 numbers docs/fig7.md shows, with the date, machine and commit it was measured on), which is
 committed: the page is rebuilt from every result file there (``--sizes ""`` runs nothing), so
-the sweep resumes from committed state and a later session adds the sizes still missing. A run
+the sweep resumes from committed state and a later session adds the sizes still missing; a size
+whose result file exists is not run again unless ``--force``. A run
 killed part-way continues from its checkpoint in out/fig7/ (coupling.pipeline.run_case).
 
 ``--reuse-2mm`` takes the 2 mm point from bench/results/energy_distribution/e_fast_auto_auto.json:
@@ -546,6 +547,7 @@ def main(argv=None):
     ap.add_argument("--sizes", default="5,4,3", help="comma-separated diameters in mm to run ('' for none)")
     ap.add_argument("--fidelity", default=FIDELITY, choices=sorted(RANK),
                     help="fidelity of the --sizes runs (the page's trend is read on fast; others check it)")
+    ap.add_argument("--force", action="store_true", help="run a size again although its result file exists")
     ap.add_argument("--reuse-2mm", action="store_true", help="take 2 mm from state e's result file")
     ap.add_argument("--probe", action="append", default=[], help="D:P[:SETTLE], cost of P periods of DEM at D mm "
                     "after SETTLE s of settling (default 0.02)")
@@ -554,7 +556,12 @@ def main(argv=None):
     for s in filter(None, args.sizes.split(",")):
         mm = float(s)
         case = cases[mm]
-        print("saved", save(result(run(case), mm, case), f"{label(mm)}_{args.fidelity}_auto_auto"), flush=True)
+        name = f"{label(mm)}_{args.fidelity}_auto_auto"
+        if (RESULTS / f"{name}.json").is_file() and not args.force:
+            # the committed result is the measurement; a fresh machine need not repeat it
+            print(f"kept bench/results/fig7/{name}.json (--force runs it again)", flush=True)
+            continue
+        print("saved", save(result(run(case), mm, case), name), flush=True)
     if args.reuse_2mm:
         print("saved", save(from_state_e(points()[2.0]), f"{label(2.0)}_{FIDELITY}_auto_auto"))
     for spec in args.probe:
