@@ -16,6 +16,14 @@ resumes from committed state, and a run repeated at a new commit replaces its ro
 docs/energy_distribution.md and the README's energy-distribution table between its markers.
 A window without a distribution (not steady, or no input work) shows its shares as "n/a" and
 its share_reason.
+
+``--partial STATE:FIDELITY:TRANSIENT:ANALYSIS`` reads the checkpoint of that run while it is still
+going (out/energy_distribution/..., or ``--checkpoint FILE``) and keeps what its window says so
+far: the run's own steadiness verdict on the periods recorded (coupling.stages.dem.window_verdict),
+⟨P_in⟩ with its interval, and the periods and CPU time spent, in
+bench/results/energy_distribution/partial/STATE_FIDELITY_T_A.json. The page lists such windows
+apart, as not finished, and compares only their input power with the fast rows; a finished run
+of the same name supersedes its partial file.
 """
 
 from __future__ import annotations
@@ -155,6 +163,73 @@ def _same_but_name(rec: dict, case) -> bool:
     return recorded_case_matches(rec, case)
 
 
+PARTIAL = RESULTS / "partial"
+
+
+def partial(key, fidelity, transient, analysis, checkpoint_file: Path | None = None) -> dict:
+    """What a run still going has measured: the verdict on its window so far, from its checkpoint."""
+    import datetime
+    from coupling.stages.dem import CHECKPOINT_NAME, load_checkpoint, step_plan, window_verdict
+
+    case = state_case(key, fidelity, transient, analysis)
+    label = f"{fidelity}_{transient}_{analysis}"
+    path = checkpoint_file or OUT / f"{key}_{label}" / case.name / CHECKPOINT_NAME
+    state = load_checkpoint(path, case) if Path(path).is_file() else None
+    if state is None or state.get("phase") != "analysis":
+        raise SystemExit(f"--partial {key}:{label}: {path} is not a checkpoint of that run's analysis window")
+    v = window_verdict(case, state["recorders"], step_plan(case))
+    made = datetime.datetime.fromtimestamp(Path(path).stat().st_mtime, datetime.timezone.utc)
+    return {"state": key, "run": label, "fidelity": fidelity, "partial": True,
+            "drive": [case.drive.frequency, case.drive.gamma], "steady": int(v.steady), "converged": int(v.converged),
+            "reason": v.reason, "response_multiple": int(v.multiple),
+            "transient_periods": int(state["recorders"].get("transient_periods", -1)),
+            "analysis_periods": int(v.analysis_periods), "input_power": float(v.mean_power),
+            "input_power_half_width": float(v.half_width),
+            "cpu_time": {k: float(x) for k, x in state["times"]["cpu"].items()},
+            "measured": {"date": made.date().isoformat(), "time": made.strftime("%H:%M UTC"), "machine": machine(),
+                         "commit": f"read at {commit()} (the run's own commit is not in its checkpoint)"}}
+
+
+def save_partial(res: dict) -> Path:
+    PARTIAL.mkdir(parents=True, exist_ok=True)
+    path = PARTIAL / f"{res['state']}_{res['run']}.json"
+    fd, tmp = tempfile.mkstemp(dir=PARTIAL, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(res, f, indent=1, default=float)
+    os.replace(tmp, path)
+    return path
+
+
+def load_partials(rows) -> list[dict]:
+    done = {(r["state"], r["run"]) for r in rows}
+    out = [json.loads(p.read_text()) for p in sorted(PARTIAL.glob("*.json"))]
+    return [r for r in out if (r["state"], r["run"]) not in done]
+
+
+def partial_section(rows, partials) -> list[str]:
+    """Windows of runs not finished, and their input power against the fast rows."""
+    if not partials:
+        return []
+    fast = {r["state"]: r for r in rows if r["fidelity"] == "fast"}
+    lines = ["## Runs not finished", "",
+             "Read from a running run's checkpoint (`--partial`): the run's own verdict on the periods its "
+             "window has so far. Not a distribution (the run has not ended, so no shares, sound or heat); the "
+             "input power is the window's mean over whole response blocks with its 95 % interval.", "",
+             "| state | fidelity (periods so far) | input power | verdict | fast's input power over it | CPU so far (s) "
+             "| read on |", "|---|---|---:|---|---:|---:|---|"]
+    for r in partials:
+        f = fast.get(r["state"])
+        ratio = "–"
+        if f is not None and r["input_power"]:
+            q = f["input_power"] / r["input_power"]
+            rel = np.hypot(f["input_power_half_width"] / f["input_power"], r["input_power_half_width"] / r["input_power"])
+            ratio = f"{q:.3g} ± {q * rel:.2g} (fast {periods(f)})"
+        lines.append(f"| {r['state']} ({PAPER[r['state']]}) | {r['fidelity']} ({periods(r)}) | {power(r)} | "
+                     f"{verdict(r)}, {r['response_multiple']} T: {r['reason'].replace('|', '/')} | {ratio} | "
+                     f"{sum(r['cpu_time'].values()):.0f} | {r['measured']['date']} {r['measured']['time']} |")
+    return lines + ["", "The ratio's interval combines the two relative half-widths in quadrature.", ""]
+
+
 def load_results() -> list[dict]:
     rows = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
     return sorted(rows, key=lambda r: (r["state"], RANK.get(r["fidelity"], 9), r["run"]))
@@ -281,6 +356,7 @@ def write(rows):
         "itself cost.", "",
     ]
     lines += fidelity_comparison(rows)
+    lines += partial_section(rows, load_partials(rows))
     DOC.write_text("\n".join(lines) + "\n")
     if README.exists():
         text = README.read_text()
@@ -303,12 +379,17 @@ def main(argv=None):
                     "('' to run nothing and rebuild the page from the result files)")
     ap.add_argument("--ingest", nargs="*", default=[], type=Path, help="finished run folders of state cases")
     ap.add_argument("--made-at", help="the commit the ingested folders were run at (the manifest does not say)")
+    ap.add_argument("--partial", default="", help="STATE:FIDELITY:TRANSIENT:ANALYSIS of a run still going: keep "
+                    "its window so far from its checkpoint")
+    ap.add_argument("--checkpoint", type=Path, help="the --partial run's checkpoint, where it is not under out/")
     args = ap.parse_args(argv)
     for spec in filter(None, args.runs.split(",")):
         key, fidelity, transient, analysis = spec.split(":")
         save(run(key, fidelity, transient, analysis))
     for d in args.ingest:
         print("ingested", save(ingest(d, args.made_at)))
+    if args.partial:
+        print("partial", save_partial(partial(*args.partial.split(":"), checkpoint_file=args.checkpoint)))
     write(load_results())
 
 
