@@ -30,9 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench._provenance import commit, machine, stamp  # noqa: E402
+from bench._results import save_json  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.output.cf import number, text  # noqa: E402
 from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
@@ -116,13 +115,7 @@ def _date(path: Path) -> str:
 
 
 def save(res: dict) -> Path:
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / f"{res['state']}_{res['run']}.json"
-    fd, tmp = tempfile.mkstemp(dir=RESULTS, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(res, f, indent=1, default=float)
-    os.replace(tmp, path)
-    return path
+    return save_json(RESULTS / f"{res['state']}_{res['run']}.json", res)
 
 
 def run(key, fidelity, transient, analysis) -> dict:
@@ -191,13 +184,7 @@ def partial(key, fidelity, transient, analysis, checkpoint_file: Path | None = N
 
 
 def save_partial(res: dict) -> Path:
-    PARTIAL.mkdir(parents=True, exist_ok=True)
-    path = PARTIAL / f"{res['state']}_{res['run']}.json"
-    fd, tmp = tempfile.mkstemp(dir=PARTIAL, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(res, f, indent=1, default=float)
-    os.replace(tmp, path)
-    return path
+    return save_json(PARTIAL / f"{res['state']}_{res['run']}.json", res)
 
 
 def load_partials(rows) -> list[dict]:

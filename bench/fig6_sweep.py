@@ -25,10 +25,8 @@ import dataclasses
 import datetime as _dt
 import json
 import math
-import os
 from pathlib import Path
 import sys
-import tempfile
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,6 +36,7 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 from bench._provenance import commit, machine  # noqa: E402
+from bench._results import save_json  # noqa: E402
 from coupling import sweep as sweep_mod  # noqa: E402
 from coupling.output import cf  # noqa: E402
 from coupling.pipeline import recorded_case_matches  # noqa: E402
@@ -118,12 +117,7 @@ def save_result(sweep, point, directory: Path) -> dict:
     made = _dt.datetime.fromtimestamp(row["end"], _dt.timezone.utc).date().isoformat()
     res = {"point": point.name, "row": row, "case": manifest["case"],
            "measured": {"date": made, "machine": machine(), "commit": commit()}}
-    path = result_path(sweep, point)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(res, f, indent=1, default=float)
-    os.replace(tmp, path)
+    save_json(result_path(sweep, point), res)
     return res
 
 

@@ -38,9 +38,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -51,6 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench._provenance import commit, machine, stamp  # noqa: E402
+from bench._results import save_json  # noqa: E402
 from coupling import sweep as sweep_mod  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.output.cf import number, text  # noqa: E402
@@ -238,13 +237,7 @@ def probe(mm: float, periods: int, settle: float) -> dict:
 
 
 def save(res: dict, name: str) -> Path:
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / f"{name}.json"
-    fd, tmp = tempfile.mkstemp(dir=RESULTS, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(res, f, indent=1, default=float)
-    os.replace(tmp, path)
-    return path
+    return save_json(RESULTS / f"{name}.json", res)
 
 
 def load_results() -> tuple[list[dict], list[dict]]:
