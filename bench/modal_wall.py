@@ -29,9 +29,10 @@ sys.path.insert(0, str(ROOT / "bench"))
 from _provenance import stamp  # noqa: E402
 
 
-def case_dict(count, gamma, frequency, periods):
+def case_dict(count, gamma, frequency, periods, name="modal_wall"):
+    """The recorded bed of the modal wall benches: 2 mm steel in the paper's closed cup, DEM + sound."""
     return {
-        "case": {"name": "modal_wall", "seed": 0, "physics": ["dem", "acoustic"], "fidelity": "fast"},
+        "case": {"name": name, "seed": 0, "physics": ["dem", "acoustic"], "fidelity": "fast"},
         "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": count},
         "container": {"material": "pmma", "inner_diameter": 72.0e-3, "inner_height": 37.5e-3,
                       "wall_thickness": 5.0e-3, "lid": True},
@@ -45,14 +46,19 @@ def db(x):
     return 10 * math.log10(x) if x > 0 else float("-inf")
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def bed_arguments(description: str, out: Path) -> argparse.ArgumentParser:
+    """The bed's options (balls, drive, periods) and the doc to write."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--count", type=int, default=2000)
     ap.add_argument("--gamma", type=float, default=6.0)
     ap.add_argument("--frequency", type=float, default=100.0)
     ap.add_argument("--periods", type=int, nargs=2, default=(4, 3), metavar=("TRANSIENT", "ANALYSIS"))
-    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "modal_wall.md")
-    args = ap.parse_args()
+    ap.add_argument("--out", type=Path, default=out)
+    return ap
+
+
+def main():
+    args = bed_arguments(__doc__.splitlines()[0], ROOT / "docs" / "modal_wall.md").parse_args()
 
     from acoustic.power import P_REF_W
     from acoustic.sources import band_energies

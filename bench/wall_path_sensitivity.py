@@ -23,10 +23,8 @@ result of the state.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -38,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from _provenance import stamp  # noqa: E402
+from modal_wall import bed_arguments, db, case_dict as modal_wall_case  # noqa: E402
 
 ETAS = (0.02, 0.04, 0.06)
 MODULI = (1.204e9, 3.3e9)
@@ -47,15 +46,7 @@ BASE = {"model": "modal", "E": 1.204e9, "eta": 0.04, "support": "clamped", "lid"
 
 
 def case_dict(count, gamma, frequency, periods):
-    return {
-        "case": {"name": "wall_path_sensitivity", "seed": 0, "physics": ["dem", "acoustic"], "fidelity": "fast"},
-        "particles": {"material": "steel_304", "diameter": 2.0e-3, "count": count},
-        "container": {"material": "pmma", "inner_diameter": 72.0e-3, "inner_height": 37.5e-3,
-                      "wall_thickness": 5.0e-3, "lid": True},
-        "drive": {"frequency": frequency, "gamma": gamma, "transient_periods": periods[0],
-                  "analysis_periods": periods[1]},
-        "acoustic": {"method": "analytic", "wall_model": "modal"},
-    }
+    return modal_wall_case(count, gamma, frequency, periods, name="wall_path_sensitivity")
 
 
 def lidless_columns(on, off) -> np.ndarray:
@@ -66,17 +57,8 @@ def lidless_columns(on, off) -> np.ndarray:
     return np.concatenate([p, tan, mom])
 
 
-def db(x):
-    return 10 * math.log10(x) if x > 0 else float("-inf")
-
-
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--count", type=int, default=2000)
-    ap.add_argument("--gamma", type=float, default=6.0)
-    ap.add_argument("--frequency", type=float, default=100.0)
-    ap.add_argument("--periods", type=int, nargs=2, default=(4, 3), metavar=("TRANSIENT", "ANALYSIS"))
-    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "wall_path_sensitivity.md")
+    ap = bed_arguments(__doc__.splitlines()[0], ROOT / "docs" / "wall_path_sensitivity.md")
     ap.add_argument("--json", type=Path, default=ROOT / "bench" / "results" / "wall_path_sensitivity" / "quickstart_bed.json")
     args = ap.parse_args()
 
