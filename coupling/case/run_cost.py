@@ -13,6 +13,10 @@ writes the error into docs/cost_estimate.md.
   particle and analysis period (the collision records it reads).
 - **Sound, field** (``"field"``): the analytic part plus k-Wave, cells × steps × windows at a
   cost per cell-step (coupling.case.formulas.field_size gives the grid and steps).
+- **Wall calibration** (``acoustic.wall_field = "calibrate"``): its k-Wave run's cells × steps at
+  a cost per cell-step of its own (the body's velocity and mirror operators on every step), added
+  to the sound stage as the most it takes: the first run of a cup pays it, later runs read the
+  cache.
 - **Heat**: BDF2 steps (``thermal.duration / thermal.time_step``) at a cost per step of a fixed
   part (the container's FEM and the solver's set-up, which rule beds of up to a few thousand
   balls) and a part that grows as N² (the sparse factors' fill of the 3-D contact network).
@@ -39,6 +43,10 @@ __all__ = ["run_cost", "SOUND_FIXED_S", "SOUND_S_PER_PARTICLE_PERIOD", "FIELD_S_
 SOUND_FIXED_S = 0.25
 SOUND_S_PER_PARTICLE_PERIOD = 7.8e-6
 FIELD_S_PER_CELL_STEP = 2.2e-7   # 34.7 s of k-Wave over 68³ cells × 509 steps
+# The wall calibration of the paper's cup (docs/wall_radiation.md): 77.8 s over 60³ cells × 560
+# steps on the loaded machine; that page's single-forcing runs of the same body took 2.4-3.7e-7
+# s per cell-step. The calibration's own figure, the most:
+WALL_FIELD_S_PER_CELL_STEP = 6.4e-7
 # Heat: the quickstart and its 500-ball variant (2 + 2 periods) took 4.65, 5.44 (the field run)
 # and 5.73 s, the same within the machine's scatter, so below a few thousand balls the fixed
 # part rules: their mean, 5.27 s over 720 steps. State e's 44.3 s leaves 39.0 s for its 17,048
@@ -48,6 +56,14 @@ HEAT_S_PER_STEP_17K = 0.0542
 HEAT_EXPONENT = 2.0
 WRITE_FIXED_S = 0.54
 WRITE_S_PER_PARTICLE = 4.9e-4
+
+
+def wall_field_cell_steps(case) -> int:
+    """Cells times steps of the k-Wave wall calibration (coupling.stages.sound_wall_field)."""
+    from coupling.stages.sound_wall_field import calibration_grid
+
+    _, grid, _ = calibration_grid(case)
+    return grid.n**3 * grid.nt
 
 
 def run_cost(case) -> dict:
@@ -62,6 +78,9 @@ def run_cost(case) -> dict:
         if case.acoustic.method == "field":
             cells, steps = field_size(case)
             s += FIELD_S_PER_CELL_STEP * cells**3 * steps * case.acoustic.field_windows
+        if case.acoustic.wall_field == "calibrate":
+            # the k-Wave wall calibration, paid by the first run of a cup (then cached): the most
+            s += WALL_FIELD_S_PER_CELL_STEP * wall_field_cell_steps(case)
         stages["sound"] = s
     if "thermal" in case.physics:
         t = case.thermal

@@ -97,20 +97,28 @@ def case_air_of(case):
     return case_air(case).acoustic
 
 
+def calibration_grid(case, dx: float | None = None):
+    """(cup, grid, samples per period) of the calibration's k-Wave run: two periods of
+    ``samples`` steps on cells of ``dx`` (default PPW points per wavelength at MODAL_F_MAX)."""
+    c = case.container
+    cup = Cup(c.inner_radius, c.inner_height, c.wall_thickness, c.lid)
+    air = case_air_of(case)
+    dx = air.c / (PPW * MODAL_F_MAX) if dx is None else dx
+    samples = int(round(PERIOD * air.c / (CFL * dx)))
+    return cup, cup_grid(cup, dx, PERIOD / samples, 2 * samples, medium=air), samples
+
+
 def compute_calibration(case, patches, dx: float | None = None) -> WallFieldCalibration:
     """Run the calibration (module doc) for the case's cup and the recorder's ``patches``."""
     from coupling.stages.sound import wall_plate
     from acoustic.walls import cup_plates
 
     c = case.container
-    cup = Cup(c.inner_radius, c.inner_height, c.wall_thickness, c.lid)
     air = case_air_of(case)
-    dx = air.c / (PPW * MODAL_F_MAX) if dx is None else dx
     eta = case.acoustic.wall_loss_factor
     modes = case_cup_modes(case)
-    samples = int(round(PERIOD * air.c / (CFL * dx)))
-    dt = PERIOD / samples
-    grid = cup_grid(cup, dx, dt, 2 * samples, medium=air)
+    cup, grid, samples = calibration_grid(case, dx)
+    dt = grid.dt
     # the normal columns only: the calibration forces each patch along its normal, as measured
     # in docs/wall_radiation.md (the in-plane columns follow them in patch_points)
     points = _normal_columns(patch_points(patches), patches.count)

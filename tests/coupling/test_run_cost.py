@@ -67,3 +67,13 @@ def test_estimated_sound_step_is_the_one_the_run_takes(overrides):
     case = _case(*overrides)
     dt, _, _ = run_time_step(case.drive.frequency, case.dem.record_rate, case.dem.time_step)
     assert sound_step(case) == pytest.approx(sample_plan(case, dt).dt, rel=1e-12)
+
+
+def test_wall_calibration_adds_its_k_wave_run_to_the_sound_stage():
+    plain = _case('acoustic.wall_model="modal"')
+    calibrated = _case('acoustic.wall_model="modal"', 'acoustic.wall_field="calibrate"')
+    from coupling.stages.sound_wall_field import calibration_grid
+    _, grid, samples = calibration_grid(calibrated)
+    assert grid.nt == 2 * samples
+    extra = rc.run_cost(calibrated)["sound"] - rc.run_cost(plain)["sound"]
+    assert extra == pytest.approx(rc.WALL_FIELD_S_PER_CELL_STEP * grid.n**3 * grid.nt, rel=1e-12)
