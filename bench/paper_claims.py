@@ -18,6 +18,7 @@ Rerun it after any of those studies adds a result file.
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -45,6 +46,26 @@ def state_runs() -> dict:
         if r["state"] not in best or score > best[r["state"]][0]:
             best[r["state"]] = (score, r)
     return {k: v[1] for k, v in sorted(best.items())}
+
+
+def fidelity_caveat(runs: dict) -> list[str]:
+    """What the unfinished higher-fidelity runs (bench/results/energy_distribution/partial/) say
+    of the rows used: their input power against the used run's, the one check there is so far."""
+    out = []
+    for p in sorted((RESULTS / "energy_distribution" / "partial").glob("*.json")):
+        q = json.loads(p.read_text())
+        r = runs.get(q["state"])
+        if r is None or RANK.get(q["fidelity"], 0) <= RANK.get(r["fidelity"], 0) or not q["input_power"]:
+            continue
+        ratio = r["input_power"] / q["input_power"]
+        rel = math.hypot(r["input_power_half_width"] / r["input_power"], q["input_power_half_width"] / q["input_power"])
+        out.append(f"- check of state {q['state']}'s row, unfinished: at {q['fidelity']} fidelity, "
+                   f"{q['transient_periods']} + {q['analysis_periods']} periods so far (`{p.relative_to(ROOT).as_posix()}`), "
+                   f"⟨P_in⟩ = {q['input_power']:.4g} ± {q['input_power_half_width']:.2g} W: the {r['fidelity']} row's "
+                   f"input power is {ratio:.3g} ± {ratio * rel:.2g} times it. Where a verdict rests on powers or "
+                   f"on sound over input work at {r['fidelity']} fidelity, read it with that error; shares, sound "
+                   "and heat at the higher fidelity are not known until the run ends.")
+    return out
 
 
 def steady(runs: dict) -> dict:
@@ -392,6 +413,7 @@ def main() -> None:
     missing = [k for k in PAPER_STATE if k not in runs]
     if missing:
         lines.append(f"- no run yet of state{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
+    lines += fidelity_caveat(runs)
     lines += ["", "| # | the paper | graindamp | verdict | why |", "|---|---|---|---|---|"]
     verdicts = {}
     for n, statement, fn in CLAIMS:
