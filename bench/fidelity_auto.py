@@ -68,7 +68,8 @@ def write_doc():
 
     lines = ["# fidelity = \"auto\": the DEM knobs chosen per scene", "",
              stamp("bench/fidelity_auto.py", exclude=("docs/fidelity_auto.md",)) + " No DEM run: every number below is the model's arithmetic on "
-             "measured inputs (docs/stability.md, docs/fidelity.md).", "",
+             "measured inputs (docs/stability.md, docs/fidelity.md), but the last section's, which reads the "
+             "state runs' result files.", "",
              "`case.fidelity = \"auto\"` picks `dem.stiffness_scale` from "
              + ", ".join(f"{s:g}" for s in af.SCALES) + " and `dem.time_step_fraction` from "
              + ", ".join(f"{f:g}" for f in af.FRACTIONS) + ": the rung with the longest time step (the fewest "
@@ -140,7 +141,8 @@ def write_doc():
               "", "## What auto chooses", "",
               f"Target {100 * af.DEFAULT_TARGET:g} %. The five paper states on their own bed (557 g, 17 048 balls, "
               "15 layers by the model's count) are **predicted, not validated**: no reference run on that bed "
-              "exists for any knob but the presets', and none was made for this table. The 2000-ball rows are the "
+              "exists for any knob but the presets' (one check of the fast preset: \"Checks on the paper's bed\" "
+              "below), and none was made for this table. The 2000-ball rows are the "
               "calibration bed at the calibration drives, but their chosen rungs were not measured there either: "
               "they are predictions too.", "",
               "| scene | drive | layers | f_bed(1) | chosen stiffness_scale | dt | f_bed / f | steps per contact | "
@@ -175,8 +177,48 @@ def write_doc():
               "its contacts, and issue 13 measured a 27 % closure residual there at 1e-6 s) lies outside both, "
               "and its softened rung is the least supported row. Validating the rows needs reference runs "
               "(dt 0.1 t_R, real stiffness) of each state on its own bed; none was made here.", ""]
+    lines += own_bed_checks(scenes)
     DOC.write_text("\n".join(lines) + "\n")
     print(DOC.read_text())
+
+
+def own_bed_checks(scenes) -> list[str]:
+    """The states run on their own bed at fast and at a higher fidelity (bench/energy_distribution.py's
+    result files, finished or still running): the fast preset's measured input-power error there,
+    against what the model says of the fast preset on that scene."""
+    from coupling.case import auto_fidelity as af
+
+    results = ROOT / "bench" / "results" / "energy_distribution"
+    runs = [json.loads(p.read_text()) for p in sorted(results.glob("*.json")) + sorted(results.glob("partial/*.json"))]
+    by_state = {}
+    for r in runs:
+        by_state.setdefault(r["state"], {}).setdefault(r["fidelity"], r)
+    cases = dict(scenes)
+    rows = []
+    for state, fid in sorted(by_state.items()):
+        hi = next((f for f in ("reference", "standard") if f in fid), None)
+        if "fast" not in fid or hi is None:
+            continue
+        fast, ref = fid["fast"], fid[hi]
+        name = next(n for n in STATE_CASES if n.startswith(f"state_{state}_"))
+        p = af.predict(af.scene_of(cases[name]), 0.01, 0.5)
+        q = fast["input_power"] / ref["input_power"]
+        rel = (fast["input_power_half_width"] / fast["input_power"]) ** 2 + (
+            ref["input_power_half_width"] / ref["input_power"]) ** 2
+        status = "partial, not finished" if ref.get("partial") else (
+            "converged" if ref["converged"] else "steady" if ref["steady"] else "not steady")
+        model = "refused (f_bed / f below R)" if p.error == float("inf") else f"{_pct(p.error)} predicted"
+        rows.append(f"| {state} | {p.ratio:.3g} | {model} | {q - 1:+.1%} ± {q * rel ** 0.5:.1%} | "
+                    f"{hi}, {ref['transient_periods']} + {ref['analysis_periods']} periods ({status}) |")
+    if not rows:
+        return []
+    return ["## Checks on the paper's bed", "",
+            "The fast preset (stiffness 0.01, 0.5 t_R) against a higher fidelity on a state's own 557 g bed, "
+            "from bench/energy_distribution.py's result files (a run still going is read from its checkpoint: "
+            "its window so far): the model's verdict on fast there, and the measured error of fast's ⟨P_in⟩, "
+            "with the 95 % intervals of both runs combined.", "",
+            "| state | f_bed / f at 0.01 | model on fast | measured ⟨P_in⟩ error of fast | against |",
+            "|---|---:|---|---:|---|", *rows, ""]
 
 
 def main(argv=None):
