@@ -22,8 +22,14 @@ def impact_case(surface="sphere"):
         ("pml_size", 8), ("measurement_surface", surface)))
 
 
-def impact_windows(surface):
-    case = impact_case(surface)
+@pytest.fixture(scope="module")
+def impact_run():
+    """One ball's impact on the bottom through one k-Wave window, on the default hemisphere:
+    (case, field_windows' output, the particle field's result and its microphone points and
+    images as field_windows handed them to mic_exposures)."""
+    import coupling.stages.sound_field as sf
+
+    case = impact_case("hemisphere")
     pm, wm = case.particle_material, case.wall_material
     hz = hertz_impact(1.0, 1e-3, pm.density, pm.youngs_modulus, pm.poisson_ratio,
                       radius2=np.inf, rho2=np.inf, E2=wm.youngs_modulus, nu2=wm.poisson_ratio)
@@ -31,11 +37,20 @@ def impact_windows(surface):
     model, _ = build(case, dt)
     # the ball touches the bottom 30 µs into the window, well before its end
     sim = Simulation(model, np.array([[0.0, 0.0, 1e-3 + 3e-5]]), velocities=np.array([[0.0, 0.0, -1.0]]))
-    return case, field_windows(case, sim)
+    seen, real = [], sf.mic_exposures
+    sf.mic_exposures = lambda result, points, edges, f_top, images=None: (
+        seen.append((result, points, images)) or real(result, points, edges, f_top, images))
+    try:
+        out = field_windows(case, sim)
+    finally:
+        sf.mic_exposures = real
+    return case, out, seen[0]
 
 
-def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
-    case, out = impact_windows("sphere")
+def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy(impact_run):
+    from coupling.stages.sound_field import mic_exposures, microphones
+
+    case, out, (result, _, _) = impact_run
     ratio, e_field, e_ana = out["ratio"], out["field_energy"], out["analytic_energy"]
     assert e_ana[0, 1] > 0 and e_field[0, 1] > 0
     # audible band: the grid resolves it many times over; the point dipole 2 pi rho a^3 A is the
@@ -47,17 +62,21 @@ def test_one_ball_impact_in_the_field_radiates_the_analytic_dipole_energy():
     assert (out["band_method"][0, 1:3] == "k-Wave calibrated").all()
     assert out["band_method"][0, 3] == "analytic"  # above 50 kHz: beyond the window's band edge f_max
     assert (out["band_method"][1] != "k-Wave calibrated").all()  # finite-plate wall: analytic
-    # Kirchhoff-Helmholtz to the 20 ISO 3744 positions at 1 m: their energetic mean times
-    # 4 pi r^2 / (rho c) is the energy through the closed surface (ISO 3744's own estimate; the
-    # 20 positions sample the dipole's cos^2 pattern to a few per cent)
+    # Kirchhoff-Helmholtz to the 20 free-field ISO 3744 positions at 1 m (the "sphere" surface):
+    # their energetic mean times 4 pi r^2 / (rho c) is the energy through the closed surface
+    # (ISO 3744's own estimate; the 20 positions sample the dipole's cos^2 pattern to a few per cent)
     from acoustic.sources import AIR
-    r = np.linalg.norm(out["microphones"][:-1] - [0.0, 0.0, 0.5 * case.container.inner_height], axis=1)
-    assert r == pytest.approx(1.0)
-    iso = out["exposure"][0, :-1].mean(axis=0) * 4 * math.pi / (AIR.rho * AIR.c)
+    sphere = impact_case("sphere")
+    mics, images = microphones(sphere)
+    centre = np.array([0.0, 0.0, 0.5 * case.container.inner_height])
+    assert images is None and mics.shape == (21, 3)
+    assert np.linalg.norm(mics[:-1] - centre, axis=1) == pytest.approx(1.0)
+    exposure = mic_exposures(result, mics - centre, list(case.acoustic.band_edges), out["f_top"])
+    iso = exposure[:-1].mean(axis=0) * 4 * math.pi / (AIR.rho * AIR.c)
     assert iso[1:3] == pytest.approx(e_field[0, 1:3], rel=0.05)  # measured 0.999, 1.013
 
 
-def test_hemisphere_over_the_table_hears_the_impact_and_its_image(monkeypatch):
+def test_hemisphere_over_the_table_hears_the_impact_and_its_image(impact_run):
     """ISO 3744's default surface: the 10 key positions on 1 m over the table plane (the cup's
     outer bottom face), each pressure with that of its mirror point, which is the field of the
     source's image across the rigid plane. The impact is a vertical dipole at height h over the
@@ -71,17 +90,12 @@ def test_hemisphere_over_the_table_hears_the_impact_and_its_image(monkeypatch):
     from coupling.case.schema import MEASUREMENT_SURFACES
 
     assert MEASUREMENT_SURFACES == SURFACES
-    seen = []
-    real = sf.mic_exposures
-    monkeypatch.setattr(sf, "mic_exposures", lambda result, points, edges, f_top, images=None: (
-        seen.append((result, points, images)) or real(result, points, edges, f_top, images)))
-    case, out = impact_windows("hemisphere")
+    case, out, (result, points, imgs) = impact_run
     t = case.container.wall_thickness
     mics, images = sf.microphones(case)
     assert mics.shape == (11, 3) and np.allclose(images[:, :2], mics[:, :2])
     assert np.allclose(0.5 * (mics[:, 2] + images[:, 2]), -t)  # mirrored across the table plane
     assert np.linalg.norm(mics[:-1] - [0.0, 0.0, -t], axis=1) == pytest.approx(1.0)
-    result, points, imgs = seen[0]
     freq, P = kirchhoff_helmholtz(result, points[:-1], f_max=20e3)
     Q = kirchhoff_helmholtz(result, imgs[:-1], f_max=20e3)[1]
     # the ball's centre over the plane while it touches the bottom, plus half a cell: k-Wave's
