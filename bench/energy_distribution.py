@@ -168,6 +168,12 @@ def partial(key, fidelity, transient, analysis, checkpoint_file: Path | None = N
     label = f"{fidelity}_{transient}_{analysis}"
     path = checkpoint_file or OUT / f"{key}_{label}" / case.name / CHECKPOINT_NAME
     state = load_checkpoint(path, case) if Path(path).is_file() else None
+    if state is None and Path(path).is_file():
+        # a run started before the last layout change (format 7: only the sound recorder's wall
+        # records differ; the series and the monitor, all this reads, are the same)
+        from coupling.output import checkpoint
+        from coupling.stages.dem import _case_key, checkpoint_classes
+        state, _ = checkpoint.read(path, {"format": 7, "case": _case_key(case)}, checkpoint_classes())
     if state is None or state.get("phase") != "analysis":
         raise SystemExit(f"--partial {key}:{label}: {path} is not a checkpoint of that run's analysis window")
     v = window_verdict(case, state["recorders"], step_plan(case))

@@ -348,8 +348,10 @@ def _case_key(case) -> str:
 # recorder holds its propagation medium (acoustic.sources.Air, the case's air). 6: the frame
 # recorder keeps spins and wall contact forces. 7: the steadiness monitor
 # (coupling.analysis.steady.SteadyMonitor) and the transient's period count among the
-# recorders, and the window recorder's adaptive thinning.
-CHECKPOINT_FORMAT = 7
+# recorders, and the window recorder's adaptive thinning. 8: the sound recorder's wall records
+# carry the in-plane force components and contact moments (WallPatches.components), the
+# narrow-band wall load, and the k-Wave wall calibration.
+CHECKPOINT_FORMAT = 8
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
 
