@@ -114,6 +114,20 @@ def time_to_answer() -> list[str]:
                     f"| {r['measured']['date']}, {r['measured']['commit']} |")
     if not rows:
         return ["No state run has a result file yet (`bench/energy_distribution.py`)."]
+    checks = []
+    fast = {json.loads(f.read_text())["state"]: json.loads(f.read_text()) for f in sorted(RESULTS.glob("*_fast_*.json"))}
+    for f in sorted((RESULTS / "partial").glob("*.json")):
+        q = json.loads(f.read_text())
+        r = fast.get(q["state"])
+        if r is None or not q["input_power"]:
+            continue
+        ratio = r["input_power"] / q["input_power"]
+        checks.append(f"The fast preset's error on this bed, measured on state {q['state']} against a {q['fidelity']} "
+                      f"run still going ({q['transient_periods']} + {q['analysis_periods']} periods, "
+                      f"{sum(q['cpu_time'].values()) / 3600:.1f} CPU-hours so far, read {q['measured']['date']}): "
+                      f"fast's ⟨P_in⟩ is {ratio:.3g} times that run's, far from the 3 % a converged answer's fidelity "
+                      "may err by, so the fast rows above are times to a converged answer of the fast model, not "
+                      "of the physics.")
     return ["Each state of the paper on its own 17,048-ball bed, all three physics, `\"auto\"` windows "
             "(transient until steady, analysis until the 95 % interval of ⟨P_in⟩ is within ±2 %), one "
             "process on one core. CPU time is the DEM, sound, heat and write stages; wall time is what "
@@ -121,14 +135,24 @@ def time_to_answer() -> list[str]:
             "targets are a converged state e within 10 min of wall time and all five states within 1 h, "
             "on both cores.", "",
             "| state | fidelity | periods | ⟨P_in⟩ interval | window | CPU (min) | wall (min) | measured |",
-            "|---|---|---:|---:|---|---:|---:|---|"] + rows
+            "|---|---|---:|---:|---|---:|---:|---|"] + rows + ([""] + checks if checks else [])
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the reference preset (about 25 CPU minutes)")
+    ap.add_argument("--time-to-answer", action="store_true",
+                    help="rewrite only the doc's time-to-answer section from the result files (no runs)")
     ap.add_argument("--repeats", type=int, default=3, help="rounds of the recording-overhead runs (default 3)")
     args = ap.parse_args(argv)
+    if args.time_to_answer:
+        # the section reads committed result files only; the measured sections stay as they were
+        text = DOC.read_text()
+        head, rest = text.split("## Time to a converged answer\n", 1)
+        tail = rest[rest.index("\n## "):]
+        DOC.write_text(head + "## Time to a converged answer\n\n" + "\n".join(time_to_answer()) + "\n" + tail)
+        print(DOC.read_text())
+        return
     lines = [
         "# Performance",
         "",
