@@ -108,12 +108,14 @@ UNDEFINED = {
     "energy.nc:state_enduring_coordination": "pairs per particle with fewer than two particles",
     "energy.nc:state_geometric_coordination": "as state_enduring_coordination",
     "energy.nc:state_ke_top_ratio": "the top layer's share of a kinetic energy of zero",
+    "acoustic.nc:wall_force_level": "the narrow-band level of a wall no ball touched (its rms force is 0): "
+                                    "NaN, as the variable's comment says",
 }
 _SHARES = ("share", "share_half_width", "collision_share", "collision_share_half_width", "spring_release_share")
 _ALWAYS = ("bed_force_mean", "ir_bed_top", "input_power_half_width", "dissipation_power_half_width",
            "paper_acoustic_ratio", "paper_thermal_ratio", "third_octave_power", "third_octave_level",
            "third_octave_level_a", "state_shaking_strength", "state_flight_fraction",
-           "state_enduring_coordination", "state_geometric_coordination") + _SHARES
+           "state_enduring_coordination", "state_geometric_coordination", "wall_force_level") + _SHARES
 _NO_WORK_ONLY = {k for k in UNDEFINED if k.split(":")[1] not in _ALWAYS}
 
 
@@ -150,6 +152,9 @@ def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np
         return True  # a state measure its scene leaves undefined (UNDEFINED says which)
     if key == "thermal.nc:ir_bed_top":
         return True  # the finite pixels are checked against the particle temperatures
+    if key == "acoustic.nc:wall_force_level":
+        untouched = np.asarray(ds.wall_force_rms.values) == 0
+        return np.isnan(ds[name].values) & untouched[:, None]
     if file == "acoustic.nc" and name_only.startswith("third_octave_"):
         unresolved = ds.third_octave_resolved.values == 0
         return unresolved | (no_work & ~np.isfinite(ds[name].values)) if name_only != "third_octave_power" \
