@@ -116,18 +116,19 @@ def time_to_answer() -> list[str]:
         return ["No state run has a result file yet (`bench/energy_distribution.py`)."]
     checks = []
     fast = {json.loads(f.read_text())["state"]: json.loads(f.read_text()) for f in sorted(RESULTS.glob("*_fast_*.json"))}
-    for f in sorted((RESULTS / "partial").glob("*.json")):
+    finished = [f for f in sorted(RESULTS.glob("*.json")) if "_fast_" not in f.name]
+    for f in finished + sorted((RESULTS / "partial").glob("*.json")):
         q = json.loads(f.read_text())
         r = fast.get(q["state"])
         if r is None or not q["input_power"]:
             continue
         ratio = r["input_power"] / q["input_power"]
-        checks.append(f"The fast preset's error on this bed, measured on state {q['state']} against a {q['fidelity']} "
-                      f"run still going ({q['transient_periods']} + {q['analysis_periods']} periods, "
-                      f"{sum(q['cpu_time'].values()) / 3600:.1f} CPU-hours so far, read {q['measured']['date']}): "
-                      f"fast's ⟨P_in⟩ is {ratio:.3g} times that run's, far from the 3 % a converged answer's fidelity "
-                      "may err by, so the fast rows above are times to a converged answer of the fast model, not "
-                      "of the physics.")
+        which = "a run still going" if q.get("partial") else "its run"
+        checks.append(f"The fast preset's error on this bed, measured on state {q['state']} against {which} at "
+                      f"{q['fidelity']} fidelity ({q['transient_periods']} + {q['analysis_periods']} periods, "
+                      f"{sum(q['cpu_time'].values()) / 3600:.1f} CPU-hours): fast's ⟨P_in⟩ is {ratio:.3g} times "
+                      "that run's, far from the 3 % a converged answer's fidelity may err by, so the fast rows "
+                      "above are times to a converged answer of the fast model, not of the physics.")
     return ["Each state of the paper on its own 17,048-ball bed, all three physics, `\"auto\"` windows "
             "(transient until steady, analysis until the 95 % interval of ⟨P_in⟩ is within ±2 %), one "
             "process on one core. CPU time is the DEM, sound, heat and write stages; wall time is what "
