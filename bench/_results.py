@@ -8,6 +8,7 @@ whose name starts with an underscore.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -22,3 +23,11 @@ def save_json(path: Path, obj) -> Path:
         json.dump(obj, f, indent=1, default=float)
     os.replace(tmp, path)
     return path
+
+
+def power_ratio(a: dict, b: dict) -> tuple[float, float]:
+    """⟨P_in⟩ of result ``a`` over that of ``b``, and the ratio's 95 % half-width: the two runs'
+    relative half-widths combined in quadrature (independent runs)."""
+    q = a["input_power"] / b["input_power"]
+    rel = math.hypot(a["input_power_half_width"] / a["input_power"], b["input_power_half_width"] / b["input_power"])
+    return q, q * rel

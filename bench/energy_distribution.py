@@ -40,7 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench._provenance import commit, machine, stamp  # noqa: E402
-from bench._results import save_json  # noqa: E402
+from bench._results import power_ratio, save_json  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.output.cf import number, text  # noqa: E402
 from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
@@ -168,12 +168,6 @@ def partial(key, fidelity, transient, analysis, checkpoint_file: Path | None = N
     label = f"{fidelity}_{transient}_{analysis}"
     path = checkpoint_file or OUT / f"{key}_{label}" / case.name / CHECKPOINT_NAME
     state = load_checkpoint(path, case) if Path(path).is_file() else None
-    if state is None and Path(path).is_file():
-        # a run started before the last layout change (format 7: only the sound recorder's wall
-        # records differ; the series and the monitor, all this reads, are the same)
-        from coupling.output import checkpoint
-        from coupling.stages.dem import _case_key, checkpoint_classes
-        state, _ = checkpoint.read(path, {"format": 7, "case": _case_key(case)}, checkpoint_classes())
     if state is None or state.get("phase") != "analysis":
         raise SystemExit(f"--partial {key}:{label}: {path} is not a checkpoint of that run's analysis window")
     v = window_verdict(case, state["recorders"], step_plan(case))
@@ -214,9 +208,8 @@ def partial_section(rows, partials) -> list[str]:
         f = fast.get(r["state"])
         ratio = "–"
         if f is not None and r["input_power"]:
-            q = f["input_power"] / r["input_power"]
-            rel = np.hypot(f["input_power_half_width"] / f["input_power"], r["input_power_half_width"] / r["input_power"])
-            ratio = f"{q:.3g} ± {q * rel:.2g} (fast {periods(f)})"
+            q, hw = power_ratio(f, r)
+            ratio = f"{q:.3g} ± {hw:.2g} (fast {periods(f)})"
         lines.append(f"| {r['state']} ({PAPER[r['state']]}) | {r['fidelity']} ({periods(r)}) | {power(r)} | "
                      f"{verdict(r)}, {r['response_multiple']} T: {r['reason'].replace('|', '/')} | {ratio} | "
                      f"{sum(r['cpu_time'].values()):.0f} | {r['measured']['date']} {r['measured']['time']} |")

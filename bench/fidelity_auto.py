@@ -24,6 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench._provenance import stamp  # noqa: E402
+from bench._results import power_ratio  # noqa: E402
 
 STABILITY = ROOT / "docs" / "stability.md"
 DATA = ROOT / "coupling" / "case" / "data" / "restitution_steps.json"
@@ -202,13 +203,11 @@ def own_bed_checks(scenes) -> list[str]:
         fast, ref = fid["fast"], fid[hi]
         name = next(n for n in STATE_CASES if n.startswith(f"state_{state}_"))
         p = af.predict(af.scene_of(cases[name]), 0.01, 0.5)
-        q = fast["input_power"] / ref["input_power"]
-        rel = (fast["input_power_half_width"] / fast["input_power"]) ** 2 + (
-            ref["input_power_half_width"] / ref["input_power"]) ** 2
+        q, hw = power_ratio(fast, ref)
         status = "partial, not finished" if ref.get("partial") else (
             "converged" if ref["converged"] else "steady" if ref["steady"] else "not steady")
         model = "refused (f_bed / f below R)" if p.error == float("inf") else f"{_pct(p.error)} predicted"
-        rows.append(f"| {state} | {p.ratio:.3g} | {model} | {q - 1:+.1%} ± {q * rel ** 0.5:.1%} | "
+        rows.append(f"| {state} | {p.ratio:.3g} | {model} | {q - 1:+.1%} ± {hw:.1%} | "
                     f"{hi}, {ref['transient_periods']} + {ref['analysis_periods']} periods ({status}) |")
     if not rows:
         return []

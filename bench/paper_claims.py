@@ -18,7 +18,6 @@ Rerun it after any of those studies adds a result file.
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -28,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench._provenance import stamp  # noqa: E402
+from bench._results import power_ratio  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results"
 DOC = ROOT / "docs" / "paper_claims.md"
@@ -57,12 +57,11 @@ def fidelity_caveat(runs: dict) -> list[str]:
         r = runs.get(q["state"])
         if r is None or RANK.get(q["fidelity"], 0) <= RANK.get(r["fidelity"], 0) or not q["input_power"]:
             continue
-        ratio = r["input_power"] / q["input_power"]
-        rel = math.hypot(r["input_power_half_width"] / r["input_power"], q["input_power_half_width"] / q["input_power"])
+        ratio, hw = power_ratio(r, q)
         out.append(f"- check of state {q['state']}'s row, unfinished: at {q['fidelity']} fidelity, "
                    f"{q['transient_periods']} + {q['analysis_periods']} periods so far (`{p.relative_to(ROOT).as_posix()}`), "
                    f"⟨P_in⟩ = {q['input_power']:.4g} ± {q['input_power_half_width']:.2g} W: the {r['fidelity']} row's "
-                   f"input power is {ratio:.3g} ± {ratio * rel:.2g} times it. Where a verdict rests on powers or "
+                   f"input power is {ratio:.3g} ± {hw:.2g} times it. Where a verdict rests on powers or "
                    f"on sound over input work at {r['fidelity']} fidelity, read it with that error; shares, sound "
                    "and heat at the higher fidelity are not known until the run ends.")
     return out

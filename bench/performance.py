@@ -115,7 +115,7 @@ def time_to_answer() -> list[str]:
     if not rows:
         return ["No state run has a result file yet (`bench/energy_distribution.py`)."]
     checks = []
-    fast = {json.loads(f.read_text())["state"]: json.loads(f.read_text()) for f in sorted(RESULTS.glob("*_fast_*.json"))}
+    fast = {r["state"]: r for r in (json.loads(f.read_text()) for f in sorted(RESULTS.glob("*_fast_*.json")))}
     finished = [f for f in sorted(RESULTS.glob("*.json")) if "_fast_" not in f.name]
     for f in finished + sorted((RESULTS / "partial").glob("*.json")):
         q = json.loads(f.read_text())

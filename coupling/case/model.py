@@ -149,7 +149,7 @@ class AcousticSettings:
     wall_field: str = "off"         # off | calibrate (coupling.stages.sound_wall_field)
     measurement_surface: str = "hemisphere"  # ISO 3744: hemisphere over the table | sphere (free field)
     wall_support: str = "clamped"   # acoustic.wall_model = "modal": clamped | free
-    modal_f_max: float = 20e3       # Hz, highest mode of the modal wall model
+    modal_f_max: float = 20e3       # Hz, highest mode of the modal wall model (schema.DEFAULT_MODAL_F_MAX)
 
 
 @dataclass(frozen=True)
@@ -255,6 +255,10 @@ class Case:
         return identity_of(json.loads(json.dumps(self.to_dict(), default=str)))
 
 
+# acoustic keys added after runs were recorded: at their dataclass defaults a run is the one it was
+_ACOUSTIC_IDENTITY_DEFAULTS = ("wall_field", "wall_support", "modal_f_max", "measurement_surface")
+
+
 def identity_of(recorded: dict) -> dict:
     """A recorded case (``Case.to_dict``, as manifest.json stores it) as ``Case.identity`` sees
     it: without the IDENTITY_IGNORED keys, without an air section whose drag is off (a run
@@ -268,9 +272,9 @@ def identity_of(recorded: dict) -> dict:
         plain.pop("air")
     acoustic = plain.get("acoustic")
     if isinstance(acoustic, dict):
-        defaults = (("wall_field", "off"), ("wall_support", "clamped"), ("modal_f_max", 20e3),
-                    ("measurement_surface", "hemisphere"))
-        plain["acoustic"] = {k: v for k, v in acoustic.items() if (k, v) not in defaults}
+        fields = AcousticSettings.__dataclass_fields__
+        plain["acoustic"] = {k: v for k, v in acoustic.items()
+                             if not (k in _ACOUSTIC_IDENTITY_DEFAULTS and v == fields[k].default)}
     return plain
 
 

@@ -81,7 +81,7 @@ from coupling.case.materials import (CaseAir, BUILTIN_MATERIALS, DEFAULT_INTERAC
 from coupling.case.model import AcousticSettings, AirSettings, Case, Container, Convergence, DemSettings, Drive, Particles, ThermalSettings, pair
 from coupling.case.overrides import apply_overrides
 from coupling.case.presets import ACOUSTIC_PRESETS, FIDELITY_PRESETS, SOFT_CONTACT_MAX_FREQUENCY
-from coupling.case.schema import (DEFAULT_GRAVITY, KEYS, MAX_CONTAINER_MASS, MAX_COUNT, MAX_GAMMA,
+from coupling.case.schema import (DEFAULT_GRAVITY, DEFAULT_MODAL_F_MAX, KEYS, MAX_CONTAINER_MASS, MAX_COUNT, MAX_GAMMA,
                                   MAX_TIME_STEP_FRACTION, PHYSICS_CHOICES, SECTIONS, Table, table_errors)
 from dem.files import read_regular_file
 from dem.model import Elastic, rayleigh_time
@@ -112,7 +112,7 @@ MAX_STEP_ROUNDING = 0.05
 # acoustic.wall_model = "modal" solves every mode of the cup below MODAL_F_MAX (coupling.stages.sound_modal);
 # the paper's cup has about 150 by the estimate below (182 solved). The cost grows as the mode
 # count squared (pair kernels, Rayleigh matrices), so the count is bounded.
-MODAL_F_MAX = 20e3  # the default of acoustic.modal_f_max (coupling.case.schema.DEFAULT_MODAL_F_MAX)
+MODAL_F_MAX = DEFAULT_MODAL_F_MAX  # the default of acoustic.modal_f_max
 MAX_MODAL_MODES = 1000
 # The section mesh (acoustic.cup_modes.cup_section) has elements of edge t/2. Quadratic elements
 # need about 4 per half wavelength for a frequency within 1 % (docs/cup_modes.md: t/2 against t/4
