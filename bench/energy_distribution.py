@@ -101,12 +101,31 @@ def result(d: Path, key: str, label: str, ingested: str | None = None) -> dict:
         "wall_share_of_sound": float(be.sel(path="wall").sum()) / total if total > 0 else np.nan,
         "sound_power_level": 10 * np.log10(float(a.band_power.sum()) / 1e-12) if total > 0 else np.nan,
         "heat_stored": float(number(e, "heat_stored", np.nan)),
+        **generated_split(a, w_in),
         "wall_time": m["wall_time"], "cpu_time": m.get("cpu_time", {}),
         # the run folder's own time and this checkout's commit and machine: the manifest
         # records neither; an ingested run says so
         "measured": {"date": _date(d / "manifest.json"), "machine": machine() if ingested is None else "not recorded (ingested)",
                      "commit": commit() if ingested is None else ingested},
     }
+
+
+def generated_split(a, w_in: float) -> dict:
+    """The sound generated into the air (before the wall: the balls' dipoles into the cup's air,
+    both faces of the walls) by band, beside what reaches the room; {} for a run whose
+    acoustic.nc predates the generated/radiated ledger (coupling.stages.sound_ledger)."""
+    if "generated_energy" not in a:
+        return {}
+    g = a.generated_energy  # (band, path), J over the analysis window
+    total = float(g.sum())
+    balls = g.sel(path="particles")
+    return {"generated": {
+        "audible": float(g.isel(band=1).sum()), "20_50k": float(g.isel(band=2).sum()),
+        "above_50k": float(g.isel(band=3).sum()), "interior": float(a.generated_energy_interior.sum()),
+        "above_20k_fraction": float(g.isel(band=slice(2, None)).sum()) / total if total > 0 else np.nan,
+        "balls_above_20k_fraction": (float(balls.isel(band=slice(2, None)).sum()) / float(balls.sum())
+                                     if float(balls.sum()) > 0 else np.nan),
+        "audible_share": float(g.isel(band=1).sum()) / w_in if w_in else np.nan}}
 
 
 def _date(path: Path) -> str:
@@ -276,6 +295,30 @@ def fidelity_comparison(rows):
             "both steady |", "|---|---|---:|---:|---:|---:|---:|---|", *out, ""]
 
 
+def generated_section(rows) -> list[str]:
+    have = [r for r in rows if "generated" in r]
+    if not have:
+        return []
+    out = ["## Sound generated and sound radiated", "",
+           "The sound put into the air before any wall (the balls' impacts into the cup's air, and both faces "
+           "of the walls the balls strike: `generated_energy` in acoustic.nc) against what reaches the room "
+           "(docs/physics.md §6.8). Energies over the analysis window; rows "
+           "whose run predates the generated/radiated ledger are left out"
+           + (f" ({', '.join(sorted({r['state'] + ' ' + r['fidelity'] for r in rows if 'generated' not in r}))})"
+              if len(have) < len(rows) else "") + ".", "",
+           "| state | fidelity (periods) | generated, audible (J) | 20-50 kHz (J) | > 50 kHz (J) | above 20 kHz, "
+           "of all generated | above 20 kHz, of the balls' own | generated audible / W_in | radiated / generated |",
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in have:
+        g = r["generated"]
+        made = g["audible"] + g["20_50k"] + g["above_50k"]
+        sent = r["sound_audible"] + r["sound_20_50k"] + r["sound_above_50k"]
+        out.append(f"| {r['state']} | {r['fidelity']} ({periods(r)}) | {g['audible']:.3g} | {g['20_50k']:.3g} | "
+                   f"{g['above_50k']:.3g} | {pct(g['above_20k_fraction'])} | {pct(g['balls_above_20k_fraction'])} | "
+                   f"{pct(g['audible_share'])} | {sent / made if made > 0 else float('nan'):.3g} |")
+    return out + [""]
+
+
 def write(rows):
     share_head = ("| state | drive | fidelity (periods) | input power | windows | collision | acoustic | "
                   "spring exchange | other | thermal (of collision) | closure | cost (CPU s) | note |\n"
@@ -341,6 +384,7 @@ def write(rows):
         "path, and the microphone levels. Wall times are on a shared machine; CPU times are what the run "
         "itself cost.", "",
     ]
+    lines += generated_section(rows)
     lines += fidelity_comparison(rows)
     lines += partial_section(rows, load_partials(rows))
     DOC.write_text("\n".join(lines) + "\n")

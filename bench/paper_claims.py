@@ -71,8 +71,20 @@ def steady(runs: dict) -> dict:
     return {k: r for k, r in runs.items() if r["steady"]}
 
 
-def sound_paths() -> list[dict]:
-    return [json.loads(p.read_text()) for p in sorted((RESULTS / "sound_paths").glob("*.json"))]
+def sound_paths(runs: dict | None = None) -> list[dict]:
+    """bench/sound_paths.py's records, then the generated split of each state run that carries
+    one (runs made after the generated/radiated ledger), in the same shape."""
+    out = [json.loads(p.read_text()) for p in sorted((RESULTS / "sound_paths").glob("*.json"))]
+    for k, r in (runs or {}).items():
+        g = r.get("generated")
+        if g:
+            out.append({"scene": f"state {k} ({drive(r)}, 17,048 balls), {r['fidelity']}, "
+                                 f"{r['transient_periods']} + {r['analysis_periods']} periods",
+                        "steady": r["steady"], "state_bed": True,
+                        "generated_above_20k_fraction": g["above_20k_fraction"],
+                        "balls_generated_above_20k_fraction": g["balls_above_20k_fraction"],
+                        "generated_audible_share": g["audible_share"]})
+    return out
 
 
 def drive(r) -> str:
@@ -164,8 +176,11 @@ def claim_ultrasound(runs, paths):
                 "the balls' impacts do make mostly ultrasound, as the paper says, and the closed cup lets "
                 "almost none of it out; but the walls, struck by the balls, generate far more audible sound "
                 "than the balls make in all bands (docs/sound_paths.md), so neither generated nor radiated sound "
-                "is mostly ultrasound. The paper's statement holds for the ball–ball sound alone. Measured on "
-                "one short 2000-ball window; the 17k states' own records do not yet carry the generated split")
+                "is mostly ultrasound. The paper's statement holds for the ball–ball sound alone. "
+                + ("Measured on the states' own 17,048-ball beds as well as a short 2000-ball window"
+                   if any(p.get("state_bed") for p in gen) else
+                   "Measured on one short 2000-ball window; the 17k states' own records do not yet carry the "
+                   "generated split"))
     return text, "disagrees, unexplained", "even the balls' own sound is mostly audible"
 
 
@@ -399,7 +414,7 @@ CLAIMS = [
 
 def main() -> None:
     runs = state_runs()
-    paths = sound_paths()
+    paths = sound_paths(runs)
     sizes = size_runs()
     lines = ["# The paper's claims, checked", "",
              stamp("bench/paper_claims.py") + " It runs nothing: it reads the committed result files of "
