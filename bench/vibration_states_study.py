@@ -6,9 +6,15 @@ committed); its measures (coupling.analysis.states.state_metrics, recomputed fro
 dem.nc and frames.nc) and its cost go to one small file per run,
 bench/results/vibration_states/<tag>.json (committed). Resumable: a run whose result file
 exists is skipped, and ``--remeasure`` recomputes the measures from the folders without
-running the DEM again. Usage:
+running the DEM again. ``--rest`` adds to every result file the lasting-contact count of its
+bed at rest (coupling.analysis.states.rest_coordination, from the settled bed the run started
+from: ~/.cache/graindamp/beds, keyed by the run's case; no settling) and the depth-free
+``enduring_ratio`` where the run's top-layer count is known (a bed of at most two layers: its
+whole-bed Z_e). ``--ingest TAG=DIR`` measures a finished run folder made elsewhere (read only:
+the paper's 17,048-ball bed at the states of CHECKS) into TAG's result file. Usage:
 
-    nice -n 10 python bench/vibration_states_study.py [--only TAG,...] [--remeasure]
+    nice -n 10 python bench/vibration_states_study.py [--only TAG,...] [--remeasure] [--rest]
+    python bench/vibration_states_study.py --ingest e17k_100_6_standard=DIR
 
 bench/vibration_states.py reads the result files, applies the classifier and writes
 docs/vibration_states.md.
@@ -25,11 +31,14 @@ import time
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import math  # noqa: E402
+
+import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 from coupling.case import load_case  # noqa: E402
-from coupling.pipeline import run_case  # noqa: E402
-from coupling.analysis.states import state_metrics  # noqa: E402
+from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
+from coupling.analysis.states import rest_coordination, state_metrics, top_count  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results" / "vibration_states"
 OUT = ROOT / "out" / "vibration_states_study"
@@ -87,6 +96,16 @@ RUNS = [
 ]
 
 
+# round 4's check at the paper's depth: finished 17,048-ball runs of bench/energy_distribution.py
+# (dem + thermal + acoustic, windows "auto"), measured from their folders with --ingest. (tag,
+# set, state case, fidelity, the paper's text)
+CHECKS = [
+    ("e17k_100_6_standard", "validation 4", "state_e_gas_like", "standard", "gas-like"),
+    ("d17k_25_2.5_fast", "validation 4", "state_d_strong", "fast", "strong"),
+    ("c17k_150_6_auto", "validation 4", "state_c_intermediate", "auto", "intermediate"),
+]
+
+
 def case_for(f, gamma, fidelity, tag, base="quickstart"):
     knob = [f'case.fidelity="{fidelity}"'] if isinstance(fidelity, str) else \
         ['case.fidelity="fast"', f"dem.stiffness_scale={fidelity}"]
@@ -105,13 +124,95 @@ def measure(tag, case, folder):
     return m, man
 
 
+def rest_of(case) -> dict:
+    """The bed a run of ``case`` started from, at rest: its cache key and lasting-contact counts
+    (whole bed, and the top layers :func:`state_metrics` counts), from the settled-bed cache."""
+    from coupling.stages.dem import build, cache_dir, compaction, step_plan
+    from dem.packing import bed_key
+    model, _ = build(case, step_plan(case).time_step)
+    key = bed_key(model, case.seed, tolerance=case.dem.settle_tolerance, max_time=case.dem.settle_time,
+                  compaction=compaction(case))
+    path = cache_dir() / f"{key}.npz"
+    if not path.exists():
+        return {"bed": key, "cached": False}
+    x = np.load(path)["positions"]
+    area = math.pi * case.container.inner_radius ** 2
+    from coupling.analysis.states import enduring_coordination
+    return {"bed": key, "cached": True, "whole": enduring_coordination(x[None], model.radius)[1],
+            "top": rest_coordination(x, model.radius, area),
+            "top_particles": top_count(model.count, area, float(model.radius.mean()))}
+
+
+def add_rest(path: Path, case) -> None:
+    """Result file ``path`` with its bed's counts at rest, and its enduring_ratio where its top
+    layers are its whole bed (the count its frames gave is then Z_e)."""
+    row = json.loads(path.read_text())
+    rest = rest_of(case)
+    row["rest"] = rest
+    m = row["metrics"]
+    if rest.get("cached") and "top_enduring_coordination" not in m:
+        whole = rest["top_particles"] >= row["particles"]
+        m["top_enduring_coordination"] = m["enduring_coordination"] if whole else math.nan
+        m["rest_coordination"] = rest["top"]
+        m["enduring_ratio"] = m["top_enduring_coordination"] / rest["top"]
+    path.write_text(json.dumps(row, indent=1, default=float) + "\n")
+    print(f"{path.stem}: rest {rest}", flush=True)
+
+
+def ingest(tag: str, folder: Path) -> None:
+    """TAG's result file from a finished run folder of CHECKS (read only; nothing is run)."""
+    _, role, base, fidelity, paper = next(c for c in CHECKS if c[0] == tag)
+    man = json.loads((folder / "manifest.json").read_text())
+    case = load_case(ROOT / "cases" / f"{base}.toml", [f'case.fidelity="{fidelity}"', 'drive.transient_periods="auto"',
+                                                      'drive.analysis_periods="auto"',
+                                                      'case.physics=["dem", "thermal", "acoustic"]'])
+    if man.get("status") != "ok" or not recorded_case_matches(man["case"], case):
+        raise SystemExit(f"{folder}: not a finished run of {base} at fidelity {fidelity}")
+    cached = man["settle"].get("cached")
+    if not cached:
+        raise SystemExit(f"{folder}: its bed was not cached; its count at rest is unknown")
+    x0 = np.load(cached)["positions"]
+    area = math.pi * case.container.inner_radius ** 2
+    rest = rest_coordination(x0, case.particles.radius, area)
+    with xr.open_dataset(folder / "dem.nc") as dem, xr.open_dataset(folder / "energy.nc") as energy, \
+            xr.open_dataset(folder / "frames.nc") as frames:
+        c0 = time.process_time()
+        m = state_metrics(dem, energy, case, frames=frames, rest_coordination=rest)
+        measure_s = time.process_time() - c0
+    from coupling.analysis.states import enduring_coordination
+    row = {"tag": tag, "role": role, "frequency": case.drive.frequency, "gamma": case.drive.gamma,
+           "fidelity": fidelity, "paper": paper, "stiffness_scale": man["fidelity_knobs"]["stiffness_scale"],
+           "time_step": man["fidelity_knobs"].get("time_step"), "particles": case.particles.count,
+           "transient_periods": man["periods"]["transient"], "analysis_periods": man["periods"]["analysis"],
+           "steady": man["periods"].get("steady"), "wall_s": man["wall_time"]["total"],
+           "cpu_s": sum(man["cpu_time"].values()), "measure_cpu_s": measure_s, "metrics": m,
+           "rest": {"bed": Path(cached).stem, "cached": True,
+                    "whole": enduring_coordination(x0[None], case.particles.radius)[1], "top": rest,
+                    "top_particles": top_count(case.particles.count, area, case.particles.radius)},
+           "run_folder": str(folder), "date": time.strftime("%Y-%m-%d")}
+    (RESULTS / f"{tag}.json").write_text(json.dumps(row, indent=1, default=float) + "\n")
+    print(f"{tag}: " + " ".join(f"{k}={v:.4g}" for k, v in m.items() if isinstance(v, (int, float))), flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--only", default="")
     ap.add_argument("--remeasure", action="store_true")
+    ap.add_argument("--rest", action="store_true")
+    ap.add_argument("--ingest", action="append", default=[], metavar="TAG=DIR")
     args = ap.parse_args()
     only = set(filter(None, args.only.split(",")))
     RESULTS.mkdir(parents=True, exist_ok=True)
+    if args.ingest:
+        for item in args.ingest:
+            tag, folder = item.split("=", 1)
+            ingest(tag, Path(folder))
+        return
+    if args.rest:
+        for tag, role, f, gamma, fidelity, paper, *base in RUNS:
+            if (not only or tag in only) and (RESULTS / f"{tag}.json").exists():
+                add_rest(RESULTS / f"{tag}.json", case_for(f, gamma, fidelity, tag, *base))
+        return
     for tag, role, f, gamma, fidelity, paper, *base in RUNS:
         if only and tag not in only:
             continue

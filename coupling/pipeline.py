@@ -175,7 +175,8 @@ def _run_in(case, out: Path, progress, checkpoint_every) -> Result:
     frames = dem.frames.dataset()  # its lasting contacts are a vibration-state measure
     energy = energy_file(books, series, case, bed_mass=float(dem.model.mass.sum()),
                          samples_per_period=dem.plan.samples_per_period, acoustic=acoustic, heat=heat,
-                         steadiness=dem.steadiness, frames=frames)
+                         steadiness=dem.steadiness, frames=frames,
+                         rest_coordination=dem.settle.get("rest_coordination"))
     with _timed("write", wall, cpu):
         write_dataset(series, out / "dem.nc")
         write_dataset(energy, out / "energy.nc")

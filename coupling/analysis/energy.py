@@ -103,9 +103,11 @@ def steadiness_variables(v) -> dict:
 
 
 def with_response(energy: xr.Dataset, series: xr.Dataset, case, *, bed_mass: float,
-                  samples_per_period: int, steadiness=None, frames: xr.Dataset | None = None) -> xr.Dataset:
+                  samples_per_period: int, steadiness=None, frames: xr.Dataset | None = None,
+                  rest_coordination: float | None = None) -> xr.Dataset:
     """The impedance head's response (paper eqs. 15-19), the steadiness verdict (``steadiness``,
-    from the DEM stage) and the vibration state (``frames``: frames.nc, for the lasting contacts)."""
+    from the DEM stage) and the vibration state (``frames``: frames.nc, for the lasting contacts;
+    ``rest_coordination``: theirs in the bed at rest, coupling.analysis.states)."""
     if steadiness is not None:
         energy = energy.assign(steadiness_variables(steadiness))
     variables, attrs = response_variables(
@@ -114,7 +116,7 @@ def with_response(energy: xr.Dataset, series: xr.Dataset, case, *, bed_mass: flo
         bed_mass=bed_mass, ledger_input_power=float(energy.input_power))
     energy = energy.assign(variables)
     energy.attrs.update(attrs)
-    metrics = state_metrics(series, energy, case, frames=frames)
+    metrics = state_metrics(series, energy, case, frames=frames, rest_coordination=rest_coordination)
     energy = energy.assign(vibration_state=((), classify(metrics), {
         "long_name": "vibration state of the bed (coupling.analysis.states)", "comment": "one of: " + ", ".join(STATES)}))
     energy.attrs.update({f"state_{k}": v for k, v in metrics.items() if k not in ("frequency", "gamma")})
@@ -156,13 +158,13 @@ def with_heat(energy: xr.Dataset, heat) -> xr.Dataset:
 
 def energy_file(books: xr.Dataset, series: xr.Dataset, case, *, bed_mass: float, samples_per_period: int,
                 acoustic: xr.Dataset | None = None, heat=None, steadiness=None,
-                frames: xr.Dataset | None = None) -> xr.Dataset:
+                frames: xr.Dataset | None = None, rest_coordination: float | None = None) -> xr.Dataset:
     """energy.nc from the DEM's books and whichever of the sound and heat stages ran."""
     energy = books
     driven = case.drive.frequency > 0
     if driven and series.sizes["time"] > samples_per_period:
         energy = with_response(energy, series, case, bed_mass=bed_mass, samples_per_period=samples_per_period,
-                               steadiness=steadiness, frames=frames)
+                               steadiness=steadiness, frames=frames, rest_coordination=rest_coordination)
     verdict = window_verdict(energy)
     blocks = response_blocks(series, samples_per_period, verdict.multiple) if driven else None
     if blocks is not None and blocks.count:

@@ -27,6 +27,13 @@ bed's ballistics or its geometry, not by how long a contact lasts or how far it 
   pair is apart again one frame later. ``geometric_coordination`` is the same count at one
   instant, and ``coordination`` the contact count at an instant (stiffness-dependent: a
   softer contact lasts longer, so more collisions are caught in progress; kept for reference).
+- ``enduring_ratio``: the same lasting pairs, counted for the particles of the top TOP_LAYERS
+  layers (``top_enduring_coordination``: the highest particles, as many as two hexagonal
+  monolayers on the floor hold, :func:`top_count`), over that count in the bed the run started
+  from (``rest_coordination``: its settled or packing-file positions, :func:`rest_coordination`).
+  Z_e grows with depth (a bulk particle has neighbours above and below: 3.2-3.3 pairs per
+  particle in a two-layer bed at rest, 5.9-7.1 in the paper's 17-layer one); the ratio does not:
+  it is 1 for a bed at rest of any depth, and the top two layers are where a bed fluidises.
 - ``packing_half_period`` and ``ke_top_ratio``: the paper's Fig. 2 measure, from the profiles
   at phase 0.5 (dem.nc ``particles_per_bin``, ``ke_profile_translational``): the
   particle-weighted mean packing fraction of the one-diameter height bins, and the kinetic
@@ -39,7 +46,7 @@ bed's ballistics or its geometry, not by how long a contact lasts or how far it 
 - ``temperature_ratio``: T_g / (A ω)², T_g = <|v - <v>|²>/3 (stiffness-dependent: it
   counts the contact-vibration speeds of a loaded bed; kept for reference).
 
-``classify`` uses lift_over_amplitude, flight_fraction, lift and enduring_coordination; S, the
+``classify`` uses lift_over_amplitude, flight_fraction, lift and enduring_ratio; S, the
 Fig. 2 profile and the period multiple are reported beside them. The thresholds, the runs
 that set them and the runs that checked them are below and in docs/vibration_states.md.
 """
@@ -53,6 +60,7 @@ import numpy as np
 FLIGHT_FORCE = 0.1  # walls carrying under 10 % of the bed's weight: the centre of mass falls freely
 GAP_TOLERANCE = 0.02  # surfaces within 2 % of a diameter: touching, at every allowed stiffness
 TOP_SHARE = 0.1  # the top bins holding a tenth of the bed: "the particles in the upper layer"
+TOP_LAYERS = 2  # the lasting contacts of the top two layers: the depth of the calibration beds
 
 
 def shaking_strength(amplitude: float, omega: float, gravity: float, diameter: float) -> float:
@@ -68,34 +76,70 @@ def flight_fraction(force_on_bed, bed_weight: float, threshold: float = FLIGHT_F
     return float(np.mean(f < threshold * bed_weight)) if f.size and bed_weight > 0 else float("nan")
 
 
+def _touching(xk, r, tolerance):
+    """Pairs (i < j) of frame ``xk`` whose surface gap is under ``tolerance`` × their mean diameter."""
+    from scipy.spatial import cKDTree
+
+    p = cKDTree(xk).query_pairs(2.0 * r.max() * (1.0 + tolerance), output_type="ndarray")
+    if p.size == 0:
+        return set()
+    keep = np.linalg.norm(xk[p[:, 0]] - xk[p[:, 1]], axis=1) < (r[p[:, 0]] + r[p[:, 1]]) * (1.0 + tolerance)
+    return set(map(tuple, p[keep]))
+
+
 def enduring_coordination(x, radius, tolerance: float = GAP_TOLERANCE) -> tuple[float, float]:
     """(enduring, instantaneous) particle–particle pairs per particle from frames x (frame,
     particle, 3), m: a pair counts when its surface gap is under ``tolerance`` × its mean
     diameter; enduring pairs count in two consecutive frames, averaged over the frame pairs."""
-    from scipy.spatial import cKDTree
-
     x = np.asarray(x, float)
     r = np.broadcast_to(np.asarray(radius, float), x.shape[1:2])
     n = r.size
     if x.shape[0] < 1 or n < 2:
         return float("nan"), float("nan")
-    reach = 2.0 * r.max() * (1.0 + tolerance)
-
-    def pairs(xk):
-        p = cKDTree(xk).query_pairs(reach, output_type="ndarray")
-        if p.size == 0:
-            return set()
-        i, j = p[:, 0], p[:, 1]
-        sum_r = r[i] + r[j]
-        keep = np.linalg.norm(xk[i] - xk[j], axis=1) < sum_r * (1.0 + tolerance)
-        return set(map(tuple, p[keep]))
-
-    sets = [pairs(xk) for xk in x]
+    sets = [_touching(xk, r, tolerance) for xk in x]
     inst = float(np.mean([2.0 * len(s) / n for s in sets]))
     if len(sets) < 2:
         return float("nan"), inst
     lasting = [2.0 * len(a & b) / n for a, b in zip(sets[:-1], sets[1:])]
     return float(np.mean(lasting)), inst
+
+
+def top_count(count: int, floor_area: float, radius: float, layers: float = TOP_LAYERS) -> int:
+    """How many balls make the top ``layers`` layers of a bed on a floor of ``floor_area`` (m²):
+    a layer is a hexagonal monolayer of balls of ``radius``, floor_area / (2 √3 r²) balls (area
+    fraction π / (2 √3)), at most the whole bed. Two such layers hold 2351 balls of 2 mm in
+    the paper's Φ72 mm cup: every ball of the 2000-ball calibration beds."""
+    per_layer = floor_area / (2.0 * math.sqrt(3.0) * radius ** 2)
+    return int(min(count, max(1, round(layers * per_layer))))
+
+
+def top_coordination(x, radius, top: int, tolerance: float = GAP_TOLERANCE) -> float:
+    """Lasting pairs per particle of the ``top`` highest particles of frames x (frame,
+    particle, 3), m: for each of them, its partners (anywhere in the bed) within ``tolerance`` of
+    touching in two consecutive frames, the top ranked by height in the earlier frame; averaged
+    over the frame pairs. From one frame (a bed at rest: every frame the same), its pairs in it."""
+    x = np.asarray(x, float)
+    r = np.broadcast_to(np.asarray(radius, float), x.shape[1:2])
+    n = r.size
+    if x.shape[0] < 1 or n < 2 or top < 1:
+        return float("nan")
+    sets = [_touching(xk, r, tolerance) for xk in x]
+    pairs = [(a, a) for a in sets] if len(sets) == 1 else list(zip(sets[:-1], sets[1:]))
+    out = []
+    for k, (a, b) in enumerate(pairs):
+        both = np.array(sorted(a & b), dtype=np.int64).reshape(-1, 2)
+        partners = np.bincount(both.ravel(), minlength=n)
+        highest = np.argsort(x[k, :, 2], kind="stable")[::-1][:top]
+        out.append(partners[highest].mean())
+    return float(np.mean(out))
+
+
+def rest_coordination(positions, radius, floor_area: float) -> float:
+    """:func:`top_coordination` of the top TOP_LAYERS layers of a bed at rest (``positions``:
+    (particle, 3), m): the reference the lasting contacts of the driven bed are taken over."""
+    x = np.asarray(positions, float)
+    r = np.broadcast_to(np.asarray(radius, float), x.shape[:1])
+    return top_coordination(x[None], r, top_count(r.size, floor_area, float(r.mean())))
 
 
 def half_period_profile(count, ke, *, diameter: float, floor_area: float, top_share: float = TOP_SHARE):
@@ -166,9 +210,11 @@ def period_excursion(z, t, frequency: float) -> float:
     return float(np.median(p2p)) if p2p else float(np.ptp(z))
 
 
-def state_metrics(dem, energy, case, frames=None) -> dict:
+def state_metrics(dem, energy, case, frames=None, rest_coordination: float | None = None) -> dict:
     """The measures of one run from dem.nc, energy.nc and (for the coordination of lasting
-    contacts) frames.nc; without frames those two are NaN."""
+    contacts) frames.nc; without frames those are NaN. ``rest_coordination``: the top layers'
+    pairs per particle in the bed the run started from (:func:`rest_coordination`; None or NaN
+    where it is not known: then ``enduring_ratio`` is NaN)."""
     d = case.drive
     n = case.particles.count
     bed_mass = case.particles.total_mass
@@ -185,8 +231,12 @@ def state_metrics(dem, energy, case, frames=None) -> dict:
     if frames is not None and frames.sizes.get("frame", 0) >= 2:
         radius = frames.radius.values if "radius" in frames else diameter / 2
         z_e, z_g = enduring_coordination(frames.position.values, radius)
+        top = top_count(n, math.pi * case.container.inner_radius ** 2, float(np.mean(radius)))
+        z_top = top_coordination(frames.position.values, radius, top)
     else:
-        z_e = z_g = float("nan")
+        z_e = z_g = z_top = float("nan")
+    rest = float("nan") if rest_coordination is None else float(rest_coordination)
+    ratio = z_top / rest if rest > 0 else float("nan")
     packing = ke_top = float("nan")
     if "particles_per_bin" in dem and dem.sizes.get("phase", 0):
         ph = int(np.argmin(np.abs(dem.phase.values - 0.5)))
@@ -198,7 +248,8 @@ def state_metrics(dem, energy, case, frames=None) -> dict:
             "shaking_strength": shaking_strength(d.amplitude, d.omega, g, diameter),
             "flight_fraction": flight, "lift": lift,
             "lift_over_amplitude": lift * diameter / d.amplitude if d.amplitude > 0 else float("nan"),
-            "enduring_coordination": z_e,
+            "enduring_coordination": z_e, "top_enduring_coordination": z_top,
+            "rest_coordination": rest, "enduring_ratio": ratio,
             "geometric_coordination": z_g, "packing_half_period": packing, "ke_top_ratio": ke_top,
             "period_multiple": multiple,
             "temperature_ratio": tg / aw**2 if aw > 0 else float("nan"), "granular_temperature": tg,
@@ -222,10 +273,15 @@ SOLID_LIFT = 0.2  # the bed's excursion in the cup under 0.2 A: it rides with th
 # resonance f_bed ≥ 5.86 f (coupling.case.auto_fidelity.RATIO)
 STRONG_LIFT = 0.5  # the centre of mass rises half a diameter in the cup each period: the bed
 # bounces as a whole (0.24 at most below, 0.60 at least above)
-MICRO_COORDINATION = 1.7  # ≥ 1.7 lasting contacts per particle: the particles vibrate in place
-# (2.07 at least where the paper says micro-vibration, 1.43 at most where it says intermediate)
-GAS_COORDINATION = 0.85  # under ~one lasting contact per particle: most fly free between
-# collisions (0.67 at most where gas-like, 1.09 at least where intermediate)
+# Round 4 (on the same 29 runs as round 3) moved that last split from Z_e to Z_e over the bed's
+# own count at rest, in its top two layers (``enduring_ratio``): a deep bed's bulk keeps its
+# contacts whatever its top does (the paper's 17-layer bed had Z_e 7.8-7.9 in states c and e,
+# a two-layer bed 0.65-1.17), and the top two layers are the whole of a calibration bed.
+MICRO_RATIO = 0.62  # the top layers keep at least 0.62 of their contacts at rest: the particles
+# vibrate in place (0.652 at least where the paper says micro-vibration, 0.582 at most where it
+# says intermediate, v_300_2.5's 0.735 apart: docs/vibration_states.md)
+GAS_RATIO = 0.27  # under about a quarter of them: most fly free between collisions (0.212 at most
+# where gas-like, 0.333 at least where intermediate)
 
 
 STATES = ("solid-like", "micro-vibration", "strong", "gas-like", "intermediate")  # what classify returns
@@ -235,17 +291,18 @@ def classify(m: dict) -> str:
     """Label a run from ``state_metrics``: solid-like, micro-vibration, strong, gas-like or intermediate.
 
     In order: a bed that moves in the cup by less than SOLID_LIFT of the cup's amplitude and
-    never leaves its floor (flight fraction under SOLID_FLIGHT) is solid-like; one whose centre of mass rises STRONG_LIFT diameters in the cup each period is
-    strong; otherwise by its lasting contacts per particle: at least MICRO_COORDINATION
-    micro-vibration, under GAS_COORDINATION gas-like, between them intermediate. Without
-    frames (enduring_coordination NaN) that last split reads intermediate."""
+    never leaves its floor (flight fraction under SOLID_FLIGHT) is solid-like; one whose centre
+    of mass rises STRONG_LIFT diameters in the cup each period is strong; otherwise by the
+    lasting contacts of its top layers over those at rest (``enduring_ratio``): at least
+    MICRO_RATIO micro-vibration, under GAS_RATIO gas-like, between them intermediate. Without
+    frames or the bed at rest (enduring_ratio NaN) that last split reads intermediate."""
     if not m["lift_over_amplitude"] >= SOLID_LIFT and not m["flight_fraction"] >= SOLID_FLIGHT:
         return "solid-like"
     if m["lift"] >= STRONG_LIFT:
         return "strong"
-    z_e = m.get("enduring_coordination", float("nan"))
-    if z_e >= MICRO_COORDINATION:
+    ratio = m.get("enduring_ratio", float("nan"))
+    if ratio >= MICRO_RATIO:
         return "micro-vibration"
-    if z_e < GAS_COORDINATION:
+    if ratio < GAS_RATIO:
         return "gas-like"
     return "intermediate"

@@ -113,6 +113,15 @@ ENERGY = {
     "state_shaking_strength": Number("1", "shaking strength S = (A omega)^2 / (g d)"),
     "state_enduring_coordination": Number("1", "particle pairs per particle within 2 % of a diameter of touching "
                                                "in two consecutive frames (vibration-state measure)"),
+    "state_top_enduring_coordination": Number("1", "particle pairs per particle of the top two layers within 2 % "
+                                                   "of a diameter of touching in two consecutive frames "
+                                                   "(vibration-state reference)"),
+    "state_rest_coordination": Number("1", "particle pairs per particle of the top two layers within 2 % of a "
+                                           "diameter of touching in the bed at rest the run started from "
+                                           "(vibration-state reference)"),
+    "state_enduring_ratio": Number("1", "state_top_enduring_coordination over state_rest_coordination: the share "
+                                        "of its contacts at rest the top of the bed keeps (vibration-state "
+                                        "measure)"),
     "state_geometric_coordination": Number("1", "particle pairs per particle within 2 % of a diameter of "
                                                 "touching, one frame (vibration-state reference)"),
     "state_packing_half_period": Number("1", "particle-weighted mean packing fraction of the height bins at "

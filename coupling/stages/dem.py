@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import logging
+import math
 import os
 from pathlib import Path
 import time as _time
@@ -31,6 +32,7 @@ from dem.packing import Compaction, read_packing, settled_bed
 from thermal.network import effusivity, effusivity_share
 
 from coupling import interrupt
+from coupling.analysis.states import rest_coordination
 from coupling.analysis.steady import SteadyMonitor, Verdict, verdict
 from coupling.case import run_time_step
 
@@ -151,6 +153,11 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
         sim = Simulation(model, saved["sim"]["arrays"]["x"])
         sim.restore(saved["sim"])
         times, settle_report, recorders = saved["times"], saved["settle"], saved["recorders"]
+        if "rest_coordination" not in settle_report:  # a checkpoint written before the measure
+            cached = settle_report.get("cached")
+            rest = np.load(cached)["positions"] if cached and Path(cached).exists() else None
+            settle_report = {**settle_report, "rest_coordination": float("nan") if rest is None else
+                             rest_coordination(rest, model.radius, math.pi * model.container.inner_radius ** 2)}
         phase, done = saved["phase"], saved["done"]
         on_forces = saved["on_forces"] if saved["on_forces"] is not None else on_forces
     else:
@@ -163,6 +170,9 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
                 progress=None if progress is None else (lambda ph, t, r: progress("settle", ph, t, r)))
         else:
             settle_report = {"packing": str(case.particles.packing)}
+        # the top layers' contacts at rest: the reference of the vibration state's enduring_ratio
+        settle_report = {**settle_report, "rest_coordination": rest_coordination(
+            positions, model.radius, math.pi * model.container.inner_radius ** 2)}
         times["settle"] = _time.perf_counter() - t0
         t0 = _time.perf_counter()
         sim = Simulation(model, positions)

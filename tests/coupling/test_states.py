@@ -74,6 +74,44 @@ def test_enduring_coordination_counts_only_contacts_that_last():
         assert (z_e == pytest.approx(6 * (n - 1) / n)) is touching and (z_e == 0.0) is not touching
 
 
+def _square_bed(m, layers, d):
+    """A simple-square stack of m × m columns and ``layers`` layers, touching, on the floor z = 0,
+    with the floor area that top_count reads as m² balls a layer."""
+    x = np.stack(np.meshgrid(np.arange(m), np.arange(m), np.arange(layers), indexing="ij"), -1).reshape(-1, 3) * d
+    x[:, 2] += d / 2
+    return x.astype(float), m * m * 2 * math.sqrt(3) * (d / 2) ** 2
+
+
+@pytest.mark.parametrize("layers", [2, 6])
+def test_enduring_ratio_is_depth_free_where_z_e_is_not(layers):
+    m, d = 6, 2e-3
+    x, area = _square_bed(m, layers, d)
+    top = S.top_count(len(x), area, d / 2)
+    assert top == 2 * m * m  # the top two layers
+    h = 4 * (m - 1) / m  # in-layer partners per particle of an m × m square layer
+    # at rest: Z_e grows with depth (in-layer pairs, plus 2 (L - 1) / L vertical), the ratio is 1
+    z_e, _ = S.enduring_coordination(np.stack([x, x]), d / 2)
+    assert z_e == pytest.approx(h + 2 * (layers - 1) / layers)
+    rest = S.rest_coordination(x, d / 2, area)
+    below = 1.0 if layers > 2 else 0.0  # a neighbour under the second layer, or the floor (not counted)
+    assert rest == pytest.approx(h + 1 + below / 2)
+    assert S.top_coordination(np.stack([x, x]), d / 2, top) / rest == pytest.approx(1.0)
+    # the top layer flies off (its balls 3 d apart, 10 d up): its pairs all break in the next frame
+    y = x.copy()
+    up = np.round(x[:, 2] / d - 0.5) == layers - 1
+    y[up] = y[up] * np.array([3.0, 3.0, 0.0]) + np.array([0.0, 0.0, (layers + 10) * d])
+    ratio = S.top_coordination(np.stack([x, y]), d / 2, top) / rest
+    assert ratio == pytest.approx((h + below) / (2 * (h + 1 + below / 2)))
+    # 0.385 at 2 layers, 0.448 at 6: within 0.07 of each other, a fifth of the width of the
+    # classifier's intermediate band (GAS_RATIO 0.27 to MICRO_RATIO 0.62), the difference being
+    # the floor, whose contacts are not counted; the whole bed's Z_e over its count at rest
+    # would read 0.385 and 0.822
+    assert abs(ratio - (h / (2 * (h + 1)))) <= 0.07
+    z_e_flown, _ = S.enduring_coordination(np.stack([x, y]), d / 2)
+    whole = z_e_flown / (h + 2 * (layers - 1) / layers)
+    assert whole == pytest.approx(0.385 if layers == 2 else 0.822, abs=1e-3)
+
+
 def test_half_period_profile_packing_and_top_energy():
     d, area = 2e-3, 1e-3
     count = np.array([100.0, 100.0, 50.0, 0.0])
@@ -101,7 +139,9 @@ def _small_bed(gamma, scale, frequency=100.0):
             "dem": {"settle_time": 0.05, "time_step_fraction": 0.5, "stiffness_scale": scale}}
 
 
-@pytest.mark.parametrize("gamma, label", [(0.8, "solid-like"), (3.0, "micro-vibration")])
+# Γ 3 read micro-vibration by Z_e (3.1-3.3 lasting pairs per particle: over round 3's 1.7) and
+# reads intermediate by the ratio of round 4 (0.55-0.59 of the count at rest, under MICRO_RATIO)
+@pytest.mark.parametrize("gamma, label", [(0.8, "solid-like"), (3.0, "intermediate")])
 def test_label_unchanged_when_contacts_are_softened_to_the_auto_choice(tmp_path, gamma, label):
     from coupling.case import resolve_case
     from coupling.pipeline import run_case
@@ -132,13 +172,14 @@ def test_period_excursion_ignores_drift():
 
 
 def test_classify_reads_its_measures_in_the_stated_order():
-    base = {"lift_over_amplitude": 2.0, "flight_fraction": 0.3, "lift": 0.1, "enduring_coordination": 1.2}
+    base = {"lift_over_amplitude": 2.0, "flight_fraction": 0.3, "lift": 0.1, "enduring_ratio": 0.4,
+            "enduring_coordination": 7.8}  # a deep bed's Z_e: not read
     label = lambda **kw: S.classify({**base, **kw})
     assert label(lift_over_amplitude=0.1, flight_fraction=0.0) == "solid-like"
     # rides with the cup but leaves its floor (a bouncing bed near Γ = 1): not solid-like
-    assert label(lift_over_amplitude=0.1, enduring_coordination=4.0) == "micro-vibration"
-    assert label(lift=0.6, enduring_coordination=4.0) == "strong"  # lift decides before contacts
-    assert label(enduring_coordination=S.MICRO_COORDINATION) == "micro-vibration"
+    assert label(lift_over_amplitude=0.1, enduring_ratio=1.2) == "micro-vibration"
+    assert label(lift=0.6, enduring_ratio=1.2) == "strong"  # lift decides before contacts
+    assert label(enduring_ratio=S.MICRO_RATIO) == "micro-vibration"
     assert label() == "intermediate"
-    assert label(enduring_coordination=0.5) == "gas-like"
-    assert label(enduring_coordination=float("nan")) == "intermediate"  # no frames
+    assert label(enduring_ratio=0.2) == "gas-like"
+    assert label(enduring_ratio=float("nan")) == "intermediate"  # no frames, or no bed at rest

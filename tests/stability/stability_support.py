@@ -107,6 +107,9 @@ UNDEFINED = {
     "energy.nc:state_flight_fraction": "a fraction of the bed's weight without gravity",
     "energy.nc:state_enduring_coordination": "pairs per particle with fewer than two particles",
     "energy.nc:state_geometric_coordination": "as state_enduring_coordination",
+    "energy.nc:state_top_enduring_coordination": "as state_enduring_coordination",
+    "energy.nc:state_rest_coordination": "as state_enduring_coordination",
+    "energy.nc:state_enduring_ratio": "as state_enduring_coordination, or over a bed at rest without contacts",
     "energy.nc:state_ke_top_ratio": "the top layer's share of a kinetic energy of zero",
     "acoustic.nc:wall_force_level": "the narrow-band level of a wall no ball touched (its rms force is 0): "
                                     "NaN, as the variable's comment says",
@@ -115,7 +118,8 @@ _SHARES = ("share", "share_half_width", "collision_share", "collision_share_half
 _ALWAYS = ("bed_force_mean", "ir_bed_top", "input_power_half_width", "dissipation_power_half_width",
            "paper_acoustic_ratio", "paper_thermal_ratio", "third_octave_power", "third_octave_level",
            "third_octave_level_a", "state_shaking_strength", "state_flight_fraction",
-           "state_enduring_coordination", "state_geometric_coordination", "wall_force_level") + _SHARES
+           "state_enduring_coordination", "state_geometric_coordination", "state_top_enduring_coordination",
+           "state_rest_coordination", "state_enduring_ratio", "wall_force_level") + _SHARES
 _NO_WORK_ONLY = {k for k in UNDEFINED if k.split(":")[1] not in _ALWAYS}
 
 
