@@ -354,35 +354,46 @@ def claim_heat_time(runs):
 
 def claim_states(runs):
     """The classifier (coupling/analysis/states.py) on the runs of bench/vibration_states_study.py:
-    each round's check runs were made after its thresholds were fixed."""
+    each round's check runs were made or measured after its thresholds were fixed; round 4's are
+    round 3's check runs and the 17,048-ball runs ("validation 3", "validation 4")."""
+    import math
+
     from coupling.analysis.states import classify
 
     study = []
     for p in sorted((RESULTS / "vibration_states").glob("*.json")):
         r = json.loads(p.read_text())
         if "tag" in r and r.get("metrics"):
-            study.append(dict(r, label=classify(r["metrics"])))
+            label = classify(r["metrics"])
+            # a deep bed whose frames are gone: its top layers were never counted, so no label
+            if label == "intermediate" and not math.isfinite(r["metrics"].get("enduring_ratio", math.nan)):
+                continue
+            study.append(dict(r, label=label))
     if not study:
         return "not measured", "no classifier study", "—"
     ok = lambda r: r["label"] in r["paper"].split(" or ")
-    last = max((r["role"] for r in study if r["role"].startswith("validation")), default=None)
-    check = [r for r in study if r["role"] == last]
-    deep = [r for r in study if r["role"] == "depth check"]
-    text = (f"on 2000-ball beds, the last round's check runs (made after its thresholds were fixed): "
-            f"{sum(map(ok, check))} of {len(check)} agree with the paper's text")
+    check = [r for r in study if r["role"] in ("validation 3", "validation 4") and r["particles"] == 2000]
+    deep = [r for r in study if r["particles"] > 2000]
+    grid = [r for r in study if r["particles"] == 2000]
+    text = (f"on 2000-ball beds of the Fig. 6 grid, {sum(map(ok, grid))} of {len(grid)} agree with the paper's "
+            f"text, {sum(map(ok, check))} of {len(check)} of the check runs (made after the thresholds were fixed)")
     if deep:
         text += "; on the paper's 17,048-ball bed: " + ", ".join(
-            f"{r['frequency']:g} Hz Γ {r['gamma']:g}: {r['label']} (paper {r['paper']})" for r in deep)
+            f"{r['frequency']:g} Hz Γ {r['gamma']:g} ({r['fidelity']}): {r['label']} (paper {r['paper']})" for r in deep)
     misses = [r for r in deep if not ok(r)]
     if not misses:
         return text, "agrees", "on runs the thresholds were not placed on (docs/vibration_states.md)"
     return (text, "disagrees on the paper's bed, explained in part",
-            "the classifier was calibrated and checked on two-layer beds; on the 17-layer bed the state "
-            "c and e beds fly as a dense block about half the period (lift about 2 A) and keep their "
-            "lasting contacts, which its coordination threshold reads as micro-vibration. At the paper's "
-            "shaking strengths (S = 0.003–1.24) the published (Γ, S) diagrams put such beds in the "
-            "bouncing-bed regime, so the paper's own labels there are doubtful (docs/vibration_states.md). "
-            "The Fig. 6 map (docs/fig6.md) predates this classifier")
+            "the thresholds were placed on two-layer beds, on a depth-free measure (the top two layers' "
+            "lasting contacts over their count at rest); on the 17-layer bed state e's top layers keep "
+            + ", ".join(f"{r['metrics']['enduring_ratio']:.2f}" for r in misses if r["paper"] == "gas-like")
+            + " of their contacts at rest (the two-layer bed at that drive: "
+            + ", ".join(f"{r['metrics']['enduring_ratio']:.2f}" for r in grid
+                        if any(r["frequency"] == m["frequency"] and r["gamma"] == m["gamma"] for m in misses))
+            + ") and the bed flies as "
+            "a dense, period-doubled block. At the paper's shaking strengths (S = 0.003–1.24) the published "
+            "(Γ, S) diagrams put such beds in the bouncing-bed regime, so the paper's own labels there are "
+            "doubtful (docs/vibration_states.md). The Fig. 6 map (docs/fig6.md) predates this classifier")
 
 
 CLAIMS = [

@@ -80,7 +80,8 @@ class DemRun:
     on_forces: object         # the force callback (e.g. a SoundRecorder), as restored from a checkpoint
     times: dict               # wall time per stage (s), and "cpu": process time per stage (s)
     plan: StepPlan
-    settle: dict              # the settle report (dem.packing.settled_bed), or the packing file read
+    settle: dict              # the settle report (dem.packing.settled_bed), or the packing file read;
+    # with rest_coordination, the top layers' contacts at rest (coupling.analysis.states)
     resumed: bool             # whether the run continued from a checkpoint
     steadiness: Verdict       # coupling.analysis.steady: steady, converged, reason, periods used
 
