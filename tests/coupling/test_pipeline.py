@@ -162,5 +162,9 @@ def test_run_from_an_imported_packing(tmp_path):
     c["particles"]["packing"] = str(csv)
     r = run_case(resolve_case(c, tmp_path), tmp_path, progress=False)
     assert r.manifest["dem"]["particles"] == 40
-    assert r.manifest["settle"] == {"packing": str(csv)}
+    assert r.manifest["settle"]["packing"] == str(csv)
+    # its pairs within 2 % of touching at rest, per particle (two layers of the 14 mm cup hold 89
+    # balls: the count is the whole bed's), counted here by brute force
+    gap = np.linalg.norm(pts[:, None] - pts[None], axis=-1)[np.triu_indices(len(pts), 1)]
+    assert r.manifest["settle"]["rest_coordination"] == pytest.approx(2 * np.sum(gap < 2.04e-3) / len(pts))
     assert float(r.energy.input_work) > 0
