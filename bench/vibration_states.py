@@ -224,7 +224,9 @@ def main():
           "computed from its case's cached settled bed, none settled anew), in the gaps between the "
           "paper's texts: micro-vibration from "
           f"{S.MICRO_RATIO:g} and gas-like under {S.GAS_RATIO:g} (see `states.py`). It is checked on "
-          f"round 3's {len(val3)} check runs (measured before round 4; not used to place it) and on "
+          f"round 3's {len(val3)} check runs (measured before round 4, and their ratios were in view when its "
+          "thresholds were placed, but not used to place them: each threshold sits midway in a gap of the "
+          f"{len(cal3)}) and on "
           f"{len(val4)} runs at the paper's depth that no threshold was placed on: "
           + ", ".join(f"{r['tag']} ({r['fidelity']} fidelity, {r['transient_periods']} + "
                       f"{r['analysis_periods']} periods{', steady' if r.get('steady') else ''})" for r in val4)
