@@ -38,7 +38,7 @@ import xarray as xr  # noqa: E402
 
 from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
-from coupling.analysis.states import rest_coordination, state_metrics, top_count  # noqa: E402
+from coupling.analysis.states import enduring_coordination, rest_coordination, state_metrics, top_count  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results" / "vibration_states"
 OUT = ROOT / "out" / "vibration_states_study"
@@ -119,8 +119,10 @@ def measure(tag, case, folder):
     dem = xr.open_dataset(folder / "dem.nc")
     energy = xr.open_dataset(folder / "energy.nc")
     frames = xr.open_dataset(folder / "frames.nc")
-    m = state_metrics(dem, energy, case, frames=frames)
     man = json.loads((folder / "manifest.json").read_text())
+    # the count at rest: in the manifest of a run made since it was recorded, else from the bed cache
+    rest = man.get("settle", {}).get("rest_coordination", rest_of(case).get("top"))
+    m = state_metrics(dem, energy, case, frames=frames, rest_coordination=rest)
     return m, man
 
 
@@ -137,7 +139,6 @@ def rest_of(case) -> dict:
         return {"bed": key, "cached": False}
     x = np.load(path)["positions"]
     area = math.pi * case.container.inner_radius ** 2
-    from coupling.analysis.states import enduring_coordination
     return {"bed": key, "cached": True, "whole": enduring_coordination(x[None], model.radius)[1],
             "top": rest_coordination(x, model.radius, area),
             "top_particles": top_count(model.count, area, float(model.radius.mean()))}
@@ -179,7 +180,6 @@ def ingest(tag: str, folder: Path) -> None:
         c0 = time.process_time()
         m = state_metrics(dem, energy, case, frames=frames, rest_coordination=rest)
         measure_s = time.process_time() - c0
-    from coupling.analysis.states import enduring_coordination
     row = {"tag": tag, "role": role, "frequency": case.drive.frequency, "gamma": case.drive.gamma,
            "fidelity": fidelity, "paper": paper, "stiffness_scale": man["fidelity_knobs"]["stiffness_scale"],
            "time_step": man["fidelity_knobs"].get("time_step"), "particles": case.particles.count,
@@ -241,7 +241,7 @@ def main():
                "stiffness_scale": man["fidelity_knobs"]["stiffness_scale"],
                "time_step": man["fidelity_knobs"].get("time_step"),
                "particles": case.particles.count, "transient_periods": TRANSIENT, "analysis_periods": ANALYSIS,
-               "wall_s": wall, "cpu_s": cpu, "metrics": m, "date": time.strftime("%Y-%m-%d")}
+               "wall_s": wall, "cpu_s": cpu, "metrics": m, "rest": rest_of(case), "date": time.strftime("%Y-%m-%d")}
         path.write_text(json.dumps(row, indent=1, default=float) + "\n")
         print(f"{tag}: cpu {cpu:.0f} s " + " ".join(f"{k}={v:.4g}" for k, v in m.items()
                                                      if isinstance(v, (int, float))) if m else "", flush=True)
