@@ -273,7 +273,14 @@ def main():
               "removes the bulk's contacts from the count, and the deep bed still reads denser at "
               "its top than any two-layer bed the paper's text calls intermediate or gas-like; the "
               "disagreement is in the physics of a 17-layer bed at S < 1 (a bouncing bed, below), "
-              "not in the bed's depth alone.", ""]
+              "not in the bed's depth alone."
+              + (" Counted over fewer or more top layers, state e's ratio reads "
+                 + ", ".join(f"{v['ratio']:.2f} over {k} ({v['top_particles']} balls)"
+                             for k, v in e_std["ratio_by_top_layers"].items())
+                 + f": never under the gas-like threshold {S.GAS_RATIO:g}, and at one layer just under the "
+                   f"micro-vibration one ({S.MICRO_RATIO:g}); the thresholds hold for two layers, the depth "
+                   "of the beds they were placed on, whose frames are gone, so they cannot be recounted "
+                   "over one." if "ratio_by_top_layers" in e_std else ""), ""]
     d17 = next((r for r in val4 if r["tag"].startswith("d17k")), None)
     if d17 is not None:
         L += [f"At state d's drive the 17-layer bed rises {d17['metrics']['lift']:.2f} d in the cup each "

@@ -38,7 +38,8 @@ import xarray as xr  # noqa: E402
 
 from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import recorded_case_matches, run_case  # noqa: E402
-from coupling.analysis.states import enduring_coordination, rest_coordination, state_metrics, top_count  # noqa: E402
+from coupling.analysis.states import (enduring_coordination, rest_coordination, state_metrics,  # noqa: E402
+                                     top_coordination, top_count)
 
 RESULTS = ROOT / "bench" / "results" / "vibration_states"
 OUT = ROOT / "out" / "vibration_states_study"
@@ -180,6 +181,14 @@ def ingest(tag: str, folder: Path) -> None:
         c0 = time.process_time()
         m = state_metrics(dem, energy, case, frames=frames, rest_coordination=rest)
         measure_s = time.process_time() - c0
+        # how the ratio reads with fewer or more top layers counted (the calibration beds, two
+        # layers deep, cannot be recounted so: their frames are gone)
+        x, r = frames.position.values, case.particles.radius
+        by_layers = {}
+        for layers in (1, 2, 3):
+            top = top_count(case.particles.count, area, r, layers)
+            by_layers[str(layers)] = {"top_particles": top, "ratio": top_coordination(x, r, top) /
+                                      top_coordination(x0[None], r, top)}
     row = {"tag": tag, "role": role, "frequency": case.drive.frequency, "gamma": case.drive.gamma,
            "fidelity": fidelity, "paper": paper, "stiffness_scale": man["fidelity_knobs"]["stiffness_scale"],
            "time_step": man["fidelity_knobs"].get("time_step"), "particles": case.particles.count,
@@ -189,7 +198,7 @@ def ingest(tag: str, folder: Path) -> None:
            "rest": {"bed": Path(cached).stem, "cached": True,
                     "whole": enduring_coordination(x0[None], case.particles.radius)[1], "top": rest,
                     "top_particles": top_count(case.particles.count, area, case.particles.radius)},
-           "run_folder": str(folder), "date": time.strftime("%Y-%m-%d")}
+           "ratio_by_top_layers": by_layers, "run_folder": str(folder), "date": time.strftime("%Y-%m-%d")}
     (RESULTS / f"{tag}.json").write_text(json.dumps(row, indent=1, default=float) + "\n")
     print(f"{tag}: " + " ".join(f"{k}={v:.4g}" for k, v in m.items() if isinstance(v, (int, float))), flush=True)
 
