@@ -275,7 +275,7 @@ def main():
               "disagreement is in the physics of a 17-layer bed at S < 1 (a bouncing bed, below), "
               "not in the bed's depth alone."
               + (" Counted over fewer or more top layers, state e's ratio reads "
-                 + ", ".join(f"{v['ratio']:.2f} over {k} ({v['top_particles']} balls)"
+                 + ", ".join(f"{v['ratio']:.2f} over the top {k} layer{'s' if k != '1' else ''} ({v['top_particles']} balls)"
                              for k, v in e_std["ratio_by_top_layers"].items())
                  + f": never under the gas-like threshold {S.GAS_RATIO:g}, and at one layer just under the "
                    f"micro-vibration one ({S.MICRO_RATIO:g}); the thresholds hold for two layers, the depth "
