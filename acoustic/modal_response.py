@@ -191,11 +191,15 @@ class ModalWallResponse:
     also accumulates its baffled Rayleigh radiation, ``rayleigh_energy`` (faces × bins, J/Hz; zero
     for the others): Σ_jk Q_j Q̄_k K_jk R_jk(f_b) with the radiation matrices of
     :mod:`acoustic.rayleigh` up to :data:`RAYLEIGH_TOP` × the highest mode, and above it
-    R_jk = ρc S C_jk (radiation efficiency 1), where only the modes' far tails remain."""
+    R_jk = ρc S C_jk (radiation efficiency 1), where only the modes' far tails remain. With a
+    ``rayleigh_step`` (Hz) the matrices are computed that far apart and interpolated to the bins
+    by a cubic spline (a long record's many bins; coupling.stages.sound_narrowband_power)."""
 
     def __init__(self, modes: CupModes, points: ContactPoints | None, n_samples: int, dt: float,
-                 eta: float, kernel: str = "bin", medium: Air | None = None, coupling=None):
+                 eta: float, kernel: str = "bin", medium: Air | None = None, coupling=None,
+                 rayleigh_step: float | None = None):
         self.n_samples, self.dt, self.eta, self.kernel = n_samples, dt, eta, kernel
+        self.rayleigh_step = rayleigh_step
         self.mode_frequency, self.mode_harmonic = modes.frequency.copy(), modes.harmonic.copy()
         self.freq = np.fft.rfftfreq(n_samples, dt)
         # (modes, P): each record column's generalized force per unit entry
@@ -234,7 +238,16 @@ class ModalWallResponse:
         low = self.freq <= RAYLEIGH_TOP * modes.frequency.max()
         if np.abs(psi).max() == 0.0:
             return np.zeros_like(out)
-        R = disc_radiation_matrices(r, w, psi, modes.harmonic, self.freq[low], medium)
+        fl = self.freq[low]
+        step = self.rayleigh_step
+        if step is not None and fl.size > 4 and (fl[-1] - fl[0]) / step < fl.size - 1:
+            # R varies with f on the scale c/(2π × the face's size): a cubic spline through a coarser
+            # grid stands in for a Rayleigh integral at every bin of a long record
+            from scipy.interpolate import CubicSpline
+            coarse = np.linspace(fl[0], fl[-1], max(4, int(np.ceil((fl[-1] - fl[0]) / step)) + 1))
+            R = CubicSpline(coarse, disc_radiation_matrices(r, w, psi, modes.harmonic, coarse, medium), axis=0)(fl)
+        else:
+            R = disc_radiation_matrices(r, w, psi, modes.harmonic, fl, medium)
         same = modes.orientation[self._j] == modes.orientation[self._k]
         out[low] = R[:, self._j, self._k] * same[None, :]
         return out

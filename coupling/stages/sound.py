@@ -293,6 +293,9 @@ class SoundRecorder:
         self._load = np.zeros((1024, len(WALLS)))
         self._load_n = 0
         self.load_dt = self.plan.every * dem_time_step
+        # the window's sum of every record column, on the DEM clock: where on each wall its total
+        # force acts on average (the narrow-band modal route, coupling.stages.sound_narrowband_power)
+        self._column_sum = np.zeros(self.patches.columns)
         # softened contacts: wall impacts compressed, held contacts on the real clock
         # (coupling.stages.wall_events); the k-Wave windows pass False, as their sources are the
         # compressed rows this recorder returns
@@ -322,6 +325,7 @@ class SoundRecorder:
             self._keep_load(self._wall_loads(keys, fn))
             self.patch_force[self.k] = np.bincount(patch, weights=fn / c, minlength=self.patches.columns)
             row = self.patch_force[self.k, :self.patches.count].copy()
+            self._column_sum += self.patch_force[self.k] * c
             if self.separator is not None:
                 self.separator.push(keys, patch, fn)
                 self._wall_segments()
@@ -367,6 +371,7 @@ class SoundRecorder:
         # bincount adds in input order: each patch's sum is the one-sample-at-a-time sum
         rows = np.bincount(sample * n + patch, weights=fn / c, minlength=nb * n).reshape(nb, n)
         self.patch_force[self.k - nb:self.k] = rows
+        self._column_sum += rows.sum(axis=0) * c
         self._keep_load(self._wall_loads(keys, fn, sample, nb))
         if self.separator is not None:
             self.separator.push_block(sample, keys, patch, fn, nb)
@@ -631,6 +636,8 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
     from coupling.stages.sound_narrowband import narrowband_variables
     variables, coords = narrowband_variables(rec.wall_load, rec.load_dt, case.drive.frequency)
     ds = ds.assign_coords(coords).assign(variables)
+    from coupling.stages.sound_narrowband_power import narrowband_power_variables
+    ds = ds.assign(narrowband_power_variables(case, rec, None if field is None else field["ratio"]))
     ds = move_numbers(ds, scalars.ACOUSTIC)
     return ds.assign(acoustician_variables(spectrum / window, freq, edges,
                                            None if field is None else field["ratio"]))

@@ -94,16 +94,7 @@ def sound_ledger(case, rec, window: float, *, wall: Plate | None = None, lid: bo
         outer[0] = 0.0
     interior = np.stack([rec.particles * scale_p, per_wall.sum(axis=0)])
     direct = np.stack([np.zeros(n), outer.sum(axis=0)])
-    # the wall's mass law on the same 1 Hz floor the transmission has always had
-    tau = 10 ** (-mass_law_tl(np.maximum(freq, 1.0), plate, rec.medium) / 10)
-    R, H = c.inner_radius, c.inner_height
-    disc = math.pi * R**2
-    gas = case_air(case).thermal
-    ball_surface = float(np.sum(4 * math.pi * rec.radius**2)) if rec.radius is not None else 0.0
-    alpha_bed = boundary_layer_absorption(freq, rec.medium, viscosity=gas.viscosity, prandtl=gas.prandtl,
-                                          gamma=gas.gamma)
-    shares = interior_shares(tau, (disc, 2 * math.pi * R * H, disc if lid else 0.0), alpha_w,
-                             alpha_bed * ball_surface, opening_area=0.0 if lid else disc)
+    shares, ball_surface = interior_shares_at(case, rec, freq, plate, lid, alpha_w)
     through = shares["transmitted_side"] + shares["transmitted_lid"]
     table = np.zeros(n)
     if bottom == "blocked":
@@ -118,6 +109,23 @@ def sound_ledger(case, rec, window: float, *, wall: Plate | None = None, lid: bo
                    f"boundary-layer absorption of {ball_surface:.4g} m2 of ball surface; the walls radiate "
                    f"from both faces, the bottom's outer face {'into the shaker table' if bottom == 'blocked' else 'into the room'}")
     return SoundLedger(freq, interior, direct, fates, description)
+
+
+def interior_shares_at(case, rec, freq, plate: Plate, lid: bool, alpha_w: float):
+    """(acoustic.interior's shares of the interior sound at ``freq`` (Hz), the balls' surface in m²)
+    for the cup of ``case`` with wall ``plate`` and ``lid``, the balls of ``rec``."""
+    # the wall's mass law on the same 1 Hz floor the transmission has always had
+    tau = 10 ** (-mass_law_tl(np.maximum(freq, 1.0), plate, rec.medium) / 10)
+    c = case.container
+    R, H = c.inner_radius, c.inner_height
+    disc = math.pi * R**2
+    gas = case_air(case).thermal
+    ball_surface = float(np.sum(4 * math.pi * rec.radius**2)) if rec.radius is not None else 0.0
+    alpha_bed = boundary_layer_absorption(freq, rec.medium, viscosity=gas.viscosity, prandtl=gas.prandtl,
+                                          gamma=gas.gamma)
+    shares = interior_shares(tau, (disc, 2 * math.pi * R * H, disc if lid else 0.0), alpha_w,
+                             alpha_bed * ball_surface, opening_area=0.0 if lid else disc)
+    return shares, ball_surface
 
 
 def ledger_variables(ledger: SoundLedger, edges, window: float, ratio=None) -> tuple[dict, dict]:
