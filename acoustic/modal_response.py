@@ -111,13 +111,22 @@ def _moments(a, b, w0, w1):
 
 
 def velocity_kernel(n_samples: int, dt: float, mode_frequency, eta: float, j, k,
-                    kernel: str = "bin") -> np.ndarray:
-    """K_jk per bin of an N-sample segment (module doc) for mode pairs (j[i], k[i]): (bins, pairs)."""
+                    kernel: str = "bin", freq=None) -> np.ndarray:
+    """K_jk per bin of an N-sample segment (module doc) for mode pairs (j[i], k[i]): (bins, pairs).
+    ``freq``: with the point kernel, some of the segment's bins below its Nyquist bin (Hz) instead
+    of all of them."""
     if kernel not in KERNELS:
         raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
     wk2 = (2 * np.pi * np.asarray(mode_frequency, dtype=float)) ** 2
     j, k = np.asarray(j), np.asarray(k)
+    if freq is not None and kernel != "point":
+        raise ValueError("a subset of bins (freq) needs the point kernel")
     if kernel == "point":
+        if freq is not None:
+            freq = np.asarray(freq, dtype=float)
+            H = receptance(freq, mode_frequency, eta)
+            w2 = (2 * np.pi * freq) ** 2
+            return (np.where(freq == 0, 1.0, 2.0) * w2)[:, None] * H[:, j] * np.conj(H[:, k])
         freq = np.fft.rfftfreq(n_samples, dt)
         H = receptance(freq, mode_frequency, eta)
         weight = np.full(freq.size, 2.0)
@@ -192,16 +201,18 @@ class ModalWallResponse:
     for the others): Σ_jk Q_j Q̄_k K_jk R_jk(f_b) with the radiation matrices of
     :mod:`acoustic.rayleigh` up to :data:`RAYLEIGH_TOP` × the highest mode, and above it
     R_jk = ρc S C_jk (radiation efficiency 1), where only the modes' far tails remain. With a
-    ``rayleigh_step`` (Hz) the matrices are computed that far apart and interpolated to the bins
-    by a cubic spline (a long record's many bins; coupling.stages.sound_narrowband_power)."""
+    ``rayleigh_step`` (Hz) the matrices are computed that far apart and 4 to the octave and
+    interpolated to the bins by a cubic spline of R/f² (a long record's many bins; coupling.stages.sound_narrowband_power). With
+    ``freq`` (point kernel only) the response holds those of the segment's bins (below its
+    Nyquist bin), so that a long record can be taken a block of bins at a time."""
 
     def __init__(self, modes: CupModes, points: ContactPoints | None, n_samples: int, dt: float,
                  eta: float, kernel: str = "bin", medium: Air | None = None, coupling=None,
-                 rayleigh_step: float | None = None):
+                 rayleigh_step: float | None = None, freq=None):
         self.n_samples, self.dt, self.eta, self.kernel = n_samples, dt, eta, kernel
         self.rayleigh_step = rayleigh_step
         self.mode_frequency, self.mode_harmonic = modes.frequency.copy(), modes.harmonic.copy()
-        self.freq = np.fft.rfftfreq(n_samples, dt)
+        self.freq = np.fft.rfftfreq(n_samples, dt) if freq is None else np.asarray(freq, dtype=float)
         # (modes, P): each record column's generalized force per unit entry
         self.coupling = modal_coupling(modes, points) if coupling is None else np.asarray(coupling, dtype=float)
         faces = modes.cup.outer_faces()
@@ -215,7 +226,7 @@ class ModalWallResponse:
         self._j, self._k = j[keep], k[keep]
         twice = np.where(self._j == self._k, 1.0, 2.0)             # Σ_jk = Σ_j=k + 2 Re Σ_j<k
         self._face_weight = mean_gram[:, self._j, self._k] * twice[None, :]  # (faces, pairs)
-        self._kern = velocity_kernel(n_samples, dt, modes.frequency, eta, self._j, self._k, kernel)
+        self._kern = velocity_kernel(n_samples, dt, modes.frequency, eta, self._j, self._k, kernel, freq)
         self._diag = np.flatnonzero(self._j == self._k)              # pairs (k, k) in mode order
         self.velocity_energy = np.zeros((len(faces), self.freq.size))
         self.kinetic_energy = np.zeros((K, self.freq.size))
@@ -240,17 +251,26 @@ class ModalWallResponse:
             return np.zeros_like(out)
         fl = self.freq[low]
         step = self.rayleigh_step
-        if step is not None and fl.size > 4 and (fl[-1] - fl[0]) / step < fl.size - 1:
-            # R varies with f on the scale c/(2π × the face's size): a cubic spline through a coarser
-            # grid stands in for a Rayleigh integral at every bin of a long record
+        fp = fl[fl > 0]
+        coarse = None
+        if step is not None and fp.size > 8:
+            # R varies with f on the scale c/(2π × the face's size) and as a power of f towards 0 Hz
+            # (f² for a net volume velocity, f⁴ for a dipole): a cubic spline of R/f² through points
+            # ``step`` apart and 4 to the octave stands in for a Rayleigh integral at every bin
+            lin = np.linspace(fp[0], fp[-1], int(np.ceil((fp[-1] - fp[0]) / step)) + 1)
+            geo = np.geomspace(fp[0], fp[-1], int(np.ceil(4 * np.log2(fp[-1] / fp[0]))) + 1)
+            coarse = np.unique(np.concatenate([lin, geo]))
+        if coarse is not None and coarse.size < fp.size:
             from scipy.interpolate import CubicSpline
-            coarse = np.linspace(fl[0], fl[-1], max(4, int(np.ceil((fl[-1] - fl[0]) / step)) + 1))
-            R = CubicSpline(coarse, disc_radiation_matrices(r, w, psi, modes.harmonic, coarse, medium), axis=0)(fl)
+            Rc = disc_radiation_matrices(r, w, psi, modes.harmonic, coarse, medium)[:, self._j, self._k]
+            R = np.zeros((fl.size, self._j.size))
+            R[fl > 0] = CubicSpline(coarse, Rc / coarse[:, None] ** 2, axis=0)(fp) * fp[:, None] ** 2
         else:
-            R = disc_radiation_matrices(r, w, psi, modes.harmonic, fl, medium)
+            R = disc_radiation_matrices(r, w, psi, modes.harmonic, fl, medium)[:, self._j, self._k]
         same = modes.orientation[self._j] == modes.orientation[self._k]
-        out[low] = R[:, self._j, self._k] * same[None, :]
+        out[low] = R * same[None, :]
         return out
+
     def generalized_forces(self, spectra) -> np.ndarray:
         """Q_k(ω) (N s per √kg): (bins, modes) from point force spectra (bins, P)."""
         return np.asarray(spectra) @ self.coupling.T

@@ -236,7 +236,8 @@ def _path_axes(ax, xlabel: str, ylabel: str, title: str):
 
 def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
     """Sound power level per one-third-octave band by path (dB re 1 pW, with L_WA), band energies,
-    and, when acoustic.nc has one, the narrow-band wall-force level with the drive's harmonics.
+    and, when acoustic.nc has them, the narrow-band wall-force level and the narrow-band radiated
+    sound power level, each with the drive's harmonics marked.
 
     Bands the spectrum does not resolve (narrower than its bin spacing) are left out and the
     lowest resolved band is named in the panel; so is a band of ``band_energy`` that lies
@@ -248,9 +249,11 @@ def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
     has_spec = has_third or "spectrum" in acoustic
     has_band = "band_energy" in acoustic
     has_narrow = "wall_force_level" in acoustic
+    has_radiated = "narrowband_power_level" in acoustic
     n = int(has_spec) + int(has_band)
     top = [f"p{k}" for k in range(n)]
-    layout = [top] + ([["narrow"] * n] if has_narrow and n else [["narrow"]] if has_narrow else [])
+    rows = [name for name, there in (("narrow", has_narrow), ("radiated", has_radiated)) if there]
+    layout = [top] * bool(n) + [[name] * max(n, 1) for name in rows]
     fig, named = plt.subplot_mosaic(layout, figsize=(5.6 * max(n, 1), 4.2 * len(layout)))
     axes = [named[k] for k in top]
     if has_third:
@@ -283,6 +286,8 @@ def spectra_figure(acoustic: xr.Dataset, path, title: str = "") -> Path:
         _band_axes(axes.pop(0), acoustic)
     if has_narrow:
         narrowband_axes(named["narrow"], acoustic)
+    if has_radiated:
+        radiated_narrowband_axes(named["radiated"], acoustic)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
@@ -349,6 +354,34 @@ def narrowband_axes(ax, acoustic: xr.Dataset):
     ratio = f" = f/{fd / df:.3g}" if np.isfinite(fd) and fd > 0 and df > 0 else ""
     _path_axes(ax, "frequency (Hz)", "force level per bin (dB re 1 N)",
                f"balls' normal force on each wall, narrow band (bins of {df:.4g} Hz{ratio}, whole window)")
+
+
+def radiated_narrowband_axes(ax, acoustic: xr.Dataset):
+    """The narrow-band radiated sound power level per wall and of all walls (dB re 1 pW per bin)
+    with the drive's harmonics marked; each curve's power summed over its bins in the legend."""
+    lv = acoustic.narrowband_power_level
+    f = acoustic.narrowband_frequency.values
+    fd = float(lv.attrs.get("drive_frequency", np.nan))
+    pos = f > 0
+    curves = [(_label(w), lv.sel(wall=w).values, float(acoustic.narrowband_power.sel(wall=w).sum()), 0.9)
+              for w in lv.wall.values]
+    if "narrowband_power_level_total" in acoustic:
+        curves.append(("all walls", acoustic.narrowband_power_level_total.values,
+                       float(acoustic.narrowband_power_total.sum()), 1.4))
+    for name, y, total, lw in curves:
+        if not np.isfinite(y[pos]).any():
+            continue  # a wall that radiates nothing (the clamped bottom, an open top)
+        lw_total = 10 * np.log10(total / 1e-12) if total > 0 else np.nan
+        ax.plot(f[pos], y[pos], lw=lw, color="black" if name == "all walls" else None,
+                label=f"{name} (L_W {lw_total:.1f} dB over these bins)")
+    if np.isfinite(fd) and fd > 0 and f.size:
+        k = np.arange(1, int(f[-1] // fd) + 1)
+        ax.vlines(k * fd, 0, 1, transform=ax.get_xaxis_transform(), colors="0.6", lw=0.5, ls=":",
+                  label=f"drive harmonics k·f, f = {fd:g} Hz")
+    ax.set_xlim(0.0, float(f[-1]) if f.size else 1.0)
+    _path_axes(ax, "frequency (Hz)", "sound power level per bin (dB re 1 pW)",
+               f"radiated sound power, narrow band ({lv.attrs.get('wall_model', '')} wall model, "
+               "from each wall's total force)")
 
 
 def temperature_figure(thermal: xr.Dataset, path, title: str = "") -> Path:

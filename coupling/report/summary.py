@@ -438,7 +438,8 @@ def _run_report(d: Path) -> list[Path]:
         fig(rf.spectra_figure(acoustic, out / "sound_spectra.png", head),
             "radiated sound by path (particles, wall): one-third-octave levels and band energies"
             + ("; the balls' force on each wall, narrow band, with the drive's harmonics"
-               if "wall_force_level" in acoustic else ""))
+               if "wall_force_level" in acoustic else "")
+            + ("; the sound power each wall radiates, narrow band" if "narrowband_power_level" in acoustic else ""))
         if "spectrum" not in acoustic:
             skipped.append("sound spectrum lines: acoustic.nc has no `spectrum` (band energies drawn)")
         if "band_energy" not in acoustic:

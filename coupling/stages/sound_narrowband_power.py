@@ -97,28 +97,44 @@ def mean_load_coupling(coupling, column_sum, patches) -> np.ndarray:
     return out
 
 
+# the modal route's arrays per block of bins (the point kernel, complex, and three faces' Rayleigh
+# weights, 40 bytes a bin and mode pair, with their temporaries): blocks of about this many bytes
+MODAL_BLOCK_BYTES = 64 * 2**20
+# the flat faces' Rayleigh matrices vary on the scale c/(2π × the outer diameter): they are splined
+# through points this fraction of c/diameter apart (|Δ(k D)| ≈ 0.3), 4 to the octave, instead of an
+# integral at every bin (acoustic.modal_response.ModalWallResponse's rayleigh_step; 0: every bin)
+RAYLEIGH_STEP = 0.05
+
+
 def modal_bin_power(modes, coupling, spectra, duration: float, eta: float, plates, medium: Air,
                     calibration=None) -> np.ndarray:
     """Power (W) radiated by bottom, side and lid in each bin (3, bins) by the modal model, for
     force spectra ``spectra`` (bins 0, 1/T, 2/T, ..., record columns; N s: Δt × the DFT of a
     record of ``duration`` T) whose generalized forces per unit entry are ``coupling`` (modes ×
-    columns), as a periodic steady state: a segment of 2 bins − 1 samples T/(2 bins − 1) apart has
-    these bins and no Nyquist bin, its point kernel gives dE/df per segment, and P = dE/df Δf / T."""
+    columns), as a periodic steady state: the bins are those of a segment of 2 bins − 1 samples
+    T/(2 bins − 1) apart (no Nyquist bin), its point kernel gives dE/df per segment, and
+    P = dE/df Δf / T. Taken in blocks of bins of about MODAL_BLOCK_BYTES."""
     from acoustic.modal_response import ModalWallResponse
     from coupling.stages.sound_modal import modal_wall_spectra
 
     spectra = np.asarray(spectra)
-    n = 2 * spectra.shape[0] - 1
-    # the Rayleigh matrices vary on the scale c/(2π × the outer diameter): a spline through points
-    # 1/20 of c/diameter apart (|Δ(k D)| ≈ 0.3) instead of an integral at every bin
-    step = 0.05 * medium.c / (2 * modes.cup.outer_radius)
-    resp = ModalWallResponse(modes, None, n, duration / n, eta, kernel="point", medium=medium, coupling=coupling,
-                             rayleigh_step=step)
-    resp.add_spectra(spectra)
-    e = modal_wall_spectra(resp, plates, medium)
+    nb = spectra.shape[0]
+    n = 2 * nb - 1
+    freq = np.arange(nb) / duration
+    step = RAYLEIGH_STEP * medium.c / (2 * modes.cup.outer_radius) if RAYLEIGH_STEP else None
+    _, size = np.unique(np.stack([modes.harmonic, modes.orientation]), axis=1, return_counts=True)
+    pairs = int(np.sum(size * (size + 1) // 2))  # modes of one harmonic and orientation couple
+    block = max(64, int(MODAL_BLOCK_BYTES // (80 * max(pairs, 1))))
+    out = np.zeros((len(WALLS), nb))
+    for b0 in range(0, nb, block):
+        sl = slice(b0, min(nb, b0 + block))
+        resp = ModalWallResponse(modes, None, n, duration / n, eta, kernel="point", medium=medium,
+                                 coupling=coupling, rayleigh_step=step, freq=freq[sl])
+        resp.add_spectra(spectra[sl])
+        out[:, sl] = modal_wall_spectra(resp, plates, medium)
     if calibration is not None:
-        e = e * calibration.factor(resp.freq)
-    return e / duration**2
+        out = out * calibration.factor(freq)
+    return out / duration**2
 
 
 def interior_escape(case, rec, freq) -> np.ndarray:

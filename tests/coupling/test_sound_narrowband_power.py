@@ -182,6 +182,32 @@ def test_modal_route_gives_the_modal_power_of_a_harmonic_force_at_the_mean_conta
         assert P[0, b] < 1e-12 * P[2, b]
 
 
+def test_modal_route_splined_and_in_blocks_of_bins_gives_the_powers_of_a_rayleigh_integral_at_every_bin(
+        modal_recorder, monkeypatch):
+    """A random record on all three walls (the window's force spread over every patch), 241 bins to
+    20 kHz: with the Rayleigh matrices splined (R/f² through points 570 Hz apart and 4 to the
+    octave) in one block, and in blocks of 64 bins each with its own spline, the side's and lid's
+    powers are those of a Rayleigh integral at every bin within 1e-4 (measured 6.8e-6 and 3.1e-5,
+    near 20 kHz); no bin is lost at the blocks' edges; the clamped bottom radiates rounding only."""
+    import coupling.stages.sound_narrowband_power as route
+    case, rec, _ = modal_recorder
+    rng = np.random.default_rng(5)
+    n = 4000
+    rec._load, rec._load_n = rng.normal(size=(n, 3)), n
+    rec._column_sum = np.zeros(rec.patches.columns)
+    rec._column_sum[:rec.patches.count] = rng.uniform(0, 1, rec.patches.count)
+    power = lambda: narrowband_power_variables(case, rec)["narrowband_power"][1]
+    whole = power()
+    monkeypatch.setattr(route, "MODAL_BLOCK_BYTES", 1)
+    blocks = power()
+    monkeypatch.setattr(route, "RAYLEIGH_STEP", 0)
+    exact = power()
+    assert exact.shape[1] == 241 and (exact[1:, 1:] > 0).all()
+    np.testing.assert_allclose(whole[1:], exact[1:], rtol=1e-4, atol=0)
+    np.testing.assert_allclose(blocks[1:], exact[1:], rtol=1e-4, atol=0)
+    assert max(whole[0].max(), blocks[0].max()) < 1e-20 * exact[1:].max()
+
+
 def test_bins_add_up_to_the_stages_band_power_of_the_same_force():
     """A periodic force of 40 harmonics (random amplitudes and phases) on one patch of the bottom and
     one of the side, fed to the stage as one segment of the whole record and to the narrow band as
@@ -244,3 +270,30 @@ def test_held_ball_bins_hold_the_plate_power_of_its_force(held):
     assert float(ds.narrowband_power_total[k]) == pytest.approx(stage, rel=1e-3)
     assert float(P.sel(wall="lid").max()) == 0.0
     assert np.isnan(ds.narrowband_power_level.sel(wall="lid").values).all()
+
+
+def test_the_radiated_narrow_band_is_written_as_cf_and_drawn(held, tmp_path):
+    """acoustic.nc reads back with the radiated bins, their units and reference, and passes the CF
+    rules; the report's sound figure gains a third row (the radiated narrow band)."""
+    import xarray as xr
+    from cf_rules import file_problems
+    from coupling.output.files import write_dataset
+    from PIL import Image
+    from coupling.report.figures import spectra_figure
+    _, _, ds = held
+    write_dataset(ds, tmp_path / "acoustic.nc")
+    assert file_problems(tmp_path / "acoustic.nc") == []
+    with xr.open_dataset(tmp_path / "acoustic.nc") as back:
+        np.testing.assert_array_equal(back.narrowband_power.values, ds.narrowband_power.values)
+        assert back.narrowband_power.dims == ("wall", "narrowband_frequency")
+        assert back.narrowband_power_total.attrs["units"] == "W"
+        lv = back.narrowband_power_level_total
+        assert lv.attrs["units"] == "dB" and lv.attrs["reference"] == "1 pW"
+        k = PERIODS
+        assert float(lv[k]) == pytest.approx(10 * math.log10(float(back.narrowband_power_total[k]) / 1e-12), abs=1e-9)
+        with Image.open(spectra_figure(back, tmp_path / "sound_spectra.png")) as im:
+            w, h = im.size
+        without = back.drop_vars([v for v in back.data_vars if v.startswith("narrowband_power")])
+        with Image.open(spectra_figure(without, tmp_path / "without.png")) as im:
+            w0, h0 = im.size
+    assert w == w0 and h == pytest.approx(1.5 * h0, rel=0.02)  # three rows of panels instead of two
