@@ -63,6 +63,7 @@ MEMORY_PER_GRID_CELL = 8            # the neighbour grid's cell start and end
 MEMORY_PER_RECORD = 2048            # one row of the dem.nc series (a dict of small arrays)
 MEMORY_PER_SOUND_VALUE = 36         # per particle and segment sample: float32 xyz + its FFT
 MEMORY_PER_FIELD_CELL = 80          # k-Wave's ~12 float32 fields and FFT workspace
+MODAL_NARROWBAND_BYTES = 96 * 2**20  # the modal narrow band's blocks of bins and their temporaries
 SOUND_SPEED_AIR = 343.2             # m/s, acoustic.sources.AIR
 SOUND_CFL = 0.3                     # coupling.stages.sound.CFL
 FIELD_MARGIN = 3                    # coupling.stages.sound_field.MARGIN
@@ -176,10 +177,15 @@ def run_memory(case) -> dict:
         dt = sound_step(case)
         parts["sound"] = p.count * max(8, round(a.segment / dt)) * MEMORY_PER_SOUND_VALUE
         # the whole window's total force per wall (coupling.stages.sound_narrowband): 3 float64 a
-        # force sample, held twice while its buffer doubles; force samples are dt / s^(2/5) apart
+        # force sample, held twice while its buffer doubles, and its transform at the end (3
+        # complex128 a bin, half as many bins as samples); force samples are dt / s^(2/5) apart.
+        # The modal model's narrow-band power takes its bins in blocks of MODAL_BLOCK_BYTES
+        # (coupling.stages.sound_narrowband_power; 86 MB traced at the 64 MiB default)
         if d.frequency > 0:
             window = d.analysis_range[1] / d.frequency
-            parts["sound narrow band"] = 2 * 24 * math.ceil(window * dem.stiffness_scale ** 0.4 / dt)
+            parts["sound narrow band"] = (2 * 24 + 24) * math.ceil(window * dem.stiffness_scale ** 0.4 / dt)
+            if a.wall_model == "modal":
+                parts["sound narrow band"] += MODAL_NARROWBAND_BYTES
         if a.method == "field":  # coupling.stages.sound_field.field_grid and acoustic.stream's surface record
             n, nt = field_size(case)
             parts["sound field"] = n**3 * MEMORY_PER_FIELD_CELL + 48 * nt * n * n

@@ -363,17 +363,21 @@ def radiated_narrowband_axes(ax, acoustic: xr.Dataset):
     f = acoustic.narrowband_frequency.values
     fd = float(lv.attrs.get("drive_frequency", np.nan))
     pos = f > 0
-    curves = [(_label(w), lv.sel(wall=w).values, float(acoustic.narrowband_power.sel(wall=w).sum()), 0.9)
-              for w in lv.wall.values]
-    if "narrowband_power_level_total" in acoustic:
+    curves = []
+    if "narrowband_power_level_total" in acoustic:  # underneath: one wall often carries nearly all of it
         curves.append(("all walls", acoustic.narrowband_power_level_total.values,
-                       float(acoustic.narrowband_power_total.sum()), 1.4))
-    for name, y, total, lw in curves:
+                       float(acoustic.narrowband_power_total.sum()), dict(lw=2.4, color="0.65", zorder=1)))
+    curves += [(_label(w), lv.sel(wall=w).values, float(acoustic.narrowband_power.sel(wall=w).sum()),
+                dict(lw=0.8, zorder=2)) for w in lv.wall.values]
+    top = -np.inf
+    for name, y, total, style in curves:
         if not np.isfinite(y[pos]).any():
             continue  # a wall that radiates nothing (the clamped bottom, an open top)
         lw_total = 10 * np.log10(total / 1e-12) if total > 0 else np.nan
-        ax.plot(f[pos], y[pos], lw=lw, color="black" if name == "all walls" else None,
-                label=f"{name} (L_W {lw_total:.1f} dB over these bins)")
+        ax.plot(f[pos], y[pos], label=f"{name} (L_W {lw_total:.1f} dB over these bins)", **style)
+        top = max(top, float(np.nanmax(y[pos])))
+    if np.isfinite(top):
+        ax.set_ylim(top - 90.0, top + 5.0)  # below the walls' first modes the plate models fall as f^4
     if np.isfinite(fd) and fd > 0 and f.size:
         k = np.arange(1, int(f[-1] // fd) + 1)
         ax.vlines(k * fd, 0, 1, transform=ax.get_xaxis_transform(), colors="0.6", lw=0.5, ls=":",

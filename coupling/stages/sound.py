@@ -293,8 +293,9 @@ class SoundRecorder:
         self._load = np.zeros((1024, len(WALLS)))
         self._load_n = 0
         self.load_dt = self.plan.every * dem_time_step
-        # the window's sum of every record column, on the DEM clock: where on each wall its total
-        # force acts on average (the narrow-band modal route, coupling.stages.sound_narrowband_power)
+        # the window's sum of every record column (amplitudes over the compression, which the
+        # weights of a wall do not see): where on each wall its total force acts on average (the
+        # narrow-band modal route, coupling.stages.sound_narrowband_power)
         self._column_sum = np.zeros(self.patches.columns)
         # softened contacts: wall impacts compressed, held contacts on the real clock
         # (coupling.stages.wall_events); the k-Wave windows pass False, as their sources are the
@@ -325,7 +326,7 @@ class SoundRecorder:
             self._keep_load(self._wall_loads(keys, fn))
             self.patch_force[self.k] = np.bincount(patch, weights=fn / c, minlength=self.patches.columns)
             row = self.patch_force[self.k, :self.patches.count].copy()
-            self._column_sum += self.patch_force[self.k] * c
+            self._column_sum += self.patch_force[self.k]
             if self.separator is not None:
                 self.separator.push(keys, patch, fn)
                 self._wall_segments()
@@ -371,7 +372,8 @@ class SoundRecorder:
         # bincount adds in input order: each patch's sum is the one-sample-at-a-time sum
         rows = np.bincount(sample * n + patch, weights=fn / c, minlength=nb * n).reshape(nb, n)
         self.patch_force[self.k - nb:self.k] = rows
-        self._column_sum += rows.sum(axis=0) * c
+        for row in rows:  # sample after sample, as block = 1 adds them: the same sums bit for bit
+            self._column_sum += row
         self._keep_load(self._wall_loads(keys, fn, sample, nb))
         if self.separator is not None:
             self.separator.push_block(sample, keys, patch, fn, nb)
