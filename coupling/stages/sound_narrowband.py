@@ -12,6 +12,7 @@ the real cup; with softened contacts (dem.stiffness_scale < 1) the impacts last 
 longer than Hertz impacts, so the spectrum's impact content falls off at a lower frequency than
 a real bed's. The output stops at acoustic.narrowband.narrowband_top (50 harmonics, at least
 2 kHz); ``wall_force_rms`` is the whole record's, so the bins kept and the rest sum to its square.
+The sound power the same record radiates, bin by bin, is coupling.stages.sound_narrowband_power's.
 """
 
 from __future__ import annotations

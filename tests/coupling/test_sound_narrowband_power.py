@@ -46,7 +46,7 @@ def plate_recorder():
 
 def test_plate_route_gives_the_finite_plate_power_of_a_harmonic_force(plate_recorder):
     """Per N² of mean-square force (|F|² = 2 F_rms²), on every wall, across the walls' first modes
-    (2.0 and 4.8 kHz) and coincidence (7.4 kHz): within 1e-9."""
+    (2.0 and 4.8 kHz) and coincidence (12.0 kHz for the case's PMMA, E = 1.2 GPa): within 1e-9."""
     _, rec = plate_recorder
     for w in range(3):
         got = plate_transfer(FREQ, rec.plates[w], rec.mode_frequency[w], "plate", rec.medium)
@@ -56,8 +56,8 @@ def test_plate_route_gives_the_finite_plate_power_of_a_harmonic_force(plate_reco
 
 def test_infinite_plate_route_far_below_coincidence_is_the_point_force_power_of_cremer_heckl(plate_recorder):
     """P = ρ0 F_rms² / (2π c0 m''²) per side for a point force on an infinite thin plate far below
-    coincidence (Cremer, Heckl & Petersson §4.3; f_c = 7.4 kHz here): within 0.5 % to f_c/15
-    (measured 2e-4 at 100 Hz, 1.7e-3 at 500 Hz), the wall's mode factor set aside (f1 → 0)."""
+    coincidence (Cremer, Heckl & Petersson §4.3; f_c = 12.0 kHz here): within 0.5 % to f_c/24
+    (measured 7.4e-5 at 100 Hz, 1.9e-3 at 500 Hz), the wall's mode factor set aside (f1 → 0)."""
     _, rec = plate_recorder
     p = rec.plates[0]
     f = np.array([50.0, 100.0, 200.0, 500.0])
