@@ -170,11 +170,13 @@ def _bin_powers(case, rec, f, X, ms, duration):
     P = np.stack([plate_transfer(f, rec.plates[w], rec.mode_frequency[w], model, rec.medium) * ms[:, w]
                   for w in range(len(WALLS))])
     limits = ", ".join(f"{w} {coherent_below(p):.3g} Hz" for w, p in zip(WALLS, rec.plates))
+    first = ", ".join(f"{w} {f1:.3g} Hz" for w, f1 in zip(WALLS, rec.mode_frequency))
     return P, {"route": "each wall's total normal force as one point force on its plate: the model's power per "
                         "unit mean-square force at the bin's frequency times the bin's mean-square force",
                "trust": "the model's answer for a load coherent over less than half a bending wavelength and, in "
                         "expectation, for impacts at independent points; it overstates a load coherent over more, "
-                        f"which half a bending wavelength spans from ({limits}) on"}
+                        f"which half a bending wavelength spans from ({limits}) on; below the walls' first bending "
+                        f"modes ({first}) the model is its (f/f1)^4 stiffness-controlled estimate"}
 
 
 def narrowband_power_variables(case, rec, ratio=None) -> dict:

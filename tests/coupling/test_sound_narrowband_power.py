@@ -297,3 +297,58 @@ def test_the_radiated_narrow_band_is_written_as_cf_and_drawn(held, tmp_path):
         with Image.open(spectra_figure(without, tmp_path / "without.png")) as im:
             w0, h0 = im.size
     assert w == w0 and h == pytest.approx(1.5 * h0, rel=0.02)  # three rows of panels instead of two
+
+
+@pytest.fixture(scope="module")
+def held_modal(tmp_path_factory):
+    """The held ball of test_sound_narrowband on a modal cup, resting at a bottom patch's centre."""
+    from coupling.stages.dem import build
+    from coupling.stages.sound import acoustic_dataset
+    from coupling.stages.sound_modal import case_cup_modes
+    from dem.simulation import Simulation
+    from test_sound import shaken_ball_case
+    mp = pytest.MonkeyPatch()
+    mp.setenv("GRAINDAMP_CACHE", str(tmp_path_factory.mktemp("cache")))
+    case = shaken_ball_case(1.0)
+    case = dataclasses.replace(case, acoustic=dataclasses.replace(case.acoustic, wall_model="modal"))
+    dt = 1.0e-6
+    model, _ = build(case, dt)
+    sim = Simulation(model, np.array([[2.5e-3, 2.5e-3, 1.0e-3]]))
+    sim.run(int(round(0.01 / dt)))
+    rec = SoundRecorder(case, dt)
+    window = PERIODS / case.drive.frequency
+    sim.run(int(round(window / dt)), force_every=rec.plan.every, on_forces=rec)
+    rec.flush()
+    ds = acoustic_dataset(case, rec, window, {})
+    modes = case_cup_modes(case)
+    mp.undo()
+    return case, rec, ds, modes
+
+
+def test_held_ball_on_a_modal_cup_radiates_the_modal_power_of_its_force_at_its_point(held_modal):
+    """End to end through the DEM: the ball rests at (2.5, 2.5) mm, a patch centre, so the window's
+    mean distribution (the recorder's column sums) puts the bottom's whole force there. The 100 Hz
+    bin holds the side's ρc S σ <|v|²>/2 (an open cup's radiating face) of the modal velocity of the
+    recorded line's amplitude at that point, times (1 + the interior share that leaves), within
+    1e-4 (measured 4.2e-6); the clamped bottom radiates nothing."""
+    case, rec, ds, modes = held_modal
+    P = ds.narrowband_power
+    assert P.attrs["wall_model"] == "modal"
+    k = PERIODS
+    f = float(ds.narrowband_frequency[k])
+    amplitude = math.sqrt(2 * 10 ** (ds.wall_force_level.sel(wall="bottom").values[k] / 10))
+    assert amplitude == pytest.approx(case.drive.gamma * case.particle_material.density * 4 / 3 * math.pi * 1e-9 * case.dem.gravity, rel=0.01)
+    at = ContactPoints(np.array([math.hypot(2.5e-3, 2.5e-3)]), np.array([math.pi / 4]), np.zeros(1),
+                       np.array([[0.0, 0.0, -1.0]]))
+    _, (rs, za), (_, zb), nrm = {face[0]: face for face in modes.cup.outer_faces()}["side"]
+    z, wz = _composite_gauss(za, zb, 32)
+    th = 2 * math.pi * np.arange(24) / 24
+    Z, TH = np.meshgrid(z, th, indexing="ij")
+    grid = ContactPoints(np.full(Z.size, rs), TH.ravel(), Z.ravel(), np.tile(nrm, (Z.size, 1)))
+    v = normal_velocity(modes, at, np.array([[amplitude]]), np.array([f]), case.acoustic.wall_loss_factor, grid)[0]
+    mean_v2 = np.sum(np.abs(v.reshape(Z.shape)) ** 2 * wz[:, None]) / (th.size * (zb - za))
+    sigma = float(plate_radiation_efficiency(np.array([f]), rec.plates[1], rec.medium)[0])
+    side = 0.5 * rec.medium.rho * rec.medium.c * 2 * math.pi * rs * (zb - za) * sigma * mean_v2
+    want = side * (1 + interior_escape(case, rec, [f])[0])
+    assert float(P.sel(wall="side")[k]) == pytest.approx(want, rel=1e-4)
+    assert float(P.sel(wall="bottom").max()) < 1e-20 * float(P.sel(wall="side").max())
