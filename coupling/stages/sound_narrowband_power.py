@@ -24,9 +24,12 @@ per wall is kept, not where on the wall it acts, so each wall model gets it by a
   kept. The bins are taken as a periodic steady state (acoustic.modal_response ``kernel="point"``:
   the record repeated forever), radiated as the modal model radiates (the flat faces' Rayleigh
   integral, the side's plate efficiency; with ``acoustic.wall_field = "calibrate"`` its k-Wave
-  factors). It holds while the force's distribution over a wall keeps its mean shape (a held bed
-  pressing and releasing as a block); impacts at moving points are put at the mean one, and the
-  friction forces in the walls' planes are not in the record, so they are left out.
+  factors). Its rows are the radiating faces (the forces on every wall drive the same modes; the
+  clamped bottom's underside does not move). The bins are taken in blocks (MODAL_BLOCK_BYTES) with
+  the Rayleigh matrices splined (RAYLEIGH_STEP), so memory stays bounded for a long record. It
+  holds while the force's distribution over a wall keeps its mean shape (a held bed pressing and
+  releasing as a block); impacts at moving points are put at the mean one, and the friction forces
+  in the walls' planes are not in the record, so they are left out.
 
 Each wall radiates its model's power from both faces, as in the sound stage's ledger: the outer face
 into the room, the inner face into the cup, of which the share the diffuse interior balance sends
