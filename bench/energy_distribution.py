@@ -405,14 +405,17 @@ def write(rows):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", default=DEFAULT_RUNS, help="comma-separated STATE:FIDELITY:TRANSIENT:ANALYSIS "
-                    "('' to run nothing and rebuild the page from the result files)")
+    ap.add_argument("--runs", default=None, help="comma-separated STATE:FIDELITY:TRANSIENT:ANALYSIS "
+                    f"('' to run nothing and rebuild the page from the result files; default {DEFAULT_RUNS}, "
+                    "or nothing with --ingest or --partial)")
     ap.add_argument("--ingest", nargs="*", default=[], type=Path, help="finished run folders of state cases")
     ap.add_argument("--made-at", help="the commit the ingested folders were run at (the manifest does not say)")
     ap.add_argument("--partial", default="", help="STATE:FIDELITY:TRANSIENT:ANALYSIS of a run still going: keep "
                     "its window so far from its checkpoint")
     ap.add_argument("--checkpoint", type=Path, help="the --partial run's checkpoint, where it is not under out/")
     args = ap.parse_args(argv)
+    if args.runs is None:  # reading a run folder or a checkpoint must not start the default runs
+        args.runs = "" if (args.ingest or args.partial) else DEFAULT_RUNS
     for spec in filter(None, args.runs.split(",")):
         key, fidelity, transient, analysis = spec.split(":")
         save(run(key, fidelity, transient, analysis))
