@@ -7,7 +7,8 @@ locked before any compute, cleared of an earlier run's files but its checkpoint)
    window; it feeds the sound recorder when the case lists acoustics, and checkpoints;
 2. the sound stage (coupling.stages.sound, and its k-Wave windows in .sound_field, which step
    the DEM on from where the window ended) writes acoustic.nc;
-3. the heat stage (coupling.stages.heat) writes thermal.nc, container.vtu and the IR image;
+3. the heat stage (coupling.stages.heat) writes thermal.nc, container.vtu (the end), container.pvd
+   (every thermometer time) and the IR image;
 4. energy.nc (coupling.analysis.energy.energy_file) joins the DEM's books with the two stages;
 5. dem.nc, frames.nc, particles.vtu (the last frame), particles.pvd (every frame) and the KE profile figure, and manifest.json last: a run
    folder with status "ok" in its manifest is complete.
@@ -40,8 +41,8 @@ from coupling.output import scalars
 from coupling.output.cf import move_numbers, number
 from coupling.output.files import atomic_write, package_version, write_dataset, write_json
 from coupling.progress import Progress
-from coupling.output.vtu import (has_container_field, write_container_vtu, write_particles_series,
-                                 write_particles_vtu)
+from coupling.output.vtu import (has_container_field, has_container_series, write_container_series,
+                                 write_container_vtu, write_particles_series, write_particles_vtu)
 
 
 @dataclass
@@ -228,6 +229,8 @@ def _write_heat_outputs(case, heat, out: Path):
     write_dataset(heat.thermal, out / "thermal.nc")
     if has_container_field(heat.thermal):
         write_container_vtu(heat.thermal, out / "container.vtu")
+    if has_container_series(heat.thermal):
+        write_container_series(heat.thermal, out / "container.pvd")
     atomic_write(out / "ir_outer_surface.png", lambda tmp: save_ir_png(
         heat.ir_image, tmp, f"{case.name}: outer surface after {case.thermal.duration:g} s"))
 

@@ -33,6 +33,9 @@ class Sample:
     ledger_particle: np.ndarray
     ledger: np.ndarray             # (NLEDGER,) the ledger summed over particles, J (impulses N s)
     wall_force_on_particles: np.ndarray  # (N, 3 walls, 3) force of each wall on each particle, N
+    # (N, 3) contact force on each particle, N: the other particles' plus the walls' (not the
+    # air's drag, not gravity); less the walls' it is the particles' force on each particle
+    contact_force: np.ndarray
     bed_force: np.ndarray          # (3,) force of the bed on the container (all walls), N
     bed_force_by_wall: np.ndarray  # (3 walls, 3) force of the bed on each wall, N
     pp_contacts: int               # particle-particle contacts in touch

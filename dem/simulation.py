@@ -542,6 +542,7 @@ class Simulation:
             ledger_particle=ledger,
             ledger=ledger.sum(axis=0),
             wall_force_on_particles=f_wall,
+            contact_force=self.f_contact.numpy()[order],
             bed_force=-f_wall.sum(axis=(0, 1)),
             bed_force_by_wall=-f_wall.sum(axis=0),
             pp_contacts=n_contacts,

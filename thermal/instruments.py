@@ -170,15 +170,17 @@ class ThermalRecorder:
 
     Records particle statistics, the probes (if given), the container's mean, outer-face and
     outer-side means and IR image (if there is a container; the image only with ``ir``), the
-    energy budget and powers; particle and container fields every ``snapshot_every``
-    seconds (None: never). ``particles``: the network node of each particle (default: every
+    energy budget and powers; with ``container_field`` also the container's whole field at
+    every sample (row key ``container``, K at the FEM dofs: 8 bytes a dof a sample); particle
+    and container fields every ``snapshot_every`` seconds (None: never). ``particles``: the network node of each particle (default: every
     node is a particle, in order), so that extra nodes (``air_node``, recorded as ``air``)
     stay out of the particle statistics. Temperatures are formed as T∞ + excess, so a field
     still at the room temperature reads exactly T∞."""
 
     def __init__(self, every: float, probes: Probes | None = None, ir: bool = True,
                  n_height: int = 48, n_angle: int = 72, snapshot_every: float | None = None,
-                 particles: np.ndarray | None = None, air_node: int | None = None):
+                 particles: np.ndarray | None = None, air_node: int | None = None,
+                 container_field: bool = False):
         if not every > 0.0:
             raise ValueError(f"every = {every}: must be > 0 s")
         self.every = float(every)
@@ -188,6 +190,7 @@ class ThermalRecorder:
         self.n_height, self.n_angle = n_height, n_angle
         self.particles = None if particles is None else np.asarray(particles, np.int64)
         self.air_node = air_node
+        self.container_field = bool(container_field)
         self._next = 0.0
         self._next_snap = 0.0
         self.rows: list[dict] = []
@@ -239,6 +242,8 @@ class ThermalRecorder:
             row["tc_mean"] = t_inf + float(cap @ tc) / cap_sum
             row["outer_mean"] = t_inf + float(outer @ tc) / outer_area
             row["side_mean"] = t_inf + float(side @ tc) / side_area
+            if self.container_field:
+                row["container"] = t_inf + tc
             if self.ir:
                 self.images.append(ir_image(s.container, s.container_temperature,
                                             self.n_height, self.n_angle))

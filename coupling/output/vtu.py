@@ -7,8 +7,9 @@ metres, so they overlay in ParaView without a transform.
   frame of frames.nc (the pipeline writes the last one), point data ``id`` (the particle
   index of every other output), ``radius`` (m), ``velocity`` (m/s, lab frame), ``speed``
   (m/s), ``kinetic_energy`` (J, translational, lab frame), ``spin`` (rad/s),
-  ``wall_contact_force`` (N, the walls' force on the particle) and, when the heat stage ran,
-  ``temperature`` (K).
+  ``wall_contact_force`` (N, the walls' force on the particle), ``particle_contact_force``
+  (N, the net force of the other particles on it; ParaView colours a vector by its
+  magnitude) and, when the heat stage ran, ``temperature`` (K).
 * ``particles.pvd`` (:func:`write_particles_series`): every frame of frames.nc (one drive
   period) as ``particles/particles_NNNN.vtu`` with the same point data but the temperature,
   in a ParaView collection whose time values are the frames' times (s): open the ``.pvd``
@@ -28,6 +29,13 @@ metres, so they overlay in ParaView without a transform.
   trilinear interpolation between them is a linear reading of the Q2 field on a grid of
   half the element size. The model is axisymmetric: the field does not depend on the
   angle (the ring average of the contacts' heat, thermal/container.py).
+* ``container.pvd`` (:func:`write_container_series`): the cup's field over the heat run,
+  thermal.nc's ``container_temperature`` at each of its times (every 60 s by default, the
+  first at the start, all at ambient; the last is container.vtu's field) as
+  ``container/container_NNNN.vtu`` on the one revolved mesh of container.vtu, in a
+  collection whose time values are those times (s). The heat run's hours and the DEM
+  window's milliseconds are separate clocks: open the two series in separate ParaView
+  windows (or views with their own time), not in one animation.
 """
 
 from __future__ import annotations
@@ -83,7 +91,8 @@ def _write(mesh: meshio.Mesh, path, level: int | None = None) -> Path:
 
 
 def particles_mesh(positions, radius, *, velocity=None, kinetic_energy=None, speed=None,
-                   temperature=None, spin=None, wall_contact_force=None) -> meshio.Mesh:
+                   temperature=None, spin=None, wall_contact_force=None,
+                   particle_contact_force=None) -> meshio.Mesh:
     """Particles as vertex cells with their per-particle data as point data (SI units)."""
     x = np.asarray(positions, dtype=np.float64)
     n = x.shape[0]
@@ -91,7 +100,7 @@ def particles_mesh(positions, radius, *, velocity=None, kinetic_energy=None, spe
             "radius": np.broadcast_to(np.asarray(radius, np.float64), (n,)).copy()}
     for name, val in (("velocity", velocity), ("speed", speed), ("kinetic_energy", kinetic_energy),
                       ("spin", spin), ("wall_contact_force", wall_contact_force),
-                      ("temperature", temperature)):
+                      ("particle_contact_force", particle_contact_force), ("temperature", temperature)):
         if val is not None:
             arr = np.asarray(val, dtype=np.float64)
             if arr.shape[0] != n:
@@ -110,7 +119,8 @@ def particle_temperature(thermal: xr.Dataset | None, n: int):
 
 def _frame_mesh(frames: xr.Dataset, frame: int, temperature=None) -> meshio.Mesh:
     f = frames.isel(frame=frame)
-    optional = {name: f[name].values for name in ("spin", "wall_contact_force") if name in f}
+    optional = {name: f[name].values for name in ("spin", "wall_contact_force", "particle_contact_force")
+                if name in f}
     return particles_mesh(f.position.values, frames.radius.values, velocity=f.velocity.values,
                           speed=f.speed.values, kinetic_energy=f.kinetic_energy.values,
                           temperature=temperature, **optional)
@@ -122,25 +132,36 @@ def write_particles_vtu(frames: xr.Dataset, path, *, frame: int = -1,
     return _write(_frame_mesh(frames, frame, particle_temperature(thermal, frames.sizes["particle"])), path)
 
 
-def write_particles_series(frames: xr.Dataset, path) -> Path:
-    """``path`` (a .pvd collection) and one .vtu per frame in the folder beside it named
-    after it (particles.pvd -> particles/particles_NNNN.vtu); the collection is written last,
-    so it never names a frame that is not there."""
+def _write_collection(path: Path, datasets) -> Path:
+    """A ParaView collection (.pvd) of (time in s, file relative to it)."""
     from xml.sax.saxutils import quoteattr
 
-    path = Path(path)
-    folder = path.with_suffix("")
-    folder.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for k in range(frames.sizes["frame"]):
-        name = f"{folder.name}_{k:04d}.vtu"
-        _write(_frame_mesh(frames, k), folder / name)
-        t = float(frames.time.values[k])
-        rows.append(f'    <DataSet timestep="{t!r}" group="" part="0" file={quoteattr(f"{folder.name}/{name}")}/>')
+    rows = [f'    <DataSet timestep="{float(t)!r}" group="" part="0" file={quoteattr(name)}/>'
+            for t, name in datasets]
     text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
             "  <Collection>\n" + "\n".join(rows) + "\n  </Collection>\n</VTKFile>\n")
     atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
     return path
+
+
+def _write_series(path, times, mesh_at) -> Path:
+    """``path`` (a .pvd collection) and ``mesh_at(k)`` for each of ``times`` as a .vtu in the
+    folder beside it named after it (particles.pvd -> particles/particles_NNNN.vtu); the
+    collection is written last, so it never names a file that is not there."""
+    path = Path(path)
+    folder = path.with_suffix("")
+    folder.mkdir(parents=True, exist_ok=True)
+    datasets = []
+    for k, t in enumerate(times):
+        name = f"{folder.name}_{k:04d}.vtu"
+        _write(mesh_at(k), folder / name)
+        datasets.append((t, f"{folder.name}/{name}"))
+    return _write_collection(path, datasets)
+
+
+def write_particles_series(frames: xr.Dataset, path) -> Path:
+    """particles.pvd and particles/particles_NNNN.vtu: every frame of frames.nc, at the frames' times."""
+    return _write_series(path, frames.time.values, lambda k: _frame_mesh(frames, k))
 
 
 def _grid_index(values: np.ndarray, tol: float):
@@ -231,17 +252,27 @@ def revolve(r, z, quads: np.ndarray, sectors: int = SECTORS):
     return points, cells, node_of_point
 
 
+class _Cup:
+    """The revolved container mesh of thermal.nc (points, cells, the dof of each point), built
+    once and painted with any field on the dofs."""
+
+    def __init__(self, thermal: xr.Dataset, sectors: int = SECTORS):
+        r = thermal["r"].values
+        z = thermal["z"].values
+        self.points, self.cells, self.node = revolve(r, z, rz_cells(r, z), sectors)
+        self.t_inf = number(thermal, "ambient_temperature", None)
+
+    def mesh(self, temp) -> meshio.Mesh:
+        temp = np.asarray(temp, np.float64)
+        point_data = {"temperature": temp[self.node]}
+        if self.t_inf is not None:
+            point_data["temperature_rise"] = temp[self.node] - float(self.t_inf)
+        return meshio.Mesh(self.points, self.cells, point_data=point_data)
+
+
 def container_mesh(thermal: xr.Dataset, sectors: int = SECTORS) -> meshio.Mesh:
     """The cup's final temperature field from thermal.nc as a revolved volume mesh."""
-    r = thermal["r"].values
-    z = thermal["z"].values
-    temp = thermal["container_temperature_final"].values
-    points, cells, node = revolve(r, z, rz_cells(r, z), sectors)
-    t_inf = number(thermal, "ambient_temperature", None)
-    point_data = {"temperature": temp[node]}
-    if t_inf is not None:
-        point_data["temperature_rise"] = temp[node] - float(t_inf)
-    return meshio.Mesh(points, cells, point_data=point_data)
+    return _Cup(thermal, sectors).mesh(thermal["container_temperature_final"].values)
 
 
 def has_container_field(thermal: xr.Dataset | None) -> bool:
@@ -249,6 +280,18 @@ def has_container_field(thermal: xr.Dataset | None) -> bool:
             and "r" in thermal.coords and "z" in thermal.coords)
 
 
+def has_container_series(thermal: xr.Dataset | None) -> bool:
+    return has_container_field(thermal) and "container_temperature" in thermal
+
+
 def write_container_vtu(thermal: xr.Dataset, path, sectors: int = SECTORS) -> Path:
     """container.vtu: the final container temperature (K) and its rise over ambient (K)."""
     return _write(container_mesh(thermal, sectors), path)
+
+
+def write_container_series(thermal: xr.Dataset, path, sectors: int = SECTORS) -> Path:
+    """container.pvd and container/container_NNNN.vtu: thermal.nc's ``container_temperature``
+    at each of its times (s), on one revolved mesh."""
+    cup = _Cup(thermal, sectors)
+    field = thermal["container_temperature"].transpose("time", "dof").values
+    return _write_series(path, thermal["time"].values, lambda k: cup.mesh(field[k]))

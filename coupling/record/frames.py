@@ -3,7 +3,11 @@
 :class:`FrameRecorder` is a sample callback of the analysis window (``coupling.stages.dem``).
 It keeps about ``frames_per_period`` samples of the first drive period of the window:
 particle positions in the container frame (axis at x = y = 0, inner bottom at z = 0), lab-frame
-velocities, speeds and translational kinetic energies. ``dataset()`` is frames.nc;
+velocities, speeds and translational kinetic energies, spins, and two contact forces on each
+particle: the walls' (``wall_contact_force``) and the other particles' (``particle_contact_force``,
+the Sample's ``contact_force`` less the walls': what the step that recorded it computed, the
+net of its pair forces, whose sum with the walls' force and gravity is m a; frames.nc holds no
+per-pair forces). ``dataset()`` is frames.nc;
 ``coupling.report.camera`` renders it and ``coupling.output.vtu`` writes its last frame for ParaView.
 
 Frames are every ``stride``-th sample of the period, stride = round(samples per period /
@@ -14,9 +18,10 @@ shows the same phase as the first frame, and a looped animation would repeat it.
 
 Velocities and kinetic energies are in the lab frame, as in the energy ledger and the
 kinetic-energy profiles (``coupling.record.profiles``): the paper's Fig. 2 energies, and what
-dissipates in collisions, are lab-frame. Positions, velocities and energies are stored as
-float32: frames are for looking at (float32 resolves 4 nm in a 40 mm cup) and a 17 000-ball
-period of 40 frames takes 22 MB, not 44; the radii, the input of every length, stay float64.
+dissipates in collisions, are lab-frame. Positions, velocities, spins, energies and forces are
+stored as float32: frames are for looking at (float32 resolves 4 nm in a 40 mm cup) and their
+17 numbers a particle a frame take 46 MB for a 17 000-ball period of 40 frames, not 92; the
+radii, the input of every length, stay float64.
 """
 
 from __future__ import annotations
@@ -58,7 +63,7 @@ class FrameRecorder:
         self._done = False
         self.stride = 1
         self.times, self.container_z, self.x, self.v = [], [], [], []
-        self.w, self.wall_force = [], []
+        self.w, self.wall_force, self.particle_force = [], [], []
 
     @property
     def done(self) -> bool:
@@ -91,7 +96,9 @@ class FrameRecorder:
         self.x.append(x.astype(np.float32))
         self.v.append(np.asarray(s.v, dtype=np.float32))
         self.w.append(np.asarray(s.w, dtype=np.float32))
-        self.wall_force.append(np.asarray(s.wall_force_on_particles, dtype=np.float64).sum(axis=1).astype(np.float32))
+        fw = np.asarray(s.wall_force_on_particles, dtype=np.float64).sum(axis=1)
+        self.wall_force.append(fw.astype(np.float32))
+        self.particle_force.append((np.asarray(s.contact_force, dtype=np.float64) - fw).astype(np.float32))
 
     def dataset(self) -> xr.Dataset:
         """frames.nc: dims frame, particle, component; SI units in ``units`` attributes."""
@@ -102,6 +109,7 @@ class FrameRecorder:
         v = np.stack(self.v) if k else np.zeros((0, n, 3), np.float32)
         w = np.stack(self.w) if k else np.zeros((0, n, 3), np.float32)
         fw = np.stack(self.wall_force) if k else np.zeros((0, n, 3), np.float32)
+        fp = np.stack(self.particle_force) if k else np.zeros((0, n, 3), np.float32)
         v64 = v.astype(np.float64)
         speed2 = np.einsum("fij,fij->fi", v64, v64)
         ke = 0.5 * self.mass[None, :] * speed2
@@ -129,8 +137,10 @@ class FrameRecorder:
                                    a("J", "translational kinetic energy of each particle, m |v|^2 / 2 (lab frame)")),
                 "spin": (("frame", "particle", "component"), w, a("rad s-1", "particle angular velocity")),
                 "wall_contact_force": (("frame", "particle", "component"), fw,
-                                       a("N", "force of the walls (bottom, side, lid) on each particle at the frame; "
-                                         "particle-particle contact forces are not recorded per frame")),
+                                       a("N", "force of the walls (bottom, side, lid) on each particle at the frame")),
+                "particle_contact_force": (("frame", "particle", "component"), fp,
+                                           a("N", "net contact force of the other particles on each particle at "
+                                             "the frame (sum of its pair forces)")),
                 "container_z": (("frame",), np.array(self.container_z, dtype=np.float64),
                                 a("m", "container displacement z_c (lab frame)")),
                 "radius": (("particle",), self.radius.copy(), a("m", "particle radius")),

@@ -361,8 +361,9 @@ def _case_key(case) -> str:
 # (coupling.analysis.steady.SteadyMonitor) and the transient's period count among the
 # recorders, and the window recorder's adaptive thinning. 8: the sound recorder's wall records
 # carry the in-plane force components and contact moments (WallPatches.components), the
-# narrow-band wall load, and the k-Wave wall calibration.
-CHECKPOINT_FORMAT = 8
+# narrow-band wall load, and the k-Wave wall calibration. 9: the frame recorder keeps the
+# particles' contact force on each particle.
+CHECKPOINT_FORMAT = 9
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
 

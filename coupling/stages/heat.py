@@ -119,7 +119,8 @@ the four particles nearest to its point at their time-mean positions
 (:func:`thermal.instruments.bed_probes`); the infrared map of the outer side wall at the end
 (:func:`thermal.instruments.ir_image`), and the lid-open view of the bed top that the
 paper's camera saw (:func:`thermal.instruments.bed_top_image`). Time series every
-``sample_every`` seconds (default 60 s).
+``sample_every`` seconds (default 60 s), the container's whole field among them
+(``container_temperature``, time × dof: container.pvd's frames).
 
 **Heat books** (energy.nc variables; J unless said): ``heat_generated`` = P_heat × duration
 (the scaled sources; ``heat_source_power`` P_heat in W, ``heat_booked_power`` the window's raw
@@ -871,7 +872,8 @@ def run_heat(case, window: HeatWindow, *, progress=None, sample_every: float = S
                            air=case_air(case).thermal, ordering="NATURAL" if ordered else "MMD_AT_PLUS_A")
     t_setup = _time.perf_counter() - t1
     recorder = ThermalRecorder(sample_every, probes=model.probes, ir=False,
-                               particles=model.node_of_particle, air_node=model.air_node)
+                               particles=model.node_of_particle, air_node=model.air_node,
+                               container_field=True)
     on_step = None if progress is None else (lambda s, k, n: progress("heat", k, n, s.time))
     t2 = _time.perf_counter()
     solver.run(th.duration, th.time_step, recorders=[recorder], on_step=on_step)
@@ -1034,6 +1036,10 @@ def _outputs(case, window, model: HeatModel, solver: ThermalSolver, recorder: Th
                                       "fraction of the particle's surface open to the head space or in flight"),
         "container_temperature_final": (("dof",), tc.copy(), ugrid.on_nodes(
             {"units": "K", "long_name": "container temperature at the FEM nodes at the end"})),
+        # every sample of the field (121 x 861 doubles, 0.8 MB, for the paper's cup over 2 h):
+        # container.pvd's frames; its last row is container_temperature_final, bit for bit
+        "container_temperature": (("time", "dof"), np.stack([r["container"] for r in rows]), ugrid.on_nodes(
+            {"units": "K", "long_name": "container temperature at the FEM nodes"})),
         **ugrid.mesh_variables(c.doflocs, c.basis.element_dofs),
         "ir_outer_side": (ir.dims, ir.values, dict(ir.attrs)),
         "self_diffusion": _var((), d.d_self, "m2 s-1", "particle self-diffusion coefficient of the DEM window",

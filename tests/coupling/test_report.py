@@ -63,8 +63,9 @@ def test_frame_recorder_keeps_one_period_at_a_steady_rate():
         w = np.tile([0.0, 10.0 * k, 0.0], (n, 1))
         fw = np.zeros((n, 3, 3))
         fw[:, 0, 2], fw[:, 1, 0] = 0.5 * k, 0.25  # bottom pushes up, side sideways
+        fp = np.tile([0.0, -0.125, -0.5 * k], (n, 1))  # the other balls' force
         rec(SimpleNamespace(time=t, container_z=zc, x=x, v=v, w=w,    # the Sample fields a frame reads
-                            wall_force_on_particles=fw))
+                            wall_force_on_particles=fw, contact_force=fp + fw.sum(axis=1)))
     ds = rec.dataset()
     # stride round(10 / 5) = 2: frames at 0, 2, 4, 6, 8 ms of the period, not at 10 ms
     np.testing.assert_allclose(ds.time.values, 0.01 + np.arange(0, 10, 2) * 1e-3, rtol=0, atol=1e-12)
@@ -78,6 +79,8 @@ def test_frame_recorder_keeps_one_period_at_a_steady_rate():
     np.testing.assert_allclose(ds.spin.values[:, :, 1], np.tile(10.0 * kept[:, None], (1, n)))
     np.testing.assert_allclose(ds.wall_contact_force.values[:, 0, :], np.column_stack(
         [np.full(5, 0.25), np.zeros(5), 0.5 * kept]))   # summed over the walls
+    np.testing.assert_allclose(ds.particle_contact_force.values[:, 1, :], np.column_stack(
+        [np.zeros(5), np.full(5, -0.125), -0.5 * kept]), rtol=0, atol=1e-6)   # the walls' taken out
 
 
 def test_frames_nc_spans_one_period_in_the_container_frame(run):
@@ -128,7 +131,7 @@ def _synthetic_frames(ys, kes, radius=2.0e-3):
     x = np.column_stack([np.zeros(n), ys, np.full(n, 5.0e-3)])
     v = np.column_stack([np.sqrt(2.0 * np.asarray(kes)), np.zeros(n), np.zeros(n)])
     rec(SimpleNamespace(time=0.0, container_z=0.0, x=x, v=v, w=np.zeros_like(v),
-                        wall_force_on_particles=np.zeros((n, 3, 3))))
+                        wall_force_on_particles=np.zeros((n, 3, 3)), contact_force=np.zeros((n, 3))))
     return rec.dataset()
 
 
@@ -213,6 +216,7 @@ def test_particles_vtu_round_trip(run):
     np.testing.assert_array_equal(m.point_data["id"], np.arange(n))
     np.testing.assert_array_equal(m.point_data["spin"], f.spin.values)
     np.testing.assert_array_equal(m.point_data["wall_contact_force"], f.wall_contact_force.values)
+    np.testing.assert_array_equal(m.point_data["particle_contact_force"], f.particle_contact_force.values)
 
 
 def test_particles_pvd_is_every_frame_in_time_order(run):
@@ -227,12 +231,17 @@ def test_particles_pvd_is_every_frame_in_time_order(run):
         m = meshio.read(d / sets[k].get("file"))
         np.testing.assert_allclose(m.points, frames.position.values[k], rtol=0, atol=1e-12)
         np.testing.assert_array_equal(m.point_data["spin"], frames.spin.values[k])
+        np.testing.assert_array_equal(m.point_data["particle_contact_force"], frames.particle_contact_force.values[k])
         assert "temperature" not in m.point_data   # the heat run's end belongs to the last frame only
     # frames.nc's wall forces are the walls' force on the balls (not the balls' on the walls):
     # contacts only push, so with this shallow bed never at the lid their z sum is never downward
     fz = frames.wall_contact_force.sel(component="z").sum("particle").values
     weight = float(frames.mass.sum()) * case.dem.gravity
     assert fz.mean() > 0 and (fz >= -1e-9 * weight).all()
+    # the balls' forces on each other cancel over the bed (Newton's third law), to float32 rounding
+    fp = frames.particle_contact_force.values.astype(float)
+    assert np.abs(fp).max() > 1e-3 * weight
+    np.testing.assert_allclose(fp.sum(axis=1), 0.0, atol=1e-5 * np.abs(fp).max())
 
 
 def _signed(p, a, b, c, d):
@@ -269,6 +278,47 @@ def test_container_vtu_is_the_revolved_cup(run):
     at = np.isclose(np.hypot(p[:, 0], p[:, 1]), float(th.r[hottest]), atol=1e-12) \
         & np.isclose(p[:, 2], float(th.z[hottest]), atol=1e-12)
     assert at.any() and np.all(temp[at] == final[hottest])
+
+
+def test_container_pvd_is_the_field_at_every_thermometer_time(run):
+    """container.pvd read back: one revolved cup per time of thermal.nc, at those times; the
+    heat run starts at ambient and ends on container.vtu's field; between, each file holds
+    thermal.nc's container_temperature at that time, whose capacity-weighted mean is the
+    recorded container_temperature_mean."""
+    import xml.etree.ElementTree as ET
+    from coupling.output.cf import number
+    case, result = run
+    d = result.directory
+    th = xr.load_dataset(d / "thermal.nc")
+    sets = ET.parse(d / "container.pvd").getroot().find("Collection").findall("DataSet")
+    times = th.time.values
+    assert len(sets) == th.sizes["time"] == len(times) > 2
+    assert [float(s.get("timestep")) for s in sets] == times.tolist()
+    assert times[-1] == pytest.approx(case.thermal.duration, abs=1e-9)
+    final = meshio.read(d / "container.vtu")
+    t_inf = number(th, "ambient_temperature")
+    field = th.container_temperature.transpose("time", "dof").values
+    first = last = None
+    for k in range(len(sets)):
+        m = meshio.read(d / sets[k].get("file"))
+        np.testing.assert_array_equal(m.points, final.points)     # one mesh for every time
+        assert set(np.unique(m.point_data["temperature"])) == set(np.unique(field[k]))
+        np.testing.assert_array_equal(m.point_data["temperature_rise"], m.point_data["temperature"] - t_inf)
+        first = m if k == 0 else first
+        last = m
+    np.testing.assert_allclose(first.point_data["temperature"], t_inf, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(last.point_data["temperature"], final.point_data["temperature"])
+    np.testing.assert_array_equal(field[-1], th.container_temperature_final.values)
+    assert field[-1].max() > t_inf + 1e-6            # the cup did warm
+    # each time's field is that time's: its heat-capacity weighted mean (the FEM mass matrix of
+    # the case's cup, built again here) is the recorded container_temperature_mean
+    from coupling.stages.heat import _container
+    cup = _container(case, 2.0e-3, 3)        # build_heat_model's default mesh
+    np.testing.assert_array_equal(cup.doflocs[0], th.r.values)
+    cap = np.asarray(cup.mass.sum(axis=0)).ravel()
+    mean = field @ cap / cap.sum()
+    np.testing.assert_allclose(mean, th.container_temperature_mean.values, rtol=1e-12)
+    assert np.ptp(mean) > 1e-6
 
 
 # ------------------------------------------------------------------------ report
