@@ -73,22 +73,30 @@ FILES = {
                    "microphone levels.",
     "thermal.nc": "The heat run: particle, container, probe and IR temperatures over time, the heat "
                   "budget over time, per-particle sources and final temperatures, the container's "
-                  "final field at its FEM nodes on a UGRID mesh (`container_mesh`: the quarters of "
+                  "field at its FEM nodes at every time (`container_temperature`) and at the end "
+                  "(`container_temperature_final`) on a UGRID mesh (`container_mesh`: the quarters of "
                   "the biquadratic elements, whose nodes are the degrees of freedom, "
                   "`container_face_nodes` their connectivity), the IR maps, self-diffusion, and "
                   "the heat model's settings and diagnostics as scalar variables.",
-    "frames.nc": "One drive period of particle frames for the virtual camera (`graindamp report`).",
+    "frames.nc": "One drive period of particle frames for the virtual camera (`graindamp report`) "
+                 "and ParaView: positions, velocities, spins, energies, and the walls' and the other "
+                 "particles' net contact force on each particle.",
     "manifest.json": "The resolved case, versions, seed, status, wall and CPU time per stage, "
                      "fidelity knobs, settling report and DEM statistics.",
     "particles.vtu": "The particles at the last frame of frames.nc, for ParaView (one vertex per "
                      "particle, in the container frame, with its id, radius, velocity, speed, kinetic "
-                     "energy, spin and wall contact force; with the heat run's final temperature when "
+                     "energy, spin, and the walls' and the other particles' contact force; with the heat "
+                     "run's final temperature when "
                      "the heat stage ran).",
     "particles.pvd": "Every frame of frames.nc (one drive period) as a ParaView time series: a "
                      "collection of `particles/particles_NNNN.vtu` with the frames' times and the "
                      "point data of particles.vtu but the temperature.",
     "container.vtu": "The container's final temperature field for ParaView: the axisymmetric "
                      "finite-element solution revolved about the axis (same frame as particles.vtu).",
+    "container.pvd": "The container's temperature over the heat run as a ParaView time series: a "
+                     "collection of `container/container_NNNN.vtu`, thermal.nc's `container_temperature` "
+                     "at each of its times (the collection's time values, s), on container.vtu's mesh "
+                     "with its point data; the last is container.vtu.",
     "ke_profile.png": "Kinetic energy against height at the recorded phases (paper Fig. 2).",
     "ir_outer_surface.png": "Virtual infrared image of the container's outer side wall at the end "
                             "of the heat run.",
@@ -241,7 +249,7 @@ def render(directory: Path, meta: dict) -> str:
         f"{case['drive']['analysis_periods']} analysis periods at {case['drive']['frequency']:g} Hz, "
         f"acoustic.method = \"{case['acoustic']['method']}\", {case['thermal']['duration']:g} s of heat; "
         f"{meta['wall']:.0f} s here), so the sizes and values are that run's. A case without "
-        "`thermal` writes no thermal.nc, container.vtu or ir_outer_surface.png and no `heat_*` variables "
+        "`thermal` writes no thermal.nc, container.vtu, container.pvd or ir_outer_surface.png and no `heat_*` variables "
         "in energy.nc; one without `acoustic` no acoustic.nc and no `acoustic_energy`; with "
         "`acoustic.method = \"analytic\"` acoustic.nc has no `field_ratio`, `level_iso3744` or "
         "`level_near_field_mic` (its `level_1m` and `level_near_10mm` are there either way). "

@@ -33,9 +33,11 @@ metres, so they overlay in ParaView without a transform.
   thermal.nc's ``container_temperature`` at each of its times (every 60 s by default, the
   first at the start, all at ambient; the last is container.vtu's field) as
   ``container/container_NNNN.vtu`` on the one revolved mesh of container.vtu, in a
-  collection whose time values are those times (s). The heat run's hours and the DEM
-  window's milliseconds are separate clocks: open the two series in separate ParaView
-  windows (or views with their own time), not in one animation.
+  collection whose time values are those times (s). Each file carries the whole mesh
+  again (a .pvd cannot share it): for the paper's cup (861 dofs, 40 670 points) 0.75 MB a
+  time, 91 MB and 4.3 s of writing for 121 times (this 2-core machine, zlib level 1). The
+  heat run's hours and the DEM window's milliseconds are separate clocks: open the two
+  series in separate ParaView windows (or views with their own time), not in one animation.
 """
 
 from __future__ import annotations
