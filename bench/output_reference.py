@@ -95,8 +95,9 @@ FILES = {
                      "finite-element solution revolved about the axis (same frame as particles.vtu).",
     "container.pvd": "The container's temperature over the heat run as a ParaView time series: a "
                      "collection of `container/container_NNNN.vtu`, thermal.nc's `container_temperature` "
-                     "at each of its times (the collection's time values, s), on container.vtu's mesh "
-                     "with its point data; the last is container.vtu.",
+                     "at up to 25 of its times, evenly spread with the first and the last (every 5 min "
+                     "of a 2 h run; the collection's time values, s), on container.vtu's mesh with its "
+                     "point data; the last is container.vtu. thermal.nc holds every time.",
     "ke_profile.png": "Kinetic energy against height at the recorded phases (paper Fig. 2).",
     "ir_outer_surface.png": "Virtual infrared image of the container's outer side wall at the end "
                             "of the heat run.",

@@ -30,12 +30,14 @@ metres, so they overlay in ParaView without a transform.
   half the element size. The model is axisymmetric: the field does not depend on the
   angle (the ring average of the contacts' heat, thermal/container.py).
 * ``container.pvd`` (:func:`write_container_series`): the cup's field over the heat run,
-  thermal.nc's ``container_temperature`` at each of its times (every 60 s by default, the
-  first at the start, all at ambient; the last is container.vtu's field) as
+  thermal.nc's ``container_temperature`` (every 60 s by default, the first at the start, all
+  at ambient; the last is container.vtu's field) at up to SERIES_TIMES of its times, evenly
+  spread with the first and the last (every 5 min of the default 2 h), as
   ``container/container_NNNN.vtu`` on the one revolved mesh of container.vtu, in a
   collection whose time values are those times (s). Each file carries the whole mesh
   again (a .pvd cannot share it): for the paper's cup (861 dofs, 40 670 points) 0.75 MB a
-  time, 91 MB and 4.3 s of writing for 121 times (this 2-core machine, zlib level 1). The
+  time, 91 MB and 4.3 s of writing had it kept all 121 times (this 2-core machine, zlib
+  level 1); thermal.nc holds every time. The
   heat run's hours and the DEM window's milliseconds are separate clocks: open the two
   series in separate ParaView windows (or views with their own time), not in one animation.
 """
@@ -55,6 +57,7 @@ from coupling.output.cf import number
 from coupling.output.files import atomic_write
 
 SECTORS = 48
+SERIES_TIMES = 25  # container.pvd: every file repeats the mesh (0.75 MB for the paper's cup)
 
 
 # zlib level of the VTU data blocks. meshio compresses at zlib's default (6) and takes no
@@ -291,9 +294,16 @@ def write_container_vtu(thermal: xr.Dataset, path, sectors: int = SECTORS) -> Pa
     return _write(container_mesh(thermal, sectors), path)
 
 
+def series_times(count: int, most: int = SERIES_TIMES) -> np.ndarray:
+    """Indices of the stored times that container.pvd keeps: all of them up to ``most``, else
+    ``most`` evenly spread, the first and the last among them."""
+    return np.unique(np.round(np.linspace(0, count - 1, min(count, most))).astype(np.int64))
+
+
 def write_container_series(thermal: xr.Dataset, path, sectors: int = SECTORS) -> Path:
     """container.pvd and container/container_NNNN.vtu: thermal.nc's ``container_temperature``
-    at each of its times (s), on one revolved mesh."""
+    at :func:`series_times` of its times (s), on one revolved mesh."""
     cup = _Cup(thermal, sectors)
     field = thermal["container_temperature"].transpose("time", "dof").values
-    return _write_series(path, thermal["time"].values, lambda k: cup.mesh(field[k]))
+    keep = series_times(field.shape[0])
+    return _write_series(path, thermal["time"].values[keep], lambda k: cup.mesh(field[keep[k]]))

@@ -19,6 +19,7 @@ from coupling.cli import main
 from coupling.record.frames import FrameRecorder
 from coupling.pipeline import run_case
 from coupling.report.summary import make_report
+from coupling.output.vtu import SERIES_TIMES, series_times
 from coupling.report.figures import STATES, state_codes
 
 R, H, T_WALL = 7.0e-3, 12.0e-3, 3.0e-3
@@ -280,8 +281,14 @@ def test_container_vtu_is_the_revolved_cup(run):
     assert at.any() and np.all(temp[at] == final[hottest])
 
 
-def test_container_pvd_is_the_field_at_every_thermometer_time(run):
-    """container.pvd read back: one revolved cup per time of thermal.nc, at those times; the
+def test_series_times_keep_the_first_and_last_and_spread_the_rest():
+    assert series_times(5).tolist() == [0, 1, 2, 3, 4]
+    k = series_times(121)
+    assert len(k) == SERIES_TIMES and k[0] == 0 and k[-1] == 120 and set(np.diff(k)) == {5}
+
+
+def test_container_pvd_is_the_field_at_the_thermometer_times(run):
+    """container.pvd read back: one revolved cup per kept time of thermal.nc, at those times; the
     heat run starts at ambient and ends on container.vtu's field; between, each file holds
     thermal.nc's container_temperature at that time, whose capacity-weighted mean is the
     recorded container_temperature_mean."""
@@ -291,13 +298,16 @@ def test_container_pvd_is_the_field_at_every_thermometer_time(run):
     d = result.directory
     th = xr.load_dataset(d / "thermal.nc")
     sets = ET.parse(d / "container.pvd").getroot().find("Collection").findall("DataSet")
-    times = th.time.values
-    assert len(sets) == th.sizes["time"] == len(times) > 2
+    keep = series_times(th.sizes["time"])
+    times = th.time.values[keep]
+    assert len(sets) == len(times) == min(th.sizes["time"], SERIES_TIMES) > 2
+    assert keep[0] == 0 and keep[-1] == th.sizes["time"] - 1
     assert [float(s.get("timestep")) for s in sets] == times.tolist()
     assert times[-1] == pytest.approx(case.thermal.duration, abs=1e-9)
     final = meshio.read(d / "container.vtu")
     t_inf = number(th, "ambient_temperature")
-    field = th.container_temperature.transpose("time", "dof").values
+    every = th.container_temperature.transpose("time", "dof").values
+    field = every[keep]
     first = last = None
     for k in range(len(sets)):
         m = meshio.read(d / sets[k].get("file"))
@@ -316,7 +326,7 @@ def test_container_pvd_is_the_field_at_every_thermometer_time(run):
     cup = _container(case, 2.0e-3, 3)        # build_heat_model's default mesh
     np.testing.assert_array_equal(cup.doflocs[0], th.r.values)
     cap = np.asarray(cup.mass.sum(axis=0)).ravel()
-    mean = field @ cap / cap.sum()
+    mean = every @ cap / cap.sum()
     np.testing.assert_allclose(mean, th.container_temperature_mean.values, rtol=1e-12)
     assert np.ptp(mean) > 1e-6
 
