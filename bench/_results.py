@@ -9,20 +9,15 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 
 def save_json(path: Path, obj) -> Path:
-    """Write ``obj`` as indented JSON to ``path`` through a temporary file renamed over it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f, indent=1, default=float)
-    os.replace(tmp, path)
-    return path
+    """Write ``obj`` as indented JSON to ``path`` through a temporary file renamed over it, with
+    the permissions the umask gives (coupling.output.files.atomic_write)."""
+    from coupling.output.files import atomic_write
+
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(obj, indent=1, default=float)))
 
 
 def power_ratio(a: dict, b: dict) -> tuple[float, float]:
