@@ -256,6 +256,21 @@ def add_air(b: ledger_vec, hdt: wp.float64, v_mid: wp.vec3d, f_air: wp.vec3d, v_
     return b
 
 
+@wp.func_native(f"""
+#if !defined(__CUDA_ARCH__)
+    const char* at = (const char*)rec.data + (size_t)q * rec.strides[0];
+    __builtin_prefetch(at);
+    __builtin_prefetch(at + 64);
+    __builtin_prefetch(at + {8 * PAIR_REC - 1});
+#endif
+""")
+def prefetch_record(rec: wp.array(dtype=pair_vec), q: int):
+    """Ask for every cache line of pair record q (a 112-byte row spans two or three) to be brought
+    into the cache without waiting for it: an x86/ARM prefetch on the CPU, nothing on a GPU. No
+    result depends on it."""
+    ...
+
+
 @functools.lru_cache(maxsize=None)
 def step_kernels(heat: bool = False, air: bool = False):
     """The pair, particle and fused kernels, specialised when the module is built.
@@ -390,6 +405,16 @@ def step_kernels(heat: bool = False, air: bool = False):
         # can only be -0 if all its terms were). The flag was a second scattered load and a
         # branch that went either way; without it the dense 17k lattice runs 1.18x faster
         # (bench/kernel_ab.py). The heat shares still read it: p_heat is not cleared.
+        # The records the next particle gathers as second body lie far apart in memory, each
+        # written by the pairs of another first body (on the dense lattice most a layer of cells
+        # away, long out of the L2 cache): their loads were a fifth of the fused step's time.
+        # Asked for now, they arrive while this particle is updated: 0.96x the fused step's time
+        # on the dense 17k lattice (bench/kernel_split_ab.py; two particles ahead or more gained
+        # less, and the same for the second bodies' positions and velocities in the pair kernel
+        # gained nothing).
+        if i + 2 < j_start.shape[0]:
+            for k in range(j_start[i + 1], j_start[i + 2]):
+                prefetch_record(p_f, j_pairs[k])
         had_pairs = touched[i]
         if had_pairs != 0:
             touched[i] = 0
