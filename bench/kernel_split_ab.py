@@ -8,6 +8,8 @@ launch, summed per kernel), then a block of fused steps (its CPU time), in an or
 every round. Medians per particle-step, and the per-round ratios to the first checkout.
 
     python bench/kernel_split_ab.py --roots 5d7f324,. [--scene lattice|a|e] [--rounds 5] [--steps 40]
+
+Without ``--roots`` (``make bench``) there is nothing to compare and it only says so.
 """
 
 import argparse
@@ -24,12 +26,15 @@ import kernel_ab as AB  # noqa: E402
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--roots", required=True)
+    ap.add_argument("--roots", help="comma-separated checkouts or git revisions, the first the reference")
     ap.add_argument("--scene", default="lattice")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--bed", default=str(AB.BED))
     args = ap.parse_args()
+    if not args.roots:  # make bench: nothing to compare
+        print("bench/kernel_split_ab.py: no --roots given, nothing to compare")
+        return
     roots = args.roots.split(",")
     tmp = tempfile.mkdtemp(prefix="kernel_split-")
     pkgs = [AB.load(r, k, tmp) for k, r in enumerate(roots)]
