@@ -407,14 +407,15 @@ def step_kernels(heat: bool = False, air: bool = False):
         # (bench/kernel_ab.py). The heat shares still read it: p_heat is not cleared.
         # The records the next particle gathers as second body lie far apart in memory, each
         # written by the pairs of another first body (on the dense lattice most a layer of cells
-        # away, long out of the L2 cache): their loads were a fifth of the fused step's time.
-        # Asked for now, they arrive while this particle is updated: 0.96x the fused step's time
-        # on the dense 17k lattice (bench/kernel_split_ab.py; two particles ahead or more gained
-        # less, and the same for the second bodies' positions and velocities in the pair kernel
-        # gained nothing).
+        # away, long out of the L2 cache): waiting for them was a fifth of the fused step's time
+        # (bench/kernel_hotspots.py). Asked for now, they arrive while this particle is updated:
+        # 0.96x the fused step's time on the dense 17k lattice (bench/kernel_split_ab.py). Two
+        # particles ahead or more gained less; the same for the second bodies' positions and
+        # velocities in the pair kernel, or for the first-body records, gained nothing.
         if i + 2 < j_start.shape[0]:
-            for k in range(j_start[i + 1], j_start[i + 2]):
-                prefetch_record(p_f, j_pairs[k])
+            if touched[i + 1] != 0:  # else it gathers nothing (the pair kernel has set the flags)
+                for k in range(j_start[i + 1], j_start[i + 2]):
+                    prefetch_record(p_f, j_pairs[k])
         had_pairs = touched[i]
         if had_pairs != 0:
             touched[i] = 0
