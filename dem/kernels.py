@@ -409,9 +409,12 @@ def step_kernels(heat: bool = False, air: bool = False):
         # written by the pairs of another first body (on the dense lattice most a layer of cells
         # away, long out of the L2 cache): waiting for them was a fifth of the fused step's time
         # (bench/kernel_hotspots.py). Asked for now, they arrive while this particle is updated:
-        # 0.96x the fused step's time on the dense 17k lattice (bench/kernel_split_ab.py). Two
-        # particles ahead or more gained less; the same for the second bodies' positions and
-        # velocities in the pair kernel, or for the first-body records, gained nothing.
+        # the particle kernel's time 0.95x on the dense 17k lattice (bench/kernel_split_ab.py),
+        # the default path's rate 1.02x there (0.99-1.06 over 9 rounds of bench/kernel_ab.py),
+        # 1.00x on state a and state e: a small gain. Without the contact test a gas-like bed
+        # (state e) paid for the prefetches (0.84x). Two particles ahead or more gained less; the
+        # same for the second bodies' positions and velocities in the pair kernel, or for the
+        # first-body records, gained nothing.
         if i + 2 < j_start.shape[0]:
             if touched[i + 1] != 0:  # else it gathers nothing (the pair kernel has set the flags)
                 for k in range(j_start[i + 1], j_start[i + 2]):
