@@ -76,8 +76,14 @@ DRIVE_Z, DRIVE_V, DRIVE_V_HALF = 0, 1, 2
 # mu_r F_n and a body's lever arm its radius less half the overlap, which each gather
 # computes as the pair did (the same operations, the same bits). Fewer bytes read twice per
 # contact: ~4 % on the dense 17k lattice against the 128-byte record (bench/kernel_ab.py); the
-# store itself is a few % of the pair kernel (docs/performance_dem_profile.md). The slots (a
-# vector slot or the first of three):
+# store itself is a few % of the pair kernel (docs/performance_dem_profile.md). Measured and
+# dropped (rates against this layout, dense 17k lattice, bench/kernel_ab.py and
+# bench/kernel_split_ab.py): a 152-byte record holding the gathers' sums as the pair forms them,
+# the second body's copy written in its gather order (0.80x; the scattered stores cost the pair
+# kernel more than the contiguous reads saved), or a 160-byte one in pair order read through
+# j_pairs (0.97x); the fused kernel running each particle's pairs just before its update, with
+# the first body's sums kept in registers (0.92x) or re-read (0.98x); R* and m* stored per pair
+# at the rebuild (1.0x). The slots (a vector slot or the first of three):
 PAIR_F_N = 0        # normal force F_n = F_ne + F_nd
 PAIR_F_ND = 1       # normal damping force F_nd
 PAIR_SLIP = 2       # sliding dissipation of the step
