@@ -76,8 +76,14 @@ DRIVE_Z, DRIVE_V, DRIVE_V_HALF = 0, 1, 2
 # mu_r F_n and a body's lever arm its radius less half the overlap, which each gather
 # computes as the pair did (the same operations, the same bits). Fewer bytes read twice per
 # contact: ~4 % on the dense 17k lattice against the 128-byte record (bench/kernel_ab.py); the
-# store itself is a few % of the pair kernel (docs/performance_dem_profile.md). The slots (a
-# vector slot or the first of three):
+# store itself is a few % of the pair kernel (docs/performance_dem_profile.md). Measured and
+# dropped (rates against this layout, dense 17k lattice, bench/kernel_ab.py and
+# bench/kernel_split_ab.py): a 152-byte record holding the gathers' sums as the pair forms them,
+# the second body's copy written in its gather order (0.80x; the scattered stores cost the pair
+# kernel more than the contiguous reads saved), or a 160-byte one in pair order read through
+# j_pairs (0.97x); the fused kernel running each particle's pairs just before its update, with
+# the first body's sums kept in registers (0.92x) or re-read (0.98x); R* and m* stored per pair
+# at the rebuild (1.0x). The slots (a vector slot or the first of three):
 PAIR_F_N = 0        # normal force F_n = F_ne + F_nd
 PAIR_F_ND = 1       # normal damping force F_nd
 PAIR_SLIP = 2       # sliding dissipation of the step
@@ -256,6 +262,21 @@ def add_air(b: ledger_vec, hdt: wp.float64, v_mid: wp.vec3d, f_air: wp.vec3d, v_
     return b
 
 
+@wp.func_native(f"""
+#if !defined(__CUDA_ARCH__)
+    const char* at = (const char*)rec.data + (size_t)q * rec.strides[0];
+    __builtin_prefetch(at);
+    __builtin_prefetch(at + 64);
+    __builtin_prefetch(at + {8 * PAIR_REC - 1});
+#endif
+""")
+def prefetch_record(rec: wp.array(dtype=pair_vec), q: int):
+    """Ask for every cache line of pair record q (a 112-byte row spans two or three) to be brought
+    into the cache without waiting for it: an x86/ARM prefetch on the CPU, nothing on a GPU. No
+    result depends on it."""
+    ...
+
+
 @functools.lru_cache(maxsize=None)
 def step_kernels(heat: bool = False, air: bool = False):
     """The pair, particle and fused kernels, specialised when the module is built.
@@ -390,6 +411,20 @@ def step_kernels(heat: bool = False, air: bool = False):
         # can only be -0 if all its terms were). The flag was a second scattered load and a
         # branch that went either way; without it the dense 17k lattice runs 1.18x faster
         # (bench/kernel_ab.py). The heat shares still read it: p_heat is not cleared.
+        # The records the next particle gathers as second body lie far apart in memory, each
+        # written by the pairs of another first body (on the dense lattice most a layer of cells
+        # away, long out of the L2 cache): waiting for them was a fifth of the fused step's time
+        # (bench/kernel_hotspots.py). Asked for now, they arrive while this particle is updated:
+        # the particle kernel's time 0.95x on the dense 17k lattice (bench/kernel_split_ab.py),
+        # the default path's rate 1.02x there (0.99-1.06 over 9 rounds of bench/kernel_ab.py),
+        # 1.00x on state a and state e: a small gain. Without the contact test a gas-like bed
+        # (state e) paid for the prefetches (0.84x). Two particles ahead or more gained less; the
+        # same for the second bodies' positions and velocities in the pair kernel, or for the
+        # first-body records, gained nothing.
+        if i + 2 < j_start.shape[0]:
+            if touched[i + 1] != 0:  # else it gathers nothing (the pair kernel has set the flags)
+                for k in range(j_start[i + 1], j_start[i + 2]):
+                    prefetch_record(p_f, j_pairs[k])
         had_pairs = touched[i]
         if had_pairs != 0:
             touched[i] = 0
