@@ -142,8 +142,8 @@ def write_doc():
               "", "## What auto chooses", "",
               f"Target {100 * af.DEFAULT_TARGET:g} %. The five paper states on their own bed (557 g, 17 048 balls, "
               "15 layers by the model's count) are **predicted, not validated**: no reference run on that bed "
-              "exists for any knob but the presets' (one check of the fast preset: \"Checks on the paper's bed\" "
-              "below), and none was made for this table. The 2000-ball rows are the "
+              "exists for any knob but the presets' and the runs under \"Checks on the paper's bed\" below, which "
+              "say what has been measured; none was made for this table. The 2000-ball rows are the "
               "calibration bed at the calibration drives, but their chosen rungs were not measured there either: "
               "they are predictions too.", "",
               "| scene | drive | layers | f_bed(1) | chosen stiffness_scale | dt | f_bed / f | steps per contact | "
@@ -184,9 +184,9 @@ def write_doc():
 
 
 def own_bed_checks(scenes) -> list[str]:
-    """The states run on their own bed at fast and at a higher fidelity (bench/energy_distribution.py's
-    result files, finished or still running): the fast preset's measured input-power error there,
-    against what the model says of the fast preset on that scene."""
+    """The states run on their own bed at fast or at "auto" and at a higher fidelity
+    (bench/energy_distribution.py's result files, finished or still running): the measured
+    input-power error of the cheaper run there, against what the model says of its rung."""
     from coupling.case import auto_fidelity as af
 
     results = ROOT / "bench" / "results" / "energy_distribution"
@@ -195,29 +195,40 @@ def own_bed_checks(scenes) -> list[str]:
     for r in runs:
         by_state.setdefault(r["state"], {}).setdefault(r["fidelity"], r)
     cases = dict(scenes)
+    status = lambda r: "partial, not finished" if r.get("partial") else (
+        "converged" if r["converged"] else "steady" if r["steady"] else "not steady")
     rows = []
     for state, fid in sorted(by_state.items()):
         hi = next((f for f in ("reference", "standard") if f in fid), None)
-        if "fast" not in fid or hi is None:
+        if hi is None:
             continue
-        fast, ref = fid["fast"], fid[hi]
+        ref = fid[hi]
         name = next(n for n in STATE_CASES if n.startswith(f"state_{state}_"))
-        p = af.predict(af.scene_of(cases[name]), 0.01, 0.5)
-        q, hw = power_ratio(fast, ref)
-        status = "partial, not finished" if ref.get("partial") else (
-            "converged" if ref["converged"] else "steady" if ref["steady"] else "not steady")
-        model = "refused (f_bed / f below R)" if p.error == float("inf") else f"{_pct(p.error)} predicted"
-        rows.append(f"| {state} | {p.ratio:.3g} | {model} | {q - 1:+.1%} ± {hw:.1%} | "
-                    f"{hi}, {ref['transient_periods']} + {ref['analysis_periods']} periods ({status}) |")
+        for low in ("fast", "auto"):
+            if low not in fid:
+                continue
+            if low == "fast":
+                stiffness, step = 0.01, 0.5
+            else:
+                rec = cases[name].auto_fidelity
+                stiffness, step = float(rec["stiffness_scale"]), float(rec["time_step_fraction"])
+            p = af.predict(af.scene_of(cases[name]), stiffness, step)
+            q, hw = power_ratio(fid[low], ref)
+            model = "refused (f_bed / f below R)" if p.error == float("inf") else f"{_pct(p.error)} predicted"
+            rows.append(f"| {state} | {low}: stiffness {stiffness:g}, {step:g} t_R, {fid[low]['transient_periods']} + "
+                        f"{fid[low]['analysis_periods']} periods ({status(fid[low])}) | {p.ratio:.3g} | {model} | "
+                        f"{q - 1:+.1%} ± {hw:.1%} | {hi}, {ref['transient_periods']} + {ref['analysis_periods']} "
+                        f"periods ({status(ref)}) |")
     if not rows:
         return []
     return ["## Checks on the paper's bed", "",
-            "The fast preset (stiffness 0.01, 0.5 t_R) against a higher fidelity on a state's own 557 g bed, "
-            "from bench/energy_distribution.py's result files (a run still going is read from its checkpoint: "
-            "its window so far): the model's verdict on fast there, and the measured error of fast's ⟨P_in⟩, "
-            "with the 95 % intervals of both runs combined.", "",
-            "| state | f_bed / f at 0.01 | model on fast | measured ⟨P_in⟩ error of fast | against |",
-            "|---|---:|---|---:|---|", *rows, ""]
+            "The fast preset (stiffness 0.01, 0.5 t_R) and the rung \"auto\" picks, against a higher fidelity on "
+            "a state's own 557 g bed, from bench/energy_distribution.py's result files (a run still going is read "
+            "from its checkpoint: its window so far): the model's verdict on the rung there, and the measured "
+            "error of the rung's ⟨P_in⟩, with the 95 % intervals of both runs combined. A row with a run not "
+            "finished is a reading so far, not a check.", "",
+            "| state | rung (its run) | f_bed / f | model on the rung | measured ⟨P_in⟩ error | against |",
+            "|---|---|---:|---|---:|---|", *rows, ""]
 
 
 def main(argv=None):
