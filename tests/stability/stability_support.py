@@ -113,13 +113,17 @@ UNDEFINED = {
     "energy.nc:state_ke_top_ratio": "the top layer's share of a kinetic energy of zero",
     "acoustic.nc:wall_force_level": "the narrow-band level of a wall no ball touched (its rms force is 0): "
                                     "NaN, as the variable's comment says",
+    "acoustic.nc:narrowband_power_level": "the level of a bin that radiates nothing (the DC bin, a wall no ball "
+                                          "touched): NaN, as the variable's comment says",
+    "acoustic.nc:narrowband_power_level_total": "as narrowband_power_level (the DC bin)",
 }
 _SHARES = ("share", "share_half_width", "collision_share", "collision_share_half_width", "spring_release_share")
 _ALWAYS = ("bed_force_mean", "ir_bed_top", "input_power_half_width", "dissipation_power_half_width",
            "paper_acoustic_ratio", "paper_thermal_ratio", "third_octave_power", "third_octave_level",
            "third_octave_level_a", "state_shaking_strength", "state_flight_fraction",
            "state_enduring_coordination", "state_geometric_coordination", "state_top_enduring_coordination",
-           "state_rest_coordination", "state_enduring_ratio", "wall_force_level") + _SHARES
+           "state_rest_coordination", "state_enduring_ratio", "wall_force_level", "narrowband_power_level",
+           "narrowband_power_level_total") + _SHARES
 _NO_WORK_ONLY = {k for k in UNDEFINED if k.split(":")[1] not in _ALWAYS}
 
 
@@ -159,6 +163,9 @@ def _allowed(file: str, name: str, ds: xr.Dataset, physics, no_work: bool) -> np
     if key == "acoustic.nc:wall_force_level":
         untouched = np.asarray(ds.wall_force_rms.values) == 0
         return np.isnan(ds[name].values) & untouched[:, None]
+    if file == "acoustic.nc" and name_only.startswith("narrowband_power_level"):
+        power = ds[name.replace("_level", "")].values  # narrowband_power(_total), W per bin
+        return np.isnan(ds[name].values) & (power == 0)
     if file == "acoustic.nc" and name_only.startswith("third_octave_"):
         unresolved = ds.third_octave_resolved.values == 0
         return unresolved | (no_work & ~np.isfinite(ds[name].values)) if name_only != "third_octave_power" \
