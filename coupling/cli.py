@@ -244,7 +244,10 @@ def format_case(case: Case) -> str:
                         "plate estimate)" if a.wall_model == "modal" else "")
                      + f", method {a.method}"
                      + (f" ({a.field_windows} k-Wave window(s) of {a.field_window * 1e3:g} ms, grid {a.grid_spacing * 1e3:g} mm, "
-                        f"PML {a.pml_size})" if a.method == "field" else ""))
+                        f"PML {a.pml_size}: they calibrate the particles path, the balls' own sound, 1e-6 to 5e-6 of "
+                        "what leaves the closed cup in the states of docs/energy_distribution.md; the wall path is the wall model's"
+                        + (", calibrated by its own k-Wave run" if getattr(a, "wall_field", "off") == "calibrate" else "")
+                        + ")" if a.method == "field" else ""))
     if case.warnings:
         lines.append("warnings")
         lines.extend(f"  - {w}" for w in case.warnings)
