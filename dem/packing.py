@@ -265,8 +265,9 @@ def bed_key(model: Model, seed: int, *, tolerance: float, max_time: float,
 
     The settling tolerance and time budget are in it because they decide where settling stops
     (a bed stopped early is a different bed); version 2 added them. A compaction adds its
-    parameters; without one (None, or no taps) the key is the one beds had before compaction
-    existed, so those beds stay valid.
+    parameters, and air drag its law, density and viscosity; without them (no compaction or
+    no taps, drag off) the key is the one beds had before either existed, so those beds stay
+    valid.
     """
     blob = {
         "radius": hashlib.sha256(np.ascontiguousarray(model.radius).tobytes()).hexdigest(),
@@ -278,6 +279,10 @@ def bed_key(model: Model, seed: int, *, tolerance: float, max_time: float,
         "settle": {"tolerance": float(tolerance), "max_time": float(max_time)},
         "version": 2,
     }
+    if model.air_drag != "off":
+        # the air drags the balls as they settle; without drag the key is the one beds had
+        # before air drag existed, so those beds stay valid
+        blob["air"] = [model.air_drag, float(model.air_density), float(model.air_viscosity)]
     if compaction is not None and compaction.taps > 0:
         # the taps shake with the bed's own damping (beta) and the lid, which a settle ignores
         blob["compaction"] = {**compaction.as_dict(), "beta": [model.pp.beta, model.pw.beta],

@@ -135,6 +135,22 @@ def test_bed_key_includes_settle_tolerance_and_time():
     assert bed_key(m, 1, tolerance=1e-5, max_time=0.5) == bed_key(small_model(), 1, tolerance=1e-5, max_time=0.5)
 
 
+def test_bed_key_includes_the_air_drag_which_moves_the_settling_balls():
+    """A bed settled in a viscous gas is another bed (a run with drag put its bed under the key of
+    drag-off runs, which then started from it); with the drag off the key is the old one."""
+    from dataclasses import replace
+
+    m = small_model()
+    key = lambda model: bed_key(model, 1, tolerance=1e-5, max_time=0.5)
+    viscous = replace(m, air_drag="di_felice", air_viscosity=1e-4)
+    keys = {key(m), key(viscous), key(replace(viscous, air_viscosity=2e-4)), key(replace(viscous, air_drag="ergun"))}
+    assert len(keys) == 4
+    assert key(replace(m, air_viscosity=1e-4)) == key(m)  # drag off: the gas does not matter
+    x_dry, _ = settled_bed(m, 1, cache_dir=None, max_time=2e-3)
+    x_wet, _ = settled_bed(viscous, 1, cache_dir=None, max_time=2e-3)
+    assert not np.array_equal(x_dry, x_wet)
+
+
 def test_a_bed_stopped_before_rest_is_neither_stored_nor_reused(tmp_path):
     """Settled for 1 ms the bed is not quiescent: the run that made it gets it (its report
     says so) but the cache stays empty, and a default settle does its own, which is stored
