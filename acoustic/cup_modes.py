@@ -13,7 +13,9 @@ lateral translation and the tilt at n = 1, each a pair) come out near 0 Hz and a
 (below 1e-3 of √(E/ρ)/(2π(R + t))) and excluded; :attr:`CupModes.rigid_modes` counts them.
 
 Every harmonic n = 0, 1, 2, … is solved on the (r, z) section (:mod:`acoustic.axisym_elastic`)
-for all modes below ``f_max`` (default 20 kHz), until, from n = 2 on, a harmonic has none below
+for all modes below ``f_max`` (default 20 kHz), on quadrilaterals of edge t/m (:func:`section_divisions`:
+m ≥ 2, and at least :data:`ELEMENTS_PER_HALF_WAVELENGTH` per Kirchhoff bending half wavelength at
+``f_max``: t/2 to 24.5 kHz on the paper's 5 mm PMMA cup, t/3 to 50 kHz), until, from n = 2 on, a harmonic has none below
 the limit and its lowest frequency is above its predecessor's. The result (:class:`CupModes`)
 lists 3D modes: an n = 0 mode once, an n ≥ 1 mode twice, as its cos nθ orientation
 (u_r, u_θ, u_z) = (U cos nθ, V sin nθ, W cos nθ) and its sin nθ orientation
@@ -44,12 +46,30 @@ from skfem import Basis, ElementQuad2, MeshQuad
 from .axisym_elastic import (Solid, axis_constraints, constraint_map, harmonic_matrices,
                              harmonic_parts, mass_matrix, modes_below, section_basis, section_mesh)
 
-__all__ = ["Cup", "CupModes", "SUPPORTS", "cup_modes", "solve_cup_modes", "cup_section"]
+__all__ = ["Cup", "CupModes", "SUPPORTS", "cup_modes", "solve_cup_modes", "cup_section", "section_divisions"]
 
 SUPPORTS = ("clamped", "free")
 CACHE_VERSION = 1
 RIGID_FRACTION = 1e-3
 PARTS = ("bottom", "side", "lid")
+# quadratic elements: 4 per half wavelength keep a mode within about 1 % (docs/cup_modes.md: on the
+# paper's cup t/3, 4.3 per half wavelength at 50 kHz, is within 0.3 % of t/6; t/2, 2.9, within 1.1 %)
+ELEMENTS_PER_HALF_WAVELENGTH = 4
+
+
+def section_divisions(solid: Solid, wall_thickness: float, f_max: float) -> int:
+    """Elements m through the wall (edge t/m), at least 2, so that the Kirchhoff bending half
+    wavelength π/k at ``f_max``, k⁴ = 12 ω²/(c_L² t²) with c_L = √(E/(ρ(1 − ν²))), spans at least
+    :data:`ELEMENTS_PER_HALF_WAVELENGTH` of them. (The thick wall's real bending wave is somewhat
+    shorter than Kirchhoff's at 50 kHz; the measured mesh error above includes that.)"""
+    c_l = np.sqrt(solid.youngs_modulus / (solid.density * (1 - solid.poisson_ratio**2)))
+    k = (12.0 * (2 * np.pi * f_max) ** 2 / (c_l * wall_thickness) ** 2) ** 0.25
+    return max(2, int(np.ceil(ELEMENTS_PER_HALF_WAVELENGTH * wall_thickness * k / np.pi - 1e-9)))
+
+
+def default_mesh_size(cup: "Cup", solid: Solid, f_max: float) -> float:
+    """The section mesh's edge for modes below ``f_max``: t / :func:`section_divisions`."""
+    return cup.wall_thickness / section_divisions(solid, cup.wall_thickness, f_max)
 
 
 @dataclass(frozen=True)
@@ -210,11 +230,11 @@ class CupModes:
 def solve_cup_modes(cup: Cup, solid: Solid, support: str = "clamped", f_max: float = 20e3,
                     mesh_size: float | None = None) -> CupModes:
     """The modes of ``cup`` below ``f_max`` (Hz) on a section mesh of ``mesh_size`` (m; default
-    half the wall thickness), without the cache."""
+    :func:`default_mesh_size`), without the cache."""
     if support not in SUPPORTS:
         raise ValueError(f"support must be one of {SUPPORTS}, got {support!r}")
     if mesh_size is None:
-        mesh_size = cup.wall_thickness / 2
+        mesh_size = default_mesh_size(cup, solid, f_max)
     start = time.perf_counter()
     mesh = cup_section(cup, mesh_size)
     basis = section_basis(mesh)
@@ -298,9 +318,10 @@ def _save(path: Path, key: str, modes: CupModes) -> None:
 def cup_modes(cup: Cup, solid: Solid, support: str = "clamped", f_max: float = 20e3,
               mesh_size: float | None = None, cache_dir: str | os.PathLike | None = None) -> CupModes:
     """:func:`solve_cup_modes`, read from ``cache_dir`` when it holds this solve, else solved
-    and written there (no cache without a ``cache_dir``)."""
+    and written there (no cache without a ``cache_dir``). The key holds the mesh size, default
+    or not, so a solve on another mesh is another file."""
     if mesh_size is None:
-        mesh_size = cup.wall_thickness / 2
+        mesh_size = default_mesh_size(cup, solid, f_max)
     if cache_dir is None:
         return solve_cup_modes(cup, solid, support, f_max, mesh_size)
     key = _key(cup, solid, support, f_max, mesh_size)

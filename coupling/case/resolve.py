@@ -55,8 +55,8 @@ Whatever ``check`` accepts must run: nothing may overflow, exhaust memory or run
 - Acoustic band edges must lie below ``acoustic.f_max`` (given or the default 150 kHz).
 - ``acoustic.wall_model = "modal"`` needs a cup of at most :data:`MAX_MODAL_MODES` (1000) modes
   below ``acoustic.modal_f_max`` by the plate estimate :func:`estimated_cup_modes` (the paper's
-  cup: about 150 below 20 kHz); a ``modal_f_max`` at most the frequency its section mesh resolves
-  (:func:`modal_resolved_frequency`); and a wall no thinner than a section mesh of at most
+  cup: about 210 below 20 kHz, 860 below 50 kHz); a ``modal_f_max`` at most the frequency the finest
+  section mesh, edge t/4, resolves (:func:`modal_resolved_frequency`); and a wall no thinner than a section mesh of at most
   :data:`MAX_SECTION_ELEMENTS` elements holds (:func:`section_elements`).
 - ``acoustic.wall_field = "calibrate"`` needs ``acoustic.wall_model = "modal"`` and a lid.
 - ``dem.device = "cuda"`` or ``"cuda:N"`` needs that CUDA device (Warp is asked, only then).
@@ -109,17 +109,20 @@ MAX_THERMAL_STEPS = 10**6
 # which lengthens the step by up to 1 / (steps per record interval): 5 % with 20 steps. Beyond
 # that the case warns, and the lengthened step may not exceed the hard bound by more than this.
 MAX_STEP_ROUNDING = 0.05
-# acoustic.wall_model = "modal" solves every mode of the cup below MODAL_F_MAX (coupling.stages.sound_modal);
-# the paper's cup has about 150 by the estimate below (182 solved). The cost grows as the mode
-# count squared (pair kernels, Rayleigh matrices), so the count is bounded.
+# acoustic.wall_model = "modal" solves every mode of the cup below acoustic.modal_f_max
+# (coupling.stages.sound_modal); the paper's cup has 182 below 20 kHz and 987 below 50 kHz
+# (docs/cup_modes.md; the estimate below says about 210 and 860). The cost grows as the mode count
+# squared (pair kernels, Rayleigh matrices), so the count is bounded.
 MODAL_F_MAX = DEFAULT_MODAL_F_MAX  # the default of acoustic.modal_f_max
 MAX_MODAL_MODES = 1000
-# The section mesh (acoustic.cup_modes.cup_section) has elements of edge t/2. Quadratic elements
-# need about 4 per half wavelength for a frequency within 1 % (docs/cup_modes.md: t/2 against t/4
-# moves no mode of the paper's cup below 20 kHz by more than 0.55 %, at 4.4 elements per half
-# bending wavelength at 20 kHz), so a mode's frequency must not exceed the one whose Kirchhoff
-# bending half wavelength is 4 elements, 2 t.
+# The section mesh (acoustic.cup_modes.cup_section) has elements of edge t/m, m ≥ 2 the fewest that
+# put 4 quadratic elements in the Kirchhoff bending half wavelength at modal_f_max
+# (acoustic.cup_modes.section_divisions, the same rule; tests/coupling/test_modal_case.py checks
+# the copy). docs/cup_modes.md: that keeps the paper's cup's modes within 0.6 % of a mesh twice as
+# fine at 20 kHz (t/2) and 0.3 % at 50 kHz (t/3). The finest mesh is t/4 (the paper's cup: 98 kHz):
+# beyond it the section's dofs and the Rayleigh quadrature of the flat faces grow as m².
 MODAL_ELEMENTS_PER_HALF_WAVELENGTH = 4
+MODAL_MAX_DIVISIONS = 4
 # A thin wall makes the t/2 mesh fine everywhere: its element count grows as 1/t. 20 000 elements
 # are about 250 000 dofs per harmonic (the paper's cup: 98 elements, 1485 dofs, 5 s for all
 # harmonics).
@@ -151,43 +154,61 @@ def _usable(fn, values) -> float | None:
 
 
 def estimated_cup_modes(material, inner_radius, inner_height, wall, lid, f_max=MODAL_F_MAX) -> float:
-    """Bending modes of the cup's walls below ``f_max``: a plate's N(f) = S f √3/(h c_L),
-    c_L = √(E/(ρ(1 − ν²))), over the walls' area S (bottom, side, lid)."""
-    c_l = math.sqrt(material.youngs_modulus / (material.density * (1 - material.poisson_ratio**2)))
+    """Modes of the cup's walls below ``f_max`` as a plate's over the walls' area S (bottom, side,
+    lid): bending, N_B(f) = S f √3/(h c_L), and in-plane (longitudinal and shear waves, Weyl's
+    count in 2D), N_P(f) = π S f² (1/c_L² + 1/c_T²), c_L = √(E/(ρ(1 − ν²))), c_T = √(G/ρ).
+    The paper's cup: 213 against the 182 solved below 20 kHz, 863 against 987 below 50 kHz (in-plane
+    modes are most of them there; bending alone would say 314)."""
+    E, nu, rho = material.youngs_modulus, material.poisson_ratio, material.density
+    c_l = math.sqrt(E / (rho * (1 - nu**2)))
+    c_t = math.sqrt(E / (2 * (1 + nu) * rho))
     ro = inner_radius + wall
     area = math.pi * ro**2 * (2 if lid else 1) + 2 * math.pi * (inner_radius + wall / 2) * inner_height
-    return area * f_max * math.sqrt(3) / (wall * c_l)
+    return area * f_max * math.sqrt(3) / (wall * c_l) + math.pi * area * f_max**2 * (1 / c_l**2 + 1 / c_t**2)
 
 
-def modal_resolved_frequency(material, wall) -> float:
+def modal_resolved_frequency(material, wall, divisions=MODAL_MAX_DIVISIONS) -> float:
     """The highest frequency whose Kirchhoff bending half wavelength in a wall of thickness
-    ``wall`` spans :data:`MODAL_ELEMENTS_PER_HALF_WAVELENGTH` section elements of edge wall/2:
-    λ_B = 2π (D/(ρt))^¼ / √ω = 2π (t c_L/√12)^½ / √ω = 2 × 4 × t/2, so
-    f = π c_L t / (2 √12 (2t)²) (c_L of :func:`estimated_cup_modes`)."""
+    ``wall`` spans :data:`MODAL_ELEMENTS_PER_HALF_WAVELENGTH` section elements of edge
+    wall/``divisions`` (default the finest mesh, :data:`MODAL_MAX_DIVISIONS`):
+    λ_B = 2π (D/(ρt))^¼ / √ω = 2π (t c_L/√12)^½ / √ω = 2 × 4 × t/m, so
+    f = π c_L t / (2 √12 (4t/m)²) (c_L of :func:`estimated_cup_modes`)."""
     c_l = math.sqrt(material.youngs_modulus / (material.density * (1 - material.poisson_ratio**2)))
-    half = MODAL_ELEMENTS_PER_HALF_WAVELENGTH * wall / 2
+    half = MODAL_ELEMENTS_PER_HALF_WAVELENGTH * wall / divisions
     return math.pi * c_l * wall / (2 * math.sqrt(12) * half**2)
 
 
-def section_elements(inner_radius, inner_height, wall, lid) -> int:
-    """Elements of the cup's (r, z) section mesh at edge wall/2 (acoustic.cup_modes.cup_section)."""
-    h = wall / 2
+def modal_section_divisions(material, wall, f_max) -> int:
+    """Elements m ≥ 2 through the wall of the section mesh for modes below ``f_max``: the fewest
+    whose :func:`modal_resolved_frequency` reaches it (acoustic.cup_modes.section_divisions)."""
+    m = 2
+    while modal_resolved_frequency(material, wall, m) < f_max * (1 - 1e-12):
+        m += 1
+    return m
+
+
+def section_elements(inner_radius, inner_height, wall, lid, divisions=2) -> int:
+    """Elements of the cup's (r, z) section mesh at edge wall/``divisions``
+    (acoustic.cup_modes.cup_section)."""
+    h = wall / divisions
     nr = math.ceil(inner_radius / h - 1e-9) + 2
     return 2 * nr * (2 if lid else 1) + 2 * math.ceil(inner_height / h - 1e-9)
 
 
 def _check_modal_size(atab, ctab, acoustic, material, inner_radius, inner_height, wall, lid):
-    elements = section_elements(inner_radius, inner_height, wall, lid)
+    f_top = modal_resolved_frequency(material, wall)
+    if not acoustic.modal_f_max <= f_top:
+        raise CaseError(atab.key("modal_f_max"), acoustic.modal_f_max,
+                        f"must be in (0, {f_top:.6g}] Hz: above it the finest section mesh (edge "
+                        f"t/{MODAL_MAX_DIVISIONS} = {wall / MODAL_MAX_DIVISIONS:.3g} m) has fewer than "
+                        f"{MODAL_ELEMENTS_PER_HALF_WAVELENGTH} elements per half bending wavelength")
+    m = modal_section_divisions(material, wall, acoustic.modal_f_max)
+    elements = section_elements(inner_radius, inner_height, wall, lid, m)
     if not elements <= MAX_SECTION_ELEMENTS:
         t_min = wall * elements / MAX_SECTION_ELEMENTS
         raise CaseError(ctab.key("wall_thickness"), wall,
                         f"must be ≥ {t_min:.3g} m with acoustic.wall_model = \"modal\": the cup's section mesh "
-                        f"(edge t/2) would need {elements} elements, at most {MAX_SECTION_ELEMENTS}")
-    f_top = modal_resolved_frequency(material, wall)
-    if not acoustic.modal_f_max <= f_top:
-        raise CaseError(atab.key("modal_f_max"), acoustic.modal_f_max,
-                        f"must be in (0, {f_top:.6g}] Hz: above it the section mesh (edge t/2 = {wall / 2:.3g} m) "
-                        f"has fewer than {MODAL_ELEMENTS_PER_HALF_WAVELENGTH} elements per half bending wavelength")
+                        f"(edge t/{m}) would need {elements} elements, at most {MAX_SECTION_ELEMENTS}")
     n = estimated_cup_modes(material, inner_radius, inner_height, wall, lid, acoustic.modal_f_max)
     if not n <= MAX_MODAL_MODES:
         raise CaseError(atab.key("wall_model"), "modal",

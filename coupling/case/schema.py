@@ -293,8 +293,10 @@ _TABLE = (
         default="clamped", choices=WALL_SUPPORTS),
     Key("acoustic", "modal_f_max", "float", "highest natural frequency of the cup's modes the modal wall model "
         "solves", "Hz", default=DEFAULT_MODAL_F_MAX, gt=0,
-        default_text="20 kHz; at most the frequency the section mesh resolves (4 elements per half bending "
-        "wavelength: 24.5 kHz for the paper's 5 mm PMMA cup)"),
+        default_text="20 kHz; the section mesh's edge is t/2, finer (t/m) where a higher limit needs 4 "
+        "elements per half bending wavelength, at most t/4: the paper's 5 mm PMMA cup takes t/2 to 24.5 kHz, t/3 "
+        "to 55 kHz (50 kHz: 987 modes, docs/cup_modes.md) and at most 98 kHz, and at most 1000 modes by the "
+        "estimate"),
 
     Key("air", "drag", "choice", "off | di_felice | ergun (Ergun below voidage 0.8, Wen–Yu above)",
         default="off", choices=AIR_DRAG_LAWS),

@@ -13,7 +13,7 @@ import pytest
 from acoustic.axisym_elastic import (Solid, axis_constraints, constraint_map, harmonic_parts,
                                      harmonic_matrices, mass_matrix, modes_below, section_basis,
                                      section_mesh)
-from acoustic.cup_modes import Cup, cup_modes, solve_cup_modes
+from acoustic.cup_modes import Cup, cup_modes, section_divisions, solve_cup_modes
 from acoustic.cup_modes_3d import cup_frequencies_3d
 
 PMMA = Solid(youngs_modulus=1.204e9, poisson_ratio=0.37, density=1190.0)
@@ -103,6 +103,60 @@ def test_long_free_shell_breathing_and_n2():
         D / (RHO * t * Rm**4)) / (2 * math.pi)
     f, _, _ = _harmonic_modes(basis, n, 3 * inextensional, ends)
     assert f[0] == pytest.approx(inextensional, rel=0.02)
+
+
+def _lamb_a0(k, t):
+    """The exact Rayleigh–Lamb antisymmetric (flexural, A0) frequency (Hz) of a free plate of
+    thickness t at wavenumber k, below the shear speed (both partial waves evanescent):
+    (k² + Q²)² tanh(P t/2) = 4 k² P Q tanh(Q t/2), P² = k² − ω²/c_L², Q² = k² − ω²/c_T²."""
+    lam, mu = PMMA.lame
+    cl, ct = math.sqrt((lam + 2 * mu) / RHO), math.sqrt(mu / RHO)
+
+    def F(w):
+        P, Q = math.sqrt(k * k - (w / cl) ** 2), math.sqrt(k * k - (w / ct) ** 2)
+        return (k * k + Q * Q) ** 2 * math.tanh(P * t / 2) - 4 * k * k * P * Q * math.tanh(Q * t / 2)
+
+    from scipy.optimize import brentq
+    w = np.linspace(1e-3, 1 - 1e-6, 2000) * k * ct
+    v = np.array([F(x) for x in w])
+    i = np.flatnonzero(np.sign(v[:-1]) != np.sign(v[1:]))[0]
+    return brentq(F, w[i], w[i + 1], xtol=1e-12) / (2 * math.pi)
+
+
+def test_flexural_wave_at_50_khz_in_the_papers_wall_matches_rayleigh_lamb():
+    """Above 20 kHz the 5 mm PMMA wall is thick for its bending waves (kt ≈ 3 at 50 kHz), so the
+    answer is exact elasticity, not thin-plate theory: a ring of the paper's wall (t = 5 mm, mean
+    radius 200 mm) in plane strain (u_z = 0), harmonic n = 130, on the section mesh the mode solve
+    picks for modes to 50 kHz (t/3), has its lowest mode within 0.5 % of the Rayleigh–Lamb A0
+    frequency at k = n/R (measured: +0.17 %; t/2 is +0.8 % at n = 140, t/6 +0.01 %; R = 400 mm at
+    n = 180, the same k, moves it by 0.01 %, so the ring's curvature is negligible here).
+    Kirchhoff's plate would put this wave at 105 kHz."""
+    t, Rm, n = 5e-3, 0.2, 130
+    m = section_divisions(PMMA, t, 50e3)
+    assert m == 3
+    basis = section_basis(section_mesh(np.linspace(Rm - t / 2, Rm + t / 2, m + 1),
+                                       np.linspace(0, t / m, 2), lambda r, z: r > 0))
+    f, _, _ = _harmonic_modes(basis, n, 60e3, basis.split_indices()[2])
+    exact = _lamb_a0(n / Rm, t)
+    assert 45e3 < exact < 55e3
+    assert f[0] == pytest.approx(exact, rel=0.005)
+    kirchhoff = math.sqrt(E * t**2 / (12 * RHO * (1 - NU**2))) * (n / Rm) ** 2 / (2 * math.pi)
+    assert kirchhoff > 2 * exact
+
+
+def test_section_mesh_refines_with_the_mode_limit():
+    """t/2 while 4 elements span the Kirchhoff bending half wavelength π/k at the limit
+    (k⁴ = 12 ω²/(c_L² t²)), finer above: the paper's wall takes t/2 to 24.5 kHz and t/3 at 50 kHz;
+    the default mesh of a solve is that edge."""
+    t = 5e-3
+    c_l = math.sqrt(E / (RHO * (1 - NU**2)))
+    half = lambda f: math.pi / (12 * (2 * math.pi * f) ** 2 / (c_l * t) ** 2) ** 0.25
+    for f in (5e3, 20e3, 24e3, 30e3, 50e3, 90e3):
+        m = section_divisions(PMMA, t, f)
+        assert half(f) / (t / m) >= 4 and (m == 2 or half(f) / (t / (m - 1)) < 4)
+    assert [section_divisions(PMMA, t, f) for f in (20e3, 24e3, 25e3, 50e3)] == [2, 2, 3, 3]
+    small = solve_cup_modes(SMALL, PMMA, "clamped", 1e3)
+    assert small.mesh_size == SMALL.wall_thickness / 2
 
 
 SMALL = Cup(inner_radius=0.008, inner_height=0.008, wall_thickness=0.004, lid=True)

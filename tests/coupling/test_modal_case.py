@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from acoustic.cup_modes import SUPPORTS
 from coupling.case.errors import CaseError
-from coupling.case.resolve import (MAX_SECTION_ELEMENTS, modal_resolved_frequency, section_elements)
+from coupling.case.resolve import (MAX_MODAL_MODES, MAX_SECTION_ELEMENTS, MODAL_MAX_DIVISIONS, estimated_cup_modes,
+                                   modal_resolved_frequency, modal_section_divisions, section_elements)
 from coupling.case.schema import WALL_SUPPORTS
 
 from test_cli_check import QUICKSTART, assert_bad_case, graindamp
@@ -28,6 +30,14 @@ def test_unknown_support_exits_2_naming_the_key():
     assert_bad_case(proc, "acoustic.wall_support", "bolted", "clamped", "free")
 
 
+def test_a_mode_limit_beyond_the_finest_mesh_exits_2_naming_the_key():
+    """The quickstart's cup (the paper's, 5 mm PMMA) resolves 98.2 kHz on its finest mesh (t/4):
+    100 kHz is refused before any compute, in one line naming the key, value and range."""
+    proc = graindamp("check", QUICKSTART, "--set", "acoustic.wall_model=modal",
+                     "--set", "acoustic.modal_f_max=100000")
+    assert_bad_case(proc, "acoustic.modal_f_max", "100000", "must be in (0, 98190.3] Hz", "t/4")
+
+
 def test_check_prints_the_support_the_mode_limit_and_the_estimated_mode_count():
     from coupling.case.resolve import estimated_cup_modes
 
@@ -39,22 +49,43 @@ def test_check_prints_the_support_the_mode_limit_and_the_estimated_mode_count():
     assert f"wall model modal (free, modes to 15000 Hz: about {n:.0f} by the plate estimate)" in proc.stdout
 
 
-def test_mode_limit_stops_where_the_bending_half_wavelength_spans_four_elements():
+def test_mode_limit_stops_where_the_bending_half_wavelength_spans_four_elements_of_the_finest_mesh():
     """At the limit the Kirchhoff bending wavenumber k⁴ = ρtω²/D (computed here from E, ν, ρ, t)
-    makes the half wavelength π/k exactly four t/2 elements; 1 Hz above it is refused, at it the
-    case resolves."""
-    paper = impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=MODAL)
-    wm, t = paper.wall_material, 5e-3
+    makes the half wavelength π/k exactly four elements of the finest section mesh, t/4; 1 Hz
+    above it is refused naming acoustic.modal_f_max, at it the case resolves. A small cup (16 mm
+    × 8 mm, 3 mm PMMA), so that the mode count does not refuse it first."""
+    cup = (16e-3, 8e-3, 3e-3)
+    small = impact_case(lid=True, container=cup, acoustic=MODAL)
+    wm, t = small.wall_material, cup[2]
     f = modal_resolved_frequency(wm, t)
     D = wm.youngs_modulus * t**3 / (12 * (1 - wm.poisson_ratio**2))
     k = (wm.density * t * (2 * math.pi * f) ** 2 / D) ** 0.25
-    assert math.pi / k == pytest.approx(4 * t / 2, rel=1e-12)
-    assert 20e3 < f < 30e3  # the default 20 kHz is resolved on the paper's cup
-    ok = impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=MODAL + (("modal_f_max", f),))
+    assert MODAL_MAX_DIVISIONS == 4 and math.pi / k == pytest.approx(4 * t / 4, rel=1e-12)
+    assert estimated_cup_modes(wm, 8e-3, 8e-3, t, True, f) < MAX_MODAL_MODES
+    ok = impact_case(lid=True, container=cup, acoustic=MODAL + (("modal_f_max", f),))
     assert ok.acoustic.modal_f_max == f
     with pytest.raises(CaseError, match=r"acoustic\.modal_f_max") as err:
-        impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=MODAL + (("modal_f_max", f + 1),))
+        impact_case(lid=True, container=cup, acoustic=MODAL + (("modal_f_max", f + 1),))
     assert f"must be in (0, {f:.6g}] Hz" in str(err.value) and "half bending wavelength" in str(err.value)
+
+
+def test_the_papers_cup_takes_modes_to_the_top_band_edge_on_a_finer_mesh():
+    """The paper's cup: t/2 resolves 24.5 kHz (the default 20 kHz), t/3 55 kHz, so modal_f_max =
+    50 kHz (the default top band edge) resolves on t/3, the mesh the mode solve picks (the rule is
+    copied from acoustic.cup_modes.section_divisions; checked here over 1–98 kHz); the estimate
+    (863 modes; 987 solved, docs/cup_modes.md) is within the mode count bound."""
+    from acoustic.axisym_elastic import Solid
+    from acoustic.cup_modes import section_divisions
+
+    paper = impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=MODAL + (("modal_f_max", 50e3),))
+    wm, t = paper.wall_material, 5e-3
+    assert paper.acoustic.modal_f_max == 50e3 and max(paper.acoustic.band_edges) == 50e3
+    assert 24e3 < modal_resolved_frequency(wm, t, 2) < 25e3 < 50e3 < modal_resolved_frequency(wm, t, 3) < 56e3
+    assert modal_section_divisions(wm, t, 20e3) == 2 and modal_section_divisions(wm, t, 50e3) == 3
+    solid = Solid(wm.youngs_modulus, wm.poisson_ratio, wm.density)
+    for f in np.geomspace(1e3, modal_resolved_frequency(wm, t), 60):
+        assert modal_section_divisions(wm, t, f) == section_divisions(solid, t, f), f
+    assert 0.8 * 987 < estimated_cup_modes(wm, 36e-3, 37.5e-3, t, True, 50e3) < MAX_MODAL_MODES
 
 
 def test_a_wall_too_thin_for_the_section_mesh_is_refused():
@@ -75,7 +106,7 @@ def test_a_wall_too_thin_for_the_section_mesh_is_refused():
 
 def test_mode_count_refusal_reads_the_mode_limit():
     """The paper's cup at 20 kHz is accepted; at 200 kHz the mode count estimate is ten times as
-    many, past the limit, if the mesh resolved it (a 1 mm wall resolves 123 kHz; 0.5 mm beyond)."""
+    many, past the limit, though the mesh resolves it (a 0.5 mm wall's t/2 mesh resolves 245 kHz)."""
     with pytest.raises(CaseError, match=r"acoustic\.wall_model") as err:
         impact_case(lid=True, container=(72e-3, 37.5e-3, 0.5e-3), acoustic=MODAL + (("modal_f_max", 200e3),))
     assert "below 200000 Hz (acoustic.modal_f_max)" in str(err.value)
@@ -95,3 +126,22 @@ def test_support_and_mode_limit_reach_the_solve(tmp_path, monkeypatch):
     clamped = case_cup_modes(impact_case(lid=True, container=container, acoustic=MODAL + (("modal_f_max", 12e3),)))
     assert clamped.support == "clamped" and clamped.rigid_modes == 0
     assert len(list((tmp_path / "cup_modes").glob("*.npz"))) == 2
+
+
+def test_a_mode_limit_above_the_coarse_mesh_refines_it_and_keys_the_cache(tmp_path, monkeypatch):
+    """The small cup's 3 mm wall is resolved on t/2 to 40.9 kHz: modes to 45 kHz are solved on t/3
+    (every one below the limit), cached under their own key beside the 12 kHz solve on t/2, and
+    read back from the cache the second time."""
+    from coupling.stages.sound_modal import case_cup_modes
+
+    monkeypatch.setenv("GRAINDAMP_CACHE", str(tmp_path))
+    container = (24.0e-3, 12.0e-3, 3.0e-3)
+    case = lambda f: impact_case(lid=True, container=container, acoustic=MODAL + (("modal_f_max", f),))
+    assert modal_resolved_frequency(case(12e3).wall_material, 3e-3, 2) < 45e3
+    low = case_cup_modes(case(12e3))
+    high = case_cup_modes(case(45e3))
+    assert low.mesh_size == 3e-3 / 2 and high.mesh_size == 3e-3 / 3 and not high.from_cache
+    assert high.frequency.max() < 45e3 and high.frequency.size > low.frequency.size
+    assert len(list((tmp_path / "cup_modes").glob("*.npz"))) == 2
+    again = case_cup_modes(case(45e3))
+    assert again.from_cache and np.array_equal(again.frequency, high.frequency)
