@@ -53,7 +53,7 @@ CACHE_VERSION = 1
 RIGID_FRACTION = 1e-3
 PARTS = ("bottom", "side", "lid")
 # quadratic elements: 4 per half wavelength keep a mode within about 1 % (docs/cup_modes.md: on the
-# paper's cup t/3, 4.3 per half wavelength at 50 kHz, is within 0.3 % of t/6; t/2, 2.9, within 1.1 %)
+# paper's cup t/3, 4.2 per Kirchhoff half wavelength at 50 kHz, is within 0.3 % of t/6; t/2, 2.8, within 1.1 %)
 ELEMENTS_PER_HALF_WAVELENGTH = 4
 
 
