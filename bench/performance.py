@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench._provenance import stamp  # noqa: E402
+from bench._results import power_ratio  # noqa: E402
 from coupling.case import load_case  # noqa: E402
 from coupling.pipeline import run_case  # noqa: E402
 
@@ -116,19 +117,23 @@ def time_to_answer() -> list[str]:
         return ["No state run has a result file yet (`bench/energy_distribution.py`)."]
     checks = []
     fast = {r["state"]: r for r in (json.loads(f.read_text()) for f in sorted(RESULTS.glob("*_fast_*.json")))}
-    finished = [f for f in sorted(RESULTS.glob("*.json")) if "_fast_" not in f.name]
-    for f in finished + sorted((RESULTS / "partial").glob("*.json")):
+    rank = {"auto": 1, "standard": 2, "reference": 3}
+    best = {}  # per state, the check run: finished before still going, then the highest fidelity
+    for f in [f for f in sorted(RESULTS.glob("*.json")) if "_fast_" not in f.name] + sorted((RESULTS / "partial").glob("*.json")):
         q = json.loads(f.read_text())
-        r = fast.get(q["state"])
-        if r is None or not q["input_power"]:
-            continue
-        ratio = r["input_power"] / q["input_power"]
+        score = (not q.get("partial"), rank.get(q["fidelity"], 0))
+        if q["state"] in fast and q["input_power"] and (q["state"] not in best or score > best[q["state"]][0]):
+            best[q["state"]] = (score, q)
+    for state, (_, q) in sorted(best.items()):
+        ratio, hw = power_ratio(fast[state], q)
         which = "a run still going" if q.get("partial") else "its run"
-        checks.append(f"The fast preset's error on this bed, measured on state {q['state']} against {which} at "
+        verdict = ("far from the 3 % a converged answer's fidelity may err by, so the fast rows above are times to "
+                   "a converged answer of the fast model, not of the physics" if abs(ratio - 1) - hw > 0.03 else
+                   "not shown beyond the 3 % a converged answer's fidelity may err by")
+        checks.append(f"The fast preset's error on this bed, measured on state {state} against {which} at "
                       f"{q['fidelity']} fidelity ({q['transient_periods']} + {q['analysis_periods']} periods, "
-                      f"{sum(q['cpu_time'].values()) / 3600:.1f} CPU-hours): fast's ⟨P_in⟩ is {ratio:.3g} times "
-                      "that run's, far from the 3 % a converged answer's fidelity may err by, so the fast rows "
-                      "above are times to a converged answer of the fast model, not of the physics.")
+                      f"{sum(q['cpu_time'].values()) / 3600:.1f} CPU-hours): fast's ⟨P_in⟩ is {ratio:.3g} ± {hw:.2g} "
+                      f"times that run's, {verdict}.")
     return ["Each state of the paper on its own 17,048-ball bed, all three physics, `\"auto\"` windows "
             "(transient until steady, analysis until the 95 % interval of ⟨P_in⟩ is within ±2 %), one "
             "process on one core. CPU time is the DEM, sound, heat and write stages; wall time is what "
