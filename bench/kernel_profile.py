@@ -32,6 +32,7 @@ from dem.model import Container, Drive, Elastic, Friction, build_model  # noqa: 
 from dem.packing import lattice_positions  # noqa: E402
 from dem.simulation import Simulation  # noqa: E402
 from dem import simulation as S  # noqa: E402
+from bench._kernel_timing import time_kernels  # noqa: E402
 
 STEEL = Elastic(7800.0, 2.06e11, 0.3)
 PMMA = Elastic(1190.0, 1.204e9, 0.37)
@@ -112,27 +113,11 @@ def main():
         if name == "base":
             contacts = float(sim.p_on.numpy()[: sim.npairs].sum()) / sim.n
     acc = {k: {"pair": [], "particle": [], "total": []} for k in names}
-    orig = S._Replay.launch
     for r in range(args.rounds):
         for name in names[r % len(names):] + names[:r % len(names)]:  # each variant first in turn
             sim, st = sims[name]
             sim.restore(st)  # every block from the same state: a variant's wrong forces do not pile up
-            sim.fuse_steps = False
-            sim.step()
-            t_k = {"pair": 0.0, "particle": 0.0}
-            fam = {id(sim.pair_kernel): "pair", id(sim.particle_kernel): "particle"}
-
-            def timed(rec):
-                t = time.process_time()
-                orig(rec)
-                t_k[fam[id(rec.cmd.kernel)]] += time.process_time() - t
-
-            S._Replay.launch = timed
-            t0 = time.process_time()
-            for _ in range(args.steps):
-                sim.step()
-            tot = time.process_time() - t0
-            S._Replay.launch = orig
+            tot, t_k = time_kernels(sim, S._Replay, args.steps)
             ps = sim.n * args.steps
             acc[name]["pair"].append(t_k["pair"] / ps * 1e9)
             acc[name]["particle"].append(t_k["particle"] / ps * 1e9)

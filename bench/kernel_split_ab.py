@@ -22,6 +22,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import kernel_ab as AB  # noqa: E402
+from _kernel_timing import time_kernels  # noqa: E402
 
 
 def main():
@@ -54,23 +55,8 @@ def main():
             sim, st, S = sims[k]
             ps = sim.n * args.steps
             sim.restore(st)
-            sim.fuse_steps = False
-            sim.step()
-            t_k = {"pair": 0.0, "particle": 0.0}
-            fam = {id(sim.pair_kernel): "pair", id(sim.particle_kernel): "particle"}
-            orig = S._Replay.launch
-
-            def timed(rec, orig=orig, fam=fam, t_k=t_k):
-                t = time.process_time()
-                orig(rec)
-                t_k[fam[id(rec.cmd.kernel)]] += time.process_time() - t
-
-            S._Replay.launch = timed
-            t0 = time.process_time()
-            for _ in range(args.steps):
-                sim.step()
-            acc[k]["per-step"].append((time.process_time() - t0) / ps * 1e9)
-            S._Replay.launch = orig
+            total, t_k = time_kernels(sim, S._Replay, args.steps)
+            acc[k]["per-step"].append(total / ps * 1e9)
             for name in t_k:
                 acc[k][name].append(t_k[name] / ps * 1e9)
             sim.restore(st)
