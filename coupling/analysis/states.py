@@ -87,16 +87,24 @@ def _touching(xk, r, tolerance):
     return set(map(tuple, p[keep]))
 
 
-def enduring_coordination(x, radius, tolerance: float = GAP_TOLERANCE) -> tuple[float, float]:
-    """(enduring, instantaneous) particle–particle pairs per particle from frames x (frame,
-    particle, 3), m: a pair counts when its surface gap is under ``tolerance`` × its mean
-    diameter; enduring pairs count in two consecutive frames, averaged over the frame pairs."""
+def frame_pairs(x, radius, tolerance: float = GAP_TOLERANCE) -> list[set]:
+    """The touching pairs of each frame of x (frame, particle, 3), m (:func:`_touching`): what
+    :func:`enduring_coordination` and :func:`top_coordination` count, found once for both."""
     x = np.asarray(x, float)
     r = np.broadcast_to(np.asarray(radius, float), x.shape[1:2])
-    n = r.size
+    return [_touching(xk, r, tolerance) for xk in x]
+
+
+def enduring_coordination(x, radius, tolerance: float = GAP_TOLERANCE, *, sets=None) -> tuple[float, float]:
+    """(enduring, instantaneous) particle–particle pairs per particle from frames x (frame,
+    particle, 3), m: a pair counts when its surface gap is under ``tolerance`` × its mean
+    diameter; enduring pairs count in two consecutive frames, averaged over the frame pairs.
+    ``sets``: the frames' :func:`frame_pairs`, where the caller has them."""
+    x = np.asarray(x, float)
+    n = x.shape[1] if x.ndim == 3 else 0
     if x.shape[0] < 1 or n < 2:
         return float("nan"), float("nan")
-    sets = [_touching(xk, r, tolerance) for xk in x]
+    sets = frame_pairs(x, radius, tolerance) if sets is None else sets
     inst = float(np.mean([2.0 * len(s) / n for s in sets]))
     if len(sets) < 2:
         return float("nan"), inst
@@ -113,17 +121,17 @@ def top_count(count: int, floor_area: float, radius: float, layers: float = TOP_
     return int(min(count, max(1, round(layers * per_layer))))
 
 
-def top_coordination(x, radius, top: int, tolerance: float = GAP_TOLERANCE) -> float:
+def top_coordination(x, radius, top: int, tolerance: float = GAP_TOLERANCE, *, sets=None) -> float:
     """Lasting pairs per particle of the ``top`` highest particles of frames x (frame,
     particle, 3), m: for each of them, its partners (anywhere in the bed) within ``tolerance`` of
     touching in two consecutive frames, the top ranked by height in the earlier frame; averaged
-    over the frame pairs. From one frame (a bed at rest: every frame the same), its pairs in it."""
+    over the frame pairs. From one frame (a bed at rest: every frame the same), its pairs in it.
+    ``sets``: the frames' :func:`frame_pairs`, where the caller has them."""
     x = np.asarray(x, float)
-    r = np.broadcast_to(np.asarray(radius, float), x.shape[1:2])
-    n = r.size
+    n = x.shape[1] if x.ndim == 3 else 0
     if x.shape[0] < 1 or n < 2 or top < 1:
         return float("nan")
-    sets = [_touching(xk, r, tolerance) for xk in x]
+    sets = frame_pairs(x, radius, tolerance) if sets is None else sets
     pairs = [(a, a) for a in sets] if len(sets) == 1 else list(zip(sets[:-1], sets[1:]))
     out = []
     for k, (a, b) in enumerate(pairs):
@@ -230,9 +238,11 @@ def state_metrics(dem, energy, case, frames=None, rest_coordination: float | Non
     coord = float(2.0 * dem.contacts.sel(contact="particle_particle").mean() / n)
     if frames is not None and frames.sizes.get("frame", 0) >= 2:
         radius = frames.radius.values if "radius" in frames else diameter / 2
-        z_e, z_g = enduring_coordination(frames.position.values, radius)
+        x = frames.position.values
+        sets = frame_pairs(x, radius)  # the pair search is the costly part: once for both counts
+        z_e, z_g = enduring_coordination(x, radius, sets=sets)
         top = top_count(n, math.pi * case.container.inner_radius ** 2, float(np.mean(radius)))
-        z_top = top_coordination(frames.position.values, radius, top)
+        z_top = top_coordination(x, radius, top, sets=sets)
     else:
         z_e = z_g = z_top = float("nan")
     rest = float("nan") if rest_coordination is None else float(rest_coordination)
