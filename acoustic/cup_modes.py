@@ -14,7 +14,7 @@ lateral translation and the tilt at n = 1, each a pair) come out near 0 Hz and a
 
 Every harmonic n = 0, 1, 2, … is solved on the (r, z) section (:mod:`acoustic.axisym_elastic`)
 for all modes below ``f_max`` (default 20 kHz), on quadrilaterals of edge t/m (:func:`section_divisions`:
-m ≥ 2, and at least :data:`ELEMENTS_PER_HALF_WAVELENGTH` per Kirchhoff bending half wavelength at
+m ≥ 2, and at least acoustic.wall_mesh.ELEMENTS_PER_HALF_WAVELENGTH per Kirchhoff bending half wavelength at
 ``f_max``: t/2 to 24.5 kHz on the paper's 5 mm PMMA cup, t/3 to 50 kHz), until, from n = 2 on, a harmonic has none below
 the limit and its lowest frequency is above its predecessor's. The result (:class:`CupModes`)
 lists 3D modes: an n = 0 mode once, an n ≥ 1 mode twice, as its cos nθ orientation
@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 from skfem import Basis, ElementQuad2, MeshQuad
 
+from .wall_mesh import section_divisions
 from .axisym_elastic import (Solid, axis_constraints, constraint_map, harmonic_matrices,
                              harmonic_parts, mass_matrix, modes_below, section_basis, section_mesh)
 
@@ -52,19 +53,6 @@ SUPPORTS = ("clamped", "free")
 CACHE_VERSION = 1
 RIGID_FRACTION = 1e-3
 PARTS = ("bottom", "side", "lid")
-# quadratic elements: 4 per half wavelength keep a mode within about 1 % (docs/cup_modes.md: on the
-# paper's cup t/3, 4.2 per Kirchhoff half wavelength at 50 kHz, is within 0.3 % of t/6; t/2, 2.8, within 1.1 %)
-ELEMENTS_PER_HALF_WAVELENGTH = 4
-
-
-def section_divisions(solid: Solid, wall_thickness: float, f_max: float) -> int:
-    """Elements m through the wall (edge t/m), at least 2, so that the Kirchhoff bending half
-    wavelength π/k at ``f_max``, k⁴ = 12 ω²/(c_L² t²) with c_L = √(E/(ρ(1 − ν²))), spans at least
-    :data:`ELEMENTS_PER_HALF_WAVELENGTH` of them. (The thick wall's real bending wave is somewhat
-    shorter than Kirchhoff's at 50 kHz; the measured mesh error above includes that.)"""
-    c_l = np.sqrt(solid.youngs_modulus / (solid.density * (1 - solid.poisson_ratio**2)))
-    k = (12.0 * (2 * np.pi * f_max) ** 2 / (c_l * wall_thickness) ** 2) ** 0.25
-    return max(2, int(np.ceil(ELEMENTS_PER_HALF_WAVELENGTH * wall_thickness * k / np.pi - 1e-9)))
 
 
 def default_mesh_size(cup: "Cup", solid: Solid, f_max: float) -> float:

@@ -73,6 +73,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from coupling.case.errors import MISSING, CaseError, CaseErrors, CaseFileError, format_value
+from acoustic import wall_mesh
 from coupling.case.formulas import (CONTACT_SPEED, MIN_SAMPLES_PER_PERIOD, MIN_STEPS_PER_DRIVE_PERIOD,
                                     RECORD_SAMPLES_PER_PERIOD, SOUND_SPEED_AIR, hertz_contact_time,
                                     min_steps_per_contact, run_time_step, sphere_volume, workable_record_rate)
@@ -115,14 +116,11 @@ MAX_STEP_ROUNDING = 0.05
 # squared (pair kernels, Rayleigh matrices), so the count is bounded.
 MODAL_F_MAX = DEFAULT_MODAL_F_MAX  # the default of acoustic.modal_f_max
 MAX_MODAL_MODES = 1000
-# The section mesh (acoustic.cup_modes.cup_section) has elements of edge t/m, m ≥ 2 the fewest that
-# put 4 quadratic elements in the Kirchhoff bending half wavelength at modal_f_max
-# (acoustic.cup_modes.section_divisions, the same rule; tests/coupling/test_modal_case.py checks
-# the copy). docs/cup_modes.md: that keeps the paper's cup's modes within 0.6 % of a mesh twice as
-# fine at 20 kHz (t/2) and 0.3 % at 50 kHz (t/3). The finest mesh is t/4 (the paper's cup: 98 kHz):
-# beyond it the section's dofs and the Rayleigh quadrature of the flat faces grow as m².
-MODAL_ELEMENTS_PER_HALF_WAVELENGTH = 4
-MODAL_MAX_DIVISIONS = 4
+# The section mesh (acoustic.cup_modes.cup_section) has elements of edge t/m by the rule of
+# acoustic.wall_mesh, which the solver uses too: 4 quadratic elements in the Kirchhoff bending half
+# wavelength at modal_f_max, m ≥ 2; the finest mesh is t/4 (the paper's cup: 98 kHz).
+MODAL_ELEMENTS_PER_HALF_WAVELENGTH = wall_mesh.ELEMENTS_PER_HALF_WAVELENGTH
+MODAL_MAX_DIVISIONS = wall_mesh.MAX_DIVISIONS
 # A thin wall makes the t/2 mesh fine everywhere: its element count grows as 1/t. 20 000 elements
 # are about 250 000 dofs per harmonic (the paper's cup: 98 elements, 1485 dofs, 5 s for all
 # harmonics).
@@ -168,23 +166,15 @@ def estimated_cup_modes(material, inner_radius, inner_height, wall, lid, f_max=M
 
 
 def modal_resolved_frequency(material, wall, divisions=MODAL_MAX_DIVISIONS) -> float:
-    """The highest frequency whose Kirchhoff bending half wavelength in a wall of thickness
-    ``wall`` spans :data:`MODAL_ELEMENTS_PER_HALF_WAVELENGTH` section elements of edge
-    wall/``divisions`` (default the finest mesh, :data:`MODAL_MAX_DIVISIONS`):
-    λ_B = 2π (D/(ρt))^¼ / √ω = 2π (t c_L/√12)^½ / √ω = 2 × 4 × t/m, so
-    f = π c_L t / (2 √12 (4t/m)²) (c_L of :func:`estimated_cup_modes`)."""
-    c_l = math.sqrt(material.youngs_modulus / (material.density * (1 - material.poisson_ratio**2)))
-    half = MODAL_ELEMENTS_PER_HALF_WAVELENGTH * wall / divisions
-    return math.pi * c_l * wall / (2 * math.sqrt(12) * half**2)
+    """The highest frequency a section mesh of edge wall/``divisions`` resolves
+    (acoustic.wall_mesh.resolved_frequency; default the finest mesh)."""
+    return wall_mesh.resolved_frequency(material, wall, divisions)
 
 
 def modal_section_divisions(material, wall, f_max) -> int:
-    """Elements m ≥ 2 through the wall of the section mesh for modes below ``f_max``: the fewest
-    whose :func:`modal_resolved_frequency` reaches it (acoustic.cup_modes.section_divisions)."""
-    m = 2
-    while modal_resolved_frequency(material, wall, m) < f_max * (1 - 1e-12):
-        m += 1
-    return m
+    """Elements m ≥ 2 through the wall of the section mesh for modes below ``f_max``, as the
+    solver takes them (acoustic.wall_mesh.section_divisions)."""
+    return wall_mesh.section_divisions(material, wall, f_max)
 
 
 def section_elements(inner_radius, inner_height, wall, lid, divisions=2) -> int:

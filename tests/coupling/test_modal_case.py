@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from acoustic import wall_mesh
 from acoustic.cup_modes import SUPPORTS
 from coupling.case.errors import CaseError
 from coupling.case.resolve import (MAX_MODAL_MODES, MAX_SECTION_ELEMENTS, MODAL_MAX_DIVISIONS, estimated_cup_modes,
@@ -71,20 +72,22 @@ def test_mode_limit_stops_where_the_bending_half_wavelength_spans_four_elements_
 
 def test_the_papers_cup_takes_modes_to_the_top_band_edge_on_a_finer_mesh():
     """The paper's cup: t/2 resolves 24.5 kHz (the default 20 kHz), t/3 55 kHz, so modal_f_max =
-    50 kHz (the default top band edge) resolves on t/3, the mesh the mode solve picks (the rule is
-    copied from acoustic.cup_modes.section_divisions; checked here over 1–98 kHz); the estimate
-    (863 modes; 987 solved, docs/cup_modes.md) is within the mode count bound."""
-    from acoustic.axisym_elastic import Solid
-    from acoustic.cup_modes import section_divisions
+    50 kHz (the default top band edge) resolves on t/3, the mesh the mode solve picks (both take
+    acoustic.wall_mesh's rule; its two forms, the divisions a frequency needs and the frequency a
+    division count resolves, invert each other); the estimate (863 modes; 987 solved,
+    docs/cup_modes.md) is within the mode count bound."""
+    from acoustic import cup_modes
 
     paper = impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=MODAL + (("modal_f_max", 50e3),))
     wm, t = paper.wall_material, 5e-3
     assert paper.acoustic.modal_f_max == 50e3 and max(paper.acoustic.band_edges) == 50e3
     assert 24e3 < modal_resolved_frequency(wm, t, 2) < 25e3 < 50e3 < modal_resolved_frequency(wm, t, 3) < 56e3
     assert modal_section_divisions(wm, t, 20e3) == 2 and modal_section_divisions(wm, t, 50e3) == 3
-    solid = Solid(wm.youngs_modulus, wm.poisson_ratio, wm.density)
-    for f in np.geomspace(1e3, modal_resolved_frequency(wm, t), 60):
-        assert modal_section_divisions(wm, t, f) == section_divisions(solid, t, f), f
+    assert cup_modes.section_divisions is wall_mesh.section_divisions  # the solver's rule is the resolver's
+    for m in range(2, MODAL_MAX_DIVISIONS + 1):
+        f_m = modal_resolved_frequency(wm, t, m)
+        assert modal_section_divisions(wm, t, f_m * (1 - 1e-6)) == m
+        assert modal_section_divisions(wm, t, f_m * (1 + 1e-6)) == m + 1
     assert 0.8 * 987 < estimated_cup_modes(wm, 36e-3, 37.5e-3, t, True, 50e3) < MAX_MODAL_MODES
 
 
