@@ -372,8 +372,8 @@ class SoundRecorder:
         # bincount adds in input order: each patch's sum is the one-sample-at-a-time sum
         rows = np.bincount(sample * n + patch, weights=fn / c, minlength=nb * n).reshape(nb, n)
         self.patch_force[self.k - nb:self.k] = rows
-        for row in rows:  # sample after sample, as block = 1 adds them: the same sums bit for bit
-            self._column_sum += row
+        # cumsum adds sample after sample, as block = 1 does: the same sums bit for bit
+        self._column_sum = np.cumsum(np.vstack([self._column_sum, rows]), axis=0)[-1]
         self._keep_load(self._wall_loads(keys, fn, sample, nb))
         if self.separator is not None:
             self.separator.push_block(sample, keys, patch, fn, nb)
@@ -406,6 +406,12 @@ class SoundRecorder:
         if not hasattr(self, "_load"):
             return None
         return self._load[:self._load_n]
+
+    @property
+    def column_sum(self) -> np.ndarray:
+        """Each record column summed over the window's samples (N): where on each wall its
+        total force acts on average (coupling.stages.sound_narrowband_power)."""
+        return self._column_sum
 
     def wall_contacts(self, f):
         """The sample's non-zero particle-wall record entries: keys ((particle id x 3 + wall:

@@ -157,10 +157,9 @@ def _bin_powers(case, rec, f, X, ms, duration):
     model = rec.wall_model
     if model == "modal":
         from coupling.stages.sound_modal import case_cup_modes
-        column_sum = getattr(rec, "_column_sum", None)
-        if column_sum is None or rec.modal is None:
+        if rec.modal is None:
             return None, {}
-        C = mean_load_coupling(rec.modal.coupling, column_sum, rec.patches)
+        C = mean_load_coupling(rec.modal.coupling, rec.column_sum, rec.patches)
         cal = getattr(rec, "wall_calibration", None)
         P = modal_bin_power(case_cup_modes(case), C, X, duration, case.acoustic.wall_loss_factor, rec.plates,
                             rec.medium, cal)

@@ -121,4 +121,5 @@ def test_the_block_recorder_writes_the_per_sample_acoustic_dataset(wall_model):
     assert ref.particles.sum() > 0 and ref.wall_f2.sum() > 0
     for r, ds in zip(recs[1:], sets[1:]):
         assert np.array_equal(r.particles, ref.particles) and np.array_equal(r.wall_f2, ref.wall_f2)
+        assert np.array_equal(r.column_sum, ref.column_sum)  # the narrow band's mean force distribution
         xr.testing.assert_identical(ds, sets[0])
