@@ -40,26 +40,33 @@ def harmonic_record(f0, amplitude, cycles=20, n=256):
     return dt, amplitude * np.cos(2 * math.pi * f0 * t), cycles
 
 
+def harmonic_response(modes, push, at, f0, amplitude, eta):
+    """A force ``amplitude`` cos 2π f0 t at ``push`` through the modes (point kernel): the complex
+    amplitude U of the velocity-integrated displacement at ``at`` along its direction, u(t) =
+    Re(U e^{iωt}); with ω, the response (for its modal energies) and the record's length (s)."""
+    dt, force, b = harmonic_record(f0, amplitude)
+    n = force.size
+    resp = ModalWallResponse(modes, push, n, dt, eta, kernel="point")
+    spectra = np.fft.rfft(force)[:, None] * dt
+    resp.add_spectra(spectra)
+    v = normal_velocity(modes, push, spectra, resp.freq, eta, at)[b, 0]
+    w = 2 * math.pi * f0
+    return 2 * v / (1j * w * n * dt), w, resp, n * dt
+
+
 def test_point_force_on_an_antinode_drives_a_single_degree_of_freedom_oscillator(modes):
     """A harmonic force F cos ωt at the lid's centre, at the lid mode's resonance (η = 0.01): the
     drive point moves as one oscillator of mass 1/φ_k(x)² (unit modal mass) and stiffness ω_k²
     times it, within 0.5 %; the mode's time-averaged kinetic energy is ω²|q_k|²/4."""
     k, eta, F = lid_mode(modes), 0.01, 0.2
     fk = modes.frequency[k]
-    dt, force, b = harmonic_record(fk, F)
-    n = force.size
-    resp = ModalWallResponse(modes, LID_CENTRE, n, dt, eta, kernel="point")
-    spectra = np.fft.rfft(force)[:, None] * dt
-    resp.add_spectra(spectra)
-    v = normal_velocity(modes, LID_CENTRE, spectra, resp.freq, eta, LID_CENTRE)[b, 0]
-    w = 2 * math.pi * fk
-    u_amplitude = 2 * v / (1j * w * n * dt)      # u(t) = Re(U e^{iωt})
+    u_amplitude, w, resp, length = harmonic_response(modes, LID_CENTRE, LID_CENTRE, fk, F, eta)
     phi = float(modes.shapes_at(np.array([0.0]), np.array([0.0]), np.array([CUP.inner_height]))[k, 2, 0])
     m_eff = 1 / phi**2
     sdof = F / (m_eff * (w**2 * (1 + 1j * eta) - w**2))
     assert abs(u_amplitude / sdof - 1) < 5e-3
     q = F * phi / (w**2 * (1 + 1j * eta) - w**2)
-    mean_ke = resp.kinetic_energy[k].sum() / (n * dt) ** 2   # Σ_b S Δf over the record's length
+    mean_ke = resp.kinetic_energy[k].sum() / length ** 2   # Σ_b S Δf over the record's length
     assert mean_ke == pytest.approx(0.25 * w**2 * abs(q) ** 2, rel=1e-9)
 
 
@@ -256,20 +263,13 @@ def test_an_in_plane_force_drives_a_twisting_mode_through_its_projection(modes):
     where = (np.array([CUP.inner_radius]), np.array([0.4]), np.array([0.5 * CUP.inner_height]))
     push = ContactPoints(*where, np.array([[0.0, math.cos(a), math.sin(a)]]))
     along_theta = ContactPoints(*where, np.array([[0.0, 1.0, 0.0]]))
-    dt, force, b = harmonic_record(fk, F)
-    n = force.size
-    resp = ModalWallResponse(modes, push, n, dt, eta, kernel="point")
-    spectra = np.fft.rfft(force)[:, None] * dt
-    resp.add_spectra(spectra)
-    v = normal_velocity(modes, push, spectra, resp.freq, eta, along_theta)[b, 0]
-    w = 2 * math.pi * fk
-    u_amplitude = 2 * v / (1j * w * n * dt)
+    u_amplitude, w, resp, length = harmonic_response(modes, push, along_theta, fk, F, eta)
     phi = modes.shapes_at(*where)[k, :, 0]
     assert np.abs(phi[[0, 2]]).max() < 1e-12 * abs(phi[1])
     sdof = F * math.cos(a) * phi[1] ** 2 / (w**2 * (1 + 1j * eta) - w**2)
     assert abs(u_amplitude.imag / sdof.imag - 1) < 5e-3
     q = F * math.cos(a) * phi[1] / (w**2 * (1 + 1j * eta) - w**2)
-    assert resp.kinetic_energy[k].sum() / (n * dt) ** 2 == pytest.approx(0.25 * w**2 * abs(q) ** 2, rel=1e-9)
+    assert resp.kinetic_energy[k].sum() / length ** 2 == pytest.approx(0.25 * w**2 * abs(q) ** 2, rel=1e-9)
 
 
 def test_an_in_plane_force_cannot_drive_a_mode_that_moves_only_normal_to_the_face_there(modes):
