@@ -82,6 +82,7 @@ def ultrasound_effect(solid) -> dict:
     plate model, and the modal responses' cost."""
     import time
     sys.path.insert(0, str(ROOT / "bench"))
+    from _wall_segments import KeptSegments
     from modal_wall import case_dict
     from acoustic.cup_modes import cup_modes, default_mesh_size
     from acoustic.modal_response import ModalWallResponse
@@ -93,17 +94,13 @@ def ultrasound_effect(solid) -> dict:
 
     case = resolve_case(case_dict(2000, 6.0, 100.0, (4, 3), name="cup_modes_ultrasound"))
     rec = SoundRecorder(case, step_plan(case).time_step)
-    segments, add = [], rec.add_wall_segment
-
-    def keep(seg, dur):
-        segments.append(seg.copy())
-        add(seg, dur)
-    rec.add_wall_segment = keep
+    kept = KeptSegments(rec)
     t0 = time.perf_counter()
     rec = run_dem(case, on_forces=rec, force_every=rec.plan.every).on_forces
     rec.flush()
     t_dem = time.perf_counter() - t0
     edges = [20.0, 20e3, F_TOP]
+    dense = [kept.dense(on, block) for on, block in kept.segments]  # as the recorder made them, untimed
     c = case.container
     cup = Cup(c.inner_radius, c.inner_height, c.wall_thickness, c.lid)
     rows = []
@@ -114,9 +111,9 @@ def ultrasound_effect(solid) -> dict:
                                  medium=rec.medium, coupling=patch_coupling(modes, rec.patches))
         t_build = time.perf_counter() - t0
         t0 = time.perf_counter()
-        for seg in segments:
+        for seg in dense:
             resp.add_segment(seg)
-        t_seg = (time.perf_counter() - t0) / len(segments)
+        t_seg = (time.perf_counter() - t0) / len(kept)
         spec = modal_wall_spectra(resp, rec.plates, rec.medium)
         arrays = sum(a.nbytes for a in (resp._kern, resp._rayleigh, resp._face_weight, resp.coupling))
         rows.append({"model": f"modal, modes to {f_max / 1e3:g} kHz (mesh t/{round(cup.wall_thickness / modes.mesh_size)})",
@@ -125,7 +122,7 @@ def ultrasound_effect(solid) -> dict:
                      "bands": band_energies(rec.freq, spec, edges).sum(axis=0)})
     rows.append({"model": "plate (the default wall model)",
                  "bands": band_energies(rec.freq, rec.wall_spectra("plate"), edges).sum(axis=0)})
-    return {"rows": rows, "dem_s": t_dem, "segments": len(segments), "segment_samples": rec.plan.segment_samples,
+    return {"rows": rows, "dem_s": t_dem, "segments": len(kept), "segment_samples": rec.plan.segment_samples,
             "nyquist": rec.plan.f_nyquist, "record_s": rec.wall_duration, "patches": rec.patches.count,
             "eta": case.acoustic.wall_loss_factor}
 

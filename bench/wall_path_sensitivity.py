@@ -37,6 +37,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from _provenance import stamp  # noqa: E402
 from modal_wall import bed_arguments, db, case_dict as modal_wall_case  # noqa: E402
+from _wall_segments import KeptSegments  # noqa: E402
 
 ETAS = (0.02, 0.04, 0.06)
 MODULI = (1.204e9, 3.3e9)
@@ -80,15 +81,8 @@ def main():
     cpu0 = time.process_time()
     case = resolve_case(case_dict(args.count, args.gamma, args.frequency, args.periods))
     rec = SoundRecorder(case, step_plan(case).time_step)
-    segments, covered = [], []
-    add = rec.add_wall_segment
-
-    def keep(seg, dur):
-        on = np.flatnonzero(seg.any(axis=0))
-        segments.append((on, seg[:, on].copy()))
-        covered.append(dur)
-        add(seg, dur)
-    rec.add_wall_segment = keep
+    kept = KeptSegments(rec)
+    segments, covered = kept.segments, kept.durations
     t0 = time.process_time()
     rec = run_dem(case, on_forces=rec, force_every=rec.plan.every).on_forces
     rec.flush()
@@ -96,7 +90,7 @@ def main():
     edges = list(case.acoustic.band_edges)
     labels = band_labels(edges)
     dur = rec.wall_duration
-    ns, ncol = rec.plan.segment_samples, rec.patches.columns
+    ns = rec.plan.segment_samples
     c, wm = case.container, case.wall_material
     p_on = rec.patches
     p_off = WallPatches(c.inner_radius, c.inner_height, case.acoustic.wall_patch, False, components=5)
@@ -104,10 +98,7 @@ def main():
     normal_f2 = band_energies(rec.freq, 2 * rec.wall_f2, edges)  # (wall, band), N² s
     lid_share = float(normal_f2[2].sum() / normal_f2.sum()) if normal_f2.sum() > 0 else 0.0
 
-    def full(on, block):
-        seg = np.zeros((ns, ncol))
-        seg[:, on] = block
-        return seg
+    full = kept.dense
 
     rows, mode_info, t_modes, t_build = [], {}, 0.0, 0.0
     for E, support, lid in itertools.product(MODULI, SUPPORTS, LIDS):
