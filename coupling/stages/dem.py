@@ -154,11 +154,6 @@ def run_dem(case, progress=None, on_forces=None, force_every: int = 0, checkpoin
         sim = Simulation(model, saved["sim"]["arrays"]["x"])
         sim.restore(saved["sim"])
         times, settle_report, recorders = saved["times"], saved["settle"], saved["recorders"]
-        if "rest_coordination" not in settle_report:  # a checkpoint written before the measure
-            cached = settle_report.get("cached")
-            rest = np.load(cached)["positions"] if cached and Path(cached).exists() else None
-            settle_report = {**settle_report, "rest_coordination": float("nan") if rest is None else
-                             rest_coordination(rest, model.radius, math.pi * model.container.inner_radius ** 2)}
         phase, done = saved["phase"], saved["done"]
         on_forces = saved["on_forces"] if saved["on_forces"] is not None else on_forces
     else:
@@ -361,7 +356,8 @@ def _case_key(case) -> str:
 # (coupling.analysis.steady.SteadyMonitor) and the transient's period count among the
 # recorders, and the window recorder's adaptive thinning. 8: the sound recorder's wall records
 # carry the in-plane force components and contact moments (WallPatches.components), the
-# narrow-band wall load, and the k-Wave wall calibration. 9: the frame recorder keeps the
+# narrow-band wall load, and the k-Wave wall calibration. 9: the settle report carries the count
+# at rest (rest_coordination), the sound recorder its column sums, and the frame recorder keeps the
 # particles' contact force on each particle.
 CHECKPOINT_FORMAT = 9
 CHECKPOINT_NAME = "checkpoint.npz"

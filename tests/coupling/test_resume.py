@@ -104,34 +104,3 @@ def test_a_checkpoint_of_another_format_is_not_used(tmp_path, caplog):
     _rewrite_tree(path, lambda t: t["header"].update(format=2))
     assert dem_run.load_checkpoint(path, case()) is None
     assert "format differs" in caplog.text and "starts afresh" in caplog.text
-
-
-def test_a_checkpoint_from_before_the_rest_count_takes_it_from_the_cached_bed(tmp_path, monkeypatch):
-    # checkpoints written before the vibration state's count at rest existed have no
-    # settle["rest_coordination"]: the resumed run reads it from the cached settled bed
-    from coupling.stages import dem as dem_run
-    whole = run_case(case(), tmp_path / "whole", progress=False)
-    assert whole.manifest["settle"]["cached"]  # the bed came from the cache: the fallback's source
-    real_run = Simulation.run
-    calls = {"n": 0}
-
-    def dying_run(self, n_steps, record_every=0, **kw):
-        if n_steps > 1 and record_every:
-            calls["n"] += 1
-            if calls["n"] == 2:
-                raise KeyboardInterrupt("killed in the second analysis period")
-        return real_run(self, n_steps, record_every, **kw)
-
-    monkeypatch.setattr(Simulation, "run", dying_run)
-    with pytest.raises(KeyboardInterrupt):
-        run_case(case(), tmp_path / "cut", progress=False, checkpoint_every=0.0)
-    monkeypatch.setattr(Simulation, "run", real_run)
-    path = tmp_path / "cut" / case().name / "checkpoint.npz"
-    state = dem_run.load_checkpoint(path, case())
-    del state["settle"]["rest_coordination"]
-    dem_run.write_checkpoint(path, case(), state)
-    resumed = run_case(case(), tmp_path / "cut", progress=False)
-    assert resumed.manifest["resumed_from_checkpoint"]
-    rest = float(whole.energy.state_rest_coordination)
-    assert rest > 0 and float(resumed.energy.state_rest_coordination) == rest
-    assert float(resumed.energy.state_enduring_ratio) == float(whole.energy.state_enduring_ratio)
