@@ -399,12 +399,9 @@ class SoundRecorder:
         self._load_n = n
 
     @property
-    def wall_load(self) -> np.ndarray | None:
+    def wall_load(self) -> np.ndarray:
         """Total normal force of the balls on bottom, side and lid at each sample of the window
-        (samples, 3), N, every ``load_dt`` s of DEM time; None for a recorder restored from a
-        checkpoint written before it was kept."""
-        if not hasattr(self, "_load"):
-            return None
+        (samples, 3), N, every ``load_dt`` s of DEM time."""
         return self._load[:self._load_n]
 
     @property
@@ -502,7 +499,7 @@ class SoundRecorder:
         if model == "modal":
             from coupling.stages.sound_modal import modal_wall_spectra
             out = modal_wall_spectra(self.modal, self.plates, self.medium)
-            cal = getattr(self, "wall_calibration", None)  # None also in recorders checkpointed before the key
+            cal = self.wall_calibration
             return out if cal is None else out * cal.factor(self.freq)
         out = np.zeros((3, self.freq.size))
         for wall in range(3):
@@ -635,7 +632,7 @@ def acoustic_dataset(case, rec: SoundRecorder, window: float, attrs: dict, field
         from coupling.stages.sound_modal import modal_variables
         variables, coords = modal_variables(rec.modal, rec.wall_duration)
         ds = ds.assign_coords(coords).assign(variables)
-    if getattr(rec, "wall_calibration", None) is not None:  # getattr: recorders checkpointed before the key
+    if rec.wall_calibration is not None:
         from coupling.stages.sound_wall_field import calibration_variables
         variables, coords = calibration_variables(rec.wall_calibration)
         ds = ds.assign_coords(coords).assign(variables)

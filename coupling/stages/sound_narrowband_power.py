@@ -160,7 +160,7 @@ def _bin_powers(case, rec, f, X, ms, duration):
         if rec.modal is None:
             return None, {}
         C = mean_load_coupling(rec.modal.coupling, rec.column_sum, rec.patches)
-        cal = getattr(rec, "wall_calibration", None)
+        cal = rec.wall_calibration
         P = modal_bin_power(case_cup_modes(case), C, X, duration, case.acoustic.wall_loss_factor, rec.plates,
                             rec.medium, cal)
         return P, {"route": "each wall's total normal force spread as the window's mean normal-force distribution "
@@ -184,11 +184,10 @@ def _bin_powers(case, rec, f, X, ms, duration):
 def narrowband_power_variables(case, rec, ratio=None) -> dict:
     """``narrowband_power`` (wall, narrowband_frequency) and ``narrowband_power_total``
     (narrowband_frequency) in W, and their levels in dB re 1 pW, on the bins of
-    coupling.stages.sound_narrowband; empty without a record (as there) or, for the modal model,
-    without the recorder's mean distribution (a recorder checkpointed before it was kept).
+    coupling.stages.sound_narrowband; empty without a record of two samples or more (as there).
     ``ratio`` (path, band): the k-Wave windows' calibration of the case bands."""
     load = rec.wall_load
-    if load is None or load.shape[0] < 2:
+    if load.shape[0] < 2:
         return {}
     dt = rec.load_dt
     N = load.shape[0]
