@@ -36,7 +36,7 @@ metres, so they overlay in ParaView without a transform.
   ``container/container_NNNN.vtu`` on the one revolved mesh of container.vtu, in a
   collection whose time values are those times (s). Each file carries the whole mesh
   again (a .pvd cannot share it): for the paper's cup (861 dofs, 40 670 points) 0.75 MB a
-  time, 91 MB and 4.3 s of writing had it kept all 121 times (this 2-core machine, zlib
+  time: 25 times 18.8 MB in 0.6 CPU-s, all 121 times 91 MB in 4.3 s (this 2-core machine, zlib
   level 1); thermal.nc holds every time. The
   heat run's hours and the DEM window's milliseconds are separate clocks: open the two
   series in separate ParaView windows (or views with their own time), not in one animation.
