@@ -135,8 +135,8 @@ def top_coordination(x, radius, top: int, tolerance: float = GAP_TOLERANCE, *, s
     pairs = [(a, a) for a in sets] if len(sets) == 1 else list(zip(sets[:-1], sets[1:]))
     out = []
     for k, (a, b) in enumerate(pairs):
-        both = np.array(sorted(a & b), dtype=np.int64).reshape(-1, 2)
-        partners = np.bincount(both.ravel(), minlength=n)
+        both = np.fromiter((i for pair in a & b for i in pair), dtype=np.int64)  # bincount needs no order
+        partners = np.bincount(both, minlength=n)
         highest = np.argsort(x[k, :, 2], kind="stable")[::-1][:top]
         out.append(partners[highest].mean())
     return float(np.mean(out))
