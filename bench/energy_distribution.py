@@ -69,6 +69,27 @@ def state_case(key, fidelity, transient, analysis):
                       f"drive.analysis_periods={_window(analysis)}", PHYSICS])
 
 
+def run_label(case, fidelity, transient, analysis) -> str:
+    """A run's name among the results: an "auto" run carries the knobs it was given, since the
+    model that chooses them can change between runs (runs before this rule are "auto_…" alone)."""
+    if fidelity == "auto":
+        fidelity = f"auto-s{case.dem.stiffness_scale:g}-dt{case.dem.time_step_fraction:g}"
+    return f"{fidelity}_{transient}_{analysis}"
+
+
+def fidelity_name(r: dict) -> str:
+    """A result's fidelity as a page shows it: an "auto" run with the knobs it was given."""
+    k = r.get("dem_knobs")
+    if r["fidelity"] != "auto" or not k:
+        return r["fidelity"]
+    return f"auto (stiffness {k['stiffness_scale']:g}, {k['time_step_fraction']:g} t_R)"
+
+
+def knobs(dem: dict) -> dict:
+    """The DEM knobs a run used (what "auto" chose is not a preset, and the model that chooses can change)."""
+    return {"stiffness_scale": float(dem["stiffness_scale"]), "time_step_fraction": float(dem["time_step_fraction"])}
+
+
 def result(d: Path, key: str, label: str, ingested: str | None = None) -> dict:
     """The numbers this page shows, from a finished run folder (``ingested``: the commit that
     made a folder run elsewhere, as its maker states it)."""
@@ -80,7 +101,7 @@ def result(d: Path, key: str, label: str, ingested: str | None = None) -> dict:
     half = {f: float(e.share_half_width.sel(form=f)) for f in FORMS}
     w_in = float(e.input_work)
     return {
-        "state": key, "run": label, "fidelity": m["case"]["fidelity"],
+        "state": key, "run": label, "fidelity": m["case"]["fidelity"], "dem_knobs": knobs(m["case"]["dem"]),
         "drive": [m["case"]["drive"]["frequency"], m["case"]["drive"]["gamma"]],
         "label": text(e, "vibration_state", "?"),
         "steady": int(number(e, "steady", 0)), "converged": int(number(e, "converged", 0)),
@@ -139,7 +160,7 @@ def save(res: dict) -> Path:
 
 def run(key, fidelity, transient, analysis) -> dict:
     case = state_case(key, fidelity, transient, analysis)
-    label = f"{fidelity}_{transient}_{analysis}"
+    label = run_label(case, fidelity, transient, analysis)
     d = OUT / f"{key}_{label}" / case.name
     mf = d / "manifest.json"
     if not (mf.exists() and json.loads(mf.read_text()).get("status") == "ok"
@@ -184,14 +205,14 @@ def partial(key, fidelity, transient, analysis, checkpoint_file: Path | None = N
     from coupling.stages.dem import CHECKPOINT_NAME, load_checkpoint, step_plan, window_verdict
 
     case = state_case(key, fidelity, transient, analysis)
-    label = f"{fidelity}_{transient}_{analysis}"
+    label = run_label(case, fidelity, transient, analysis)
     path = checkpoint_file or OUT / f"{key}_{label}" / case.name / CHECKPOINT_NAME
     state = load_checkpoint(path, case) if Path(path).is_file() else None
     if state is None or state.get("phase") != "analysis":
         raise SystemExit(f"--partial {key}:{label}: {path} is not a checkpoint of that run's analysis window")
     v = window_verdict(case, state["recorders"], step_plan(case))
     made = datetime.datetime.fromtimestamp(Path(path).stat().st_mtime, datetime.timezone.utc)
-    return {"state": key, "run": label, "fidelity": fidelity, "partial": True,
+    return {"state": key, "run": label, "fidelity": fidelity, "dem_knobs": knobs(vars(case.dem)), "partial": True,
             "drive": [case.drive.frequency, case.drive.gamma], "steady": int(v.steady), "converged": int(v.converged),
             "reason": v.reason, "response_multiple": int(v.multiple),
             "transient_periods": int(state["recorders"].get("transient_periods", -1)),
@@ -229,8 +250,9 @@ def partial_section(rows, partials) -> list[str]:
         if f is not None and r["input_power"]:
             q, hw = power_ratio(f, r)
             ratio = f"{q:.3g} ± {hw:.2g} (fast {periods(f)})"
-        lines.append(f"| {r['state']} ({PAPER[r['state']]}) | {r['fidelity']} ({periods(r)}) | {power(r)} | "
-                     f"{verdict(r)}, {r['response_multiple']} T: {r['reason'].replace('|', '/')} | {ratio} | "
+        stopped = f" ({r['stopped']})" if r.get("stopped") else ""
+        lines.append(f"| {r['state']} ({PAPER[r['state']]}) | {fidelity_name(r)} ({periods(r)}) | {power(r)} | "
+                     f"{verdict(r)}, {r['response_multiple']} T: {r['reason'].replace('|', '/')}{stopped} | {ratio} | "
                      f"{sum(r['cpu_time'].values()):.0f} | {r['measured']['date']} {r['measured']['time']} |")
     return lines + ["", "The ratio's interval combines the two relative half-widths in quadrature.", ""]
 
@@ -313,7 +335,7 @@ def generated_section(rows) -> list[str]:
         g = r["generated"]
         made = g["audible"] + g["20_50k"] + g["above_50k"]
         sent = r["sound_audible"] + r["sound_20_50k"] + r["sound_above_50k"]
-        out.append(f"| {r['state']} | {r['fidelity']} ({periods(r)}) | {g['audible']:.3g} | {g['20_50k']:.3g} | "
+        out.append(f"| {r['state']} | {fidelity_name(r)} ({periods(r)}) | {g['audible']:.3g} | {g['20_50k']:.3g} | "
                    f"{g['above_50k']:.3g} | {pct(g['above_20k_fraction'])} | {pct(g['balls_above_20k_fraction'])} | "
                    f"{pct(g['audible_share'])} | {sent / made if made > 0 else float('nan'):.3g} |")
     return out + [""]
@@ -328,7 +350,7 @@ def write(rows):
         f, g = r["drive"]
         note = r["share_reason"] or (r["reason"] if not r["converged"] else "")
         share_lines.append(
-            f"| {r['state']} ({PAPER[r['state']]}) | {f:g} Hz, Γ {g:.3g} | {r['fidelity']} ({periods(r)}) | "
+            f"| {r['state']} ({PAPER[r['state']]}) | {f:g} Hz, Γ {g:.3g} | {fidelity_name(r)} ({periods(r)}) | "
             f"{power(r)} | {verdict(r)}, {r['response_multiple']} T | " + " | ".join(pm(r, x) for x in FORMS)
             + f" | {pct(r['thermal_share'])} | {r['closure_relative']:.1e} | {cost(r)[0]:.0f} | "
             + note.replace("|", "/") + " |")
@@ -366,7 +388,7 @@ def write(rows):
         "against the paper's eq. 38 Q: ratios, not a distribution (`coupling/analysis/paper_ratios.py`).", "",
         "| state | fidelity (periods) | cot φ | Q_A / Q | Q_H / Q | Q / W_in |",
         "|---|---|---:|---:|---:|---:|",
-        *(f"| {r['state']} | {r['fidelity']} ({periods(r)}) | {r['loss_factor']:.3g} | "
+        *(f"| {r['state']} | {fidelity_name(r)} ({periods(r)}) | {r['loss_factor']:.3g} | "
           f"{r['paper_acoustic_ratio']:.3g} | {r['paper_thermal_ratio']:.3g} | {r['paper_input_over_work']:.3g} |"
           for r in rows), "",
         "## Inputs, sound and heat", "",
@@ -374,7 +396,7 @@ def write(rows):
         "20-50 kHz (J) | > 50 kHz (J) | wall path share of sound | L_W (dB) | heat stored 2 h (J) | "
         "container τ (s) | wall time (s) | CPU (s) | measured |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
-        *(f"| {r['state']} | {r['fidelity']} ({periods(r)}) | {r['input_power']:.4g} | {r['input_power_eq15']:.4g} | "
+        *(f"| {r['state']} | {fidelity_name(r)} ({periods(r)}) | {r['input_power']:.4g} | {r['input_power_eq15']:.4g} | "
           f"{r['stored_over_work']:.3g} | {r['sound_audible']:.3g} | {r['sound_20_50k']:.3g} | "
           f"{r['sound_above_50k']:.3g} | {pct(r['wall_share_of_sound'])} | {r['sound_power_level']:.1f} | "
           f"{r['heat_stored']:.4g} | {r['thermal_time_constant']:.0f} | {cost(r)[1]:.0f} | {cost(r)[0]:.0f} | "

@@ -107,7 +107,7 @@ def write_doc():
              "softened alone (dt 0.1 t_R of the softened contacts), error of the input power against real "
              "stiffness:", "",
              "| state | drive | stiffness_scale | f_bed / f | measured | model | role |", "|---|---|---:|---:|---:|---:|---|"]
-    for c in af.calibration():
+    for c in (c for c in af.calibration() if c["bed"] == "calibration"):
         lines.append(f"| {c['state']} | {c['frequency']:g} Hz, Γ {c['gamma']:g} | {c['stiffness_scale']:g} | "
                      f"{c['ratio']:.3g} | {_pct(c['measured'])} | {_pct(c['predicted'])} | {c['role']} |")
     lines += ["", f"So R lies in ({af.RATIO_LOWER:.3g}, {af.RATIO:.3g}]: the b point at {af.RATIO_LOWER:.3g} f was 17 % "
@@ -139,6 +139,26 @@ def write_doc():
     lines += ["", "At e the model over-predicts fast's error (the measured 0.87 % lies below the 1.9 % of softening "
               "alone at 0.1 t_R: the two errors partly cancel, within the 0.58 % noise), so auto does not pick fast "
               "on that scene but the next stiffer rung (below). At b both agree that the softened bed is refused.",
+              "", "### The depth limit: the paper's bed", "",
+              f"The paper's 557 g bed ({af.bed_layers(**af.PAPER_BED)} layers by the model's count) at state e's "
+              "drive, softened rungs against standard (real stiffness, 0.2 t_R), on the runs of \"Checks on the "
+              "paper's bed\" below (their values when the constants were set; the table below reads the result "
+              "files as they are now):", "",
+              "| state | drive | stiffness_scale | dt | f_bed / f | allowed by R | measured | model | role |",
+              "|---|---|---:|---:|---:|---|---:|---:|---|"]
+    for c in (c for c in af.calibration() if c["bed"] == "paper"):
+        lines.append(f"| {c['state']} | {c['frequency']:g} Hz, Γ {c['gamma']:g} | {c['stiffness_scale']:g} | "
+                     f"{c['time_step_fraction']:g} t_R | {c['ratio']:.3g} | {'yes' if c['allowed_by_ratio'] else 'no'} | "
+                     f"{_pct(c['measured'])} | {_pct(c['predicted'])} | {c['role']} |")
+    lines += ["", f"Stiffness 0.3 keeps the deep bed's column resonance at 8.03 f, above R, and R with A_res "
+              "predicted 1.1 % there (the rung auto picked for state e before this limit); it measured about 10 %, "
+              "beyond the 2 % target at the 95 % level. So neither R nor A_res carries over from the 2-layer bed "
+              "to a 15-layer one: the one-column resonance leaves out what depth does to a softened bed (its "
+              "compaction under the impacts, the phase of its flight and landing). With no softened rung "
+              f"measured within the target on any bed deeper than {af.DEPTH_LIMIT} layers, the model offers "
+              f"softening only on beds of at most {af.DEPTH_LIMIT} layers (`DEPTH_LIMIT`, the calibration bed's "
+              "depth), at any target; deeper beds get real stiffness and the time step alone. Beds between 3 "
+              "and 14 layers are not measured either way: the limit is conservative there.",
               "", "## What auto chooses", "",
               f"Target {100 * af.DEFAULT_TARGET:g} %. The five paper states on their own bed (557 g, 17 048 balls, "
               "15 layers by the model's count) are **predicted, not validated**: no reference run on that bed "
@@ -165,68 +185,73 @@ def write_doc():
     big = af.scene_of(scenes[0][1])
     lines += ["", f"Why: the 557 g bed's column of {af.bed_layers(big.count, big.diameter, big.inner_radius)} layers "
               f"rings at {af.bed_frequency(big, 1.0):.4g} Hz with real contacts, the 2-layer bed's at "
-              f"{af.bed_frequency(af._calibration_scene(100.0, 6.0), 1.0):.4g} Hz. At 100 Hz and above the paper's "
-              "bed can be softened 3x at most (e) or not at all (b, c: state b's bed is below R f even at real "
-              "stiffness, a resonance of the real bed and no numerical error); the slow drives of a (50 Hz) and "
-              "d (25 Hz) keep softened rungs. The chosen steps are "
+              f"{af.bed_frequency(af._calibration_scene(100.0, 6.0), 1.0):.4g} Hz. The paper's bed is deeper "
+              f"than the depth limit ({af.DEPTH_LIMIT} layers), so all five states keep real stiffness (state b's "
+              "bed is below R f even then: a resonance of the real bed, no numerical error); the 2000-ball bed "
+              "keeps softened rungs. The chosen steps are "
               + ", ".join(sorted({f"{c.auto_fidelity['time_step_fraction']:g} t_R" for _, c in scenes}))
               + f": the impacts of these drives last ≥ {min(c.auto_fidelity['steps_per_contact'] for _, c in scenes):.2g} "
               "steps there, where the restitution term stays small.", "",
               "What these predictions do not know, from the calibration above: the b-like time-step error "
               "(1.8 % measured at 0.5 t_R on the 2000-ball bed, 0.2 % predicted), and any Γ dependence of R "
-              "beyond the two calibration drives (Γ 1.2 and 6). State a (Γ 0.8, solid-like: the bed never leaves "
-              "its contacts, and issue 13 measured a 27 % closure residual there at 1e-6 s) lies outside both, "
-              "and its softened rung is the least supported row. Validating the rows needs reference runs "
-              "(dt 0.1 t_R, real stiffness) of each state on its own bed; none was made here.", ""]
+              "beyond the two calibration drives (Γ 1.2 and 6). The five states' rungs differ from standard only "
+              "in the step (0.5 against 0.2 t_R), whose error on the 2000-ball bed was 0.065 % at e and 1.8 % at "
+              "b; on their own bed that is measured so far for none (state c's run at this rung has no standard "
+              "run beside it). Validating the rows needs reference runs (dt 0.1 t_R, real stiffness) of each "
+              "state on its own bed.", ""]
     lines += own_bed_checks(scenes)
     DOC.write_text("\n".join(lines) + "\n")
     print(DOC.read_text())
 
 
 def own_bed_checks(scenes) -> list[str]:
-    """The states run on their own bed at fast or at "auto" and at a higher fidelity
+    """The states run on their own bed at a cheaper rung and at a higher fidelity
     (bench/energy_distribution.py's result files, finished or still running): the measured
-    input-power error of the cheaper run there, against what the model says of its rung."""
+    input-power error of the cheaper run there, against what the model says of its rung now. A
+    run's rung is the knobs it recorded (an "auto" run made before the model last changed keeps
+    the knobs it was given)."""
     from coupling.case import auto_fidelity as af
+    from coupling.case.presets import FIDELITY_PRESETS
 
     results = ROOT / "bench" / "results" / "energy_distribution"
     runs = [json.loads(p.read_text()) for p in sorted(results.glob("*.json")) + sorted(results.glob("partial/*.json"))]
-    by_state = {}
-    for r in runs:
-        by_state.setdefault(r["state"], {}).setdefault(r["fidelity"], r)
     cases = dict(scenes)
-    status = lambda r: "partial, not finished" if r.get("partial") else (
+    status = lambda r: ("stopped, not converged" if r.get("stopped") else "partial, not finished") if r.get("partial") else (
         "converged" if r["converged"] else "steady" if r["steady"] else "not steady")
+
+    def rung(r):
+        k = r.get("dem_knobs") or FIDELITY_PRESETS[r["fidelity"]]  # results before dem_knobs: presets only
+        return float(k["stiffness_scale"]), float(k["time_step_fraction"])
+
     rows = []
-    for state, fid in sorted(by_state.items()):
-        hi = next((f for f in ("reference", "standard") if f in fid), None)
-        if hi is None:
+    for state in sorted({r["state"] for r in runs}):
+        mine = [r for r in runs if r["state"] == state]
+        ref = next((r for hi in ("reference", "standard") for r in mine if r["fidelity"] == hi), None)
+        if ref is None:
             continue
-        ref = fid[hi]
         name = next(n for n in STATE_CASES if n.startswith(f"state_{state}_"))
-        for low in ("fast", "auto"):
-            if low not in fid:
-                continue
-            if low == "fast":
-                stiffness, step = 0.01, 0.5
-            else:
-                rec = cases[name].auto_fidelity
-                stiffness, step = float(rec["stiffness_scale"]), float(rec["time_step_fraction"])
+        chosen = cases[name].auto_fidelity
+        now = (float(chosen["stiffness_scale"]), float(chosen["time_step_fraction"]))
+        for low in sorted((r for r in mine if r is not ref and rung(r) != rung(ref)), key=rung):
+            stiffness, step = rung(low)
             p = af.predict(af.scene_of(cases[name]), stiffness, step)
-            q, hw = power_ratio(fid[low], ref)
-            model = "refused (f_bed / f below R)" if p.error == float("inf") else f"{_pct(p.error)} predicted"
-            rows.append(f"| {state} | {low}: stiffness {stiffness:g}, {step:g} t_R, {fid[low]['transient_periods']} + "
-                        f"{fid[low]['analysis_periods']} periods ({status(fid[low])}) | {p.ratio:.3g} | {model} | "
-                        f"{q - 1:+.1%} ± {hw:.1%} | {hi}, {ref['transient_periods']} + {ref['analysis_periods']} "
-                        f"periods ({status(ref)}) |")
+            q, hw = power_ratio(low, ref)
+            why = (f"deeper than {af.DEPTH_LIMIT} layers" if af.softening_refused(af.scene_of(cases[name]))
+                   else "f_bed / f below R")
+            model = (f"refused ({why})" if p.why_not else f"{_pct(p.error)} predicted") + (
+                ": auto's rung now" if (stiffness, step) == now else "")
+            rows.append(f"| {state} | {low['fidelity']}: stiffness {stiffness:g}, {step:g} t_R, "
+                        f"{low['transient_periods']} + {low['analysis_periods']} periods ({status(low)}) | "
+                        f"{p.ratio:.3g} | {model} | {q - 1:+.1%} ± {hw:.1%} | {ref['fidelity']}, "
+                        f"{ref['transient_periods']} + {ref['analysis_periods']} periods ({status(ref)}) |")
     if not rows:
         return []
     return ["## Checks on the paper's bed", "",
-            "The fast preset (stiffness 0.01, 0.5 t_R) and the rung \"auto\" picks, against a higher fidelity on "
-            "a state's own 557 g bed, from bench/energy_distribution.py's result files (a run still going is read "
-            "from its checkpoint: its window so far): the model's verdict on the rung there, and the measured "
-            "error of the rung's ⟨P_in⟩, with the 95 % intervals of both runs combined. A row with a run not "
-            "finished is a reading so far, not a check.", "",
+            "Cheaper rungs (the fast preset, the rungs \"auto\" picked) against a higher fidelity on a state's own "
+            "557 g bed, from bench/energy_distribution.py's result files (a run still going is read from its "
+            "checkpoint: its window so far): what the model says of the rung now, and the measured error of the "
+            "rung's ⟨P_in⟩, with the 95 % intervals of both runs combined. A row with a run not finished is a "
+            "reading so far, not a check. An \"auto\" row is the rung auto picked when the run started.", "",
             "| state | rung (its run) | f_bed / f | model on the rung | measured ⟨P_in⟩ error | against |",
             "|---|---|---:|---|---:|---|", *rows, ""]
 

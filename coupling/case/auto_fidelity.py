@@ -26,7 +26,11 @@ longest time step (the fewest steps: the cheapest) whose prediction is ≤ the t
    quasi-static one of a base-driven oscillator, A_res ((f / f_bed(s))² − (f / f_bed(1))²),
    zero at real stiffness (the reference), with A_res from one measured point. Real stiffness
    is always allowed: a bed whose own resonance is near the drive is physics, not error.
-   :func:`calibration` states which measured points set RATIO and A_res and which check them.
+   RATIO and A_res hold only on beds no deeper than the calibration bed (:data:`DEPTH_LIMIT`
+   layers): on the paper's 15-layer bed a rung that RATIO allows was measured far beyond the
+   target (:data:`PAPER_BED_POINTS`), so deeper beds get no softened rung at any target.
+   :func:`calibration` states which measured points set RATIO, A_res and the depth limit, and
+   which check them.
 3. The sound stage. With acoustic on, a rung's sound sample step (one DEM step of contact time,
    dt s^(2/5), coupling.stages.sound.sample_plan) must resolve acoustic.f_max and, for the
    field method, the k-Wave Courant bound of the sound knobs the rung gets: those of the nearest
@@ -54,8 +58,8 @@ from coupling.case.presets import ACOUSTIC_PRESETS, FIDELITY_PRESETS
 from coupling.case.schema import DEFAULT_TARGET_ERROR
 from dem.model import Elastic, effective_moduli, rayleigh_time
 
-__all__ = ["SCALES", "FRACTIONS", "DEFAULT_TARGET", "RATIO", "Scene", "Prediction", "Choice", "bed_layers",
-           "bed_frequency", "impact_speed", "restitution_error", "resonance_error", "predict", "choose",
+__all__ = ["SCALES", "FRACTIONS", "DEFAULT_TARGET", "RATIO", "DEPTH_LIMIT", "PAPER_BED_POINTS", "Scene", "Prediction", "Choice", "bed_layers",
+           "bed_frequency", "impact_speed", "softening_refused", "restitution_error", "resonance_error", "predict", "choose",
            "nearest_preset", "calibration", "scene_of", "summary_lines"]
 
 SCALES = (0.01, 0.03, 0.1, 0.3, 1.0)
@@ -76,6 +80,16 @@ CALIBRATION_POINTS = (
     ("e", 100.0, 6.0, 0.1, 0.00033, "checks: above R, predicted by A_res (noise floor of that row: 0.58 %)"),
 )
 CALIBRATION_BED = {"count": 2000, "diameter": 2.0e-3, "inner_radius": 36.0e-3}
+# The paper's 557 g bed (17 048 balls of 2 mm steel_304, same cup, 15 layers by bed_layers),
+# state e's drive: ⟨P_in⟩ of the softened rung against standard (real stiffness, 0.2 t_R; 24 + 60
+# periods, converged), from bench/energy_distribution.py's runs (docs/fidelity_auto.md, "Checks on
+# the paper's bed"; the 0.3 run read from its checkpoint at 23 + 76 periods, ±6.7 %).
+# (state, f Hz, Γ, stiffness_scale, time_step_fraction, measured error, role)
+PAPER_BED_POINTS = (
+    ("e", 100.0, 6.0, 0.01, 0.5, 0.312, "checks: below R, refused"),
+    ("e", 100.0, 6.0, 0.3, 0.5, 0.106, "sets the depth limit: R allows this rung, and it is beyond 2 %"),
+)
+PAPER_BED = {"count": 17048, "diameter": 2.0e-3, "inner_radius": 36.0e-3}
 
 
 @dataclass(frozen=True)
@@ -120,6 +134,7 @@ class Choice:
     chosen: Prediction
     met: bool                   # False: no rung met the target; the most accurate one was taken
     rungs: tuple = ()
+    softening_refused: str = ""  # why the bed gets no softened rung (softening_refused)
 
     @property
     def dem_knobs(self) -> dict:
@@ -136,6 +151,7 @@ class Choice:
         p = asdict(self.chosen)
         p = {k: (v if not (isinstance(v, float) and not math.isfinite(v)) else str(v)) for k, v in p.items()}
         return {"target_error": self.target, "met": self.met, "ratio_required": RATIO, **p,
+                "softening_refused": self.softening_refused,
                 "acoustic_knobs_from": p["preset"], "model": "coupling.case.auto_fidelity (docs/fidelity_auto.md)"}
 
     def summary(self) -> list[str]:
@@ -147,7 +163,9 @@ def summary_lines(record: dict) -> list[str]:
     r = record
     target = 100 * r["target_error"]
     met = f"≤ target {target:g} %" if r["met"] else f"above the target {target:g} %: no rung meets it"
-    res = ("real stiffness: no softening error" if r["stiffness_scale"] == 1.0 else
+    res = (f"real stiffness: no softening error" + (f" (softer contacts refused: {r['softening_refused']})"
+                                                      if r.get("softening_refused") else "")
+           if r["stiffness_scale"] == 1.0 else
            f"contact resonance {r['f_bed']:.4g} Hz = {r['ratio']:.3g} f (needs ≥ {r['ratio_required']:.3g} f): "
            f"{100 * float(r['resonance_error']):.2g} %")
     return [f"stiffness_scale {r['stiffness_scale']:g}, dt {r['time_step_fraction']:.3g} t_R, sound knobs of "
@@ -220,18 +238,33 @@ def _ratio_and_amplitude(bed_scene) -> tuple[float, float, float]:
     return r_set, a_res, r_low
 
 
-def _calibration_scene(frequency: float, gamma: float) -> Scene:
+def _calibration_scene(frequency: float, gamma: float, count: int = CALIBRATION_BED["count"],
+                       diameter: float = CALIBRATION_BED["diameter"],
+                       inner_radius: float = CALIBRATION_BED["inner_radius"]) -> Scene:
     steel, pmma = BUILTIN_MATERIALS["steel_304"], BUILTIN_MATERIALS["pmma"]
     g = 9.79
-    return Scene(diameter=CALIBRATION_BED["diameter"],
+    return Scene(diameter=diameter,
                  particle=Elastic(steel.density, steel.youngs_modulus, steel.poisson_ratio),
                  wall=Elastic(pmma.density, pmma.youngs_modulus, pmma.poisson_ratio),
-                 count=CALIBRATION_BED["count"], inner_radius=CALIBRATION_BED["inner_radius"],
+                 count=count, inner_radius=inner_radius,
                  frequency=frequency, amplitude=gamma * g / (2 * math.pi * frequency) ** 2, gravity=g,
                  restitution=0.92)
 
 
 RATIO, RESONANCE_AMPLITUDE, RATIO_LOWER = _ratio_and_amplitude(_calibration_scene)
+# the deepest bed a softened rung was measured within the target on
+DEPTH_LIMIT = bed_layers(**CALIBRATION_BED)
+
+
+def softening_refused(scene: Scene) -> str:
+    """Why the scene's bed gets no softened rung ("" when it may): deeper than :data:`DEPTH_LIMIT`."""
+    n = bed_layers(scene.count, scene.diameter, scene.inner_radius)
+    if n <= DEPTH_LIMIT:
+        return ""
+    state, f, gamma, s, _, err, _ = PAPER_BED_POINTS[1]
+    return (f"the bed's {n} layers are deeper than the {DEPTH_LIMIT} of the bed the softening error was "
+            f"calibrated on; on the paper's {bed_layers(**PAPER_BED)}-layer bed stiffness {s:g}, which the "
+            f"resonance bound allows, measured {100 * err:.3g} % at state {state}'s drive")
 
 
 def resonance_error(scene: Scene, stiffness_scale: float) -> tuple[float, float, float]:
@@ -240,7 +273,7 @@ def resonance_error(scene: Scene, stiffness_scale: float) -> tuple[float, float,
     ratio = f_bed / scene.frequency
     if stiffness_scale >= 1.0:
         return f_bed, ratio, 0.0
-    if not ratio >= RATIO:
+    if not ratio >= RATIO or softening_refused(scene):
         return f_bed, ratio, float("inf")
     real = bed_frequency(scene, 1.0) / scene.frequency
     return f_bed, ratio, RESONANCE_AMPLITUDE * max(ratio**-2 - real**-2, 0.0)
@@ -283,7 +316,7 @@ def predict(scene: Scene, stiffness_scale: float, fraction: float) -> Prediction
     preset = nearest_preset(stiffness_scale, fraction)
     sound_ok, why = _sound_ok(scene, preset, dt, stiffness_scale)
     if math.isinf(res):
-        why = f"contact resonance {f_bed:.4g} Hz = {ratio:.3g} f is below {RATIO:.3g} f"
+        why = softening_refused(scene) or f"contact resonance {f_bed:.4g} Hz = {ratio:.3g} f is below {RATIO:.3g} f"
     elif math.isinf(rest):
         why = f"{steps:.3g} steps per contact: fewer than any measured"
     return Prediction(stiffness_scale, fraction, dt, f_bed, ratio, v, steps, rest, res, rest + res, cost, preset,
@@ -305,7 +338,7 @@ def choose(scene: Scene, target: float = DEFAULT_TARGET, scales=SCALES, fraction
         best = max(good, key=lambda r: (r.time_step, r.stiffness_scale))
     else:
         best = min(admissible or rungs, key=lambda r: (r.error, -r.time_step))
-    return Choice(target, best, bool(good), tuple(rungs))
+    return Choice(target, best, bool(good), tuple(rungs), softening_refused(scene))
 
 
 def scene_of(case, acoustic_given=None) -> Scene:
@@ -325,6 +358,12 @@ def calibration() -> list[dict]:
     for state, f, gamma, s, measured, role in CALIBRATION_POINTS:
         scene = _calibration_scene(f, gamma)
         _, ratio, res = resonance_error(scene, s)
-        out.append({"state": state, "frequency": f, "gamma": gamma, "stiffness_scale": s, "measured": measured,
-                    "ratio": ratio, "predicted": res, "role": role})
+        out.append({"state": state, "bed": "calibration", "frequency": f, "gamma": gamma, "stiffness_scale": s,
+                    "measured": measured, "ratio": ratio, "predicted": res, "role": role})
+    for state, f, gamma, s, fraction, measured, role in PAPER_BED_POINTS:
+        scene = _calibration_scene(f, gamma, **PAPER_BED)
+        _, ratio, res = resonance_error(scene, s)
+        out.append({"state": state, "bed": "paper", "frequency": f, "gamma": gamma, "stiffness_scale": s,
+                    "time_step_fraction": fraction, "measured": measured, "ratio": ratio, "predicted": res,
+                    "allowed_by_ratio": bool(ratio >= RATIO), "role": role})
     return out

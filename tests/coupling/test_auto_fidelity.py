@@ -66,10 +66,11 @@ def expected_choice(count, d, inner_radius, f, gamma, e=0.92, target=0.02):
     r, rho, E, nu = d / 2, *STEEL
     v = 2 * gamma * G / (2 * math.pi * f)                       # 2 A ω
     real = f_bed(count, d, inner_radius, 1.0) / f
+    layers = math.ceil(count / math.floor(math.pi * inner_radius**2 / (math.sqrt(3) / 2 * d * d)))
     best = None
     for s in SCALES:
         ratio = f_bed(count, d, inner_radius, s) / f
-        if s < 1 and ratio < ratio_req:
+        if s < 1 and (ratio < ratio_req or layers > 2):  # softening is calibrated on 2 layers only
             continue
         res = 0.0 if s == 1 else a_res * (ratio**-2 - real**-2)
         m_eff, e_eff = 0.5 * rho * 4 / 3 * math.pi * r**3, s * E / (2 * (1 - nu**2))
@@ -105,7 +106,7 @@ def test_calibration_points_are_where_the_doc_says():
     assert af.RATIO == pytest.approx(f_bed(2000, 2e-3, 36e-3, 0.01) / 100.0, rel=1e-10)
     assert af.RATIO_LOWER == pytest.approx(f_bed(2000, 2e-3, 36e-3, 0.1) / 250.0, rel=1e-10)
     assert af.RATIO_LOWER < af.RATIO
-    rows = {(c["state"], c["stiffness_scale"]): c for c in af.calibration()}
+    rows = {(c["state"], c["stiffness_scale"]): c for c in af.calibration() if c["bed"] == "calibration"}
     assert rows[("e", 0.01)]["predicted"] == pytest.approx(0.019, rel=1e-12)
     assert math.isinf(rows[("b", 0.1)]["predicted"]) and math.isinf(rows[("b", 0.01)]["predicted"])
     assert rows[("e", 0.1)]["predicted"] < 0.0058  # the check point: within that row's noise floor
@@ -126,6 +127,21 @@ def test_auto_picks_the_documented_setting(name, path, sets, bed, documented):
     assert expected == documented, name
     assert (case.dem.stiffness_scale, case.dem.time_step_fraction) == pytest.approx(expected, rel=1e-12)
     assert case.auto_fidelity["met"] and float(case.auto_fidelity["error"]) <= 0.02
+
+
+def test_a_bed_deeper_than_the_calibration_bed_keeps_real_stiffness_at_any_target():
+    # the paper's 15-layer bed at state e's drive: stiffness 0.3 clears R (8.03 f) yet was measured
+    # about 10 % off, so no softened rung is offered there, however loose the target
+    assert af.DEPTH_LIMIT == 2
+    rows = {(c["bed"], c["stiffness_scale"]): c for c in af.calibration()}
+    assert rows[("paper", 0.3)]["allowed_by_ratio"] and rows[("paper", 0.3)]["measured"] > 0.02
+    assert rows[("paper", 0.3)]["ratio"] == pytest.approx(f_bed(17048, 2e-3, 36e-3, 0.3) / 100.0, rel=1e-10)
+    for target in ("0.02", "0.5"):
+        case = auto(CASES / "state_e_gas_like.toml", f"fidelity.target_error={target}")
+        assert (case.dem.stiffness_scale, case.dem.time_step_fraction) == (1.0, 0.5)
+        assert "15 layers are deeper than the 2" in case.auto_fidelity["softening_refused"]
+    assert "softer contacts refused" in format_case(case)
+    assert auto(CASES / "quickstart.toml").auto_fidelity["softening_refused"] == ""
 
 
 def test_a_looser_target_softens_more_and_an_unreachable_one_says_so():

@@ -142,22 +142,17 @@ def _small_bed(gamma, scale, frequency=100.0):
 # Γ 3 read micro-vibration by Z_e (3.1-3.3 lasting pairs per particle: over round 3's 1.7) and
 # reads intermediate by the ratio of round 4 (0.55-0.59 of the count at rest, under MICRO_RATIO)
 @pytest.mark.parametrize("gamma, label", [(0.8, "solid-like"), (3.0, "intermediate")])
-def test_label_unchanged_when_contacts_are_softened_to_the_auto_choice(tmp_path, gamma, label):
+def test_label_unchanged_when_contacts_are_softened_tenfold(tmp_path, gamma, label):
     from coupling.case import resolve_case
     from coupling.pipeline import run_case
 
-    auto = _small_bed(gamma, 1.0)
-    auto["case"]["fidelity"] = "auto"
-    del auto["dem"]["stiffness_scale"], auto["dem"]["time_step_fraction"]
-    soft = resolve_case(auto).dem.stiffness_scale
-    # what fidelity = "auto" allows this 3-layer bed at 100 Hz: the softest rung whose contact
-    # resonance stays >= 5.86 f
-    assert soft == 0.03
     got = {}
-    for scale in (soft, 0.3):  # contacts 10x stiffer: the contact time 2.5x shorter
+    # 0.03: the softest rung fidelity = "auto" allows a 2-layer bed at 100 Hz (contact resonance
+    # >= 5.86 f); this 4-layer bed gets real stiffness from auto, but the measures must not care
+    for scale in (0.03, 0.3):  # contacts 10x stiffer: the contact time 2.5x shorter
         e = run_case(resolve_case(_small_bed(gamma, scale)), tmp_path / str(scale), progress=False).energy
         got[scale] = str(e.vibration_state.values)
-    assert got == {soft: label, 0.3: label}
+    assert got == {0.03: label, 0.3: label}
 
 
 def test_period_excursion_ignores_drift():
