@@ -54,7 +54,7 @@ import numpy as np
 
 from .cup_modes import CupModes
 from .fastpath import Plate, plate_radiation_efficiency
-from .rayleigh import disc_radiation_matrices
+from .rayleigh import disc_radiation_blocks
 from .sources import AIR, Air
 
 __all__ = ["ContactPoints", "ModalWallResponse", "modal_coupling", "receptance", "normal_velocity",
@@ -99,14 +99,19 @@ def _antiderivative(a, w):
     return np.arctanh(w / s) / s
 
 
-def _moments(a, b, w0, w1):
+def _mode_terms(c, w0, w1):
+    """For each mode's pole c (modes): ∫ dω/(c − ω²) over [w0, w1] and ln((c − w1²)/(c − w0²)), the
+    parts of :func:`_moments` that belong to one mode, (intervals, modes)."""
+    return (_antiderivative(c, w1) - _antiderivative(c, w0)), np.log((c - w1**2) / (c - w0**2))
+
+
+def _moments(a, b, ta, tb, w0):
     """∫ K dω and ∫ (ω − w0) K dω over [w0, w1] for K = ω²/((a − ω²)(b − ω²)), by partial
-    fractions K = [a/(a − ω²) − b/(b − ω²)]/(b − a) and ∫ω dω/(c − ω²) = −½ ln(c − ω²); Im(c − ω²)
-    keeps its sign along the real axis, so neither artanh nor the log of the ratio crosses a cut."""
-    m0 = (a * (_antiderivative(a, w1) - _antiderivative(a, w0))
-          - b * (_antiderivative(b, w1) - _antiderivative(b, w0))) / (b - a)
-    m1 = (-0.5 * a * np.log((a - w1**2) / (a - w0**2))
-          + 0.5 * b * np.log((b - w1**2) / (b - w0**2))) / (b - a)
+    fractions K = [a/(a − ω²) − b/(b − ω²)]/(b − a) and ∫ω dω/(c − ω²) = −½ ln(c − ω²), from the
+    two poles' :func:`_mode_terms` ``ta`` and ``tb``; Im(c − ω²) keeps its sign along the real
+    axis, so neither artanh nor the log of the ratio crosses a cut."""
+    m0 = (a * ta[0] - b * tb[0]) / (b - a)
+    m1 = (-0.5 * a * ta[1] + 0.5 * b * tb[1]) / (b - a)
     return m0, m1 - w0 * m0
 
 
@@ -137,17 +142,23 @@ def velocity_kernel(n_samples: int, dt: float, mode_frequency, eta: float, j, k,
         return (weight * w2)[:, None] * H[:, j] * np.conj(H[:, k])
     freq = np.fft.rfftfreq(n_samples, dt)
     df = 1.0 / (n_samples * dt)
-    a = (wk2[j] * (1 + 1j * eta))[None, :]
-    b = (wk2[k] * (1 - 1j * eta))[None, :]
+    am = (wk2 * (1 + 1j * eta))[None, :]            # each mode's poles, (1, modes)
+    bm = (wk2 * (1 - 1j * eta))[None, :]
+    a, b = am[:, j], bm[:, k]
     w = 2 * np.pi * freq[:, None]
     dw = 2 * np.pi * df
-    m0, m1 = _moments(a, b, w[:-1], w[1:])           # the intervals between neighbouring bins
+    # the transcendental parts depend on one mode each: taken per mode, then paired
+    pair = lambda t, idx: (t[0][:, idx], t[1][:, idx])
+    ta, tb = _mode_terms(am, w[:-1], w[1:]), _mode_terms(bm, w[:-1], w[1:])
+    m0, m1 = _moments(a, b, pair(ta, j), pair(tb, k), w[:-1])  # the intervals between neighbouring bins
     out = np.zeros((freq.size, j.size), dtype=complex)
     out[:-1] += m0 - m1 / dw                         # falling half of bin b's hat
     out[1:] += m1 / dw                               # rising half of bin b + 1's
     f_top = 0.5 / dt
     if f_top > freq[-1]:                             # odd N: the last bin also holds up to f_s/2
-        out[-1] += _moments(a, b, w[-1:], np.full((1, 1), 2 * np.pi * f_top))[0][0]
+        top = np.full((1, 1), 2 * np.pi * f_top)
+        ta, tb = _mode_terms(am, w[-1:], top), _mode_terms(bm, w[-1:], top)
+        out[-1] += _moments(a, b, pair(ta, j), pair(tb, k), w[-1:])[0][0]
     return (2.0 / df) * out / (2 * np.pi)            # dω = 2π df
 
 
@@ -198,9 +209,14 @@ class ModalWallResponse:
 
     With a ``medium``, each flat face facing out along z (the lid's top, the bottom's underside)
     also accumulates its baffled Rayleigh radiation, ``rayleigh_energy`` (faces × bins, J/Hz; zero
-    for the others): Σ_jk Q_j Q̄_k K_jk R_jk(f_b) with the radiation matrices of
-    :mod:`acoustic.rayleigh` up to :data:`RAYLEIGH_TOP` × the highest mode, and above it
-    R_jk = ρc S C_jk (radiation efficiency 1), where only the modes' far tails remain. With a
+    for the others, and for a clamped cup's bottom, whose underside is held fixed): Σ_jk Q_j Q̄_k
+    K_jk R_jk(f_b) with the radiation matrices of :mod:`acoustic.rayleigh` up to
+    :data:`RAYLEIGH_TOP` × the highest mode, and above it R_jk = ρc S C_jk (radiation efficiency
+    1), where only the modes' far tails remain: there the face radiates ρc S times its
+    ``velocity_energy``. The matrices are built per harmonic between section modes
+    (:func:`acoustic.rayleigh.disc_radiation_blocks`; a cos and a sin mode share their section's,
+    and modes of different harmonic or orientation do not couple) and kept for the response's
+    pairs at those bins only. With a
     ``rayleigh_step`` (Hz) the matrices are computed that far apart and 4 to the octave and
     interpolated to the bins by a cubic spline of R/f² (a long record's many bins; coupling.stages.sound_narrowband_power). With
     ``freq`` (point kernel only) the response holds those of the segment's bins (below its
@@ -233,23 +249,31 @@ class ModalWallResponse:
         self.segments = 0
         self.rayleigh_energy = None
         if medium is not None:
-            self._rayleigh = np.zeros((len(faces), self.freq.size, self._j.size))
+            top = RAYLEIGH_TOP * modes.frequency.max()
+            self._n_low = int(np.searchsorted(self.freq, top, side="right"))  # freq ascending
+            flat, rows = [], []
             for i, face in enumerate(faces):
-                if face[0] in ("bottom", "lid"):
-                    self._rayleigh[i] = self._face_rayleigh(modes, face, medium, mean_gram[i] * self.face_area[i])
-            self._rayleigh *= twice[None, None, :]
+                # the clamped bottom's underside is held fixed: its modal shapes are rounding there
+                fixed = face[0] == "bottom" and modes.support == "clamped"
+                if face[0] in ("bottom", "lid") and not fixed:
+                    R = self._face_rayleigh(modes, face, medium)
+                    if R is not None:
+                        flat.append(i)
+                        rows.append(R * twice[None, :])
+            self._ray_faces = np.array(flat, dtype=int)
+            self._rayleigh = np.array(rows).reshape(len(flat), self._n_low, self._j.size)
+            self._ray_scale = medium.rho * medium.c * self.face_area[self._ray_faces]
             self.rayleigh_energy = np.zeros((len(faces), self.freq.size))
 
-    def _face_rayleigh(self, modes, face, medium, gram) -> np.ndarray:
-        """R_jk(f_b) of one flat face for this response's pairs: (bins, pairs)."""
+    def _face_rayleigh(self, modes, face, medium) -> np.ndarray | None:
+        """R_jk(f_b) of one flat face for this response's pairs at its bins up to RAYLEIGH_TOP ×
+        the highest mode, (those bins, pairs); None where no mode moves the face."""
         r, z, w = _face_points(modes, face)
         sv = modes.section_values(r, z)
-        psi = (face[3][0] * sv[:, 0] + face[3][1] * sv[:, 2])[modes.section]
-        out = medium.rho * medium.c * gram[self._j, self._k][None, :].repeat(self.freq.size, axis=0)
-        low = self.freq <= RAYLEIGH_TOP * modes.frequency.max()
+        psi = face[3][0] * sv[:, 0] + face[3][1] * sv[:, 2]  # (section modes, points)
         if np.abs(psi).max() == 0.0:
-            return np.zeros_like(out)
-        fl = self.freq[low]
+            return None
+        fl = self.freq[:self._n_low]
         step = self.rayleigh_step
         fp = fl[fl > 0]
         coarse = None
@@ -262,14 +286,28 @@ class ModalWallResponse:
             coarse = np.unique(np.concatenate([lin, geo]))
         if coarse is not None and coarse.size < fp.size:
             from scipy.interpolate import CubicSpline
-            Rc = disc_radiation_matrices(r, w, psi, modes.harmonic, coarse, medium)[:, self._j, self._k]
+            Rc = self._pair_rayleigh(modes, r, w, psi, coarse, medium)
             R = np.zeros((fl.size, self._j.size))
             R[fl > 0] = CubicSpline(coarse, Rc / coarse[:, None] ** 2, axis=0)(fp) * fp[:, None] ** 2
         else:
-            R = disc_radiation_matrices(r, w, psi, modes.harmonic, fl, medium)[:, self._j, self._k]
+            R = self._pair_rayleigh(modes, r, w, psi, fl, medium)
         same = modes.orientation[self._j] == modes.orientation[self._k]
-        out[low] = R * same[None, :]
-        return out
+        return R * same[None, :]
+
+    def _pair_rayleigh(self, modes, r, w, psi, freq, medium) -> np.ndarray:
+        """R_jk at ``freq`` for this response's pairs (frequencies, pairs), from the face's
+        per-harmonic blocks between section modes (a cos and a sin mode share their section's)."""
+        n_sec = modes.section_harmonic
+        blocks = disc_radiation_blocks(r, w, psi, n_sec, freq, medium)  # harmonics in ascending order
+        count = np.bincount(n_sec)
+        offset = np.concatenate([[0], np.cumsum(count**2)[:-1]])  # each block's start, flattened
+        pos = np.zeros(n_sec.size, dtype=int)  # each section mode's place in its harmonic's block
+        for n in blocks:
+            pos[n_sec == n] = np.arange(count[n])
+        sj, sk = modes.section[self._j], modes.section[self._k]
+        n = n_sec[sj]
+        flat = np.concatenate([B.reshape(freq.size, -1) for B in blocks.values()], axis=1)
+        return flat[:, offset[n] + pos[sj] * count[n] + pos[sk]]
 
     def generalized_forces(self, spectra) -> np.ndarray:
         """Q_k(ω) (N s per √kg): (bins, modes) from point force spectra (bins, P)."""
@@ -287,11 +325,18 @@ class ModalWallResponse:
         self._accumulate(self.generalized_forces(spectra))
 
     def _accumulate(self, Q) -> None:
-        qq = (Q[:, self._j] * np.conj(Q[:, self._k]) * self._kern).real  # (bins, pairs)
-        self.velocity_energy += self._face_weight @ qq.T
+        x = Q[:, self._j]
+        x *= np.conj(Q[:, self._k])
+        x *= self._kern
+        qq = np.ascontiguousarray(x.real)  # (bins, pairs), contiguous for the matrix products below
+        vel = qq @ self._face_weight.T                                 # (bins, faces)
+        self.velocity_energy += vel.T
         self.kinetic_energy += 0.5 * qq[:, self._diag].T
-        if self.rayleigh_energy is not None:
-            self.rayleigh_energy += np.einsum("fbp,bp->fb", self._rayleigh, qq)
+        if self.rayleigh_energy is not None and self._ray_faces.size:
+            n, f = self._n_low, self._ray_faces
+            self.rayleigh_energy[f, :n] += np.einsum("fbp,bp->fb", self._rayleigh, qq[:n])
+            # above RAYLEIGH_TOP × the highest mode R_jk = ρc S C_jk: ρc S times the face's ⟨v_n²⟩
+            self.rayleigh_energy[f, n:] += self._ray_scale[:, None] * vel[n:, f].T
         self.segments += 1
 
 

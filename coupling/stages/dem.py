@@ -358,8 +358,9 @@ def _case_key(case) -> str:
 # carry the in-plane force components and contact moments (WallPatches.components), the
 # narrow-band wall load, and the k-Wave wall calibration. 9: the settle report carries the count
 # at rest (rest_coordination), the sound recorder its column sums, and the frame recorder keeps the
-# particles' contact force on each particle.
-CHECKPOINT_FORMAT = 9
+# particles' contact force on each particle. 10: the modal wall response keeps its Rayleigh weights
+# for the radiating flat faces and the bins below RAYLEIGH_TOP only (acoustic.modal_response).
+CHECKPOINT_FORMAT = 10
 CHECKPOINT_NAME = "checkpoint.npz"
 log = logging.getLogger("graindamp")
 
