@@ -62,6 +62,7 @@ __all__ = ["ContactPoints", "ModalWallResponse", "modal_coupling", "receptance",
 
 KERNELS = ("bin", "point")
 RAYLEIGH_TOP = 2.0  # Rayleigh matrices up to twice the highest mode; radiation efficiency 1 above
+ACCUMULATE_BYTES = 2**21  # complex pair products per block of bins in a segment's accumulation
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(3)
 
 
@@ -237,13 +238,27 @@ class ModalWallResponse:
         self.face_area = np.array(areas)
         mean_gram = np.stack(grams) / self.face_area[:, None, None]  # (faces, modes, modes)
         K = modes.frequency.size
-        j, k = np.triu_indices(K)
-        keep = np.any(mean_gram[:, j, k] != 0.0, axis=0) | (j == k)
-        self._j, self._k = j[keep], k[keep]
-        twice = np.where(self._j == self._k, 1.0, 2.0)             # Σ_jk = Σ_j=k + 2 Re Σ_j<k
-        self._face_weight = mean_gram[:, self._j, self._k] * twice[None, :]  # (faces, pairs)
-        self._kern = velocity_kernel(n_samples, dt, modes.frequency, eta, self._j, self._k, kernel, freq)
-        self._diag = np.flatnonzero(self._j == self._k)              # pairs (k, k) in mode order
+        # the pairs are those of section modes: a cos and a sin mode of one section have the same
+        # frequency, kernel, Gram and Rayleigh entries, so each section pair (s, t) stands for the cos
+        # pair and the sin pair at once, Q_cs Q̄_ct + Q_ss Q̄_st (an n = 0 section has no sin mode)
+        sec, ori, n_sec = modes.section, modes.orientation, modes.section_harmonic
+        S = n_sec.size
+        self._cos = np.zeros(S, dtype=int)
+        self._cos[sec[ori == 0]] = np.flatnonzero(ori == 0)
+        self._sin = np.full(S, K)               # column K of the padded Q: zeros
+        self._sin[sec[ori == 1]] = np.flatnonzero(ori == 1)
+        s, t = np.triu_indices(S)
+        weight = mean_gram[:, self._cos[s], self._cos[t]]           # zero between different harmonics
+        keep = np.flatnonzero(np.any(weight != 0.0, axis=0) | (s == t))
+        keep = keep[np.argsort(n_sec[s[keep]] > 0, kind="stable")]  # the n = 0 pairs first
+        self._s, self._t = s[keep], t[keep]
+        self._n0 = int(np.count_nonzero(n_sec[self._s] == 0))
+        twice = np.where(self._s == self._t, 1.0, 2.0)             # Σ_st = Σ_s=t + 2 Re Σ_s<t
+        self._face_weight = weight[:, keep] * twice[None, :]        # (faces, pairs)
+        self._kern = velocity_kernel(n_samples, dt, modes.section_frequency, eta, self._s, self._t, kernel, freq)
+        diag = np.full(S, -1)
+        diag[self._s[self._s == self._t]] = np.flatnonzero(self._s == self._t)
+        self._diag = diag[sec]                                     # each mode's pair (s, s)
         self.velocity_energy = np.zeros((len(faces), self.freq.size))
         self.kinetic_energy = np.zeros((K, self.freq.size))
         self.segments = 0
@@ -261,7 +276,7 @@ class ModalWallResponse:
                         flat.append(i)
                         rows.append(R * twice[None, :])
             self._ray_faces = np.array(flat, dtype=int)
-            self._rayleigh = np.array(rows).reshape(len(flat), self._n_low, self._j.size)
+            self._rayleigh = np.array(rows).reshape(len(flat), self._n_low, self._s.size)
             self._ray_scale = medium.rho * medium.c * self.face_area[self._ray_faces]
             self.rayleigh_energy = np.zeros((len(faces), self.freq.size))
 
@@ -287,16 +302,15 @@ class ModalWallResponse:
         if coarse is not None and coarse.size < fp.size:
             from scipy.interpolate import CubicSpline
             Rc = self._pair_rayleigh(modes, r, w, psi, coarse, medium)
-            R = np.zeros((fl.size, self._j.size))
+            R = np.zeros((fl.size, self._s.size))
             R[fl > 0] = CubicSpline(coarse, Rc / coarse[:, None] ** 2, axis=0)(fp) * fp[:, None] ** 2
         else:
             R = self._pair_rayleigh(modes, r, w, psi, fl, medium)
-        same = modes.orientation[self._j] == modes.orientation[self._k]
-        return R * same[None, :]
+        return R
 
     def _pair_rayleigh(self, modes, r, w, psi, freq, medium) -> np.ndarray:
-        """R_jk at ``freq`` for this response's pairs (frequencies, pairs), from the face's
-        per-harmonic blocks between section modes (a cos and a sin mode share their section's)."""
+        """R_st at ``freq`` for this response's section pairs (frequencies, pairs), from the face's
+        per-harmonic blocks."""
         n_sec = modes.section_harmonic
         blocks = disc_radiation_blocks(r, w, psi, n_sec, freq, medium)  # harmonics in ascending order
         count = np.bincount(n_sec)
@@ -304,10 +318,9 @@ class ModalWallResponse:
         pos = np.zeros(n_sec.size, dtype=int)  # each section mode's place in its harmonic's block
         for n in blocks:
             pos[n_sec == n] = np.arange(count[n])
-        sj, sk = modes.section[self._j], modes.section[self._k]
-        n = n_sec[sj]
+        n = n_sec[self._s]
         flat = np.concatenate([B.reshape(freq.size, -1) for B in blocks.values()], axis=1)
-        return flat[:, offset[n] + pos[sj] * count[n] + pos[sk]]
+        return flat[:, offset[n] + pos[self._s] * count[n] + pos[self._t]]
 
     def generalized_forces(self, spectra) -> np.ndarray:
         """Q_k(ω) (N s per √kg): (bins, modes) from point force spectra (bins, P)."""
@@ -318,25 +331,46 @@ class ModalWallResponse:
         if forces.shape[0] != self.n_samples:
             raise ValueError(f"a segment holds {self.n_samples} samples, got {forces.shape[0]}")
         on = np.flatnonzero(np.any(forces != 0.0, axis=0))  # few patches are touched in a segment
-        # projected before the transform: the DFT is linear, and there are fewer modes than patches
-        self._accumulate(np.fft.rfft(forces[:, on] @ self.coupling[:, on].T, axis=0) * self.dt)
+        f = forces[:, on]
+        # the DFT is linear: transformed where there are fewer columns, the touched ones or the modes
+        if on.size < self.coupling.shape[0]:
+            F = np.fft.rfft(f, axis=0) * self.dt
+            ri = np.concatenate([F.real, F.imag]) @ self.coupling[:, on].T
+            self._accumulate(ri[:F.shape[0]] + 1j * ri[F.shape[0]:])
+        else:
+            self._accumulate(np.fft.rfft(f @ self.coupling[:, on].T, axis=0) * self.dt)
 
     def add_spectra(self, spectra) -> None:
         self._accumulate(self.generalized_forces(spectra))
 
     def _accumulate(self, Q) -> None:
-        x = Q[:, self._j]
-        x *= np.conj(Q[:, self._k])
-        x *= self._kern
-        qq = np.ascontiguousarray(x.real)  # (bins, pairs), contiguous for the matrix products below
-        vel = qq @ self._face_weight.T                                 # (bins, faces)
+        Qp = np.concatenate([Q, np.zeros((Q.shape[0], 1))], axis=1)
+        n0, s, t = self._n0, self._s, self._t
+        cs, ct, ss, st = self._cos[s], self._cos[t], self._sin[s[n0:]], self._sin[t[n0:]]
+        nb, n_low = Q.shape[0], self._n_low if self.rayleigh_energy is not None else 0
+        vel = np.empty((nb, len(self.faces)))
+        ray = self.rayleigh_energy is not None and self._ray_faces.size
+        # a few bins at a time: the (bins, pairs) products then stay in the cache (3x faster)
+        step = max(1, ACCUMULATE_BYTES // (16 * s.size))
+        for b0 in range(0, nb, step):
+            b1 = min(nb, b0 + step)
+            q = Qp[b0:b1]
+            x = q[:, cs]
+            x *= np.conj(q[:, ct])
+            x[:, n0:] += q[:, ss] * np.conj(q[:, st])
+            x *= self._kern[b0:b1]
+            qq = np.ascontiguousarray(x.real)  # (bins, pairs), contiguous for the products below
+            vel[b0:b1] = qq @ self._face_weight.T
+            if ray and b0 < n_low:
+                e = min(b1, n_low)
+                self.rayleigh_energy[self._ray_faces, b0:e] += np.einsum("fbp,bp->fb", self._rayleigh[:, b0:e],
+                                                                         qq[:e - b0])
         self.velocity_energy += vel.T
-        self.kinetic_energy += 0.5 * qq[:, self._diag].T
-        if self.rayleigh_energy is not None and self._ray_faces.size:
-            n, f = self._n_low, self._ray_faces
-            self.rayleigh_energy[f, :n] += np.einsum("fbp,bp->fb", self._rayleigh, qq[:n])
+        self.kinetic_energy += 0.5 * ((Q * np.conj(Q)) * self._kern[:, self._diag]).real.T
+        if ray:
             # above RAYLEIGH_TOP × the highest mode R_jk = ρc S C_jk: ρc S times the face's ⟨v_n²⟩
-            self.rayleigh_energy[f, n:] += self._ray_scale[:, None] * vel[n:, f].T
+            f = self._ray_faces
+            self.rayleigh_energy[f, n_low:] += self._ray_scale[:, None] * vel[n_low:, f].T
         self.segments += 1
 
 

@@ -32,7 +32,7 @@ from .sources import AIR, Air
 __all__ = ["disc_radiation_matrices", "disc_radiation_blocks"]
 
 # kernel values held at once while the fast form works through its frequencies (8 bytes each)
-CHUNK_VALUES = 2**22
+CHUNK_VALUES = 2**20
 
 
 def disc_radiation_matrices(r, weight, shapes, harmonic, freq, medium: Air = AIR,

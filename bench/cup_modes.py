@@ -117,7 +117,7 @@ def ultrasound_effect(solid) -> dict:
         spec = modal_wall_spectra(resp, rec.plates, rec.medium)
         arrays = sum(a.nbytes for a in (resp._kern, resp._rayleigh, resp._face_weight, resp.coupling))
         rows.append({"model": f"modal, modes to {f_max / 1e3:g} kHz (mesh t/{round(cup.wall_thickness / modes.mesh_size)})",
-                     "modes": int(modes.frequency.size), "pairs": int(resp._j.size), "solve_s": modes.solve_seconds,
+                     "modes": int(modes.frequency.size), "pairs": int(resp._s.size), "solve_s": modes.solve_seconds,
                      "build_s": t_build, "segment_ms": 1e3 * t_seg, "arrays_mb": arrays / 1e6,
                      "bands": band_energies(rec.freq, spec, edges).sum(axis=0)})
     rows.append({"model": "plate (the default wall model)",
@@ -177,7 +177,7 @@ def _top_band_section(solid) -> list[str]:
             f"{eff['segment_samples']} samples (Nyquist {eff['nyquist'] / 1e3:.0f} kHz, {eff['patches']} patches). "
             "Energies radiated over the record (J); one short window, not a converged state.", "",
             "| wall model | audible 20 Hz–20 kHz (J) | 20–50 kHz (J) | > 50 kHz (J) | share above 20 kHz | "
-            "modes | mode pairs | solve (s) | response built (s) | per segment (ms) | response arrays (MB) |",
+            "modes | section mode pairs | solve (s) | response built (s) | per segment (ms) | response arrays (MB) |",
             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in eff["rows"]:
         b = r["bands"]
@@ -196,7 +196,7 @@ def _top_band_section(solid) -> list[str]:
             "the flat faces' Rayleigh matrices, whose quadrature follows the finer mesh), each 1 ms segment's "
             f"projection and accumulation ×{r50['segment_ms'] / r20['segment_ms']:.0f} and the response's arrays "
             f"×{r50['arrays_mb'] / r20['arrays_mb']:.0f}, with {r50['modes'] / r20['modes']:.1f} times the modes and "
-            f"{r50['pairs'] / r20['pairs']:.0f} times the mode pairs. On this run the modal wall path then costs "
+            f"{r50['pairs'] / r20['pairs']:.0f} times the section mode pairs. On this run the modal wall path then costs "
             f"{r50['build_s'] + eff['segments'] * r50['segment_ms'] / 1e3:.0f} s against "
             f"{r20['build_s'] + eff['segments'] * r20['segment_ms'] / 1e3:.0f} s, beside {eff['dem_s']:.0f} s of DEM "
             "with the recorder; per drive period of a long run the segments' share "

@@ -100,8 +100,9 @@ def mean_load_coupling(coupling, column_sum, patches) -> np.ndarray:
     return out
 
 
-# the modal route's arrays per block of bins (the point kernel, complex, and three faces' Rayleigh
-# weights, 40 bytes a bin and mode pair, with their temporaries): blocks of about this many bytes
+# the modal route's arrays per block of bins (the point kernel, complex, and the radiating flat
+# faces' Rayleigh weights, at most 32 bytes a bin and mode pair, with their temporaries): blocks of
+# about this many bytes
 MODAL_BLOCK_BYTES = 64 * 2**20
 # the flat faces' Rayleigh matrices vary on the scale c/(2π × the outer diameter): they are splined
 # through points this fraction of c/diameter apart (|Δ(k D)| ≈ 0.3), 4 to the octave, instead of an
