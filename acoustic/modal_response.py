@@ -206,7 +206,9 @@ class ModalWallResponse:
     points, N) or :meth:`add_spectra` (its DFT ×Δt, bins × points, N s) adds to ``velocity_energy``
     (faces × bins, m² s⁻¹ Hz⁻¹) and ``kinetic_energy`` (modes × bins, J s Hz⁻¹); ``faces`` are the
     names of ``cup.outer_faces()``, ``face_area`` their areas (m²). See the module doc. It keeps
-    arrays only, not the modes, so that a run's checkpoint can hold it.
+    arrays only, not the modes, so that a run's checkpoint can hold it. Its mode pairs are pairs
+    (s, t) of section modes of one harmonic: the cos pair and the sin pair of two sections share
+    their kernel, Gram and Rayleigh entries, so one weight serves Q_cs Q̄_ct + Q_ss Q̄_st.
 
     With a ``medium``, each flat face facing out along z (the lid's top, the bottom's underside)
     also accumulates its baffled Rayleigh radiation, ``rayleigh_energy`` (faces × bins, J/Hz; zero

@@ -16,6 +16,7 @@ tracemalloc sees while it is built (a separate build). The energies of both are 
 
 from __future__ import annotations
 
+import copy
 import cProfile
 import datetime
 import importlib.util
@@ -91,11 +92,16 @@ def measure(cls, modes, rec, case, coupling, segments) -> dict:
     for seg in segments:
         resp.add_segment(seg)
     per_segment = (time.perf_counter() - t0) / len(segments)
-    Qs, t0 = [], time.perf_counter()
+    # the accumulation alone, on a copy fed the segments' generalized forces; the rest is the projection
+    Qs = []
     for seg in segments:
         on = np.flatnonzero(np.any(seg != 0.0, axis=0))
         Qs.append(np.fft.rfft(seg[:, on] @ resp.coupling[:, on].T, axis=0) * resp.dt)
-    projection = (time.perf_counter() - t0) / len(segments)
+    spare = copy.deepcopy(resp)
+    t0 = time.perf_counter()
+    for Q in Qs:
+        spare._accumulate(Q)
+    projection = per_segment - (time.perf_counter() - t0) / len(segments)
     arrays = sum(getattr(resp, a).nbytes for a in ("_kern", "_rayleigh", "_face_weight", "coupling"))
     tracemalloc.start()
     cls(*args, **kw)

@@ -19,8 +19,9 @@ says what that neglects).
 
 Above the highest mode the modal model has no response at all (no residual stiffness term):
 with the default 20 kHz it covers the audible band only; ``modal_f_max = 50000`` takes the modes
-to the top band edge, on a finer section mesh (acoustic.cup_modes.section_divisions) and at about
-ten times the cost (docs/cup_modes.md). The modes are solved once per cup and
+to the top band edge, on a finer section mesh (acoustic.cup_modes.section_divisions), at about
+five times the build and the work per segment of 20 kHz (docs/modal_build_cost.md). The modes
+are solved once per cup and
 cached in $GRAINDAMP_CACHE/cup_modes (else ~/.cache/graindamp/cup_modes).
 """
 

@@ -242,14 +242,16 @@ def test_lid_rayleigh_energy_is_the_double_integral_of_its_modal_velocity(modes)
     assert resp.rayleigh_energy[resp.faces.index("bottom")].max() < 1e-20 * resp.rayleigh_energy[lid].max()
 
 
-def test_fast_rayleigh_build_gives_the_energy_of_the_direct_per_bin_build(modes):
+def test_fast_rayleigh_build_gives_the_energy_of_the_direct_per_bin_build(modes, monkeypatch):
     """The response's Rayleigh weights (per-harmonic blocks between section modes, kept for the
     lid and the bins below RAYLEIGH_TOP only) against the direct build: every pair j ≤ k of 3D
     modes, R_jk(f_b) of acoustic.rayleigh.disc_radiation_matrices one bin at a time on the same
     radial points below RAYLEIGH_TOP × the highest mode, ρc S C_jk above, orientations kept
     apart, with the sound stage's bin kernel: the lid's rayleigh_energy agrees bin by bin within
     1e-9 (measured 1.1e-15); the cup's bottom is clamped, so none is kept for it; a cup of
-    odd length keeps the same."""
+    odd length keeps the same. The same record fed as a segment (transformed before its
+    projection), one bin at a time through the accumulation, gives the same energies within 1e-12."""
+    import acoustic.modal_response as mr
     from acoustic.modal_response import RAYLEIGH_TOP, _face_points, face_gram
     from acoustic.rayleigh import disc_radiation_matrices
 
@@ -267,8 +269,16 @@ def test_fast_rayleigh_build_gives_the_energy_of_the_direct_per_bin_build(modes)
     same = modes.orientation[j] == modes.orientation[k]
     for n in (64, 63):
         resp = ModalWallResponse(modes, pts, n, dt, eta, kernel="bin", medium=AIR)
-        spectra = np.fft.rfft(rng.normal(size=(n, P)), axis=0) * dt
+        forces = rng.normal(size=(n, P))
+        spectra = np.fft.rfft(forces, axis=0) * dt
         resp.add_spectra(spectra)
+        with monkeypatch.context() as m:
+            m.setattr(mr, "ACCUMULATE_BYTES", 1)
+            one = ModalWallResponse(modes, pts, n, dt, eta, kernel="bin", medium=AIR)
+            one.add_segment(forces)
+        for name in ("rayleigh_energy", "velocity_energy", "kinetic_energy"):
+            np.testing.assert_allclose(getattr(one, name), getattr(resp, name), rtol=1e-12,
+                                       atol=1e-12 * np.abs(getattr(resp, name)).max())
         Q = resp.generalized_forces(spectra)
         qq = (Q[:, j] * np.conj(Q[:, k]) * velocity_kernel(n, dt, modes.frequency, eta, j, k)).real
         qq *= np.where(j == k, 1.0, 2.0)[None, :] * same[None, :]
