@@ -192,8 +192,8 @@ def _top_band_section(solid) -> list[str]:
             f"still {plate[2] / hi[2]:.0f} times the modal one. Above 50 kHz the modal column is again only the tails "
             "of the modes below, a lower bound.", "",
             f"The cost of modes to 50 kHz, against 20 kHz: solve ×{r50['solve_s'] / r20['solve_s']:.1f} (once per cup, "
-            f"cached), the response's build ×{r50['build_s'] / r20['build_s']:.0f} (kernels, face matrices, and mostly "
-            "the flat faces' Rayleigh matrices, whose quadrature follows the finer mesh), each 1 ms segment's "
+            f"cached), the response's build ×{r50['build_s'] / r20['build_s']:.0f} (kernels, face matrices and the "
+            "lid's Rayleigh matrices; where the time goes: docs/modal_build_cost.md), each 1 ms segment's "
             f"projection and accumulation ×{r50['segment_ms'] / r20['segment_ms']:.0f} and the response's arrays "
             f"×{r50['arrays_mb'] / r20['arrays_mb']:.0f}, with {r50['modes'] / r20['modes']:.1f} times the modes and "
             f"{r50['pairs'] / r20['pairs']:.0f} times the section mode pairs. On this run the modal wall path then costs "
@@ -201,7 +201,7 @@ def _top_band_section(solid) -> list[str]:
             f"{r20['build_s'] + eff['segments'] * r20['segment_ms'] / 1e3:.0f} s, beside {eff['dem_s']:.0f} s of DEM "
             "with the recorder; per drive period of a long run the segments' share "
             f"({eff['segments'] / 3:.0f} segments a period here) is {eff['segments'] / 3 * r50['segment_ms'] / 1e3:.1f} s "
-            f"against {eff['segments'] / 3 * r20['segment_ms'] / 1e3:.2f} s. So acoustic.modal_f_max stays 20 kHz by "
+            f"against {eff['segments'] / 3 * r20['segment_ms'] / 1e3:.2f} s. acoustic.modal_f_max is 20 kHz by "
             "default (docs/physics.md §6.6/§6.7), and the modal ultrasound is a lower bound there; "
             "`acoustic.modal_f_max = 50000` takes the modes to the top band edge.", ""]
     return out
