@@ -242,31 +242,47 @@ def test_lid_rayleigh_energy_is_the_double_integral_of_its_modal_velocity(modes)
     assert resp.rayleigh_energy[resp.faces.index("bottom")].max() < 1e-20 * resp.rayleigh_energy[lid].max()
 
 
-def test_fast_rayleigh_build_gives_the_energy_of_the_direct_per_bin_build(modes, monkeypatch):
-    """The response's Rayleigh weights (per-harmonic blocks between section modes, kept for the
-    lid and the bins below RAYLEIGH_TOP only) against the direct build: every pair j ≤ k of 3D
-    modes, R_jk(f_b) of acoustic.rayleigh.disc_radiation_matrices one bin at a time on the same
-    radial points below RAYLEIGH_TOP × the highest mode, ρc S C_jk above, orientations kept
-    apart, with the sound stage's bin kernel: the lid's rayleigh_energy agrees bin by bin within
-    1e-9 (measured 1.1e-15); the cup's bottom is clamped, so none is kept for it; a cup of
-    odd length keeps the same. The same record fed as a segment (transformed before its
-    projection), one bin at a time through the accumulation, gives the same energies within 1e-12."""
-    import acoustic.modal_response as mr
+def _direct_rayleigh_energy(modes, face_name, Q, n, dt, eta, freq):
+    """dE/df of one flat face by the direct build: every pair j ≤ k of 3D modes,
+    disc_radiation_matrices one bin at a time below RAYLEIGH_TOP × the highest mode, ρc S C_jk
+    above, orientations kept apart, with the bin kernel; and the face's area."""
     from acoustic.modal_response import RAYLEIGH_TOP, _face_points, face_gram
     from acoustic.rayleigh import disc_radiation_matrices
+
+    face = [f for f in modes.cup.outer_faces() if f[0] == face_name][0]
+    r, z, w = _face_points(modes, face)
+    sv = modes.section_values(r, z)
+    psi = (face[3][0] * sv[:, 0] + face[3][1] * sv[:, 2])[modes.section]
+    gram, area = face_gram(modes, face)
+    j, k = np.triu_indices(modes.frequency.size)
+    qq = (Q[:, j] * np.conj(Q[:, k]) * velocity_kernel(n, dt, modes.frequency, eta, j, k)).real
+    qq *= np.where(j == k, 1.0, 2.0)[None, :] * (modes.orientation[j] == modes.orientation[k])[None, :]
+    direct = np.zeros(freq.size)
+    low = freq <= RAYLEIGH_TOP * modes.frequency.max()
+    assert 5 < low.sum() < freq.size
+    for b in np.flatnonzero(low):
+        R = disc_radiation_matrices(r, w, psi, modes.harmonic, freq[b:b + 1], AIR)[0]
+        direct[b] = qq[b] @ R[j, k]
+    direct[~low] = qq[~low] @ (AIR.rho * AIR.c * gram[j, k])
+    return direct, area
+
+
+def test_fast_rayleigh_build_gives_the_energy_of_the_direct_per_bin_build(modes, monkeypatch):
+    """The response's Rayleigh weights (per-harmonic blocks between section modes, kept for the
+    lid and the bins below RAYLEIGH_TOP only) against the direct build (_direct_rayleigh_energy:
+    every pair of 3D modes, acoustic.rayleigh.disc_radiation_matrices one bin at a time on the
+    same radial points) with the sound stage's bin kernel: the lid's rayleigh_energy agrees bin by
+    bin within 1e-9 (measured 1.1e-15); the cup's bottom is clamped, so none is kept for it; a
+    segment of odd length keeps the same. The same record fed as a segment (transformed before
+    its projection), one bin at a time through the accumulation, gives the same energies within
+    1e-12."""
+    import acoustic.modal_response as mr
 
     rng = np.random.default_rng(3)
     P, dt, eta = 4, 8e-6, 0.03
     pts = ContactPoints(np.array([0.3, 0.9, 0.6, 1.0]) * CUP.inner_radius, rng.uniform(0, 2 * math.pi, P),
                         np.array([1.0, 1.0, 1.0, 0.5]) * CUP.inner_height,
                         np.array([[0.0, 1.0], [0.0, 1.0], [0.0, 1.0], [1.0, 0.0]]))
-    face = [f for f in CUP.outer_faces() if f[0] == "lid"][0]
-    r, z, w = _face_points(modes, face)
-    sv = modes.section_values(r, z)
-    psi = (face[3][0] * sv[:, 0] + face[3][1] * sv[:, 2])[modes.section]
-    gram, area = face_gram(modes, face)
-    j, k = np.triu_indices(modes.frequency.size)
-    same = modes.orientation[j] == modes.orientation[k]
     for n in (64, 63):
         resp = ModalWallResponse(modes, pts, n, dt, eta, kernel="bin", medium=AIR)
         forces = rng.normal(size=(n, P))
@@ -279,22 +295,31 @@ def test_fast_rayleigh_build_gives_the_energy_of_the_direct_per_bin_build(modes,
         for name in ("rayleigh_energy", "velocity_energy", "kinetic_energy"):
             np.testing.assert_allclose(getattr(one, name), getattr(resp, name), rtol=1e-12,
                                        atol=1e-12 * np.abs(getattr(resp, name)).max())
-        Q = resp.generalized_forces(spectra)
-        qq = (Q[:, j] * np.conj(Q[:, k]) * velocity_kernel(n, dt, modes.frequency, eta, j, k)).real
-        qq *= np.where(j == k, 1.0, 2.0)[None, :] * same[None, :]
-        direct = np.zeros(resp.freq.size)
-        low = resp.freq <= RAYLEIGH_TOP * modes.frequency.max()
-        assert 5 < low.sum() < resp.freq.size
-        for b in np.flatnonzero(low):
-            R = disc_radiation_matrices(r, w, psi, modes.harmonic, resp.freq[b:b + 1], AIR)[0]
-            direct[b] = qq[b] @ R[j, k]
-        direct[~low] = qq[~low] @ (AIR.rho * AIR.c * gram[j, k])
+        direct, area = _direct_rayleigh_energy(modes, "lid", resp.generalized_forces(spectra), n, dt, eta, resp.freq)
         lid = resp.faces.index("lid")
         assert area == pytest.approx(resp.face_area[lid], rel=1e-12)
         np.testing.assert_allclose(resp.rayleigh_energy[lid][1:], direct[1:], rtol=1e-9, atol=0)
         assert resp.rayleigh_energy[lid][0] == direct[0] == 0.0
         assert resp.rayleigh_energy[resp.faces.index("bottom")].max() == 0.0
         assert list(resp._ray_faces) == [lid]
+
+
+def test_fast_rayleigh_build_of_a_free_cup_gives_both_discs_the_direct_energy():
+    """A free cup (its bottom moves): forces on the bottom and the lid; the bottom's and the lid's
+    rayleigh_energy against the direct build within 1e-9 (measured 1.3e-15)."""
+    free = solve_cup_modes(CUP, PMMA, "free", f_max=20e3, mesh_size=0.0015)
+    rng = np.random.default_rng(4)
+    P, n, dt, eta = 4, 64, 8e-6, 0.03
+    pts = ContactPoints(np.array([0.2, 0.8, 0.4, 0.9]) * CUP.inner_radius, rng.uniform(0, 2 * math.pi, P),
+                        np.array([0.0, 0.0, 1.0, 1.0]) * CUP.inner_height,
+                        np.array([[0.0, -1.0], [0.0, -1.0], [0.0, 1.0], [0.0, 1.0]]))
+    resp = ModalWallResponse(free, pts, n, dt, eta, kernel="bin", medium=AIR)
+    spectra = np.fft.rfft(rng.normal(size=(n, P)), axis=0) * dt
+    resp.add_spectra(spectra)
+    assert list(resp._ray_faces) == [resp.faces.index("bottom"), resp.faces.index("lid")]
+    for face in ("bottom", "lid"):
+        direct, _ = _direct_rayleigh_energy(free, face, resp.generalized_forces(spectra), n, dt, eta, resp.freq)
+        np.testing.assert_allclose(resp.rayleigh_energy[resp.faces.index(face)][1:], direct[1:], rtol=1e-9, atol=0)
 
 
 def torsional_mode(modes):
