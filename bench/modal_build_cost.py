@@ -6,7 +6,7 @@ One short recorded bed (2000 steel balls of 2 mm in the paper's closed cup, 100 
 with modes to 20 kHz and to 50 kHz (the case's top band edge, mesh t/3); for each, the response
 (acoustic.modal_response.ModalWallResponse, the sound stage's bin kernel, lid and bottom by their
 Rayleigh integral) is built and fed every segment twice: by this checkout's module and by the one of
-commit BEFORE (read from git, "before"). Timings are wall clock on the shared machine; where the build's
+commit BEFORE (read from git, "before"). Timings are the process's CPU seconds; where the build's
 time goes is cProfile's cumulative time of the named functions; memory is the response's
 arrays (the pair kernel, the Rayleigh weights, the face weights, the coupling) and the peak that
 tracemalloc sees while it is built (a separate build). The energies of both are compared bin by bin.
@@ -62,10 +62,10 @@ def recorded_bed():
     case = resolve_case(case_dict(2000, 6.0, 100.0, (4, 3), name="modal_build_cost"))
     rec = SoundRecorder(case, step_plan(case).time_step)
     kept = KeptSegments(rec)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     rec = run_dem(case, on_forces=rec, force_every=rec.plan.every).on_forces
     rec.flush()
-    dem_s = time.perf_counter() - t0
+    dem_s = time.process_time() - t0
     return case, rec, [kept.dense(on, block) for on, block in kept.segments], dem_s
 
 
@@ -81,27 +81,27 @@ def measure(cls, modes, rec, case, coupling, segments) -> dict:
     args = (modes, None, rec.plan.segment_samples, rec.plan.dt, case.acoustic.wall_loss_factor)
     kw = dict(kernel="bin", medium=rec.medium, coupling=coupling)
     prof = cProfile.Profile()
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     prof.enable()
     resp = cls(*args, **kw)
     prof.disable()
-    build = time.perf_counter() - t0
+    build = time.process_time() - t0
     parts = _cumulative(prof, ("velocity_kernel", "face_gram", "_face_rayleigh", "disc_radiation_matrices",
                                "disc_radiation_blocks"))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for seg in segments:
         resp.add_segment(seg)
-    per_segment = (time.perf_counter() - t0) / len(segments)
+    per_segment = (time.process_time() - t0) / len(segments)
     # the accumulation alone, on a copy fed the segments' generalized forces; the rest is the projection
     Qs = []
     for seg in segments:
         on = np.flatnonzero(np.any(seg != 0.0, axis=0))
         Qs.append(np.fft.rfft(seg[:, on] @ resp.coupling[:, on].T, axis=0) * resp.dt)
     spare = copy.deepcopy(resp)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for Q in Qs:
         spare._accumulate(Q)
-    projection = per_segment - (time.perf_counter() - t0) / len(segments)
+    projection = per_segment - (time.process_time() - t0) / len(segments)
     arrays = sum(getattr(resp, a).nbytes for a in ("_kern", "_rayleigh", "_face_weight", "coupling"))
     tracemalloc.start()
     cls(*args, **kw)
@@ -176,8 +176,8 @@ def write(rows, started, machine, dem_s, bed_ms, rec, n_seg) -> None:
            f"{n_seg} wall segments of one recorded bed (2000 steel balls of 2 mm, 100 Hz, Γ = 6, fast, 4 + 3 periods; "
            f"DEM with the recorder {dem_s:.0f} s for {bed_ms:.0f} ms of bed time), {rec.plan.segment_samples} "
            f"samples a segment (1 ms, Nyquist {rec.plan.f_nyquist / 1e3:.0f} kHz), {rec.patches.count} patches. "
-           "Wall-clock times on the shared machine above (other jobs ran beside it: take differences under about "
-           "30 % as noise).", "",
+           "Times are the process's CPU seconds (time.process_time, all its threads), which the other jobs on the "
+           "shared machine disturb less than the wall clock (still, take differences under about 20 % as noise).", "",
            "## Before and after", "",
            "| modes to | mesh | 3D modes (section) | harmonics n | pairs kept before: 3D (of all j ≤ k) | after: section | bins (below 2 × top mode) | "
            "build before (s) | build after (s) | per segment before (ms) | per segment after (ms) | "
@@ -190,7 +190,7 @@ def write(rows, started, machine, dem_s, bed_ms, rec, n_seg) -> None:
                    f"{1e3 * b['segment']:.0f} | {1e3 * a['segment']:.0f} | {mb(b['arrays'])} | {mb(a['arrays'])} | "
                    f"{mb(b['peak'])} | {mb(a['peak'])} |")
     out += ["", "## Where the build's time goes", "",
-            "cProfile's cumulative time in each function during one build (s); the Rayleigh matrices are the "
+            "cProfile's cumulative time in each function during one build (CPU s); the Rayleigh matrices are the "
             "lid's (and, before, the clamped bottom's too, whose shapes are rounding there):", "",
             "| modes to | | velocity kernel | face Gram matrices | Rayleigh weights | of which the radiation matrices | rest | total |",
             "|---|---|---|---|---|---|---|---|"]
