@@ -80,7 +80,7 @@ def _cumulative(prof: cProfile.Profile, names) -> dict:
 def measure(cls, modes, rec, case, coupling, segments) -> dict:
     args = (modes, None, rec.plan.segment_samples, rec.plan.dt, case.acoustic.wall_loss_factor)
     kw = dict(kernel="bin", medium=rec.medium, coupling=coupling)
-    prof = cProfile.Profile()
+    prof = cProfile.Profile(time.process_time)
     t0 = time.process_time()
     prof.enable()
     resp = cls(*args, **kw)
