@@ -54,7 +54,7 @@ import numpy as np
 
 from .cup_modes import CupModes
 from .fastpath import Plate, plate_radiation_efficiency
-from .rayleigh import disc_radiation_matrices
+from .rayleigh import disc_radiation_blocks
 from .sources import AIR, Air
 
 __all__ = ["ContactPoints", "ModalWallResponse", "modal_coupling", "receptance", "normal_velocity",
@@ -62,6 +62,7 @@ __all__ = ["ContactPoints", "ModalWallResponse", "modal_coupling", "receptance",
 
 KERNELS = ("bin", "point")
 RAYLEIGH_TOP = 2.0  # Rayleigh matrices up to twice the highest mode; radiation efficiency 1 above
+ACCUMULATE_BYTES = 2**21  # complex pair products per block of bins in a segment's accumulation
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(3)
 
 
@@ -99,14 +100,19 @@ def _antiderivative(a, w):
     return np.arctanh(w / s) / s
 
 
-def _moments(a, b, w0, w1):
+def _mode_terms(c, w0, w1):
+    """For each mode's pole c (modes): ∫ dω/(c − ω²) over [w0, w1] and ln((c − w1²)/(c − w0²)), the
+    parts of :func:`_moments` that belong to one mode, (intervals, modes)."""
+    return (_antiderivative(c, w1) - _antiderivative(c, w0)), np.log((c - w1**2) / (c - w0**2))
+
+
+def _moments(a, b, ta, tb, w0):
     """∫ K dω and ∫ (ω − w0) K dω over [w0, w1] for K = ω²/((a − ω²)(b − ω²)), by partial
-    fractions K = [a/(a − ω²) − b/(b − ω²)]/(b − a) and ∫ω dω/(c − ω²) = −½ ln(c − ω²); Im(c − ω²)
-    keeps its sign along the real axis, so neither artanh nor the log of the ratio crosses a cut."""
-    m0 = (a * (_antiderivative(a, w1) - _antiderivative(a, w0))
-          - b * (_antiderivative(b, w1) - _antiderivative(b, w0))) / (b - a)
-    m1 = (-0.5 * a * np.log((a - w1**2) / (a - w0**2))
-          + 0.5 * b * np.log((b - w1**2) / (b - w0**2))) / (b - a)
+    fractions K = [a/(a − ω²) − b/(b − ω²)]/(b − a) and ∫ω dω/(c − ω²) = −½ ln(c − ω²), from the
+    two poles' :func:`_mode_terms` ``ta`` and ``tb``; Im(c − ω²) keeps its sign along the real
+    axis, so neither artanh nor the log of the ratio crosses a cut."""
+    m0 = (a * ta[0] - b * tb[0]) / (b - a)
+    m1 = (-0.5 * a * ta[1] + 0.5 * b * tb[1]) / (b - a)
     return m0, m1 - w0 * m0
 
 
@@ -137,17 +143,23 @@ def velocity_kernel(n_samples: int, dt: float, mode_frequency, eta: float, j, k,
         return (weight * w2)[:, None] * H[:, j] * np.conj(H[:, k])
     freq = np.fft.rfftfreq(n_samples, dt)
     df = 1.0 / (n_samples * dt)
-    a = (wk2[j] * (1 + 1j * eta))[None, :]
-    b = (wk2[k] * (1 - 1j * eta))[None, :]
+    am = (wk2 * (1 + 1j * eta))[None, :]            # each mode's poles, (1, modes)
+    bm = (wk2 * (1 - 1j * eta))[None, :]
+    a, b = am[:, j], bm[:, k]
     w = 2 * np.pi * freq[:, None]
     dw = 2 * np.pi * df
-    m0, m1 = _moments(a, b, w[:-1], w[1:])           # the intervals between neighbouring bins
+    # the transcendental parts depend on one mode each: taken per mode, then paired
+    pair = lambda t, idx: (t[0][:, idx], t[1][:, idx])
+    ta, tb = _mode_terms(am, w[:-1], w[1:]), _mode_terms(bm, w[:-1], w[1:])
+    m0, m1 = _moments(a, b, pair(ta, j), pair(tb, k), w[:-1])  # the intervals between neighbouring bins
     out = np.zeros((freq.size, j.size), dtype=complex)
     out[:-1] += m0 - m1 / dw                         # falling half of bin b's hat
     out[1:] += m1 / dw                               # rising half of bin b + 1's
     f_top = 0.5 / dt
     if f_top > freq[-1]:                             # odd N: the last bin also holds up to f_s/2
-        out[-1] += _moments(a, b, w[-1:], np.full((1, 1), 2 * np.pi * f_top))[0][0]
+        top = np.full((1, 1), 2 * np.pi * f_top)
+        ta, tb = _mode_terms(am, w[-1:], top), _mode_terms(bm, w[-1:], top)
+        out[-1] += _moments(a, b, pair(ta, j), pair(tb, k), w[-1:])[0][0]
     return (2.0 / df) * out / (2 * np.pi)            # dω = 2π df
 
 
@@ -194,13 +206,20 @@ class ModalWallResponse:
     points, N) or :meth:`add_spectra` (its DFT ×Δt, bins × points, N s) adds to ``velocity_energy``
     (faces × bins, m² s⁻¹ Hz⁻¹) and ``kinetic_energy`` (modes × bins, J s Hz⁻¹); ``faces`` are the
     names of ``cup.outer_faces()``, ``face_area`` their areas (m²). See the module doc. It keeps
-    arrays only, not the modes, so that a run's checkpoint can hold it.
+    arrays only, not the modes, so that a run's checkpoint can hold it. Its mode pairs are pairs
+    (s, t) of section modes of one harmonic: the cos pair and the sin pair of two sections share
+    their kernel, Gram and Rayleigh entries, so one weight serves Q_cs Q̄_ct + Q_ss Q̄_st.
 
     With a ``medium``, each flat face facing out along z (the lid's top, the bottom's underside)
     also accumulates its baffled Rayleigh radiation, ``rayleigh_energy`` (faces × bins, J/Hz; zero
-    for the others): Σ_jk Q_j Q̄_k K_jk R_jk(f_b) with the radiation matrices of
-    :mod:`acoustic.rayleigh` up to :data:`RAYLEIGH_TOP` × the highest mode, and above it
-    R_jk = ρc S C_jk (radiation efficiency 1), where only the modes' far tails remain. With a
+    for the others, and for a clamped cup's bottom, whose underside is held fixed): Σ_jk Q_j Q̄_k
+    K_jk R_jk(f_b) with the radiation matrices of :mod:`acoustic.rayleigh` up to
+    :data:`RAYLEIGH_TOP` × the highest mode, and above it R_jk = ρc S C_jk (radiation efficiency
+    1), where only the modes' far tails remain: there the face radiates ρc S times its
+    ``velocity_energy``. The matrices are built per harmonic between section modes
+    (:func:`acoustic.rayleigh.disc_radiation_blocks`; a cos and a sin mode share their section's,
+    and modes of different harmonic or orientation do not couple) and kept for the response's
+    pairs at those bins only. With a
     ``rayleigh_step`` (Hz) the matrices are computed that far apart and 4 to the octave and
     interpolated to the bins by a cubic spline of R/f² (a long record's many bins; coupling.stages.sound_narrowband_power). With
     ``freq`` (point kernel only) the response holds those of the segment's bins (below its
@@ -221,35 +240,57 @@ class ModalWallResponse:
         self.face_area = np.array(areas)
         mean_gram = np.stack(grams) / self.face_area[:, None, None]  # (faces, modes, modes)
         K = modes.frequency.size
-        j, k = np.triu_indices(K)
-        keep = np.any(mean_gram[:, j, k] != 0.0, axis=0) | (j == k)
-        self._j, self._k = j[keep], k[keep]
-        twice = np.where(self._j == self._k, 1.0, 2.0)             # Σ_jk = Σ_j=k + 2 Re Σ_j<k
-        self._face_weight = mean_gram[:, self._j, self._k] * twice[None, :]  # (faces, pairs)
-        self._kern = velocity_kernel(n_samples, dt, modes.frequency, eta, self._j, self._k, kernel, freq)
-        self._diag = np.flatnonzero(self._j == self._k)              # pairs (k, k) in mode order
+        # the pairs are those of section modes: a cos and a sin mode of one section have the same
+        # frequency, kernel, Gram and Rayleigh entries, so each section pair (s, t) stands for the cos
+        # pair and the sin pair at once, Q_cs Q̄_ct + Q_ss Q̄_st (an n = 0 section has no sin mode)
+        sec, ori, n_sec = modes.section, modes.orientation, modes.section_harmonic
+        S = n_sec.size
+        self._cos = np.zeros(S, dtype=int)
+        self._cos[sec[ori == 0]] = np.flatnonzero(ori == 0)
+        self._sin = np.full(S, K)               # column K of the padded Q: zeros
+        self._sin[sec[ori == 1]] = np.flatnonzero(ori == 1)
+        s, t = np.triu_indices(S)
+        weight = mean_gram[:, self._cos[s], self._cos[t]]           # zero between different harmonics
+        keep = np.flatnonzero(np.any(weight != 0.0, axis=0) | (s == t))
+        keep = keep[np.argsort(n_sec[s[keep]] > 0, kind="stable")]  # the n = 0 pairs first
+        self._s, self._t = s[keep], t[keep]
+        self._n0 = int(np.count_nonzero(n_sec[self._s] == 0))
+        twice = np.where(self._s == self._t, 1.0, 2.0)             # Σ_st = Σ_s=t + 2 Re Σ_s<t
+        self._face_weight = weight[:, keep] * twice[None, :]        # (faces, pairs)
+        self._kern = velocity_kernel(n_samples, dt, modes.section_frequency, eta, self._s, self._t, kernel, freq)
+        diag = np.full(S, -1)
+        diag[self._s[self._s == self._t]] = np.flatnonzero(self._s == self._t)
+        self._diag = diag[sec]                                     # each mode's pair (s, s)
         self.velocity_energy = np.zeros((len(faces), self.freq.size))
         self.kinetic_energy = np.zeros((K, self.freq.size))
         self.segments = 0
         self.rayleigh_energy = None
         if medium is not None:
-            self._rayleigh = np.zeros((len(faces), self.freq.size, self._j.size))
+            top = RAYLEIGH_TOP * modes.frequency.max()
+            self._n_low = int(np.searchsorted(self.freq, top, side="right"))  # freq ascending
+            flat, rows = [], []
             for i, face in enumerate(faces):
-                if face[0] in ("bottom", "lid"):
-                    self._rayleigh[i] = self._face_rayleigh(modes, face, medium, mean_gram[i] * self.face_area[i])
-            self._rayleigh *= twice[None, None, :]
+                # the clamped bottom's underside is held fixed: its modal shapes are rounding there
+                fixed = face[0] == "bottom" and modes.support == "clamped"
+                if face[0] in ("bottom", "lid") and not fixed:
+                    R = self._face_rayleigh(modes, face, medium)
+                    if R is not None:
+                        flat.append(i)
+                        rows.append(R * twice[None, :])
+            self._ray_faces = np.array(flat, dtype=int)
+            self._rayleigh = np.array(rows).reshape(len(flat), self._n_low, self._s.size)
+            self._ray_scale = medium.rho * medium.c * self.face_area[self._ray_faces]
             self.rayleigh_energy = np.zeros((len(faces), self.freq.size))
 
-    def _face_rayleigh(self, modes, face, medium, gram) -> np.ndarray:
-        """R_jk(f_b) of one flat face for this response's pairs: (bins, pairs)."""
+    def _face_rayleigh(self, modes, face, medium) -> np.ndarray | None:
+        """R_jk(f_b) of one flat face for this response's pairs at its bins up to RAYLEIGH_TOP ×
+        the highest mode, (those bins, pairs); None where no mode moves the face."""
         r, z, w = _face_points(modes, face)
         sv = modes.section_values(r, z)
-        psi = (face[3][0] * sv[:, 0] + face[3][1] * sv[:, 2])[modes.section]
-        out = medium.rho * medium.c * gram[self._j, self._k][None, :].repeat(self.freq.size, axis=0)
-        low = self.freq <= RAYLEIGH_TOP * modes.frequency.max()
+        psi = face[3][0] * sv[:, 0] + face[3][1] * sv[:, 2]  # (section modes, points)
         if np.abs(psi).max() == 0.0:
-            return np.zeros_like(out)
-        fl = self.freq[low]
+            return None
+        fl = self.freq[:self._n_low]
         step = self.rayleigh_step
         fp = fl[fl > 0]
         coarse = None
@@ -262,14 +303,26 @@ class ModalWallResponse:
             coarse = np.unique(np.concatenate([lin, geo]))
         if coarse is not None and coarse.size < fp.size:
             from scipy.interpolate import CubicSpline
-            Rc = disc_radiation_matrices(r, w, psi, modes.harmonic, coarse, medium)[:, self._j, self._k]
-            R = np.zeros((fl.size, self._j.size))
+            Rc = self._pair_rayleigh(modes, r, w, psi, coarse, medium)
+            R = np.zeros((fl.size, self._s.size))
             R[fl > 0] = CubicSpline(coarse, Rc / coarse[:, None] ** 2, axis=0)(fp) * fp[:, None] ** 2
         else:
-            R = disc_radiation_matrices(r, w, psi, modes.harmonic, fl, medium)[:, self._j, self._k]
-        same = modes.orientation[self._j] == modes.orientation[self._k]
-        out[low] = R * same[None, :]
-        return out
+            R = self._pair_rayleigh(modes, r, w, psi, fl, medium)
+        return R
+
+    def _pair_rayleigh(self, modes, r, w, psi, freq, medium) -> np.ndarray:
+        """R_st at ``freq`` for this response's section pairs (frequencies, pairs), from the face's
+        per-harmonic blocks."""
+        n_sec = modes.section_harmonic
+        blocks = disc_radiation_blocks(r, w, psi, n_sec, freq, medium)  # harmonics in ascending order
+        count = np.bincount(n_sec)
+        offset = np.concatenate([[0], np.cumsum(count**2)[:-1]])  # each block's start, flattened
+        pos = np.zeros(n_sec.size, dtype=int)  # each section mode's place in its harmonic's block
+        for n in blocks:
+            pos[n_sec == n] = np.arange(count[n])
+        n = n_sec[self._s]
+        flat = np.concatenate([B.reshape(freq.size, -1) for B in blocks.values()], axis=1)
+        return flat[:, offset[n] + pos[self._s] * count[n] + pos[self._t]]
 
     def generalized_forces(self, spectra) -> np.ndarray:
         """Q_k(ω) (N s per √kg): (bins, modes) from point force spectra (bins, P)."""
@@ -280,18 +333,46 @@ class ModalWallResponse:
         if forces.shape[0] != self.n_samples:
             raise ValueError(f"a segment holds {self.n_samples} samples, got {forces.shape[0]}")
         on = np.flatnonzero(np.any(forces != 0.0, axis=0))  # few patches are touched in a segment
-        # projected before the transform: the DFT is linear, and there are fewer modes than patches
-        self._accumulate(np.fft.rfft(forces[:, on] @ self.coupling[:, on].T, axis=0) * self.dt)
+        f = forces[:, on]
+        # the DFT is linear: transformed where there are fewer columns, the touched ones or the modes
+        if on.size < self.coupling.shape[0]:
+            F = np.fft.rfft(f, axis=0) * self.dt
+            ri = np.concatenate([F.real, F.imag]) @ self.coupling[:, on].T
+            self._accumulate(ri[:F.shape[0]] + 1j * ri[F.shape[0]:])
+        else:
+            self._accumulate(np.fft.rfft(f @ self.coupling[:, on].T, axis=0) * self.dt)
 
     def add_spectra(self, spectra) -> None:
         self._accumulate(self.generalized_forces(spectra))
 
     def _accumulate(self, Q) -> None:
-        qq = (Q[:, self._j] * np.conj(Q[:, self._k]) * self._kern).real  # (bins, pairs)
-        self.velocity_energy += self._face_weight @ qq.T
-        self.kinetic_energy += 0.5 * qq[:, self._diag].T
-        if self.rayleigh_energy is not None:
-            self.rayleigh_energy += np.einsum("fbp,bp->fb", self._rayleigh, qq)
+        Qp = np.concatenate([Q, np.zeros((Q.shape[0], 1))], axis=1)
+        n0, s, t = self._n0, self._s, self._t
+        cs, ct, ss, st = self._cos[s], self._cos[t], self._sin[s[n0:]], self._sin[t[n0:]]
+        nb, n_low = Q.shape[0], self._n_low if self.rayleigh_energy is not None else 0
+        vel = np.empty((nb, len(self.faces)))
+        ray = self.rayleigh_energy is not None and self._ray_faces.size
+        # a few bins at a time: the (bins, pairs) products then stay in the cache (3x faster)
+        step = max(1, ACCUMULATE_BYTES // (16 * s.size))
+        for b0 in range(0, nb, step):
+            b1 = min(nb, b0 + step)
+            q = Qp[b0:b1]
+            x = q[:, cs]
+            x *= np.conj(q[:, ct])
+            x[:, n0:] += q[:, ss] * np.conj(q[:, st])
+            x *= self._kern[b0:b1]
+            qq = np.ascontiguousarray(x.real)  # (bins, pairs), contiguous for the products below
+            vel[b0:b1] = qq @ self._face_weight.T
+            if ray and b0 < n_low:
+                e = min(b1, n_low)
+                self.rayleigh_energy[self._ray_faces, b0:e] += np.einsum("fbp,bp->fb", self._rayleigh[:, b0:e],
+                                                                         qq[:e - b0])
+        self.velocity_energy += vel.T
+        self.kinetic_energy += 0.5 * ((Q * np.conj(Q)) * self._kern[:, self._diag]).real.T
+        if ray:
+            # above RAYLEIGH_TOP × the highest mode R_jk = ρc S C_jk: ρc S times the face's ⟨v_n²⟩
+            f = self._ray_faces
+            self.rayleigh_energy[f, n_low:] += self._ray_scale[:, None] * vel[n_low:, f].T
         self.segments += 1
 
 
