@@ -32,6 +32,7 @@ from pathlib import Path
 from coupling import interrupt
 from coupling.case import FIDELITY_CHOICES, Case, load_case
 from coupling.case.errors import CaseError
+from coupling.case.resolve import wall_model_origin
 from coupling.output.files import package_version
 from coupling.output.run_folder import OutputError, check_out_dir, io_line
 
@@ -242,6 +243,7 @@ def format_case(case: Case) -> str:
                      f"wall model {a.wall_model}"
                      + (f" ({a.wall_support}, modes to {a.modal_f_max:g} Hz: about {_cup_modes(case):.0f} by the "
                         "plate estimate)" if a.wall_model == "modal" else "")
+                     + f" [{wall_model_origin(case)}]"
                      + f", method {a.method}"
                      + (f" ({a.field_windows} k-Wave window(s) of {a.field_window * 1e3:g} ms, grid {a.grid_spacing * 1e3:g} mm, "
                         f"PML {a.pml_size}: they calibrate the particles path, the balls' own sound, 1e-6 to 5e-6 of "

@@ -185,26 +185,54 @@ def section_elements(inner_radius, inner_height, wall, lid, divisions=2) -> int:
     return 2 * nr * (2 if lid else 1) + 2 * math.ceil(inner_height / h - 1e-9)
 
 
-def _check_modal_size(atab, ctab, acoustic, material, inner_radius, inner_height, wall, lid):
+def modal_misfit(acoustic, material, inner_radius, inner_height, wall, lid) -> tuple[str, str, object, str] | None:
+    """Why ``acoustic.wall_model = "modal"`` cannot take this cup, as (section, key, value, allowed
+    range), or None when it can: a ``modal_f_max`` above what the finest section mesh resolves, a
+    wall so thin that the section mesh has too many elements, or too many modes."""
     f_top = modal_resolved_frequency(material, wall)
     if not acoustic.modal_f_max <= f_top:
-        raise CaseError(atab.key("modal_f_max"), acoustic.modal_f_max,
-                        f"must be in (0, {f_top:.6g}] Hz: above it the finest section mesh (edge "
-                        f"t/{MODAL_MAX_DIVISIONS} = {wall / MODAL_MAX_DIVISIONS:.3g} m) has fewer than "
-                        f"{MODAL_ELEMENTS_PER_HALF_WAVELENGTH} elements per half bending wavelength")
+        return ("acoustic", "modal_f_max", acoustic.modal_f_max,
+                f"must be in (0, {f_top:.6g}] Hz: above it the finest section mesh (edge "
+                f"t/{MODAL_MAX_DIVISIONS} = {wall / MODAL_MAX_DIVISIONS:.3g} m) has fewer than "
+                f"{MODAL_ELEMENTS_PER_HALF_WAVELENGTH} elements per half bending wavelength")
     m = modal_section_divisions(material, wall, acoustic.modal_f_max)
     elements = section_elements(inner_radius, inner_height, wall, lid, m)
     if not elements <= MAX_SECTION_ELEMENTS:
         t_min = wall * elements / MAX_SECTION_ELEMENTS
-        raise CaseError(ctab.key("wall_thickness"), wall,
-                        f"must be ≥ {t_min:.3g} m with acoustic.wall_model = \"modal\": the cup's section mesh "
-                        f"(edge t/{m}) would need {elements} elements, at most {MAX_SECTION_ELEMENTS}")
+        return ("container", "wall_thickness", wall,
+                f"must be ≥ {t_min:.3g} m with acoustic.wall_model = \"modal\": the cup's section mesh "
+                f"(edge t/{m}) would need {elements} elements, at most {MAX_SECTION_ELEMENTS}")
     n = estimated_cup_modes(material, inner_radius, inner_height, wall, lid, acoustic.modal_f_max)
     if not n <= MAX_MODAL_MODES:
-        raise CaseError(atab.key("wall_model"), "modal",
-                        f"allows at most {MAX_MODAL_MODES} modes below {acoustic.modal_f_max:g} Hz "
-                        f"(acoustic.modal_f_max), this cup has about {n:.0f}: use \"plate\", a lower "
-                        "acoustic.modal_f_max, a thicker wall or a smaller container")
+        return ("acoustic", "wall_model", "modal",
+                f"allows at most {MAX_MODAL_MODES} modes below {acoustic.modal_f_max:g} Hz "
+                f"(acoustic.modal_f_max), this cup has about {n:.0f}")
+    return None
+
+
+def _check_modal_size(atab, ctab, acoustic, material, inner_radius, inner_height, wall, lid):
+    misfit = modal_misfit(acoustic, material, inner_radius, inner_height, wall, lid)
+    if misfit is not None:
+        section, key, value, why = misfit
+        if key == "wall_model":
+            why += ": use \"plate\", a lower acoustic.modal_f_max, a thicker wall or a smaller container"
+        raise CaseError((atab if section == "acoustic" else ctab).key(key), value, why)
+
+
+def wall_model_origin(case) -> str:
+    """Why the case has its wall model: set in the case, the modal default, or the plate fallback
+    with the reason the modal model cannot take this cup (what ``graindamp check`` prints)."""
+    if "wall_model" in (case.raw.get("acoustic") or {}):
+        return "set in the case"
+    if case.acoustic.wall_model == "modal":
+        return "the default"
+    c = case.container
+    misfit = modal_misfit(case.acoustic, case.wall_material, c.inner_radius, c.inner_height, c.wall_thickness, c.lid)
+    if misfit is None:
+        return "the default without the sound stage"
+    section, key, value, why = misfit
+    return (f"the default falls back to plate: the modal model cannot take this cup ({section}.{key} = "
+            f"{value} {why})")
 
 
 def _derived(what: str, fn, inputs) -> float:
@@ -544,6 +572,11 @@ class _Resolver:
                             "particles or a larger container")
 
         mass = self._container_mass(ctab, given_mass, wm, inner_radius, inner_height, wall, lid)
+        if not atab.has("wall_model") and ("acoustic" not in physics or (not atab.has("modal_f_max") and modal_misfit(
+                acoustic, wm, inner_radius, inner_height, wall, lid) is not None)):
+            # the modal default only where the sound stage runs and the cup fits the modal model; a
+            # modal_f_max the case gives asks for the modal model, and is checked as such
+            acoustic = replace(acoustic, wall_model="plate")
         if "acoustic" in physics and acoustic.wall_model == "modal":
             _check_modal_size(atab, ctab, acoustic, wm, inner_radius, inner_height, wall, lid)
         if acoustic.wall_field == "calibrate" and (acoustic.wall_model != "modal" or not lid):

@@ -279,7 +279,10 @@ _TABLE = (
     Key("acoustic", "wall_model", "choice",
         "plate (finite plate: drive point + reverberant field) | infinite_plate (no reflections) | "
         "modal (the cup's modes below acoustic.modal_f_max; Rayleigh integral of lid, plate radiation efficiency of side)",
-        default="plate", choices=WALL_MODELS),
+        default="modal", choices=WALL_MODELS,
+        default_text="modal where the sound stage runs and the cup fits the modal model (acoustic.modal_f_max "
+        "resolved by the section mesh, at most 1000 modes; `graindamp check` says which and why), else plate; "
+        "docs/fidelity_wall.md measures the others against it"),
     Key("acoustic", "measurement_surface", "choice",
         "ISO 3744 surface of the field method's microphone levels: hemisphere (1 m, the 10 key positions over "
         "the rigid shaker-table plane through the cup's outer bottom face, each with its image; the standard's "
