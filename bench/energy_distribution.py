@@ -57,6 +57,9 @@ DEFAULT_RUNS = "e:fast:auto:auto"
 RANK = {"fast": 0, "auto": 0.5, "standard": 1, "reference": 2}
 FORMS = ("collision", "acoustic", "spring_exchange", "other")
 PHYSICS = 'case.physics=["dem", "thermal", "acoustic"]'
+# the committed results were made with the plate wall model (the default until modal took over):
+# pinned, so that new runs and ingested folders join them; a modal study is a re-run of all
+WALL_MODEL = 'acoustic.wall_model="plate"'
 
 
 def _window(value: str) -> str:
@@ -66,7 +69,7 @@ def _window(value: str) -> str:
 def state_case(key, fidelity, transient, analysis):
     return load_case(ROOT / "cases" / f"{CASES[key]}.toml",
                      [f'case.fidelity="{fidelity}"', f"drive.transient_periods={_window(transient)}",
-                      f"drive.analysis_periods={_window(analysis)}", PHYSICS])
+                      f"drive.analysis_periods={_window(analysis)}", PHYSICS, WALL_MODEL])
 
 
 def result(d: Path, key: str, label: str, ingested: str | None = None) -> dict:
@@ -101,6 +104,7 @@ def result(d: Path, key: str, label: str, ingested: str | None = None) -> dict:
         "wall_share_of_sound": float(be.sel(path="wall").sum()) / total if total > 0 else np.nan,
         "sound_power_level": 10 * np.log10(float(a.band_power.sum()) / 1e-12) if total > 0 else np.nan,
         "heat_stored": float(number(e, "heat_stored", np.nan)),
+        "wall_model": m["case"]["acoustic"]["wall_model"],
         **generated_split(a, w_in),
         "wall_time": m["wall_time"], "cpu_time": m.get("cpu_time", {}),
         # the run folder's own time and this checkout's commit and machine: the manifest
@@ -380,7 +384,9 @@ def write(rows):
           f"{r['heat_stored']:.4g} | {r['thermal_time_constant']:.0f} | {cost(r)[1]:.0f} | {cost(r)[0]:.0f} | "
           f"{r['measured']['date']}, {r['measured']['commit']} |" for r in rows), "",
         "Sound energies are over the analysis window, radiated to the room (particles path through the "
-        "wall's mass law, wall path from the plate model); `acoustic.nc` holds the spectra, L_W per band and "
+        # files made before rows kept the wall model were all plate (the default then)
+        f"wall's mass law, wall path from the {' and '.join(sorted({r.get('wall_model', 'plate') for r in rows}))} "
+        "wall model); `acoustic.nc` holds the spectra, L_W per band and "
         "path, and the microphone levels. Wall times are on a shared machine; CPU times are what the run "
         "itself cost.", "",
     ]

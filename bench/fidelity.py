@@ -320,8 +320,8 @@ def write(states, rows, heat, sound, labels):
             lines += ["", "Sound knobs (sound stage on the DEM state of a 0.2 t_R run, restored before every "
                       "row, so every row hears the same collisions; energies radiated to the room over the "
                       "analysis window). The k-Wave windows calibrate the particles path; the wall path "
-                      "(finite-plate model) stays analytic in every row, so only the particles path is "
-                      "compared:", "",
+                      f"({case_for(s, []).acoustic.wall_model} wall model) stays analytic in every row, so only "
+                      "the particles path is compared (the wall models themselves: docs/fidelity_wall.md):", "",
                       "| knob | setting | particles path | wall path | largest band error, particles path | "
                       "cost (s) |", "|---|---|---:|---:|---:|---:|"]
             for row_id, knob, setting, overrides, ref in SOUND_ROWS:
@@ -356,7 +356,10 @@ def write(states, rows, heat, sound, labels):
     lines += ["", "Noise floor: the `noise` rows (another seed at the reference setting) show what a 10-period "
               "window of this bed cannot resolve; errors at or below them are statistical, not the knob's.", "",
               '`case.fidelity = "auto"` chooses the DEM knobs per scene from a model calibrated on the stiffness '
-              "rows above: docs/fidelity_auto.md (bench/fidelity_auto.py).", ""]
+              "rows above: docs/fidelity_auto.md (bench/fidelity_auto.py).", "",
+              "The wall models (`acoustic.wall_model`: plate, infinite_plate and modal on its default mesh) "
+              "against the modal model on a fine mesh, by band, with their cost: docs/fidelity_wall.md "
+              "(bench/fidelity_wall.py, minutes of CPU where this page takes an hour).", ""]
     DOC.write_text("\n".join(lines) + "\n")
     OUT.mkdir(parents=True, exist_ok=True)
     keys = ["input_power", "loss_factor", "dissipation", "acoustic", "heat_stored", "share_ledger", "share_paper"]

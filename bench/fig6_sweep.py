@@ -169,6 +169,8 @@ def _bed(case) -> str:
     text = (f"{p.total_mass * 1e3:.4g} g of {p.diameter * 1e3:.3g} mm {p.material} balls ({p.count:,}) in a "
             f"{'closed' if c.lid else 'open'} {c.material} cup of Φ{c.inner_diameter * 1e3:.3g} mm; "
             f"physics {' + '.join(case.physics)}")
+    if "acoustic" in case.physics:
+        text += f", {case.acoustic.wall_model} wall model"
     if "thermal" in case.physics:
         text += f", {case.thermal.duration / 3600:.3g} h of heat"
     return text

@@ -64,7 +64,10 @@ DOC = ROOT / "docs" / "fig7.md"
 SETTLE_TIME = 0.3  # s, the schema's dem.settle_time default: what a full run settles for
 FIDELITY = "fast"
 WINDOWS = ("auto", "auto")
-EXTRA = ['drive.transient_periods="auto"', 'drive.analysis_periods="auto"', 'case.physics=["dem", "thermal", "acoustic"]']
+# the committed results were made with the plate wall model (the default until modal took over)
+WALL_MODEL = "plate"
+EXTRA = ['drive.transient_periods="auto"', 'drive.analysis_periods="auto"', 'case.physics=["dem", "thermal", "acoustic"]',
+         f'acoustic.wall_model="{WALL_MODEL}"']
 RANK = {"fast": 0, "standard": 1, "reference": 2}
 FORMS = ("collision", "acoustic", "air_drag", "spring_exchange", "other")
 MEASURES = ("shaking_strength", "flight_fraction", "lift", "lift_over_amplitude", "enduring_coordination",
@@ -395,7 +398,8 @@ def write(rows, probes) -> None:
         "bench/results/fig7/, each measured on: " + "; ".join(f"{d} at {c}" for d, c in measured)
         + " (per row in its file, with the machine).", "",
         "`cases/fig7_sweep.toml`: 557 g of 304 steel balls of one diameter in the paper's closed PMMA cup "
-        "(Φ72 mm × 37.5 mm), driven at state e's 100 Hz, Γ 6; physics dem + thermal + acoustic, 2 h of heat; "
+        f"(Φ72 mm × 37.5 mm), driven at state e's 100 Hz, Γ 6; physics dem + thermal + acoustic ({WALL_MODEL} wall "
+        "model), 2 h of heat; "
         "fidelity fast with `auto` windows (until steady, then until the 95 % interval of ⟨P_in⟩ is within "
         "2 %), the setting of docs/energy_distribution.md. The paper's Fig. 7 has 1, 2, 3, 4 and 5 mm (no "
         "1.5 mm). " + two_mm_note(fast) + " Rows marked with another fidelity check the fast preset; the "

@@ -148,3 +148,37 @@ def test_a_mode_limit_above_the_coarse_mesh_refines_it_and_keys_the_cache(tmp_pa
     assert len(list((tmp_path / "cup_modes").glob("*.npz"))) == 2
     again = case_cup_modes(case(45e3))
     assert again.from_cache and np.array_equal(again.frequency, high.frequency)
+
+
+def test_the_default_wall_model_is_modal_where_the_cup_fits_it_else_plate_and_check_says_why():
+    """The paper's cup (about 213 modes below 20 kHz by the estimate) takes the modal default; a
+    0.5 mm wall of the same cup (the estimate: over 1000 modes) falls back to plate, and check
+    prints the reason with the key and the estimated count; a wall model the case sets is kept."""
+    paper = impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=())
+    assert paper.acoustic.wall_model == "modal"
+    thin = impact_case(lid=True, container=(72e-3, 37.5e-3, 0.5e-3), acoustic=())
+    n = estimated_cup_modes(thin.wall_material, 36e-3, 37.5e-3, 0.5e-3, True, 20e3)
+    assert n > MAX_MODAL_MODES and thin.acoustic.wall_model == "plate"
+    kept = impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=(("wall_model", "infinite_plate"),))
+    assert kept.acoustic.wall_model == "infinite_plate"
+
+    proc = graindamp("check", QUICKSTART)
+    assert proc.returncode == 0, proc.stderr
+    assert "wall model modal (clamped, modes to 20000 Hz" in proc.stdout and "[the default]" in proc.stdout
+    proc = graindamp("check", QUICKSTART, "--set", "container.wall_thickness=0.0005")
+    assert proc.returncode == 0, proc.stderr
+    assert (f"wall model plate [the default falls back to plate: the modal model cannot take this cup "
+            f"(acoustic.wall_model = modal allows at most {MAX_MODAL_MODES} modes below 20000 Hz "
+            f"(acoustic.modal_f_max), this cup has about {n:.0f})]") in proc.stdout
+    proc = graindamp("check", QUICKSTART, "--set", 'acoustic.wall_model="plate"')
+    assert "wall model plate [set in the case]" in proc.stdout
+
+
+def test_a_given_mode_limit_asks_for_the_modal_default_and_is_checked():
+    """With the wall model left to its default, a modal_f_max beyond the finest mesh is still an
+    error naming the key (not a silent fall back to plate); without the sound stage the unused
+    wall model resolves to plate."""
+    with pytest.raises(CaseError, match=r"acoustic\.modal_f_max"):
+        impact_case(lid=True, container=(72e-3, 37.5e-3, 5e-3), acoustic=(("modal_f_max", 100e3),))
+    from coupling.case import load_case
+    assert load_case(QUICKSTART, ['case.physics=["dem"]']).acoustic.wall_model == "plate"

@@ -17,8 +17,9 @@ EDGES = (20.0, 20e3, 50e3)
 
 
 def impact_case(scale=1.0, lid=False, container=(20.0e-3, 10.0e-3, 5.0e-3),
-                acoustic=(("f_max", 1.0e6), ("segment", 2.0e-4))):
-    """One steel ball, no gravity, a still PMMA cup (diameter, height, wall): a lone impact."""
+                acoustic=(("f_max", 1.0e6), ("segment", 2.0e-4), ("wall_model", "plate"))):
+    """One steel ball, no gravity, a still PMMA cup (diameter, height, wall): a lone impact. The
+    default ``acoustic`` keys pin the plate wall model the tests of this module check."""
     diameter, height, wall = container
     return resolve_case({
         "case": {"name": "impact", "seed": 1, "physics": ["dem", "acoustic"], "fidelity": "fast"},
@@ -145,17 +146,25 @@ def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
     # interior's fates sum to what was generated inside
     gen, rad, absorbed = a.generated_energy.values, a.band_energy.values, a.absorbed_energy.values
     assert gen.sum() > 0 and (gen >= rad).all() and (absorbed >= 0).all()
-    np.testing.assert_allclose(gen, rad + absorbed, rtol=1e-12, atol=1e-30)
-    np.testing.assert_allclose(a.interior_energy_fate.sum("fate").values, a.generated_energy_interior.values,
-                               rtol=1e-12, atol=1e-30)
+    # band energies are differences of a cumulative sum over the spectrum (acoustic.sources.band_energies):
+    # a band far below its path's total (the modal wall path above its highest mode) keeps the
+    # rounding of that total, so the books close to 1e-12 of the path's total
+    inner = a.generated_energy_interior.values
+    for p in range(gen.shape[1]):  # (band, path)
+        np.testing.assert_allclose(gen[:, p], (rad + absorbed)[:, p], rtol=1e-12, atol=1e-12 * gen[:, p].sum())
+        np.testing.assert_allclose(a.interior_energy_fate.sum("fate").values[:, p], inner[:, p],
+                                   rtol=1e-12, atol=1e-12 * inner[:, p].sum())
     fate = a.interior_energy_fate
-    np.testing.assert_allclose(rad - (gen - a.generated_energy_interior.values),
-                               (fate.sel(fate="transmitted") + fate.sel(fate="opening")).values, rtol=1e-9, atol=1e-30)
+    out = (fate.sel(fate="transmitted") + fate.sel(fate="opening")).values
+    for p in range(gen.shape[1]):
+        np.testing.assert_allclose((rad - (gen - inner))[:, p], out[:, p], rtol=1e-9, atol=1e-12 * gen[:, p].sum())
     np.testing.assert_allclose(e.acoustic_generated_energy.values, gen)
     np.testing.assert_allclose(e.acoustic_generated_interior_energy.values, a.generated_energy_interior.values)
     np.testing.assert_allclose(e.acoustic_radiated_share.values, rad / float(e.input_work))
-    np.testing.assert_allclose(e.acoustic_generated_share.values,
-                               e.acoustic_radiated_share.values + e.acoustic_absorbed_share.values, rtol=1e-12)
+    share = e.acoustic_generated_share.values
+    for p in range(gen.shape[1]):
+        np.testing.assert_allclose(share[:, p], (e.acoustic_radiated_share.values + e.acoustic_absorbed_share.values)[:, p],
+                                   rtol=1e-12, atol=1e-12 * share[:, p].sum())
     from cf_rules import file_problems
     assert file_problems(r.directory / "acoustic.nc") == [] and file_problems(r.directory / "energy.nc") == []
     resolved = a.third_octave_resolved.values.astype(bool)
@@ -188,8 +197,9 @@ def shaken_ball_case(scale):
         "drive": {"frequency": 100.0, "gamma": 0.5, "transient_periods": 1, "analysis_periods": 2},
         "interactions": {"pmma/steel_304": {"restitution": 0.3, "sliding_friction": 0.3, "rolling_friction": 0.0}},
         "dem": {"stiffness_scale": scale},
-        # segments of one drive period: the 100 Hz line falls on a bin, without leakage
-        "acoustic": {"segment": 0.01},
+        # segments of one drive period: the 100 Hz line falls on a bin, without leakage; the plate
+        # wall model, which held_reference computes
+        "acoustic": {"segment": 0.01, "wall_model": "plate"},
     })
 
 

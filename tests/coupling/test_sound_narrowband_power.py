@@ -218,9 +218,9 @@ def test_bins_add_up_to_the_stages_band_power_of_the_same_force():
     from coupling.stages.sound import acoustic_dataset
     T, m = 0.02, 2                                   # 2 "periods" of 100 Hz: bins of 50 Hz
     cup = (72.0e-3, 37.5e-3, 5.0e-3)
-    df = SoundRecorder(impact_case(container=cup, acoustic=(("segment", T),)), 1.0e-6).freq[1]
+    df = SoundRecorder(impact_case(container=cup, acoustic=(("segment", T), ("wall_model", "plate"))), 1.0e-6).freq[1]
     edges = [float(j * df) for j in (3, 9, 21, 39, 61)]  # on bins between the lines (bins k m)
-    case = impact_case(container=cup, acoustic=(("segment", T), ("band_edges", edges)))
+    case = impact_case(container=cup, acoustic=(("segment", T), ("band_edges", edges), ("wall_model", "plate")))
     rec = SoundRecorder(case, 1.0e-6)
     n = rec.plan.segment_samples
     dt = rec.plan.dt
