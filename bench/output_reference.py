@@ -253,7 +253,10 @@ def render(directory: Path, meta: dict) -> str:
         "`thermal` writes no thermal.nc, container.vtu, container.pvd or ir_outer_surface.png and no `heat_*` variables "
         "in energy.nc; one without `acoustic` no acoustic.nc and no `acoustic_energy`; with "
         "`acoustic.method = \"analytic\"` acoustic.nc has no `field_ratio`, `level_iso3744` or "
-        "`level_near_field_mic` (its `level_1m` and `level_near_10mm` are there either way). "
+        "`level_near_field_mic` (its `level_1m` and `level_near_10mm` are there either way); with "
+        "`acoustic.wall_model` other than \"modal\" (the default where the cup allows it, as here) it has "
+        "no `wall_velocity_psd`, `wall_velocity_psd_surface`, `modal_kinetic_energy` and no `mode` or "
+        "`outer_face` coordinates. "
         "A share or ratio whose physics did not run is NaN, and so is every share of a window that is not "
         "steady (this one is too short: `share_reason` says so). `docs/physics.md` says what each "
         "quantity means; in Python, `graindamp.load_result(DIR)` opens them all.",
