@@ -57,7 +57,9 @@ Whatever ``check`` accepts must run: nothing may overflow, exhaust memory or run
   below ``acoustic.modal_f_max`` by the plate estimate :func:`estimated_cup_modes` (the paper's
   cup: about 210 below 20 kHz, 860 below 50 kHz); a ``modal_f_max`` at most the frequency the finest
   section mesh, edge t/4, resolves (:func:`modal_resolved_frequency`); and a wall no thinner than a section mesh of at most
-  :data:`MAX_SECTION_ELEMENTS` elements holds (:func:`section_elements`).
+  :data:`MAX_SECTION_ELEMENTS` elements holds (:func:`section_elements`). It is the default where
+  the sound stage runs; a case that sets neither ``wall_model`` nor ``modal_f_max`` and whose cup
+  fails these (:func:`modal_misfit`) gets ``"plate"`` instead, and :func:`wall_model_origin` says why.
 - ``acoustic.wall_field = "calibrate"`` needs ``acoustic.wall_model = "modal"`` and a lid.
 - ``dem.device = "cuda"`` or ``"cuda:N"`` needs that CUDA device (Warp is asked, only then).
 """

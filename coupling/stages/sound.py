@@ -11,11 +11,12 @@ Two paths (docs/physics.md §6):
 * **wall**: the normal forces of the balls on the wall, summed over patches of
   ``acoustic.wall_patch`` (forces within a patch add coherently, patches incoherently; the modal
   model also takes the friction forces in the wall's plane and where in its patch a force acts),
-  drive the wall as a thin plate: ``acoustic.wall_model = "plate"`` (default) a finite plate
+  drive the wall as a thin plate: ``acoustic.wall_model = "plate"`` (the default where the cup
+  does not fit the modal model, coupling.case.resolve) a finite plate
   of each wall's area and loss factor (acoustic.fastpath: drive-point radiation plus the
   reverberant bending field), or ``"infinite_plate"`` (acoustic.plate: the damped infinite
   plate, whose bending waves never return: a lower bound for a closed cup), or ``"modal"``
-  (coupling.stages.sound_modal: the patch forces drive the modes of the clamped cup; its flat
+  (the default; coupling.stages.sound_modal: the patch forces drive the modes of the clamped cup; its flat
   outer faces radiate by the baffled Rayleigh integral, the side through a finite-plate radiation
   efficiency). The plate models hold above
   the wall's first bending mode; below it (a clamped disc's fundamental for bottom and lid, the
