@@ -66,7 +66,7 @@ def reference() -> str:
         lines += [f"## `{header}`: {what}", "", "| key | type | default | allowed | unit | doc |",
                   "|---|---|---|---|---|---|"]
         for key in KEYS[section].values():
-            lines.append(f"| `{key.name}` | {key.type} | {cell(default_cell(key))} | {cell(allowed_cell(key))} | "
+            lines.append(f"| `{key.name}` | {'int or auto' if key.type == 'periods' else key.type} | {cell(default_cell(key))} | {cell(allowed_cell(key))} | "
                          f"{cell(key.unit)} | {cell(key.doc)} |")
         lines.append("")
     lines += ["## Fidelity presets (`case.fidelity`)", "",

@@ -217,7 +217,7 @@ def format_case(case: Case) -> str:
         f"{wm.name}: ρ = {wm.density:g} kg/m³, E = {wm.youngs_modulus:.4g} Pa, ν = {wm.poisson_ratio:g}",
         f"dem         dt = {dem.time_step:.4g} s = {dem.time_step_fraction:.3g} t_R, t_R = {dem.rayleigh_time:.4g} s "
         f"(stiffness_scale {dem.stiffness_scale:g}{_softening(dem.stiffness_scale)}), skin {dem.skin:g} d, g = {dem.gravity:g} m/s², "
-        f"device {dem.device}, threads {dem.threads}",
+        f"device {dem.device}, threads {_threads(dem.threads)}",
         *_auto_fidelity_lines(case),
         f"            record {dem.record_rate:g} Hz, settle {dem.settle_time:g} s (tolerance {dem.settle_tolerance:g}), "
         + (f"then {dem.compaction_taps} compaction taps from Γ {dem.compaction_gamma:g} and a second settle, "
@@ -315,6 +315,14 @@ def _cmd_check(args) -> int:
 # ------------------------------------------------------------------------------------------
 # run
 # ------------------------------------------------------------------------------------------
+
+
+def _threads(threads) -> str:
+    """dem.threads as check shows it: "auto" with the count it gives here."""
+    if threads != "auto":
+        return str(threads)
+    from coupling.stages.dem import run_threads
+    return f"auto ({run_threads(threads)} on this machine)"
 
 
 def _cmd_run(args) -> int:

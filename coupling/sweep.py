@@ -84,6 +84,7 @@ import time as _time
 import tomllib
 import warnings
 from collections.abc import Mapping
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -403,6 +404,9 @@ def run_point(case: Case, points_dir: str, checkpoint_every: float | None = None
         # the sweep is stopping: leave the point to the next one
         return point_record(case.name, "interrupted", "not started: the sweep was stopping", ran=False)
     kwargs = {} if checkpoint_every is None else {"checkpoint_every": checkpoint_every}
+    if case.dem.threads == "auto":
+        # a worker is one core (threads_per_worker=1): the points share the machine's cores
+        case = dataclasses.replace(case, dem=dataclasses.replace(case.dem, threads=1))
     t0 = _time.perf_counter()
     _worker["running"] += 1
     try:

@@ -13,7 +13,9 @@ Step k (positions x_k, half-step velocities v_{k-1/2}, predicted velocities v*_k
 
 Both are written once, as ``pair_body`` and ``particle_body`` (Warp functions), and launched
 two ways: ``pair_forces`` and ``particle_update`` take one step over a range of pairs or
-particles (ranges run on several CPU threads, or a GPU); ``advance`` runs on one thread and
+particles (on a GPU one item per thread; on the CPU one launch per range, whose one task loops
+over the range, since a CPU launch of one task per item spends as much again on the per-task
+entry as on the items: ranges run on several CPU threads); ``advance`` runs on one thread and
 takes whole steps, all pairs then all particles, until it has done the steps asked for or a
 step asks for a neighbour-list rebuild. Per launch, a small kernel costs less than Python
 takes to launch it, so on one CPU thread the steps between two records go in one launch. What
@@ -662,7 +664,7 @@ def step_kernels(heat: bool = False, air: bool = False):
             rebuild[0] = 1
 
     @wp.kernel(enable_backward=False, module="unique")
-    def pair_forces(offset: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
+    def pair_forces(offset: int, per: int, end: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),
                   x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
@@ -671,12 +673,14 @@ def step_kernels(heat: bool = False, air: bool = False):
                   p_energy: wp.array(dtype=wp.float64),
                   p_on: wp.array(dtype=wp.int32), p_heat: wp.array(dtype=wp.float64),
                   touched: wp.array(dtype=wp.int32), ctrl: wp.array(dtype=wp.int32)):
-        pair_body(wp.tid() + offset,
-                  pair_i, pair_j, x, v, w, v_star, w_star, radius, mass, law, dt, hist, p_f, p_energy,
-                  p_on, p_heat, touched, ctrl[CTRL_RECORD])
+        lo = offset + wp.tid() * per
+        record = ctrl[CTRL_RECORD]
+        for p in range(lo, wp.min(lo + per, end)):
+            pair_body(p, pair_i, pair_j, x, v, w, v_star, w_star, radius, mass, law, dt, hist, p_f, p_energy,
+                      p_on, p_heat, touched, record)
 
     @wp.kernel(enable_backward=False, module="unique")
-    def particle_update(offset: int,
+    def particle_update(offset: int, per: int, end: int,
                   x: wp.array(dtype=wp.vec3d), v: wp.array(dtype=wp.vec3d), w: wp.array(dtype=wp.vec3d),
                   v_star: wp.array(dtype=wp.vec3d), w_star: wp.array(dtype=wp.vec3d),
                   radius: wp.array(dtype=wp.float64), mass: wp.array(dtype=wp.float64),
@@ -697,13 +701,16 @@ def step_kernels(heat: bool = False, air: bool = False):
                   touched: wp.array(dtype=wp.int32), air_law: Air, phi: wp.array(dtype=wp.float64),
                   ctrl: wp.array(dtype=wp.int32), drive: wp.array2d(dtype=wp.float64)):
         row = ctrl[CTRL_ROW]
-        particle_body(wp.tid() + offset,
-                      x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f, p_on,
-                      walls, law, whist, wmask, gravity, dt, pp_mu_r, x_build, half_skin, lookahead, rebuild,
-                      ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall, e_wall, f_contact, p_heat,
-                      heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched, air_law, phi,
-                      ctrl[CTRL_FIRST], ctrl[CTRL_RECORD],
-                      drive[row, DRIVE_Z], drive[row, DRIVE_V], drive[row, DRIVE_V_HALF])
+        first = ctrl[CTRL_FIRST]
+        record = ctrl[CTRL_RECORD]
+        z, vz, v_half = drive[row, DRIVE_Z], drive[row, DRIVE_V], drive[row, DRIVE_V_HALF]
+        lo = offset + wp.tid() * per
+        for i in range(lo, wp.min(lo + per, end)):
+            particle_body(i, x, v, w, v_star, w_star, radius, mass, pair_start, j_start, j_pairs, p_f, p_on,
+                          walls, law, whist, wmask, gravity, dt, pp_mu_r, x_build, half_skin, lookahead, rebuild,
+                          ledger, ledger_sync, x_sync, v_sync, w_sync, f_wall, e_wall, f_contact, p_heat,
+                          heat_share_pp, heat_share_pw, heat_particle, heat_wall, touched, air_law, phi,
+                          first, record, z, vz, v_half)
 
     @wp.kernel(enable_backward=False, module="unique")
     def advance(npairs: int, n: int, pair_i: wp.array(dtype=wp.int32), pair_j: wp.array(dtype=wp.int32),

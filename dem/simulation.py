@@ -310,25 +310,34 @@ class Simulation:
             self.heat_wall = dst
 
     # ------------------------------------------------------------ stepping
-    # ranges of at least this many pairs or particles are split over the threads
-    SPLIT_MIN = 2048
+    # Measured on the 2-core CPU (bench/thread_scaling.py, docs/performance_threads.md, three
+    # runs at different loads): two threads lose on 2000 shaken balls (0.66-0.86x: the two
+    # hand-offs a step cost more than half of its ~140 µs saves), are even to 1.46x at 4000 and
+    # 1.21-1.51x at 8000, and give 1.35-1.78x on the paper's 17k bed (states a, e); so a bed is split over the
+    # threads from this many particles (its pairs with it)
+    SPLIT_MIN = 8192
+    # below this many particles one thread takes its plain steps in the fused kernel (6-8
+    # against 10-13 µs a step at 10 balls, 56-70 against 61-76 at 300: it saves the per-step
+    # Python); from here the per-step range launches are as fast or faster (224-234 against
+    # 243-284 µs at 2000, and about 1040 against 1190 on the paper's 17k bed)
+    FUSE_BELOW = 1000
 
     def _commands(self):
         """Launches with their arguments packed once per neighbour-list build.
 
         Packing ~40 arguments costs more than a small step's kernels, and the arrays only
         change at a rebuild; what changes from step to step goes through ``ctrl`` and the
-        drive table, so a step only writes a few numbers and launches. On the CPU, where no
-        launch is split over the threads (one thread, or lists too short to split), the one
-        launch is the fused kernel's, which takes any number of steps; otherwise the pair and
-        particle kernels are launched per step, over ranges run on the threads (Warp releases
-        the GIL).
+        drive table, so a step only writes a few numbers and launches. On the CPU a bed of
+        fewer than FUSE_BELOW particles on one thread takes its steps in the fused kernel, any
+        number per launch; otherwise the pair and particle kernels are launched per step, each
+        as one launch per range (one range, or one per thread from SPLIT_MIN particles), the
+        ranges run at once on the threads (Warp releases the GIL).
         """
         if self._cmds is not None:
             return self._cmds
         m, dt = self.model, self.dt
-        split = self._pool is not None and max(self.npairs, self.n) >= self.SPLIT_MIN
-        self._fused = self.device.is_cpu and self.fuse_steps and not split
+        split = self._pool is not None and self.n >= self.SPLIT_MIN
+        self._fused = self.device.is_cpu and self.fuse_steps and not split and self.n < self.FUSE_BELOW
         pair_inputs = [
             self.pair_i, self.pair_j, self.x, self.v, self.w, self.v_pred, self.w_pred, self.radius,
             self.mass, self.pp_law, dt, self.hist, self.p_f, self.p_energy, self.p_on,
@@ -346,23 +355,48 @@ class Simulation:
             by_name = {"npairs": self.npairs, "n": self.n, "ctrl": self.ctrl, "drive": self.drive_table}
             for kernel, inputs, law in ((self.particle_kernel, particle_inputs, "pw_law"),
                                         (self.pair_kernel, pair_inputs, "pp_law")):
-                names = [a.label for a in kernel.adj.args][1:1 + len(inputs)]  # after the offset
+                names = [a.label for a in kernel.adj.args][3:3 + len(inputs)]  # after offset, per, end
                 by_name.update({law if k == "law" else k: v for k, v in zip(names, inputs)})
             inputs = [by_name[a.label] for a in self.advance_kernel.adj.args]
             self._cmds = [_replay(wp.launch(self.advance_kernel, 1, inputs=inputs, device=self.device,
                                             record_cmd=True))]
         else:
-            self._cmds = (self._ranges(self.pair_kernel, self.npairs, pair_inputs + control[:1]),
-                          self._ranges(self.particle_kernel, self.n, particle_inputs + control))
+            parts = self.threads if split else 1
+            self._cmds = (self._ranges(self.pair_kernel, self._even(self.npairs, parts), pair_inputs + control[:1]),
+                          self._ranges(self.particle_kernel, self._by_work(parts), particle_inputs + control))
         return self._cmds
 
-    def _ranges(self, kernel, count, inputs):
+    # a particle's own work (walls, kicks, drift, ledger) in gathered pair records, for the
+    # split by work: on the dense bed of state a the split by count left one thread idle a fifth
+    # of each step (docs/performance_threads.md)
+    PARTICLE_WORK = 4
+
+    @staticmethod
+    def _even(count: int, parts: int) -> list[int]:
+        """Bounds of ``parts`` ranges of equal count over [0, count)."""
+        chunk = max(1, (count + parts - 1) // parts)
+        return sorted({min(o, count) for o in range(0, count + chunk, chunk)} | {0, count})
+
+    def _by_work(self, parts: int) -> list[int]:
+        """Bounds of ``parts`` particle ranges of about equal work: each particle gathers its
+        pair records as first and as second body besides its own PARTICLE_WORK."""
+        if parts == 1 or self.n == 0:
+            return [0, self.n]
+        work = (self.pair_start.numpy()[: self.n + 1] + self.j_start.numpy()[: self.n + 1]
+                + self.PARTICLE_WORK * np.arange(self.n + 1))
+        cuts = np.searchsorted(work, work[-1] * np.arange(1, parts) / parts)
+        return sorted({0, self.n, *(int(c) for c in cuts)})
+
+    def _ranges(self, kernel, bounds, inputs):
+        count = bounds[-1]
         if count == 0:
             return []
-        parts = self.threads if (self._pool is not None and count >= self.SPLIT_MIN) else 1
-        chunk = (count + parts - 1) // parts
-        return [_replay(wp.launch(kernel, min(chunk, count - o), inputs=[o] + inputs, device=self.device,
-                                  record_cmd=True)) for o in range(0, count, chunk)]
+        if not self.device.is_cpu:  # one item per GPU thread
+            return [_replay(wp.launch(kernel, count, inputs=[0, 1, count] + inputs, device=self.device,
+                                      record_cmd=True))]
+        # one task per range, looping over it (kernels.py: a task per item costs as much again)
+        return [_replay(wp.launch(kernel, 1, inputs=[a, b - a, b] + inputs, device=self.device, record_cmd=True))
+                for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
     def _run(self, cmds):
         if len(cmds) > 1:  # the last range runs on this thread: one hand-off fewer per launch

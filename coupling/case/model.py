@@ -110,7 +110,7 @@ class DemSettings:
     record_rate: float          # Hz
     gravity: float              # m/s²
     device: str                 # cpu | cuda | cuda:N
-    threads: int
+    threads: int | str          # a count, or "auto" (coupling.stages.dem.run_threads)
     settle_time: float          # s
     settle_tolerance: float     # KE per particle / (m g d)
     ke_phases: tuple[float, ...]
@@ -265,8 +265,13 @@ def identity_of(recorded: dict) -> dict:
     in vacuum is the run it was before the air section existed), and without these acoustic keys
     at their defaults: ``wall_field`` off, the modal wall model's support and mode limit (a run
     recorded before those keys existed solved the clamped cup to 20 kHz), and the measurement
-    surface (it changes only the field method's microphone levels, which no bench keeps)."""
+    surface (it changes only the field method's microphone levels, which no bench keeps); and
+    without ``dem.threads``, which changes no bit of a run (tests/dem/test_step_paths.py), so a
+    run resumes or is recognised on a machine with another core count."""
     plain = {k: v for k, v in recorded.items() if k not in IDENTITY_IGNORED}
+    dem = plain.get("dem")
+    if isinstance(dem, dict) and "threads" in dem:
+        plain["dem"] = {k: v for k, v in dem.items() if k != "threads"}
     air = plain.get("air")
     if isinstance(air, dict) and air.get("drag", "off") == "off":
         plain.pop("air")

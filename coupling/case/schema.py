@@ -1,7 +1,8 @@
 """The case-file schema: one :class:`Key` per key, and the per-key checks it drives.
 
 :data:`KEYS` maps each section to its keys, in the order error messages list them. A key
-states its type (``float``, ``int``, ``periods``: an integer or ``"auto"``, ``bool``, ``str``,
+states its type (``float``, ``int``, ``periods``: an integer or ``"auto"`` (drive periods, and
+``dem.threads``), ``bool``, ``str``,
 ``choice``, ``list``), its default,
 its range or choices, its unit and a one-line doc. :class:`Table` reads one TOML table
 against those keys: it refuses unknown keys, and ``Table.get`` checks a value's type and range
@@ -225,7 +226,9 @@ _TABLE = (
     Key("dem", "gravity", "float", "gravitational acceleration g", "m/s²", default=DEFAULT_GRAVITY, ge=0,
         le=MAX_GRAVITY),
     Key("dem", "device", "str", 'Warp device: "cpu", "cuda" or "cuda:N"', default="cpu"),
-    Key("dem", "threads", "int", "CPU threads, integer 1..64", default=1, ge=1, le=64),
+    Key("dem", "threads", "periods", 'CPU threads of the DEM, or "auto": the cores this process may use '
+        '(GRAINDAMP_THREADS where set; one per worker in a sweep). Any count gives the same bits', default="auto",
+        ge=1, le=64),
     Key("dem", "settle_time", "float", "settling time before the drive starts", "s", default=0.3, gt=0,
         le=MAX_SETTLE_TIME),
     Key("dem", "settle_tolerance", "float", "kinetic energy per particle over m g d at which the bed counts as settled",

@@ -34,7 +34,7 @@ from thermal.network import effusivity, effusivity_share
 from coupling import interrupt
 from coupling.analysis.states import rest_coordination
 from coupling.analysis.steady import SteadyMonitor, Verdict, verdict
-from coupling.case import run_time_step
+from coupling.case import CaseError, run_time_step
 
 from coupling.output import checkpoint
 from coupling.record.frames import FrameRecorder
@@ -102,6 +102,27 @@ def step_plan(case) -> StepPlan:
     return StepPlan(time_step=dt, record_every=every, steps_per_period=per_period, samples_per_period=samples)
 
 
+def run_threads(threads) -> int:
+    """The DEM's CPU threads for ``dem.threads``: a count as given; "auto" is GRAINDAMP_THREADS
+    where it is set, else the cores this process may use (its CPU affinity), at most 64. Read
+    when the run starts, in the process that runs it (a sweep's worker takes one: its points
+    share the cores, coupling.sweep.run_point)."""
+    if threads != "auto":
+        return int(threads)
+    given = os.environ.get("GRAINDAMP_THREADS", "").strip()
+    if given:
+        try:
+            n = int(given)
+        except ValueError:
+            n = 0
+        if not 1 <= n <= 64:
+            raise CaseError(("GRAINDAMP_THREADS",), given, "must be an integer in [1, 64] (the DEM's CPU threads "
+                            'for dem.threads = "auto")')
+        return n
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(64, cores))
+
+
 def build(case, time_step: float):
     """dem.Model for the case."""
     pm, wm = case.particle_material, case.wall_material
@@ -124,7 +145,7 @@ def build(case, time_step: float):
         Container(c.inner_radius, c.inner_height, c.lid),
         Drive(case.drive.frequency, case.drive.amplitude), time_step,
         gravity=case.dem.gravity, skin=case.dem.skin_length, stiffness_scale=case.dem.stiffness_scale,
-        restitution_mapping=case.dem.restitution_mapping, device=case.dem.device, threads=case.dem.threads,
+        restitution_mapping=case.dem.restitution_mapping, device=case.dem.device, threads=run_threads(case.dem.threads),
         heat=heat, heat_share_pp=0.5, heat_share_pw=share_pw,
         air_drag=case.air.drag, air_density=case.air.density, air_viscosity=case.air.viscosity)
     return model, positions

@@ -191,7 +191,7 @@ def test_time_step_bounds_warn_then_refuse():
 def test_dem_defaults():
     case = resolve(state_e())
     d = case.dem
-    assert (d.restitution_mapping, d.gravity, d.device, d.threads) == ("calibrated", 9.79, "cpu", 1)
+    assert (d.restitution_mapping, d.gravity, d.device, d.threads) == ("calibrated", 9.79, "cpu", "auto")
     assert d.record_rate == pytest.approx(50 * 100.0)
     assert (d.settle_time, d.settle_tolerance, d.ke_phases) == (0.3, 1e-5, (0.5,))
     assert case.thermal.duration == 7200.0 and case.thermal.time_step == 10.0
