@@ -82,23 +82,16 @@ def ultrasound_effect(solid) -> dict:
     plate model, and the modal responses' cost."""
     import time
     sys.path.insert(0, str(ROOT / "bench"))
-    from _wall_segments import KeptSegments
+    from _wall_segments import record_segments
     from modal_wall import case_dict
     from acoustic.cup_modes import cup_modes, default_mesh_size
     from acoustic.modal_response import ModalWallResponse
     from acoustic.sources import band_energies
     from coupling.case import resolve_case
-    from coupling.stages.dem import run_dem, step_plan
-    from coupling.stages.sound import SoundRecorder
     from coupling.stages.sound_modal import modal_wall_spectra, patch_coupling
 
     case = resolve_case(case_dict(2000, 6.0, 100.0, (4, 3), name="cup_modes_ultrasound"))
-    rec = SoundRecorder(case, step_plan(case).time_step)
-    kept = KeptSegments(rec)
-    t0 = time.perf_counter()
-    rec = run_dem(case, on_forces=rec, force_every=rec.plan.every).on_forces
-    rec.flush()
-    t_dem = time.perf_counter() - t0
+    rec, kept, t_dem = record_segments(case, time.perf_counter)
     edges = [20.0, 20e3, F_TOP]
     dense = [kept.dense(on, block) for on, block in kept.segments]  # as the recorder made them, untimed
     c = case.container

@@ -53,19 +53,12 @@ def before_module():
 
 
 def recorded_bed():
-    from _wall_segments import KeptSegments
+    from _wall_segments import record_segments
     from modal_wall import case_dict
     from coupling.case import resolve_case
-    from coupling.stages.dem import run_dem, step_plan
-    from coupling.stages.sound import SoundRecorder
 
     case = resolve_case(case_dict(2000, 6.0, 100.0, (4, 3), name="modal_build_cost"))
-    rec = SoundRecorder(case, step_plan(case).time_step)
-    kept = KeptSegments(rec)
-    t0 = time.process_time()
-    rec = run_dem(case, on_forces=rec, force_every=rec.plan.every).on_forces
-    rec.flush()
-    dem_s = time.process_time() - t0
+    rec, kept, dem_s = record_segments(case, time.process_time)
     return case, rec, [kept.dense(on, block) for on, block in kept.segments], dem_s
 
 

@@ -135,28 +135,52 @@ def measure(key: str, span_periods: float, reps: int, warm: float) -> dict:
             "two_processes": pair}
 
 
-def lattice_split(sizes, reps: int) -> list[dict]:
-    """One and two threads on shaken lattices of each size, the split forced (SPLIT_MIN = 1)."""
+def _alternate(n, stiffness, settle, reps, variants, span, clock, record_every=0):
+    """Seconds a step of each variant (name -> function that sets up a Simulation of the shaken
+    lattice) over ``span`` steps (recorded every ``record_every``) from one state ``settle``
+    steps and one untimed step in, alternating the variants."""
     from dem.model import build_model, rayleigh_time
     from dem.packing import lattice_positions
     from dem.simulation import Simulation
 
+    m, x = _lattice(n, build_model, rayleigh_time, lattice_positions, stiffness)
+    sim = Simulation(m, x)
+    sim.run(settle)
+    start = sim.state()
+    names = list(variants)
+    res = {k: [] for k in names}
+    for k in range(reps):
+        for name in (names if k % 2 == 0 else names[::-1]):
+            s = variants[name](Simulation, m, x)
+            s.restore(start)
+            s.run(1)
+            t = clock()
+            s.run(span, record_every=record_every, on_sample=(lambda q: None) if record_every else None)
+            res[name].append((clock() - t) / span)
+    return res
+
+
+def _split_forced(threads):
+    def make(Simulation, m, x):
+        s = Simulation(replace(m, threads=threads), x)
+        s.SPLIT_MIN, s.FUSE_BELOW = 1, 0  # per-step launches, split at any size
+        return s
+    return make
+
+
+def _fused(on):
+    def make(Simulation, m, x):
+        s = Simulation(m, x)
+        s.FUSE_BELOW = 10**9 if on else 0
+        return s
+    return make
+
+
+def lattice_split(sizes, reps: int) -> list[dict]:
+    """One and two threads on shaken lattices of each size, the split forced (SPLIT_MIN = 1): wall time."""
     out = []
     for n in sizes:
-        m, x = _lattice(n, build_model, rayleigh_time, lattice_positions, 1.0)
-        sim = Simulation(m, x)
-        sim.run(3000)
-        start = sim.state()
-        res = {1: [], 2: []}
-        for k in range(reps):
-            for thr in ((1, 2) if k % 2 == 0 else (2, 1)):
-                s = Simulation(replace(m, threads=thr), x)
-                s.SPLIT_MIN, s.FUSE_BELOW = 1, 0  # per-step launches, split at any size
-                s.restore(start)
-                s.run(1)
-                t = time.perf_counter()
-                s.run(1999)
-                res[thr].append((time.perf_counter() - t) / 1999)
+        res = _alternate(n, 1.0, 3000, reps, {1: _split_forced(1), 2: _split_forced(2)}, 1999, time.perf_counter)
         q = [a / b for a, b in zip(res[1], res[2])]
         print(f"  lattice {n}: {1e6 * np.median(res[1]):.0f} / {1e6 * np.median(res[2]):.0f} us a step, "
               f"x{np.median(q):.2f}", flush=True)
@@ -166,26 +190,9 @@ def lattice_split(sizes, reps: int) -> list[dict]:
 
 def fuse_rows(sizes, reps: int) -> list[dict]:
     """CPU µs a step of the fused kernel and of the per-step launches, one thread, small beds."""
-    from dem.model import build_model, rayleigh_time
-    from dem.packing import lattice_positions
-    from dem.simulation import Simulation
-
     out = []
     for n in sizes:
-        m, x = _lattice(n, build_model, rayleigh_time, lattice_positions, 0.01)
-        sim = Simulation(m, x)
-        sim.run(2000)
-        start = sim.state()
-        res = {True: [], False: []}
-        for k in range(reps):
-            for fused in ((True, False) if k % 2 == 0 else (False, True)):
-                s = Simulation(m, x)
-                s.FUSE_BELOW = 10**9 if fused else 0
-                s.restore(start)
-                s.run(1)
-                c = time.process_time()
-                s.run(3000, record_every=100, on_sample=lambda q: None)
-                res[fused].append((time.process_time() - c) / 3000)
+        res = _alternate(n, 0.01, 2000, reps, {True: _fused(True), False: _fused(False)}, 3000, time.process_time, 100)
         print(f"  fuse {n}: fused {1e6 * np.median(res[True]):.1f}, per-step {1e6 * np.median(res[False]):.1f} "
               "CPU us a step", flush=True)
         out.append({"n": n, "fused": res[True], "per_step": res[False]})
