@@ -176,8 +176,9 @@ def test_pipeline_writes_acoustic_outputs_and_shares(tmp_path):
             x = a[v].values[..., resolved] if a[v].dims[-1:] == ("third_octave",) else a[v].values
             if v == "wall_force_level":  # and so is the level of a wall no ball touched
                 x = x[a.wall_force_rms.values > 0]
-            if v == "narrowband_power_level":  # and the radiated level of such a wall, and of the DC bin
-                x = x[a.wall_force_rms.values > 0][:, 1:]
+            if v == "narrowband_power_level":  # and the radiated level of such a wall, and of the DC bin,
+                # and of a wall that radiates nothing: the modal cup's bottom, clamped to the table
+                x = x[(a.wall_force_rms.values > 0) & (a.narrowband_power.values.sum(axis=-1) > 0)][:, 1:]
             if v == "narrowband_power_level_total":
                 x = x[1:]
             assert np.isfinite(x).all(), v

@@ -18,7 +18,7 @@ MODAL = (("f_max", 1.0e6), ("segment", 2.0e-4), ("wall_model", "modal"))
 
 def test_wall_field_key_is_checked_before_any_compute():
     with pytest.raises(CaseError, match="acoustic.wall_field") as err:
-        impact_case(lid=True, container=CONTAINER, acoustic=(("wall_field", "calibrate"),))
+        impact_case(lid=True, container=CONTAINER, acoustic=(("wall_model", "plate"), ("wall_field", "calibrate")))
     assert "wall_model" in str(err.value)
     with pytest.raises(CaseError, match="acoustic.wall_field") as err:
         impact_case(lid=False, container=CONTAINER, acoustic=MODAL + (("wall_field", "calibrate"),))
