@@ -313,8 +313,8 @@ class Simulation:
     # Measured on the 2-core CPU (bench/thread_scaling.py, docs/performance_threads.md, three
     # runs at different loads): two threads lose on 2000 shaken balls (0.66-0.86x: the two
     # hand-offs a step cost more than half of its ~140 µs saves), are even to 1.46x at 4000 and
-    # 1.21-1.51x at 8000, and give 1.35-1.78x on the paper's 17k bed (states a, e); so a bed is split over the
-    # threads from this many particles (its pairs with it)
+    # 1.21-1.51x at 8000, and give 1.35-1.78x on the paper's 17k bed (states a, e); so a bed
+    # is split over the threads from this many particles (its pairs with it)
     SPLIT_MIN = 8192
     # below this many particles one thread takes its plain steps in the fused kernel (6-8
     # against 10-13 µs a step at 10 balls, 56-70 against 61-76 at 300: it saves the per-step
@@ -367,8 +367,9 @@ class Simulation:
         return self._cmds
 
     # a particle's own work (walls, kicks, drift, ledger) in gathered pair records, for the
-    # split by work: on the dense bed of state a the split by count left one thread idle a fifth
-    # of each step (docs/performance_threads.md)
+    # split by work: a particle's cost grows with its pairs, so ranges of equal count are uneven
+    # where contacts crowd one part of the bed; on state a's bed it changed nothing the
+    # machine's scatter lets one see (two threads 1.70-1.73x before, 1.35-1.77x after)
     PARTICLE_WORK = 4
 
     @staticmethod
