@@ -109,9 +109,7 @@ def measure(key: str, span_periods: float, reps: int, warm: float) -> dict:
 
     case, model, x, plan = scene(key)
     sim = Simulation(model, x)
-    t = time.perf_counter()
     sim.run(int(round(warm * plan.steps_per_period)))
-    warm_s = time.perf_counter() - t
     start = sim.state()
     steps = max(2, int(round(span_periods * plan.steps_per_period)))
     runs = {1: [], 2: []}
@@ -128,22 +126,18 @@ def measure(key: str, span_periods: float, reps: int, warm: float) -> dict:
           "particle-steps/s in all", flush=True)
     same = bool(np.array_equal(ends[1], ends[2]))
     ratios = [a[0] / b[0] for a, b in zip(runs[1], runs[2])]  # wall(1) / wall(2): the speed-up
-    return {"state": key if key != "q" else "quickstart", "case": CASES[key], "drive": (case.drive.frequency, case.drive.gamma),
-            "n": model.count, "dt": plan.time_step, "fraction": case.dem.time_step_fraction,
-            "stiffness": case.dem.stiffness_scale, "steps": steps, "span": span_periods, "warm": warm,
-            "warm_s": warm_s, "pairs": pairs, "runs": runs, "ratios": ratios, "identical": same,
-            "two_processes": pair}
+    return {"state": key if key != "q" else "quickstart", "drive": (case.drive.frequency, case.drive.gamma),
+            "n": model.count, "dt": plan.time_step, "fraction": case.dem.time_step_fraction, "steps": steps,
+            "pairs": pairs, "runs": runs, "ratios": ratios, "identical": same, "two_processes": pair}
 
 
 def _alternate(n, stiffness, settle, reps, variants, span, clock, record_every=0):
     """Seconds a step of each variant (name -> function that sets up a Simulation of the shaken
     lattice) over ``span`` steps (recorded every ``record_every``) from one state ``settle``
     steps and one untimed step in, alternating the variants."""
-    from dem.model import build_model, rayleigh_time
-    from dem.packing import lattice_positions
     from dem.simulation import Simulation
 
-    m, x = _lattice(n, build_model, rayleigh_time, lattice_positions, stiffness)
+    m, x = _lattice(n, stiffness)
     sim = Simulation(m, x)
     sim.run(settle)
     start = sim.state()
@@ -199,8 +193,12 @@ def fuse_rows(sizes, reps: int) -> list[dict]:
     return out
 
 
-def _lattice(n, build_model, rayleigh_time, lattice_positions, stiffness):
-    from dem.model import Container, Drive, Elastic, Friction
+def _lattice(n, stiffness):
+    """A touching HCP lattice of n 2 mm steel balls in a closed cup widened to the paper's bed
+    height, shaken at 100 Hz, Γ 6, dt 0.5 t_R at ``stiffness``: (model, positions)."""
+    from dem.model import Container, Drive, Elastic, Friction, build_model, rayleigh_time
+    from dem.packing import lattice_positions
+
     steel, pmma, fr = Elastic(7800.0, 2.06e11, 0.3), Elastic(1190.0, 1.204e9, 0.37), Friction(0.92, 0.3, 0.01)
     rc = 0.036 * math.sqrt(max(n, 300) / 17048)  # the paper's bed height
     m = build_model(np.full(n, 1e-3), steel, pmma, fr, fr, Container(rc, 0.0375, True),

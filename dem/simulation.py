@@ -375,8 +375,8 @@ class Simulation:
     @staticmethod
     def _even(count: int, parts: int) -> list[int]:
         """Bounds of ``parts`` ranges of equal count over [0, count)."""
-        chunk = max(1, (count + parts - 1) // parts)
-        return sorted({min(o, count) for o in range(0, count + chunk, chunk)} | {0, count})
+        chunk = max(1, -(-count // parts))
+        return [*range(0, count, chunk), count]
 
     def _by_work(self, parts: int) -> list[int]:
         """Bounds of ``parts`` particle ranges of about equal work: each particle gathers its
@@ -386,7 +386,7 @@ class Simulation:
         work = (self.pair_start.numpy()[: self.n + 1] + self.j_start.numpy()[: self.n + 1]
                 + self.PARTICLE_WORK * np.arange(self.n + 1))
         cuts = np.searchsorted(work, work[-1] * np.arange(1, parts) / parts)
-        return sorted({0, self.n, *(int(c) for c in cuts)})
+        return [0, *(int(c) for c in cuts), self.n]  # _ranges skips the empty ones
 
     def _ranges(self, kernel, bounds, inputs):
         count = bounds[-1]

@@ -83,7 +83,8 @@ CALIBRATION_BED = {"count": 2000, "diameter": 2.0e-3, "inner_radius": 36.0e-3}
 # The paper's 557 g bed (17 048 balls of 2 mm steel_304, same cup, 15 layers by bed_layers),
 # state e's drive: ⟨P_in⟩ of the softened rung against standard (real stiffness, 0.2 t_R; 24 + 60
 # periods, converged), from bench/energy_distribution.py's runs (docs/fidelity_auto.md, "Checks on
-# the paper's bed"; the 0.3 run read from its checkpoint at 23 + 76 periods, ±6.7 %).
+# the paper's bed"; the 0.3 run read from its checkpoint at 23 + 76 periods: ±5.8 % its own
+# interval, ±6.8 % with standard's).
 # (state, f Hz, Γ, stiffness_scale, time_step_fraction, measured error, role)
 PAPER_BED_POINTS = (
     ("e", 100.0, 6.0, 0.01, 0.5, 0.312, "checks: below R, refused"),

@@ -34,7 +34,8 @@ from thermal.network import effusivity, effusivity_share
 from coupling import interrupt
 from coupling.analysis.states import rest_coordination
 from coupling.analysis.steady import SteadyMonitor, Verdict, verdict
-from coupling.case import CaseError, run_time_step
+from coupling.case import run_time_step
+from coupling.case.schema import KEYS, check_number
 
 from coupling.output import checkpoint
 from coupling.record.frames import FrameRecorder
@@ -109,18 +110,17 @@ def run_threads(threads) -> int:
     share the cores, coupling.sweep.run_point)."""
     if threads != "auto":
         return int(threads)
+    bounds = KEYS["dem"]["threads"].bounds
     given = os.environ.get("GRAINDAMP_THREADS", "").strip()
     if given:
         try:
-            n = int(given)
+            value = int(given)
         except ValueError:
-            n = 0
-        if not 1 <= n <= 64:
-            raise CaseError(("GRAINDAMP_THREADS",), given, "must be an integer in [1, 64] (the DEM's CPU threads "
-                            'for dem.threads = "auto")')
-        return n
+            value = given  # check_number names it as not an integer
+        return check_number(value, ("GRAINDAMP_THREADS",), 'the DEM\'s CPU threads for dem.threads = "auto"',
+                            integer=True, **bounds)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return max(1, min(64, cores))
+    return max(bounds["ge"], min(bounds["le"], cores))
 
 
 def build(case, time_step: float):
